@@ -1,0 +1,132 @@
+"""``python -m experiments <verb>``: the testbed's command line.
+
+Library code raises; only this module turns :class:`scene.SceneError` and
+:class:`experiments.errors.UserError` into a one-line message and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import scene
+
+from .atomic import write_json, write_text
+from .errors import UserError
+from .presets import load_scene, preset_names
+from .provenance import REPO, provenance
+
+RESULTS = REPO / "results"
+
+
+def parse_overrides(items: list[str]) -> dict:
+    """``key=value`` pairs; values parsed as TOML (numbers, booleans, lists), else taken as strings."""
+    out = {}
+    for item in items:
+        if "=" not in item:
+            raise UserError(f"--set {item!r}: expected FIELD=VALUE, e.g. render.epsilon=0.1")
+        key, text = item.split("=", 1)
+        try:
+            value = tomllib.loads(f"v = {text}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = text
+        out[key.strip()] = value
+    return out
+
+
+def resolve(args) -> scene.Scene:
+    s = load_scene(args.scene)
+    overrides = parse_overrides(getattr(args, "set", None) or [])
+    return scene.with_overrides(s, overrides) if overrides else s
+
+
+def cmd_scene(args) -> int:
+    from .preview import write_preview
+
+    s = resolve(args)
+    t0 = time.perf_counter()
+    storm = scene.build_storm(s)
+    t_build = time.perf_counter() - t0
+    out = Path(args.out) if args.out else RESULTS / "scene" / s.name
+    summary = storm.summary()
+    print(f"scene {s.name} [{storm.hash}]")
+    for k in ("strokes", "segments", "branch_levels", "stroke_length_km", "point_sources", "source_spacing_km",
+              "grid", "voxel_km", "metaballs", "metaball_radius_km", "cloud_bounds_km", "image"):
+        v = summary[k]
+        if isinstance(v, float):
+            v = f"{v:.4g}"
+        print(f"  {k:20s} {v}")
+    t0 = time.perf_counter()
+    preview = write_preview(storm, out / "preview.png", width=args.preview_width)
+    t_preview = time.perf_counter() - t0
+    scene.save(s, out / "scene.toml")
+    write_json(out / "summary.json", {
+        "summary": summary,
+        "timing_s": {"build": t_build, "preview": t_preview},
+        "provenance": provenance(),
+    })
+    print(f"  build {t_build:.2f} s, preview {t_preview:.2f} s")
+    print(f"wrote {preview}")
+    return 0
+
+
+def cmd_render(args) -> int:
+    raise UserError(f"the {args.renderer} renderer is not built yet (see the project's issues); "
+                    f"`python -m experiments scene {args.scene}` previews the scene")
+
+
+def cmd_default(args) -> int:
+    """The README's main job: for now the Fig. 5 scene and its preview."""
+    ns = argparse.Namespace(scene="fig5", set=[], out=None, preview_width=240)
+    return cmd_scene(ns)
+
+
+def cmd_list(args) -> int:
+    for name in preset_names():
+        print(name)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m experiments", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="verb", required=True)
+
+    def scene_arg(sp):
+        sp.add_argument("scene", help=f"a preset ({', '.join(preset_names())}) or a .toml path")
+        sp.add_argument("--set", action="append", metavar="FIELD=VALUE",
+                        help="override a scene field, e.g. --set render.epsilon=0.1 (repeatable)")
+
+    sp = sub.add_parser("scene", help="print a scene's summary and write a preview of its strokes and cloud")
+    scene_arg(sp)
+    sp.add_argument("--out", help="output directory (default results/scene/NAME)")
+    sp.add_argument("--preview-width", type=int, default=240, help="width of the preview's camera panel rays")
+    sp.set_defaults(func=cmd_scene)
+
+    sp = sub.add_parser("render", help="render a scene with one renderer")
+    scene_arg(sp)
+    sp.add_argument("--renderer", choices=("fastpath", "groundtruth"), required=True)
+    sp.add_argument("--out", required=False)
+    sp.set_defaults(func=cmd_render)
+
+    sp = sub.add_parser("default", help="the default experiment (the README's main job)")
+    sp.set_defaults(func=cmd_default)
+
+    sp = sub.add_parser("list", help="list the preset scenes")
+    sp.set_defaults(func=cmd_list)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (scene.SceneError, UserError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,86 @@
+"""The one camera convention both renderers use.
+
+Pinhole camera with a vertical field of view. Image coordinates: column i from
+the left (0 … width−1), row j from the **top** (0 … height−1), i.e. row 0 is
+the top row of the stored image (as in EXR and PNG). The ray of pixel (i, j)
+goes from the eye through the pixel centre at continuous image coordinates
+(x, y) = (i + 0.5, j + 0.5):
+
+    d(x, y) ∝ f + (2x/W − 1) · tan(fov/2) · (W/H) · r + (1 − 2y/H) · tan(fov/2) · u
+
+with f the forward axis, r = normalise(f × up) the right axis and u = r × f the
+true up axis (world frame right-handed, z up).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .spec import CameraSpec
+
+
+@dataclass(frozen=True)
+class CameraFrame:
+    """Orthonormal camera frame and image geometry derived from a CameraSpec."""
+
+    origin: np.ndarray
+    """Eye position, km."""
+    forward: np.ndarray
+    """Unit viewing direction f."""
+    right: np.ndarray
+    """Unit right axis r."""
+    up: np.ndarray
+    """Unit up axis u (image rows go against it)."""
+    tan_half_fov: float
+    """tan(fov_y / 2)."""
+    aspect: float
+    """width / height."""
+    width: int
+    height: int
+
+
+def camera_frame(cam: CameraSpec) -> CameraFrame:
+    o = np.asarray(cam.position, dtype=np.float64)
+    f = np.asarray(cam.look_at, dtype=np.float64) - o
+    f /= np.linalg.norm(f)
+    r = np.cross(f, np.asarray(cam.up, dtype=np.float64))
+    r /= np.linalg.norm(r)
+    u = np.cross(r, f)
+    return CameraFrame(o, f, r, u, math.tan(math.radians(cam.fov_deg) / 2), cam.width / cam.height,
+                       cam.width, cam.height)
+
+
+def directions_at(cam: CameraSpec, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Unit ray directions through continuous image points (x right, y down, in pixels)."""
+    fr = camera_frame(cam)
+    sx = (2.0 * np.asarray(x, dtype=np.float64) / fr.width - 1.0) * fr.tan_half_fov * fr.aspect
+    sy = (1.0 - 2.0 * np.asarray(y, dtype=np.float64) / fr.height) * fr.tan_half_fov
+    d = fr.forward + sx[..., None] * fr.right + sy[..., None] * fr.up
+    return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+
+def pixel_directions(cam: CameraSpec) -> np.ndarray:
+    """(height, width, 3) unit directions through every pixel centre."""
+    j, i = np.meshgrid(np.arange(cam.height), np.arange(cam.width), indexing="ij")
+    return directions_at(cam, i + 0.5, j + 0.5)
+
+
+def project(cam: CameraSpec, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Project world points to continuous image coordinates.
+
+    Returns ``(xy, depth)``: xy (N, 2) in pixels (x right, y down; pixel (i, j)
+    covers [i, i+1) × [j, j+1)), depth (N,) along the forward axis in km
+    (≤ 0 means behind the eye; xy is then meaningless).
+    """
+    fr = camera_frame(cam)
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3) - fr.origin
+    z = p @ fr.forward
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sx = (p @ fr.right) / (z * fr.tan_half_fov * fr.aspect)
+        sy = (p @ fr.up) / (z * fr.tan_half_fov)
+    x = (sx + 1.0) * 0.5 * fr.width
+    y = (1.0 - sy) * 0.5 * fr.height
+    return np.stack([x, y], axis=-1), z

@@ -1,0 +1,60 @@
+"""A stable content hash of a scene, used to key cached reference renders.
+
+The hash covers every field of the spec (canonical JSON: sorted keys, floats
+written by ``repr``, which round-trips exactly) and, for a cloud read from a
+file, the file's bytes instead of its path, so that moving a scene directory
+keeps its references valid. ``HASH_SCHEME`` is part of the hashed text: bump it
+when the meaning of any field changes, so old cache entries stop matching.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Any
+
+from .spec import Scene
+from .tomlio import to_dict
+
+HASH_SCHEME = "lightning-scene-v1"
+
+
+def _canonical(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {k: _canonical(v) for k, v in sorted(obj.items())}
+    if isinstance(obj, (list, tuple)):
+        return [_canonical(v) for v in obj]
+    if isinstance(obj, float):
+        return repr(obj)
+    return obj
+
+
+def file_digest(path: str | Path) -> str:
+    """SHA-256 of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def canonical_json(data: dict) -> str:
+    """Canonical JSON text of a plain dict (sorted keys, exact float reprs)."""
+    return json.dumps(_canonical(data), sort_keys=True, separators=(",", ":"))
+
+
+def scene_hash(scene: Scene, *, exclude: tuple[str, ...] = ("name", "description")) -> str:
+    """16 hex digits identifying the physical content of ``scene``.
+
+    ``exclude`` lists top-level fields left out (by default the name and the
+    description, which do not change any image).
+    """
+    data = to_dict(scene)
+    for key in exclude:
+        data.pop(key, None)
+    cloud = data.get("cloud", {})
+    if cloud.get("generator") == "file":
+        cloud["path"] = "sha256:" + file_digest(cloud["path"])
+    text = HASH_SCHEME + "\n" + canonical_json(data)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]

@@ -1,0 +1,335 @@
+"""The scene description: frozen dataclasses, one per part of a storm.
+
+Units everywhere: lengths in km, extinction and scattering coefficients in
+km⁻¹, angles in degrees where the field name says ``_deg``, radiant intensity
+of a point source in W sr⁻¹, linear radiant intensity of a lightning channel in
+W sr⁻¹ km⁻¹. Rendered images are radiance in W km⁻² sr⁻¹ per wavelength sample
+(675, 520, 460 nm; see :mod:`scene.optics`).
+
+World frame: right-handed, z up, the ground at z = 0.
+
+Every dataclass validates itself in ``__post_init__`` and raises
+:class:`scene.errors.SceneError` with the field name, the value and the allowed
+range; :mod:`scene.tomlio` prefixes the path (``strokes[0].ratio``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from . import validate as V
+from .errors import SceneError
+
+Vec3 = tuple[float, float, float]
+
+
+def _set(obj, name, value):
+    object.__setattr__(obj, name, value)
+
+
+@dataclass(frozen=True)
+class CameraSpec:
+    """A pinhole camera. Ray convention: see :mod:`scene.camera`."""
+
+    position: Vec3 = (0.0, -12.0, 1.0)
+    """Eye position, km, world frame."""
+    look_at: Vec3 = (0.0, 0.0, 3.0)
+    """A point the optical axis passes through, km; must differ from ``position``."""
+    up: Vec3 = (0.0, 0.0, 1.0)
+    """Up hint; must not be parallel to the viewing direction."""
+    fov_deg: float = 45.0
+    """Vertical field of view, degrees, in (0, 180)."""
+    width: int = 720
+    """Image width in pixels, in [1, 16384]."""
+    height: int = 480
+    """Image height in pixels, in [1, 16384]."""
+
+    def __post_init__(self):
+        _set(self, "position", V.vec("position", self.position))
+        _set(self, "look_at", V.vec("look_at", self.look_at))
+        _set(self, "up", V.nonzero_vec("up", self.up))
+        V.in_range("fov_deg", self.fov_deg, 0.0, 180.0, lo_open=True, hi_open=True)
+        V.positive_int("width", self.width, 1, 16384)
+        V.positive_int("height", self.height, 1, 16384)
+        d = [a - b for a, b in zip(self.look_at, self.position)]
+        n = math.sqrt(sum(x * x for x in d))
+        if n < 1e-9:
+            raise SceneError("look_at", self.look_at, "must differ from camera.position")
+        u = self.up
+        nu = math.sqrt(sum(x * x for x in u))
+        cross = (d[1] * u[2] - d[2] * u[1], d[2] * u[0] - d[0] * u[2], d[0] * u[1] - d[1] * u[0])
+        if math.sqrt(sum(x * x for x in cross)) < 1e-6 * n * nu:
+            raise SceneError("up", self.up, "must not be parallel to look_at - position")
+
+
+@dataclass(frozen=True)
+class AirSpec:
+    """Uniform air: Rayleigh molecules plus an aerosol (haze) component.
+
+    σ_t,air(λ) = ρ_a (β_R(λ) + β_M(λ)) and σ_s,air(λ) = ρ_a (β_R(λ) + ω_M β_M(λ)),
+    with β_R the standard-air Rayleigh coefficient and
+    β_M(λ) = β_M,550 (λ / 550 nm)^(−α) (Ångström's law); see
+    :mod:`scene.optics`. In the paper's notation (Eq. 1) ρ_a F_λ is
+    σ_s,air(λ) p_air(λ, cos α) and ρ_a κ_a is σ_t,air(λ).
+    """
+
+    density: float = 1.0
+    """ρ_a: particle number density relative to sea-level standard air, in [0, 100]."""
+    rayleigh: bool = True
+    """Include molecular (Rayleigh) scattering."""
+    haze_beta_550: float = 0.3
+    """β_M,550: aerosol extinction at 550 nm for ρ_a = 1, km⁻¹, in [0, 100]."""
+    haze_angstrom: float = 1.0
+    """α: Ångström exponent of the aerosol extinction, in [0, 4]."""
+    haze_albedo: float = 0.9
+    """ω_M: aerosol single-scattering albedo, in [0, 1]."""
+    haze_g: float = 0.7
+    """Henyey–Greenstein asymmetry of the aerosol phase function, in (−1, 1)."""
+
+    def __post_init__(self):
+        V.in_range("density", self.density, 0.0, 100.0)
+        if not isinstance(self.rayleigh, bool):
+            raise SceneError("rayleigh", self.rayleigh, "must be true or false")
+        V.in_range("haze_beta_550", self.haze_beta_550, 0.0, 100.0)
+        V.in_range("haze_angstrom", self.haze_angstrom, 0.0, 4.0)
+        V.in_range("haze_albedo", self.haze_albedo, 0.0, 1.0)
+        V.in_range("haze_g", self.haze_g, -1.0, 1.0, lo_open=True, hi_open=True)
+
+
+CLOUD_GENERATORS = ("thundercloud", "file", "none")
+
+
+@dataclass(frozen=True)
+class CloudSpec:
+    """A cloud as a voxel density grid turned into metaballs (paper §4.2).
+
+    A metaball sits at every non-empty voxel centre with centre density q equal
+    to the voxel density and effective radius R; the continuous density
+    ρ_c(x) = Σ_j q_j f(|x − c_j| / R) (Wyvill's soft-object field, [17]) is what
+    both renderers see. Cloud extinction is σ_t,c = κ_c ρ_c (paper Eq. 10),
+    scattering σ_s,c = ω_c κ_c ρ_c, phase Henyey–Greenstein with asymmetry g.
+    """
+
+    generator: str = "thundercloud"
+    """'thundercloud' (procedural tower and anvil), 'file' (a .npy grid) or 'none' (no cloud)."""
+    path: str = ""
+    """For generator = 'file': path of a float .npy array (nx, ny, nz), relative to the scene file."""
+    seed: int = 1
+    """Seed of the procedural generator, in [0, 2³¹)."""
+    resolution: tuple[int, int, int] = (64, 64, 32)
+    """Voxels along x, y, z for the procedural generator, each in [2, 1024]."""
+    box_min: Vec3 = (-4.0, -4.0, 1.0)
+    """Lower corner of the voxel grid's box, km."""
+    box_max: Vec3 = (4.0, 4.0, 9.0)
+    """Upper corner of the voxel grid's box, km; each component > box_min."""
+    size: float = 1.0
+    """Size knob of the procedural cloud: scales tower and anvil radii relative to the box, in (0, 2]."""
+    density_scale: float = 1.0
+    """Peak voxel density of the procedural cloud (dimensionless), in (0, 100]."""
+    kappa: float = 20.0
+    """κ_c: cloud extinction per unit density, km⁻¹, in [0, 1e5]."""
+    albedo: Vec3 = (0.99, 0.99, 0.99)
+    """ω_c: cloud single-scattering albedo per wavelength sample, each in [0, 1]."""
+    g: float = 0.85
+    """Henyey–Greenstein asymmetry of cloud droplets, in (−1, 1)."""
+    metaball_radius: float = 0.2
+    """R: effective radius of the metaballs, km, in (0, 100]."""
+
+    def __post_init__(self):
+        V.one_of("generator", self.generator, CLOUD_GENERATORS)
+        if self.generator == "file" and not self.path:
+            raise SceneError("path", self.path, "must name a .npy file when generator = 'file'")
+        V.positive_int("seed", self.seed, 0, 2**31 - 1)
+        if not isinstance(self.resolution, (tuple, list)) or len(self.resolution) != 3:
+            raise SceneError("resolution", self.resolution, "must be a list of 3 integers")
+        for i, n in enumerate(self.resolution):
+            V.positive_int(f"resolution[{i}]", n, 2, 1024)
+        _set(self, "resolution", tuple(self.resolution))
+        _set(self, "box_min", V.vec("box_min", self.box_min))
+        _set(self, "box_max", V.vec("box_max", self.box_max))
+        for i in range(3):
+            if not self.box_max[i] > self.box_min[i]:
+                raise SceneError(f"box_max[{i}]", self.box_max[i], f"must be > box_min[{i}] = {self.box_min[i]:g}")
+        V.in_range("size", self.size, 0.0, 2.0, lo_open=True)
+        V.in_range("density_scale", self.density_scale, 0.0, 100.0, lo_open=True)
+        V.in_range("kappa", self.kappa, 0.0, 1e5)
+        alb = V.vec("albedo", self.albedo)
+        for i, a in enumerate(alb):
+            V.in_range(f"albedo[{i}]", a, 0.0, 1.0)
+        _set(self, "albedo", alb)
+        V.in_range("g", self.g, -1.0, 1.0, lo_open=True, hi_open=True)
+        V.in_range("metaball_radius", self.metaball_radius, 0.0, 100.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class StrokeSpec:
+    """One lightning stroke, grown by Reed & Wyvill's method (paper §3, [1]).
+
+    A main channel starts at ``start`` and grows segment by segment; each new
+    segment turns from the previous direction by an angle drawn from
+    N(angle_mean_deg, angle_sd_deg) about a random axis, with a length drawn
+    uniformly in [0.5, 1.5] × segment_length. At each joint a branch is spawned
+    with probability ``branch_probability``; a branch at level l has width and
+    intensity ``ratio``^l times the main channel's (paper §3). With ``target``
+    set, the main channel is steered to end exactly there (the paper's future
+    work: user-specified initial and destination points).
+    """
+
+    start: Vec3 = (0.0, 0.0, 4.0)
+    """Initial point of the main channel, km (the paper starts it in the cloud)."""
+    direction: Vec3 = (0.0, 0.0, -1.0)
+    """Initial heading of the main channel (normalised)."""
+    target: Vec3 | None = None
+    """Destination of the main channel, km, or absent for a free stroke."""
+    seed: int = 0
+    """Seed of the stroke's random generator, in [0, 2³¹)."""
+    length: float = 4.0
+    """Length of the main channel (free strokes), km, in (0, 100]."""
+    segment_length: float = 0.15
+    """Mean segment length, km, in (0, 10]."""
+    angle_mean_deg: float = 16.0
+    """Mean turning angle between successive segments, degrees, in [0, 90] (Reed & Wyvill: about 16°)."""
+    angle_sd_deg: float = 8.0
+    """Standard deviation of the turning angle, degrees, in [0, 90]."""
+    aim: float = 0.3
+    """Steering weight toward ``target`` per segment, in (0, 1]; unused for free strokes."""
+    branch_probability: float = 0.15
+    """Probability of spawning a branch at each joint, in [0, 1]."""
+    branch_angle_deg: float = 35.0
+    """Mean angle of a branch from its parent's direction, degrees, in [0, 90]."""
+    branch_length_ratio: float = 0.35
+    """A branch's length as a fraction of its parent's remaining length, in (0, 1]."""
+    branch_levels: int = 2
+    """Deepest branching level (0 = main channel only), in [0, 6]."""
+    ratio: float = 0.5
+    """Width and intensity multiplier per branching level (paper §3), in (0, 1]."""
+    width_px: float = 3.0
+    """Line width of the main channel in pixels (paper: OpenGL line drawing), in (0, 64]."""
+    intensity: float = 1.0e3
+    """Linear radiant intensity of the main channel, W sr⁻¹ km⁻¹, in (0, 1e12]."""
+    color: Vec3 = (1.0, 1.0, 1.0)
+    """User colour of the lightning in linear display sRGB, each ≥ 0 (converted to the wavelength samples)."""
+    stop_z: float = 0.0
+    """Strokes end where they reach this height (the ground), km."""
+
+    def __post_init__(self):
+        _set(self, "start", V.vec("start", self.start))
+        _set(self, "direction", V.nonzero_vec("direction", self.direction))
+        if self.target is not None:
+            _set(self, "target", V.vec("target", self.target))
+            if math.dist(self.target, self.start) < 1e-9:
+                raise SceneError("target", self.target, "must differ from start (a zero-length stroke)")
+        V.positive_int("seed", self.seed, 0, 2**31 - 1)
+        V.in_range("length", self.length, 0.0, 100.0, lo_open=True)
+        V.in_range("segment_length", self.segment_length, 0.0, 10.0, lo_open=True)
+        V.in_range("angle_mean_deg", self.angle_mean_deg, 0.0, 90.0)
+        V.in_range("angle_sd_deg", self.angle_sd_deg, 0.0, 90.0)
+        V.in_range("aim", self.aim, 0.0, 1.0, lo_open=True)
+        V.in_range("branch_probability", self.branch_probability, 0.0, 1.0)
+        V.in_range("branch_angle_deg", self.branch_angle_deg, 0.0, 90.0)
+        V.in_range("branch_length_ratio", self.branch_length_ratio, 0.0, 1.0, lo_open=True)
+        V.positive_int("branch_levels", self.branch_levels, 0, 6)
+        V.in_range("ratio", self.ratio, 0.0, 1.0, lo_open=True)
+        V.in_range("width_px", self.width_px, 0.0, 64.0, lo_open=True)
+        V.in_range("intensity", self.intensity, 0.0, 1e12, lo_open=True)
+        _set(self, "color", V.vec("color", self.color, lo=0.0))
+        if max(self.color) <= 0.0:
+            raise SceneError("color", self.color, "must have a component > 0")
+        V.finite("stop_z", self.stop_z)
+        if self.start[2] <= self.stop_z:
+            raise SceneError("start", self.start, f"start[2] must be above stop_z = {self.stop_z:g}")
+
+
+@dataclass(frozen=True)
+class SourcesSpec:
+    """Point light sources placed along the strokes (paper §3, Eq. 6).
+
+    Give either ``spacing`` (Δl) or ``count`` (n, then Δl = total length / n);
+    with neither, ``count`` is 50 (the paper's Fig. 5).
+    Each source carries I_k(λ) = (linear intensity of its segment) × Δl, W sr⁻¹:
+    the paper's factor Δl in Eq. 6 is folded into I_k.
+    """
+
+    spacing: float | None = None
+    """Δl: distance between adjacent point sources along the strokes, km, in (0, 10]."""
+    count: int | None = None
+    """n: total number of point sources over all strokes, in [1, 100000]."""
+
+    def __post_init__(self):
+        if self.spacing is None and self.count is None:
+            _set(self, "count", 50)
+        if self.spacing is not None and self.count is not None:
+            raise SceneError("spacing", self.spacing, "give exactly one of sources.spacing and sources.count")
+        if self.spacing is not None:
+            V.in_range("spacing", self.spacing, 0.0, 10.0, lo_open=True)
+        if self.count is not None:
+            V.positive_int("count", self.count, 1, 100000)
+
+
+TRANSMITTANCE_KERNELS = ("splat", "raymarch")
+
+
+@dataclass(frozen=True)
+class RenderSpec:
+    """Settings of the renderers (both read what applies to them)."""
+
+    table_size: int = 128
+    """Glow lookup table resolution along u_eye and v_eye (paper §5: 128), in [8, 4096]."""
+    truncation: float = 1.5
+    """T: truncation distance of the glow integral (paper Eq. 5, §5: 1.5 km), km, in (0, 1000]."""
+    epsilon: float = 0.2
+    """ε: LOD tolerance of Eq. 12 on max_λ I_k(λ) / r², W sr⁻¹ km⁻², in [0, 1e12] (paper §5: 0.2)."""
+    lod: bool = True
+    """Use the octree level of detail for cloud lighting (paper §4.2)."""
+    transmittance: str = "splat"
+    """Light-to-metaball transmittance kernel: 'splat' (the paper's cube) or 'raymarch'."""
+    c_dist: float = 0.1
+    """C_dist of Eq. 13 for hierarchical impostors (paper §4.3: 0.1), in [0, 10]."""
+    c_ang_deg: float = 5.0
+    """C_ang: impostor re-render angle, degrees (paper §4.3: 5), in [0, 180]."""
+    spp: int = 64
+    """Samples per pixel of the reference renders, in [1, 1048576]."""
+    seed: int = 0
+    """Base seed of the reference renders, in [0, 2³¹)."""
+
+    def __post_init__(self):
+        V.positive_int("table_size", self.table_size, 8, 4096)
+        V.in_range("truncation", self.truncation, 0.0, 1000.0, lo_open=True)
+        V.in_range("epsilon", self.epsilon, 0.0, 1e12)
+        if not isinstance(self.lod, bool):
+            raise SceneError("lod", self.lod, "must be true or false")
+        V.one_of("transmittance", self.transmittance, TRANSMITTANCE_KERNELS)
+        V.in_range("c_dist", self.c_dist, 0.0, 10.0)
+        V.in_range("c_ang_deg", self.c_ang_deg, 0.0, 180.0)
+        V.positive_int("spp", self.spp, 1, 1 << 20)
+        V.positive_int("seed", self.seed, 0, 2**31 - 1)
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A whole storm: what both renderers render."""
+
+    name: str = "scene"
+    """Short name, used in result paths."""
+    description: str = ""
+    """Free text."""
+    camera: CameraSpec = field(default_factory=CameraSpec)
+    """The viewpoint."""
+    air: AirSpec = field(default_factory=AirSpec)
+    """The uniform air."""
+    cloud: CloudSpec = field(default_factory=CloudSpec)
+    """The cloud."""
+    strokes: tuple[StrokeSpec, ...] = (StrokeSpec(),)
+    """The lightning strokes (at least one)."""
+    sources: SourcesSpec = field(default_factory=SourcesSpec)
+    """How point sources are placed on the strokes."""
+    render: RenderSpec = field(default_factory=RenderSpec)
+    """Renderer settings."""
+
+    def __post_init__(self):
+        if not isinstance(self.name, str) or not self.name or any(c in self.name for c in "/\\ "):
+            raise SceneError("name", self.name, "must be a non-empty string without '/', '\\' or spaces")
+        _set(self, "strokes", tuple(self.strokes))
+        if len(self.strokes) < 1:
+            raise SceneError("strokes", [], "must hold at least one stroke")

@@ -1,0 +1,87 @@
+"""The resolved physical model of a scene: what both renderers consume.
+
+:func:`build_storm` turns the declarative :class:`scene.spec.Scene` into arrays
+(segments, point sources, the voxel grid and its metaball field) and optical
+coefficients. It is deterministic in the spec, and cached per scene hash, so
+the fast path and the reference see bit-identical inputs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from .cloud import density_grid
+from .field import LatticeField
+from .hashing import scene_hash
+from .optics import AirOptics, CloudOptics, air_optics, cloud_optics
+from .sources import PointSources, place_sources
+from .spec import Scene
+from .strokes import Segments, grow_strokes
+
+
+@dataclass(frozen=True)
+class Storm:
+    """A scene resolved to arrays (units as in :mod:`scene.spec`)."""
+
+    scene: Scene
+    hash: str
+    """:func:`scene.hashing.scene_hash` of ``scene``."""
+    segments: Segments
+    sources: PointSources
+    grid: np.ndarray
+    """(nx, ny, nz) float32 voxel densities."""
+    field: LatticeField
+    """The metaball density field ρ_c(x) of the grid (paper §4.2)."""
+    air: AirOptics
+    cloud: CloudOptics
+
+    @property
+    def n_metaballs(self) -> int:
+        return int(np.count_nonzero(self.grid))
+
+    def summary(self) -> dict:
+        """Counts and extents, for printing and for result sidecars."""
+        lengths = self.segments.lengths
+        lo, hi = self.field.bounds()
+        return {
+            "name": self.scene.name,
+            "hash": self.hash,
+            "strokes": len(self.scene.strokes),
+            "segments": len(self.segments),
+            "branch_levels": int(self.segments.level.max()) if len(self.segments) else 0,
+            "stroke_length_km": float(lengths.sum()),
+            "point_sources": len(self.sources),
+            "source_spacing_km": self.sources.spacing,
+            "total_intensity_W_sr": self.sources.intensity.sum(axis=0).tolist(),
+            "grid": list(self.grid.shape),
+            "voxel_km": self.field.spacing.tolist(),
+            "metaballs": self.n_metaballs,
+            "metaball_radius_km": self.field.radius,
+            "cloud_bounds_km": [lo.tolist(), hi.tolist()],
+            "max_voxel_density": float(self.grid.max()) if self.grid.size else 0.0,
+            "air_sigma_t_per_km": self.air.sigma_t.tolist(),
+            "air_sigma_s_per_km": self.air.sigma_s.tolist(),
+            "cloud_kappa_per_km": self.cloud.kappa,
+            "image": [self.scene.camera.width, self.scene.camera.height],
+        }
+
+
+@lru_cache(maxsize=8)
+def _build(h: str, scene: Scene) -> Storm:
+    segments = grow_strokes(scene.strokes)
+    sources = place_sources(segments, scene.sources)
+    grid = density_grid(scene.cloud)
+    lo = np.asarray(scene.cloud.box_min)
+    hi = np.asarray(scene.cloud.box_max)
+    field = LatticeField(q=grid, origin=lo, spacing=(hi - lo) / np.array(grid.shape),
+                         radius=scene.cloud.metaball_radius)
+    return Storm(scene=scene, hash=h, segments=segments, sources=sources, grid=grid, field=field,
+                 air=air_optics(scene.air), cloud=cloud_optics(scene.cloud))
+
+
+def build_storm(scene: Scene) -> Storm:
+    """Resolve ``scene`` (cached by content hash; arrays must be treated as read-only)."""
+    return _build(scene_hash(scene), scene)

@@ -1,0 +1,97 @@
+"""Shared fixtures of the test suite.
+
+Fixtures:
+
+* ``tiny_scene`` / ``fig5_scene`` — the presets ``experiments/scenes/tiny.toml``
+  and ``fig5.toml`` as :class:`scene.Scene` (session scope).
+* ``tiny_storm`` — ``tiny_scene`` resolved by :func:`scene.build_storm`.
+* ``require_backends`` — True when a missing backend must fail the run instead
+  of skipping it: set by the README's test command (``TESTBED_REQUIRE_BACKENDS=1``,
+  and so under ``.ci/run``), whose set-up installs Mesa llvmpipe and LLVM 19.
+* ``gl_ctx`` — a headless moderngl context (EGL, OpenGL ≥ 4.3), session scope;
+  after every test that uses it, ``ctx.error`` must be ``"GL_NO_ERROR"`` (as in
+  moderngl's own conftest).
+* ``mitsuba_variant`` — parametrised over the Mitsuba variants this testbed
+  renders with (``llvm_ad_rgb``, ``cuda_ad_rgb``); sets the variant and yields
+  its name. CUDA without a GPU skips with the reason; a missing ``llvm_ad_rgb``
+  fails when ``require_backends``.
+
+Markers: ``slow`` (deselected by default; ``pytest -m slow`` runs them).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+import scene
+
+REPO = Path(__file__).resolve().parent.parent
+SCENES = REPO / "experiments" / "scenes"
+
+
+@pytest.fixture(scope="session")
+def tiny_scene() -> scene.Scene:
+    return scene.load(SCENES / "tiny.toml")
+
+
+@pytest.fixture(scope="session")
+def fig5_scene() -> scene.Scene:
+    return scene.load(SCENES / "fig5.toml")
+
+
+@pytest.fixture(scope="session")
+def tiny_storm(tiny_scene) -> scene.Storm:
+    return scene.build_storm(tiny_scene)
+
+
+@pytest.fixture(scope="session")
+def require_backends() -> bool:
+    return os.environ.get("TESTBED_REQUIRE_BACKENDS") == "1"
+
+
+def _missing(what: str, reason: str, required: bool):
+    if required:
+        pytest.fail(f"{what} is missing but required (TESTBED_REQUIRE_BACKENDS=1): {reason}", pytrace=False)
+    pytest.skip(f"{what} unavailable: {reason}")
+
+
+@pytest.fixture(scope="session")
+def _gl_context(require_backends):
+    try:
+        import moderngl
+        ctx = moderngl.create_standalone_context(backend="egl", require=430)
+    except Exception as e:  # noqa: BLE001 - any failure to create a context means "no GL here"
+        _missing("a headless OpenGL 4.3 context (EGL)", f"{type(e).__name__}: {e}", require_backends)
+    yield ctx
+    ctx.release()
+
+
+@pytest.fixture
+def gl_ctx(_gl_context):
+    _gl_context.error  # clear a stale error flag left by an earlier failure
+    yield _gl_context
+    assert _gl_context.error == "GL_NO_ERROR"
+
+
+MITSUBA_VARIANTS = ("llvm_ad_rgb", "cuda_ad_rgb")
+
+
+@pytest.fixture(params=MITSUBA_VARIANTS)
+def mitsuba_variant(request, require_backends):
+    name = request.param
+    try:
+        import drjit as dr
+        import mitsuba as mi
+    except ImportError as e:
+        _missing("Mitsuba 3", str(e), require_backends)
+    if name.startswith("cuda") and not dr.has_backend(dr.JitBackend.CUDA):
+        pytest.skip("cuda_ad_rgb needs an NVIDIA GPU with CUDA; none on this machine")
+    if name.startswith("llvm") and not dr.has_backend(dr.JitBackend.LLVM):
+        _missing("Dr.Jit's LLVM backend", "libLLVM not found (install Debian's libllvm19)", require_backends)
+    if name not in mi.variants():
+        _missing(f"Mitsuba variant {name}", f"this build has {mi.variants()}", require_backends)
+    mi.set_variant(name)
+    yield name

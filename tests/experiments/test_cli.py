@@ -1,0 +1,53 @@
+"""The command line: the scene verb, clean errors for bad input."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+import scene
+
+from ..conftest import REPO
+
+
+def run(*args, cwd=REPO):
+    return subprocess.run([sys.executable, "-m", "experiments", *args], capture_output=True, text=True, cwd=cwd,
+                          timeout=300)
+
+
+def test_scene_verb_writes_summary_preview_and_resolved_config(tmp_path):
+    r = run("scene", "tiny", "--out", str(tmp_path), "--set", "render.epsilon=0.5", "--preview-width", "48")
+    assert r.returncode == 0, r.stderr
+    assert "point_sources" in r.stdout and "metaballs" in r.stdout
+    assert (tmp_path / "preview.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["summary"]["point_sources"] == 10
+    assert summary["provenance"]["command"].startswith("python -m experiments scene tiny")
+    resolved = scene.load(tmp_path / "scene.toml")
+    assert resolved.render.epsilon == 0.5
+    assert summary["summary"]["hash"] == scene.scene_hash(resolved)
+    assert not list(tmp_path.glob("*.tmp*")), "no temporary files left behind"
+
+
+@pytest.mark.parametrize("args,fragment", [
+    (("scene", "tiny", "--set", "camera.fov_deg=200"), "camera.fov_deg = 200.0: must be in (0, 180)"),
+    (("scene", "tiny", "--set", "strokes.0.ratio=0"), "strokes[0].ratio"),
+    (("scene", "tiny", "--set", "render.nope=1"), "render.nope"),
+    (("scene", "nosuchpreset"), "unknown scene 'nosuchpreset'"),
+    (("scene", "missing.toml"), "does not exist"),
+    (("scene", "tiny", "--set", "oops"), "FIELD=VALUE"),
+    (("render", "tiny", "--renderer", "fastpath"), "not built yet"),
+])
+def test_user_errors_are_one_line_without_traceback(args, fragment):
+    r = run(*args)
+    assert r.returncode == 2
+    assert fragment in r.stderr
+    assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_bad_scene_file(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_text("[cloud]\nkappa = -1.0\n")
+    r = run("scene", str(p))
+    assert r.returncode == 2 and "cloud.kappa = -1.0" in r.stderr

@@ -1,0 +1,25 @@
+"""The resolved model."""
+
+import numpy as np
+
+import scene
+
+
+def test_build_is_deterministic_and_summarised(tiny_scene):
+    a = scene.build_storm(tiny_scene)
+    b = scene.storm._build.__wrapped__(a.hash, tiny_scene)  # uncached rebuild
+    np.testing.assert_array_equal(a.grid, b.grid)
+    np.testing.assert_array_equal(a.sources.position, b.sources.position)
+    s = a.summary()
+    assert s["point_sources"] == 10 and s["grid"] == [16, 16, 16] and s["metaballs"] == a.n_metaballs > 0
+    assert s["hash"] == scene.scene_hash(tiny_scene)
+
+
+def test_scene_package_imports_no_renderer():
+    import subprocess
+    import sys
+    code = ("import sys, scene; scene.build_storm(scene.Scene()); "
+            "bad = [m for m in ('mitsuba', 'drjit', 'moderngl', 'fastpath', 'groundtruth') if m in sys.modules]; "
+            "print(bad); sys.exit(1 if bad else 0)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
