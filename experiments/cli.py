@@ -15,7 +15,7 @@ from pathlib import Path
 
 import scene
 
-from .atomic import write_json, write_text
+from scene.atomic import write_json
 from .errors import UserError
 from .presets import load_scene, preset_names
 from .provenance import REPO, provenance
@@ -74,9 +74,41 @@ def cmd_scene(args) -> int:
     return 0
 
 
+def _resolution(args, s: scene.Scene) -> tuple[int, int]:
+    w = args.width or s.camera.width
+    h = args.height or (s.camera.height if not args.width else max(1, round(w * s.camera.height / s.camera.width)))
+    return w, h
+
+
 def cmd_render(args) -> int:
-    raise UserError(f"the {args.renderer} renderer is not built yet (see the project's issues); "
-                    f"`python -m experiments scene {args.scene}` previews the scene")
+    s = resolve(args)
+    if args.renderer == "fastpath":
+        raise UserError("the fastpath renderer is not built yet (see the project's issues); "
+                        f"`python -m experiments scene {args.scene}` previews the scene")
+    from groundtruth.backend import BackendError
+    from groundtruth.reference import ReferenceSettings, reference
+
+    w, h = _resolution(args, s)
+    try:
+        settings = ReferenceSettings(scattering=args.scattering, spp=args.spp or s.render.spp,
+                                     passes=args.passes, seed=s.render.seed if args.seed is None else args.seed,
+                                     width=w, height=h, variant=args.variant)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    storm = scene.build_storm(s)
+    try:
+        ref = reference(storm, settings, scene_ref=args.scene)
+    except BackendError as e:
+        raise UserError(str(e)) from None
+    print(f"reference {ref.sidecar['key']}: {ref.sidecar['spp']} spp in {ref.sidecar['wall_time_s']:.1f} s "
+          f"({ref.sidecar['variant']}), cached at {ref.path}")
+    if args.out:
+        from scene.exr import write_exr
+        out = Path(args.out)
+        write_exr(out, ref.mean, {"variance": ref.variance}, metadata={"key": ref.sidecar["key"]})
+        write_json(out.with_suffix(".json"), {**ref.sidecar, "provenance": provenance()})
+        print(f"wrote {out}")
+    return 0
 
 
 def cmd_default(args) -> int:
@@ -109,7 +141,15 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("render", help="render a scene with one renderer")
     scene_arg(sp)
     sp.add_argument("--renderer", choices=("fastpath", "groundtruth"), required=True)
-    sp.add_argument("--out", required=False)
+    sp.add_argument("--out", help="write the image (EXR, with a variance layer) and a JSON sidecar here")
+    sp.add_argument("--scattering", choices=("single", "multiple"), default="single",
+                    help="groundtruth: single (volpath max_depth 2) or multiple scattering")
+    sp.add_argument("--spp", type=int, help="groundtruth: total samples per pixel (default: the scene's render.spp)")
+    sp.add_argument("--passes", type=int, default=4, help="groundtruth: independent resumable passes")
+    sp.add_argument("--seed", type=int, help="groundtruth: base seed (default: the scene's render.seed)")
+    sp.add_argument("--width", type=int, help="image width (default: the camera's; height keeps the aspect)")
+    sp.add_argument("--height", type=int, help="image height")
+    sp.add_argument("--variant", default="auto", help="groundtruth: auto, cuda_ad_rgb, llvm_ad_rgb, scalar_rgb")
     sp.set_defaults(func=cmd_render)
 
     sp = sub.add_parser("default", help="the default experiment (the README's main job)")

@@ -21,7 +21,7 @@ from scene import Storm  # noqa: E402
 from scene.camera import directions_at, project  # noqa: E402
 from scene.colour_space import to_display  # noqa: E402
 
-from .atomic import write_via  # noqa: E402
+from scene.atomic import write_via  # noqa: E402
 
 
 def camera_opacity(storm: Storm, width: int, n_steps: int = 96) -> np.ndarray:

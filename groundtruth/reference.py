@@ -1,0 +1,201 @@
+"""Reference renders in resumable passes, merged into mean and variance, with a cache.
+
+A reference is rendered as ``passes`` independent passes with distinct seeds.
+Every pass writes its mean and second-moment images atomically to
+``<cache>/<key>/passes/pass-NNNN.exr`` as soon as it finishes, so a killed
+render resumes from the passes it has. The merge pools all N = Σ n_p samples
+per pixel:
+
+    mean = Σ n_p m1_p / N,   M2 = Σ n_p m2_p / N,
+    variance of the mean = (M2 − mean²) / (N − 1)          (unbiased),
+
+written as ``mean.exr`` (layer ``variance``) with ``sidecar.json`` (scene hash,
+spp, seed, passes, wall time, variant, versions, git commit, grid factor and
+its measured error). The cache key is (scene hash, scattering, integrator,
+spp, resolution, seed); the cache root is ``$TESTBED_CACHE`` or ``cache/`` in
+the repository.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shlex
+import subprocess
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from scene import Storm
+from scene.atomic import write_json
+from scene.exr import read_exr, write_exr
+
+REPO = Path(__file__).resolve().parent.parent
+INTEGRATORS = ("volpath",)
+
+
+class MissingReference(LookupError):
+    """A reference is not in the cache and rendering was not allowed; ``command`` makes it."""
+
+    def __init__(self, key: str, command: str):
+        self.key = key
+        self.command = command
+        super().__init__(f"reference {key} is not cached; make it with: {command}")
+
+
+@dataclass(frozen=True)
+class ReferenceSettings:
+    """What a reference render is, besides the scene."""
+
+    scattering: str = "single"
+    """'single' (volpath max_depth 2, what the paper computes) or 'multiple' (max_depth −1)."""
+    spp: int = 256
+    """Total samples per pixel over all passes."""
+    passes: int = 4
+    """Independent passes (distinct seeds); spp must be a multiple of it."""
+    seed: int = 0
+    """Base seed; pass p uses seed · 1000 + p (so passes ≤ 1000)."""
+    width: int = 64
+    """Image width in pixels (the scene camera's aspect is kept by the caller)."""
+    height: int = 48
+    """Image height in pixels."""
+    integrator: str = "volpath"
+    """Mitsuba integrator: 'volpath' (stock)."""
+    variant: str = "auto"
+    """Mitsuba variant: auto, cuda_ad_rgb, llvm_ad_rgb, scalar_rgb."""
+    grid_tolerance: float = 0.01
+    """Mean relative transmittance error allowed for the medium grid (groundtruth.volume.converged_cloud)."""
+
+    def __post_init__(self):
+        if self.scattering not in ("single", "multiple"):
+            raise ValueError(f"scattering = {self.scattering!r}: must be 'single' or 'multiple'")
+        if self.integrator not in INTEGRATORS:
+            raise ValueError(f"integrator = {self.integrator!r}: must be one of {', '.join(INTEGRATORS)}")
+        if not 1 <= self.passes <= 1000 or self.spp < 1 or self.spp % self.passes:
+            raise ValueError(f"spp = {self.spp}, passes = {self.passes}: passes must be in [1, 1000] and spp a multiple of it")
+        if self.width < 1 or self.height < 1:
+            raise ValueError(f"resolution {self.width}x{self.height}: both must be >= 1")
+        if not 0 < self.grid_tolerance < 1:
+            raise ValueError(f"grid_tolerance = {self.grid_tolerance}: must be in (0, 1)")
+
+    def key(self, scene_hash: str) -> str:
+        return (f"{scene_hash}-{self.scattering}-{self.integrator}-{self.spp}spp-{self.width}x{self.height}"
+                f"-s{self.seed}")
+
+
+def cache_root() -> Path:
+    return Path(os.environ.get("TESTBED_CACHE", REPO / "cache")) / "references"
+
+
+def make_command(scene_ref: str, s: ReferenceSettings) -> str:
+    """The CLI command that renders this reference into the cache."""
+    return shlex.join(["python", "-m", "experiments", "render", scene_ref, "--renderer", "groundtruth",
+                       "--scattering", s.scattering, "--spp", str(s.spp), "--passes", str(s.passes),
+                       "--seed", str(s.seed), "--width", str(s.width), "--height", str(s.height)])
+
+
+def merge_passes(counts: list[int], m1s: list[np.ndarray], m2s: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Pooled mean and the unbiased variance of the mean from per-pass first and second moments."""
+    n = np.asarray(counts, dtype=np.float64)
+    total = n.sum()
+    mean = sum(k * m for k, m in zip(n, m1s)) / total
+    m2 = sum(k * m for k, m in zip(n, m2s)) / total
+    var_sample = np.maximum(m2 - mean * mean, 0.0) * total / max(total - 1.0, 1.0)
+    return mean, var_sample / total
+
+
+@dataclass(frozen=True)
+class Reference:
+    """A merged reference: mean radiance (H, W, 3), W km⁻² sr⁻¹, and the variance of that mean."""
+
+    mean: np.ndarray
+    variance: np.ndarray
+    sidecar: dict
+    path: Path
+
+
+def load_reference(path: Path) -> Reference:
+    mean, layers = read_exr(path / "mean.exr")
+    return Reference(mean, layers["variance"], json.loads((path / "sidecar.json").read_text()), path)
+
+
+def _git_commit() -> str:
+    try:
+        r = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True, timeout=10)
+        return r.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def reference(storm: Storm, settings: ReferenceSettings, *, scene_ref: str | None = None,
+              allow_render: bool = True, progress: bool = True) -> Reference:
+    """The cached reference of ``storm`` under ``settings``, rendering (or resuming) it if allowed."""
+    key = settings.key(storm.hash)
+    root = cache_root() / key
+    if (root / "mean.exr").is_file() and (root / "sidecar.json").is_file():
+        return load_reference(root)
+    if not allow_render:
+        raise MissingReference(key, make_command(scene_ref or f"<{storm.scene.name}.toml>", settings))
+    return _render(storm, settings, root, progress)
+
+
+def _render(storm: Storm, settings: ReferenceSettings, root: Path, progress: bool) -> Reference:
+    from tqdm import tqdm
+
+    from .backend import describe, use_variant
+    variant = use_variant(settings.variant)
+    import mitsuba as mi
+
+    from .mitsuba_scene import render_moments, storm_scene_dict
+    from .volume import converged_cloud
+
+    t_setup = time.perf_counter()
+    if storm.n_metaballs:
+        vol, factor, grid_err = converged_cloud(storm, settings.grid_tolerance)
+    else:
+        vol, factor, grid_err = None, 0, {}
+    per_pass = settings.spp // settings.passes
+    mscene = mi.load_dict(storm_scene_dict(storm, vol, scattering=settings.scattering, spp=per_pass,
+                                           width=settings.width, height=settings.height,
+                                           seed=settings.seed))
+    t_setup = time.perf_counter() - t_setup
+    (root / "passes").mkdir(parents=True, exist_ok=True)
+    counts, m1s, m2s, times = [], [], [], []
+    bar = tqdm(range(settings.passes), desc=f"reference {storm.scene.name} {settings.scattering}",
+               unit="pass", disable=not progress, file=sys.stderr)
+    for p in bar:
+        f = root / "passes" / f"pass-{p:04d}.exr"
+        if f.is_file():
+            m1, layers = read_exr(f)
+            meta = json.loads((root / "passes" / f"pass-{p:04d}.json").read_text())
+            m1s.append(m1.astype(np.float64))
+            m2s.append(layers["m2"].astype(np.float64))
+            counts.append(meta["spp"])
+            times.append(meta["seconds"])
+            continue
+        t0 = time.perf_counter()
+        m1, m2 = render_moments(mscene, per_pass, settings.seed * 1000 + p)
+        dt = time.perf_counter() - t0
+        write_json(root / "passes" / f"pass-{p:04d}.json", {"spp": per_pass, "seed": settings.seed * 1000 + p,
+                                                             "seconds": dt})
+        write_exr(f, m1, {"m2": m2})  # the image last: its presence marks the pass complete
+        counts.append(per_pass)
+        m1s.append(m1)
+        m2s.append(m2)
+        times.append(dt)
+    mean, var = merge_passes(counts, m1s, m2s)
+    sidecar = {
+        "scene": storm.scene.name, "scene_hash": storm.hash, "key": settings.key(storm.hash),
+        "settings": asdict(settings), "spp": int(sum(counts)), "passes": len(counts),
+        "pass_seeds": [settings.seed * 1000 + p for p in range(settings.passes)],
+        "wall_time_s": float(sum(times)), "setup_time_s": t_setup, "variant": variant,
+        "backend": describe(), "grid_factor": factor, "grid_error": grid_err,
+        "grid_shape": list(vol.rho.shape) if vol is not None else None,
+        "git_commit": _git_commit(), "units": "radiance W km^-2 sr^-1 at 675/520/460 nm (R/G/B)",
+    }
+    write_exr(root / "mean.exr", mean, {"variance": var}, metadata={"key": sidecar["key"]})
+    write_json(root / "sidecar.json", sidecar)
+    return Reference(mean.astype(np.float32), var.astype(np.float32), sidecar, root)

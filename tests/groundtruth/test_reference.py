@@ -1,0 +1,65 @@
+"""Passes, merging, resuming and the cache of reference renders."""
+
+import numpy as np
+import pytest
+
+import scene
+from groundtruth.backend import BackendError, has_cuda, resolve_variant
+from groundtruth.reference import MissingReference, ReferenceSettings, merge_passes, reference
+
+
+def test_merge_of_pass_moments_equals_pooled_statistics():
+    rng = np.random.default_rng(0)
+    samples = [rng.exponential(size=(n, 2, 3, 3)) for n in (5, 9, 14)]
+    m1 = [s.mean(axis=0) for s in samples]
+    m2 = [(s * s).mean(axis=0) for s in samples]
+    mean, var = merge_passes([5, 9, 14], m1, m2)
+    pooled = np.concatenate(samples)
+    np.testing.assert_allclose(mean, pooled.mean(axis=0))
+    np.testing.assert_allclose(var, pooled.var(axis=0, ddof=1) / len(pooled))
+
+
+@pytest.fixture
+def small(tiny_scene, tmp_path, monkeypatch):
+    monkeypatch.setenv("TESTBED_CACHE", str(tmp_path))
+    s = scene.with_overrides(tiny_scene, {"camera.width": 16, "camera.height": 12})
+    return scene.build_storm(s), ReferenceSettings(spp=16, passes=2, width=16, height=12), tmp_path
+
+
+def test_render_is_cached_and_resumes_after_a_kill(mitsuba_variant, small):
+    storm, settings, tmp = small
+    settings = ReferenceSettings(**{**settings.__dict__, "variant": mitsuba_variant})
+    first = reference(storm, settings, progress=False)
+    assert first.sidecar["spp"] == 16 and first.sidecar["passes"] == 2 and first.sidecar["variant"] == mitsuba_variant
+    assert np.all(first.variance >= 0) and first.mean.mean() > 0
+    again = reference(storm, settings, allow_render=False)  # from the cache
+    np.testing.assert_array_equal(again.mean, first.mean)
+    # A render killed after its first pass: the second pass and the merge are missing.
+    root = first.path
+    for f in ("mean.exr", "sidecar.json", "passes/pass-0001.exr", "passes/pass-0001.json"):
+        (root / f).unlink()
+    resumed = reference(storm, settings, progress=False)
+    np.testing.assert_allclose(resumed.mean, first.mean, rtol=1e-6)
+    assert not list(root.rglob("*.tmp*"))
+
+
+def test_missing_reference_names_the_command(small):
+    storm, settings, _ = small
+    with pytest.raises(MissingReference) as err:
+        reference(storm, settings, scene_ref="tiny", allow_render=False)
+    assert "python -m experiments render tiny --renderer groundtruth" in err.value.command
+    assert "--spp 16" in err.value.command and "--width 16" in err.value.command
+
+
+def test_settings_are_validated():
+    with pytest.raises(ValueError, match="multiple of"):
+        ReferenceSettings(spp=10, passes=3)
+    with pytest.raises(ValueError, match="scattering"):
+        ReferenceSettings(scattering="double")
+
+
+@pytest.mark.skipif(has_cuda(), reason="this machine has CUDA")
+def test_cuda_variant_without_a_gpu_is_a_clear_error():
+    with pytest.raises(BackendError, match="NVIDIA GPU"):
+        resolve_variant("cuda_ad_rgb")
+    assert resolve_variant("auto") in ("llvm_ad_rgb", "scalar_rgb")
