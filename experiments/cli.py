@@ -80,11 +80,38 @@ def _resolution(args, s: scene.Scene) -> tuple[int, int]:
     return w, h
 
 
+def render_fastpath(args, s: scene.Scene) -> int:
+    from fastpath.context import GLContextError
+    from fastpath.renderer import FastRenderer
+    from scene.exr import write_exr
+
+    w, h = _resolution(args, s)
+    storm = scene.build_storm(s)
+    try:
+        renderer = FastRenderer(device=args.gl_device)
+    except GLContextError as e:
+        raise UserError(str(e)) from None
+    frame = renderer.render(storm, w, h, spacing=args.table_spacing)
+    out = Path(args.out) if args.out else RESULTS / "render" / s.name / "fastpath.exr"
+    write_exr(out, frame.composite, metadata={"scene_hash": storm.hash})
+    for name, layer in frame.layers.items():
+        write_exr(out.with_name(f"{out.stem}.{name}.exr"), layer, metadata={"scene_hash": storm.hash, "layer": name})
+    write_json(out.with_suffix(".json"), {"scene": s.name, "scene_hash": storm.hash, "renderer": "fastpath",
+                                          "times_s": frame.times, **frame.info,
+                                          "layers": [f"{out.stem}.{n}.exr" for n in frame.layers],
+                                          "units": "radiance W km^-2 sr^-1 at 675/520/460 nm (R/G/B)",
+                                          "provenance": provenance()})
+    scene.save(s, out.with_suffix(".toml"))
+    times = ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in frame.times.items())
+    print(f"fastpath {s.name} {w}x{h} on {frame.info['gl']['GL_RENDERER']}: {times}")
+    print(f"wrote {out}")
+    return 0
+
+
 def cmd_render(args) -> int:
     s = resolve(args)
     if args.renderer == "fastpath":
-        raise UserError("the fastpath renderer is not built yet (see the project's issues); "
-                        f"`python -m experiments scene {args.scene}` previews the scene")
+        return render_fastpath(args, s)
     from groundtruth.backend import BackendError
     from groundtruth.reference import ReferenceSettings, reference
 
@@ -108,6 +135,16 @@ def cmd_render(args) -> int:
         write_exr(out, ref.mean, {"variance": ref.variance}, metadata={"key": ref.sidecar["key"]})
         write_json(out.with_suffix(".json"), {**ref.sidecar, "provenance": provenance()})
         print(f"wrote {out}")
+    return 0
+
+
+def cmd_noise(args) -> int:
+    from .noise import run
+    s = resolve(args)
+    w, h = _resolution(args, s)
+    out = Path(args.out) if args.out else RESULTS / "groundtruth-noise" / s.name
+    run(s, args.spp, args.ref_spp, w, h, args.scattering, out, passes=args.passes)
+    print(f"wrote {out / 'noise.json'}")
     return 0
 
 
@@ -150,7 +187,22 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--width", type=int, help="image width (default: the camera's; height keeps the aspect)")
     sp.add_argument("--height", type=int, help="image height")
     sp.add_argument("--variant", default="auto", help="groundtruth: auto, cuda_ad_rgb, llvm_ad_rgb, scalar_rgb")
+    sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"),
+                    help="fastpath: EGL device (auto: NVIDIA if present, else llvmpipe)")
+    sp.add_argument("--table-spacing", default="uniform", choices=("uniform", "quadratic"),
+                    help="fastpath: node spacing of the glow table in v")
     sp.set_defaults(func=cmd_render)
+
+    sp = sub.add_parser("noise", help="relative RMSE and time of the Mitsuba reference against spp")
+    scene_arg(sp)
+    sp.add_argument("--spp", type=int, nargs="+", default=[16, 64, 256])
+    sp.add_argument("--ref-spp", type=int, default=1024, help="spp of the independent comparison render")
+    sp.add_argument("--passes", type=int, default=4, help="passes of the comparison render")
+    sp.add_argument("--scattering", nargs="+", choices=("single", "multiple"), default=["single", "multiple"])
+    sp.add_argument("--width", type=int, default=180)
+    sp.add_argument("--height", type=int)
+    sp.add_argument("--out", help="output directory (default results/groundtruth-noise/NAME)")
+    sp.set_defaults(func=cmd_noise)
 
     sp = sub.add_parser("default", help="the default experiment (the README's main job)")
     sp.set_defaults(func=cmd_default)

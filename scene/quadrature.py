@@ -15,6 +15,11 @@ dt / s² = dφ / h, so the remaining integrand in φ is smooth and a
 Gauss–Legendre rule converges fast. This is the oracle both renderers are
 checked against for a cloud-free scene; units: radiance W km⁻² sr⁻¹ for
 I_k in W sr⁻¹ and lengths in km.
+
+``truncation`` = T restricts the integral to the paper's window (Eq. 5): the
+ray points whose coordinate u along the ray, measured from the closest
+approach to the source, lies in [−T, T], and only sources within v ≤ T of the
+ray (the domain of the paper's table, u_eye ∈ [−T, T], v_eye ∈ [0, T]).
 """
 
 from __future__ import annotations
@@ -26,7 +31,8 @@ from .optics import AirOptics
 
 def single_scattering_point_lights(origin: np.ndarray, dirs: np.ndarray, lights: np.ndarray,
                                    intensity: np.ndarray, air: AirOptics, t_max: float = np.inf,
-                                   n_nodes: int = 256, chunk: int = 4096) -> np.ndarray:
+                                   n_nodes: int = 256, chunk: int = 4096,
+                                   truncation: float | None = None) -> np.ndarray:
     """Σ_k L_k along every ray: (..., 3) radiance for dirs (..., 3), lights (n, 3), intensity (n, 3).
 
     ``t_max`` truncates the ray (the paper's T when compared with its table).
@@ -49,6 +55,9 @@ def single_scattering_point_lights(origin: np.ndarray, dirs: np.ndarray, lights:
             h = np.sqrt(np.maximum(rel @ rel - t0 * t0, 1e-300))
             phi_a = np.arctan2(-t0, h)  # t = 0
             phi_b = np.arctan2(t_max - t0, h) if np.isfinite(t_max) else np.full_like(t0, np.pi / 2)
+            if truncation is not None:  # the window |u| ≤ T, u = t − t0
+                phi_a = np.maximum(phi_a, np.arctan2(-truncation, h))
+                phi_b = np.minimum(phi_b, np.arctan2(truncation, h))
             acc = np.zeros((len(e), 3))
             # Split at φ = 0 (the closest approach) when it lies inside the interval.
             mid = np.clip(0.0, phi_a, phi_b)
@@ -61,5 +70,8 @@ def single_scattering_point_lights(origin: np.ndarray, dirs: np.ndarray, lights:
                 att = np.exp(-(t + s)[..., None] * air.sigma_t)  # (m, n, 3)
                 f = air.scattering_phase(cos_theta) * att / h[:, None, None]
                 acc += np.einsum("mnc,n->mc", f, w) * half[:, None]
+            if truncation is not None:
+                acc[h >= truncation] = 0.0
+                acc[phi_b <= phi_a] = 0.0
             out[s0:s0 + chunk] += acc * ik
     return out.reshape(*shape, 3)

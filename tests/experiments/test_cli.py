@@ -37,7 +37,7 @@ def test_scene_verb_writes_summary_preview_and_resolved_config(tmp_path):
     (("scene", "nosuchpreset"), "unknown scene 'nosuchpreset'"),
     (("scene", "missing.toml"), "does not exist"),
     (("scene", "tiny", "--set", "oops"), "FIELD=VALUE"),
-    (("render", "tiny", "--renderer", "fastpath"), "not built yet"),
+    (("render", "tiny", "--renderer", "groundtruth", "--spp", "10", "--passes", "3"), "multiple of"),
 ])
 def test_user_errors_are_one_line_without_traceback(args, fragment):
     r = run(*args)

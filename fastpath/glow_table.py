@@ -1,0 +1,152 @@
+"""The atmospheric glow lookup table (paper §4.1, Eqs. 3–7) and its NumPy oracle.
+
+In the local frame of point source k (u along the viewing ray, v the distance
+of the ray from the source, Fig. 2), the glow reaching the eye at (u_eye, v) is
+
+    I_l(u_eye, v, λ) = ∫_{u_eye}^{T} σ_s p(−u/√(u²+v²)) exp(−σ_t(√(u²+v²) + u − u_eye)) / (u² + v²) du   # Eq. (5)
+
+(σ_s p = ρ_a F_λ, σ_t = ρ_a κ_a, the cosine −u/s being that of the scattering
+angle, :mod:`scene.optics`), and a pixel sums I_k I_l over the sources,
+Eq. (6), with the paper's Δl folded into I_k (:mod:`scene.sources`).
+
+The integrand peaks like 1/(u² + v²): with u = v tan θ, du / (u² + v²) = dθ / v,
+
+    v · I_l = ∫_{atan(u_eye/v)}^{atan(T/v)} σ_s p(−sin θ) exp(−σ_t v (sec θ + tan θ) + σ_t u_eye) dθ,
+
+a smooth integrand on a finite interval (Gauss–Legendre in θ). So the table
+stores J = v · I_l, which stays finite as v → 0, and the lookup divides by the
+pixel's exact v (Eq. 7): the 1/v singularity is never interpolated. The v = 0
+row is the limit: J(u_eye, 0) = exp(σ_t u_eye) ∫_{−π/2}^{π/2} σ_s p(−sin θ) dθ for
+u_eye < 0 (the ray passes through the source after the eye), half of the
+integral at u_eye = 0 (θ from 0), and 0 for u_eye > 0 (the source is behind).
+
+Truncation (the paper's T): only ray points with |u| ≤ T contribute, and only
+sources within v ≤ T of the ray (the table's domain, u_eye ∈ [−T, T],
+v ∈ [0, T]). An eye farther than T before the window (u_eye < −T) sees the
+window's light attenuated by the air between: I_l(u_eye) = exp(−σ_t(−T − u_eye))
+I_l(−T). :func:`scene.quadrature.single_scattering_point_lights` with
+``truncation=T`` is the direct quadrature of exactly this, and without it the
+uncut integral the Mitsuba reference computes.
+
+Nodes: u_i = −T + 2T i/(n_u − 1); v_j = T (j/(n_v − 1)) (``uniform``, the paper)
+or T (j/(n_v − 1))² (``quadratic``, dense near v = 0 where J changes fastest).
+Lookups interpolate J bilinearly between nodes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from scene.optics import AirOptics
+
+SPACINGS = ("uniform", "quadratic")
+
+
+@dataclass(frozen=True)
+class GlowTable:
+    """J(u_eye, v, λ) = v · I_l on a node grid."""
+
+    J: np.ndarray
+    """(n_v, n_u, 3) float64, km⁻¹ sr⁻¹ · km … i.e. v·I_l in sr⁻¹ km⁻¹ (I_l is sr⁻¹ km⁻²)."""
+    T: float
+    """Truncation distance, km."""
+    spacing: str
+    """'uniform' or 'quadratic' node spacing in v."""
+    sigma_t: np.ndarray
+    """Air extinction (3,), km⁻¹, for the attenuation in front of the window."""
+
+    @property
+    def n_u(self) -> int:
+        return self.J.shape[1]
+
+    @property
+    def n_v(self) -> int:
+        return self.J.shape[0]
+
+    def u_nodes(self) -> np.ndarray:
+        return np.linspace(-self.T, self.T, self.n_u)
+
+    def v_nodes(self) -> np.ndarray:
+        x = np.linspace(0.0, 1.0, self.n_v)
+        return self.T * (x if self.spacing == "uniform" else x * x)
+
+    def coords(self, u, v):
+        """Continuous node coordinates (fu, fv) of table points (u, v)."""
+        fu = (np.asarray(u) + self.T) / (2.0 * self.T) * (self.n_u - 1)
+        x = np.clip(np.asarray(v) / self.T, 0.0, 1.0)
+        fv = (x if self.spacing == "uniform" else np.sqrt(x)) * (self.n_v - 1)
+        return fu, fv
+
+
+def build_table(air: AirOptics, T: float, n_u: int = 128, n_v: int = 128, spacing: str = "uniform",
+                n_theta: int = 96) -> GlowTable:
+    """Precompute J = v · I_l (Eq. 5) on the node grid by Gauss–Legendre quadrature in θ."""
+    if spacing not in SPACINGS:
+        raise ValueError(f"spacing = {spacing!r}: must be one of {SPACINGS}")
+    tmp = GlowTable(np.zeros((n_v, n_u, 3)), T, spacing, air.sigma_t)
+    u = tmp.u_nodes()
+    v = tmp.v_nodes()
+    x, w = np.polynomial.legendre.leggauss(n_theta)
+    J = np.zeros((n_v, n_u, 3))
+    # v = 0: the limit (see the module docstring).
+    theta = 0.5 * np.pi * x  # nodes on (−π/2, π/2)
+    full = 0.5 * np.pi * np.einsum("nc,n->c", air.scattering_phase(-np.sin(theta)), w)
+    theta_h = 0.25 * np.pi * (x + 1.0)  # (0, π/2)
+    half = 0.25 * np.pi * np.einsum("nc,n->c", air.scattering_phase(-np.sin(theta_h)), w)
+    J[0] = np.where((u < 0)[:, None], np.exp(np.minimum(u, 0.0)[:, None] * air.sigma_t) * full, 0.0)
+    J[0, u == 0.0] = half
+    vv = v[1:, None]  # (n_v − 1, 1)
+    th_a = np.arctan2(u[None, :], vv)
+    th_b = np.arctan2(T, vv) * np.ones_like(th_a)
+    mid = 0.5 * (th_a + th_b)
+    hw = 0.5 * (th_b - th_a)
+    th = mid[..., None] + hw[..., None] * x  # (n_v − 1, n_u, n_theta)
+    path = vv[..., None] * (1.0 / np.cos(th) + np.tan(th)) - u[None, :, None]  # s + t along the path
+    att = np.exp(-path[..., None] * air.sigma_t)  # (…, n_theta, 3)
+    f = air.scattering_phase(-np.sin(th)) * att
+    J[1:] = np.einsum("abnc,n->abc", f, w) * hw[..., None]
+    return GlowTable(J, T, spacing, np.asarray(air.sigma_t, dtype=np.float64))
+
+
+def local_coords(origin: np.ndarray, dirs: np.ndarray, light: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(u_eye, v) of the eye in the frame of ``light`` for unit ``dirs`` (Eq. 7)."""
+    rel = np.asarray(light, dtype=np.float64) - np.asarray(origin, dtype=np.float64)
+    u_eye = -(dirs @ rel)  # −d_k (g_k · e_p)
+    # v = |e × rel| rather than √(d² − u²), which cancels catastrophically in float32 when v ≪ d.
+    v = np.linalg.norm(np.cross(dirs, rel), axis=-1)
+    return u_eye, v
+
+
+V_MIN = 1e-7
+"""Smallest v used in a lookup, km (a ray exactly through a source)."""
+
+
+def bilinear(table: GlowTable, u, v) -> np.ndarray:
+    """J at (u, v) by bilinear interpolation between nodes (the lookup the shader performs), (..., 3)."""
+    fu, fv = table.coords(u, v)
+    fu = np.clip(fu, 0.0, table.n_u - 1)
+    fv = np.clip(fv, 0.0, table.n_v - 1)
+    iu = np.minimum(np.floor(fu).astype(int), table.n_u - 2)
+    iv = np.minimum(np.floor(fv).astype(int), table.n_v - 2)
+    au = (fu - iu)[..., None]
+    av = (fv - iv)[..., None]
+    J = table.J
+    return ((1 - av) * ((1 - au) * J[iv, iu] + au * J[iv, iu + 1])
+            + av * ((1 - au) * J[iv + 1, iu] + au * J[iv + 1, iu + 1]))
+
+
+def glow_lookup(table: GlowTable, origin: np.ndarray, dirs: np.ndarray, lights: np.ndarray,
+                intensity: np.ndarray) -> np.ndarray:
+    """The NumPy oracle of the glow pass: Σ_k I_k I_l(u_{p,k}, v_{p,k}) (Eqs. 6–7), (..., 3) radiance."""
+    d = np.asarray(dirs, dtype=np.float64)
+    out = np.zeros(d.shape[:-1] + (3,))
+    for xk, ik in zip(np.asarray(lights).reshape(-1, 3), np.asarray(intensity).reshape(-1, 3)):
+        u_eye, v = local_coords(origin, d, xk)
+        u_c = np.maximum(u_eye, -table.T)
+        att = np.exp(-(u_c - u_eye)[..., None] * table.sigma_t)
+        J = bilinear(table, u_c, v)
+        contrib = ik * att * J / np.maximum(v, V_MIN)[..., None]
+        out += np.where((v < table.T)[..., None], contrib, 0.0)
+    return out

@@ -1,0 +1,99 @@
+"""The glow table (Eq. 5) against adaptive quadrature, and its lookup against direct quadrature of Eq. 2."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy import integrate
+
+import scene
+from fastpath.glow_table import build_table, glow_lookup
+from scene.camera import pixel_directions, project
+from scene.optics import air_optics
+from scene.quadrature import single_scattering_point_lights
+
+AIR = air_optics(scene.AirSpec(density=1.0, haze_beta_550=0.4, haze_g=0.7))
+T = 1.5
+
+
+def eq5(u_eye, v, c):
+    """v · I_l by adaptive quadrature of Eq. 5 in u (channel c)."""
+    def f(u):
+        s = math.hypot(u, v)
+        return (AIR.scattering_phase(-u / s)[c] * math.exp(-AIR.sigma_t[c] * (s + u - u_eye)) / (s * s))
+    val, _ = integrate.quad(f, u_eye, T, points=[0.0] if u_eye < 0 < T else None, epsabs=0, epsrel=1e-10,
+                            limit=500)
+    return v * val
+
+
+@pytest.mark.parametrize("spacing", ["uniform", "quadratic"])
+def test_table_nodes_match_adaptive_quadrature_of_eq5(spacing):
+    tab = build_table(AIR, T, 17, 9, spacing)
+    u, v = tab.u_nodes(), tab.v_nodes()
+    for j in range(1, tab.n_v):
+        for i in range(0, tab.n_u, 3):
+            for c in range(3):
+                assert tab.J[j, i, c] == pytest.approx(eq5(u[i], v[j], c), rel=1e-7, abs=1e-12)
+
+
+def test_v_zero_row_is_the_small_v_limit():
+    tab = build_table(AIR, T, 33, 9)
+    u = tab.u_nodes()
+    for c in range(3):
+        limit, _ = integrate.quad(lambda th: AIR.scattering_phase(-math.sin(th))[c], -math.pi / 2, math.pi / 2)
+        for i in (0, 5, 12, 15):  # u < 0: the ray meets the source after the eye
+            assert tab.J[0, i, c] == pytest.approx(math.exp(AIR.sigma_t[c] * u[i]) * limit, rel=1e-9)
+    assert np.all(tab.J[0, u > 0] == 0)
+    # Continuity: J at a tiny v approaches the v = 0 row.
+    fine = build_table(AIR, T, 33, 4097, "quadratic")
+    assert fine.v_nodes()[1] < 1e-6
+    np.testing.assert_allclose(fine.J[1, u < -0.1], fine.J[0, u < -0.1], rtol=1e-4)
+
+
+def _scene(n_sources=10, width=48, height=36):
+    s = scene.Scene(camera=scene.CameraSpec(position=(0.0, -2.0, 1.2), look_at=(0.0, 0.0, 1.0), fov_deg=60.0,
+                                            width=width, height=height),
+                    air=scene.AirSpec(density=1.0, haze_beta_550=0.4, haze_g=0.7),
+                    cloud=scene.CloudSpec(generator="none"),
+                    strokes=(scene.StrokeSpec(start=(0.0, 0.0, 2.0), target=(0.3, 0.2, 0.0), seed=2,
+                                              segment_length=0.2),),
+                    sources=scene.SourcesSpec(count=n_sources))
+    return scene.build_storm(s)
+
+
+def far_from_sources(cam, lights, radius_px):
+    xy, z = project(cam, lights)
+    j, i = np.meshgrid(np.arange(cam.height) + 0.5, np.arange(cam.width) + 0.5, indexing="ij")
+    m = np.ones((cam.height, cam.width), bool)
+    for (x, y), zz in zip(xy, z):
+        if zz > 0:
+            m &= np.hypot(i - x, j - y) > radius_px
+    return m
+
+
+@pytest.mark.parametrize("spacing", ["uniform", "quadratic"])
+def test_lookup_matches_direct_quadrature_within_half_a_percent(spacing):
+    storm = _scene()
+    cam = storm.scene.camera
+    d = pixel_directions(cam)
+    o = np.asarray(cam.position)
+    tab = build_table(storm.air, T, 128, 128, spacing)
+    got = glow_lookup(tab, o, d, storm.sources.position, storm.sources.intensity)
+    want = single_scattering_point_lights(o, d, storm.sources.position, storm.sources.intensity, storm.air,
+                                          truncation=T)
+    mask = far_from_sources(cam, storm.sources.position, 1.0) & (want > 0).all(axis=-1)
+    rel = np.abs(got - want)[mask] / want[mask]
+    assert mask.sum() > 0.5 * mask.size
+    assert rel.max() < 5e-3, rel.max()
+
+
+def test_truncation_is_what_separates_the_table_from_the_uncut_integral():
+    storm = _scene(n_sources=4, width=16, height=12)
+    cam = storm.scene.camera
+    d, o = pixel_directions(cam), np.asarray(cam.position)
+    src = storm.sources
+    uncut = single_scattering_point_lights(o, d, src.position, src.intensity, storm.air)
+    huge = single_scattering_point_lights(o, d, src.position, src.intensity, storm.air, truncation=1e5)
+    cut = single_scattering_point_lights(o, d, src.position, src.intensity, storm.air, truncation=T)
+    np.testing.assert_allclose(huge, uncut, rtol=1e-9)
+    assert np.all(cut <= uncut * (1 + 1e-12)) and cut.sum() < uncut.sum()
