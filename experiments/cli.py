@@ -13,6 +13,8 @@ import time
 import tomllib
 from pathlib import Path
 
+import numpy as np
+
 import scene
 
 from scene.atomic import write_json
@@ -148,6 +150,34 @@ def cmd_noise(args) -> int:
     return 0
 
 
+def cmd_bench(args) -> int:
+    from fastpath.context import GLContextError
+
+    from .bench import run
+    s = resolve(args)
+    out = Path(args.out) if args.out else RESULTS / "bench" / s.name
+    try:
+        run(s, out, args.sources, repeats=args.repeats, device=args.gl_device)
+    except GLContextError as e:
+        raise UserError(str(e)) from None
+    print(f"wrote {out / 'bench.json'}")
+    return 0
+
+
+def cmd_glow_study(args) -> int:
+    from .glow_study import run
+    s = resolve(args)
+    out = Path(args.out) if args.out else RESULTS / "glow-study" / s.name
+    res = run(s, out, args.width)
+    for r in res["table"]:
+        print(f"  {r['spacing']:9s} {r['size']:4d}²  max rel. error {r['max_rel_error']:.2e}  "
+              f"mean {r['mean_rel_error']:.2e}  precompute {r['precompute_s'] * 1e3:.0f} ms")
+    for r in res["truncation"]:
+        print(f"  T = {r['T_km']:5.1f} km keeps {np.round(r['kept_fraction'], 3).tolist()} of the uncut glow")
+    print(f"wrote {out / 'study.json'}")
+    return 0
+
+
 def cmd_default(args) -> int:
     """The README's main job: for now the Fig. 5 scene and its preview."""
     ns = argparse.Namespace(scene="fig5", set=[], out=None, preview_width=240)
@@ -203,6 +233,21 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--height", type=int)
     sp.add_argument("--out", help="output directory (default results/groundtruth-noise/NAME)")
     sp.set_defaults(func=cmd_noise)
+
+    sp = sub.add_parser("bench", help="time the fast path's stages (medians) and write JSON")
+    sp.add_argument("scene", nargs="?", default="fig5")
+    sp.add_argument("--set", action="append", metavar="FIELD=VALUE")
+    sp.add_argument("--sources", type=int, nargs="+", default=[50, 500], help="point-source counts for the glow")
+    sp.add_argument("--repeats", type=int, default=5)
+    sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
+    sp.add_argument("--out", help="output directory (default results/bench/NAME)")
+    sp.set_defaults(func=cmd_bench)
+
+    sp = sub.add_parser("glow-study", help="glow table accuracy vs size/spacing and what the truncation T keeps")
+    scene_arg(sp)
+    sp.add_argument("--width", type=int, default=120, help="image width of the comparison")
+    sp.add_argument("--out", help="output directory (default results/glow-study/NAME)")
+    sp.set_defaults(func=cmd_glow_study)
 
     sp = sub.add_parser("default", help="the default experiment (the README's main job)")
     sp.set_defaults(func=cmd_default)

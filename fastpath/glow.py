@@ -1,12 +1,20 @@
-"""The glow pass on the GPU: one full-screen pass evaluating Eqs. 6–7 per pixel (paper §4.1).
+"""The glow pass on the GPU: Eqs. 6–7 per pixel (paper §4.1).
 
-Sources (positions, intensities) live in shader storage buffers, so 50 to
-5000 of them cost one loop per pixel. The table J = v · I_l
-(:mod:`fastpath.glow_table`) is an RGBA32F texture read with ``texelFetch``
-and interpolated bilinearly in float32 in the shader, rather than by the
-texture unit: hardware filtering weights have as little as 8 fractional bits
-on some GPUs, which alone would exceed the 1e-4 agreement with the NumPy
-oracle; the cost is four fetches per source and pixel.
+Two forms with the same per-source term (``glow_common.glsl``):
+
+* ``fullscreen`` — the paper's: one full-screen pass, each pixel loops over all
+  sources (in shader storage buffers);
+* ``splat`` (default) — each source is drawn as a quad bounding the image of
+  the cone of rays that pass within v < T of it (outside it the table is zero,
+  Eq. 5's domain), blended additively into a float32 target. Same image up to
+  float32 summation order; the cost scales with the area the sources cover
+  instead of sources × pixels.
+
+The table J = v · I_l (:mod:`fastpath.glow_table`) is an RGBA32F texture read
+with ``texelFetch`` and interpolated bilinearly in float32 in the shader rather
+than by the texture unit: hardware filtering weights have as little as 8
+fractional bits on some GPUs, which alone would exceed the 1e-4 agreement with
+the NumPy oracle; the cost is four fetches per source and pixel.
 """
 
 from __future__ import annotations
@@ -17,8 +25,10 @@ import numpy as np
 from scene import CameraSpec
 
 from .gl_util import check, float_target, read_rgb, set_camera
-from .glow_table import GlowTable, V_MIN
+from .glow_table import V_MIN, GlowTable
 from .shaders import program
+
+METHODS = ("splat", "fullscreen")
 
 
 def _vec4(a: np.ndarray) -> bytes:
@@ -26,36 +36,60 @@ def _vec4(a: np.ndarray) -> bytes:
     return np.concatenate([a, np.zeros((len(a), 1), np.float32)], axis=1).tobytes()
 
 
+def _table_uniforms(prog, tex, table: GlowTable) -> None:
+    prog["T"].value = float(table.T)
+    prog["sigma_t"].value = tuple(float(x) for x in table.sigma_t)
+    prog["table"].value = 0
+    tex.use(0)
+
+
 def render_glow(ctx: moderngl.Context, table: GlowTable, cam: CameraSpec, lights: np.ndarray,
-                intensity: np.ndarray, width: int, height: int) -> np.ndarray:
+                intensity: np.ndarray, width: int, height: int, method: str = "splat") -> np.ndarray:
     """(height, width, 3) glow radiance, W km⁻² sr⁻¹."""
-    prog = program(ctx, vertex="fullscreen.vert", fragment="glow.frag",
-                   defines={"V_MIN": f"{V_MIN:e}", "QUADRATIC_V": int(table.spacing == "quadratic")})
+    if method not in METHODS:
+        raise ValueError(f"method = {method!r}: must be one of {METHODS}")
+    defines = {"V_MIN": f"{V_MIN:e}", "QUADRATIC_V": int(table.spacing == "quadratic")}
     J = np.zeros(table.J.shape[:2] + (4,), dtype=np.float32)
     J[..., :3] = table.J
     tex = ctx.texture((table.n_u, table.n_v), 4, data=J.tobytes(), dtype="f4")
     tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
-    n = len(lights)
-    pos = ctx.buffer(_vec4(lights) if n else np.zeros(4, np.float32).tobytes())
-    pw = ctx.buffer(_vec4(intensity) if n else np.zeros(4, np.float32).tobytes())
     _, fbo = float_target(ctx, width, height, "glow")
-    vao = ctx.vertex_array(prog, [])
+    fbo.use()
+    fbo.clear(0.0, 0.0, 0.0, 0.0)
+    n = len(lights)
+    owned = [tex]
     try:
-        set_camera(prog, cam, width, height)
-        prog["n_lights"].value = n
-        prog["T"].value = float(table.T)
-        prog["sigma_t"].value = tuple(float(x) for x in table.sigma_t)
-        prog["table"].value = 0
-        tex.use(0)
-        pos.bind_to_storage_buffer(0)
-        pw.bind_to_storage_buffer(1)
-        fbo.use()
-        fbo.clear(0.0, 0.0, 0.0, 0.0)
-        ctx.disable(moderngl.BLEND)
-        vao.render(moderngl.TRIANGLES, vertices=3)
+        if method == "fullscreen":
+            prog = program(ctx, vertex="fullscreen.vert", fragment="glow.frag", defines=defines)
+            pos = ctx.buffer(_vec4(lights) if n else bytes(16))
+            pw = ctx.buffer(_vec4(intensity) if n else bytes(16))
+            vao = ctx.vertex_array(prog, [])
+            owned += [pos, pw, vao]
+            set_camera(prog, cam, width, height)
+            _table_uniforms(prog, tex, table)
+            prog["n_lights"].value = n
+            pos.bind_to_storage_buffer(0)
+            pw.bind_to_storage_buffer(1)
+            ctx.disable(moderngl.BLEND)
+            vao.render(moderngl.TRIANGLES, vertices=3)
+        elif n:
+            prog = program(ctx, vertex="glow_splat.vert", geometry="glow_splat.geom", fragment="glow_splat.frag",
+                           defines=defines)
+            data = np.concatenate([np.asarray(lights, np.float32).reshape(-1, 3),
+                                   np.asarray(intensity, np.float32).reshape(-1, 3)], axis=1)
+            vbo = ctx.buffer(data.tobytes())
+            vao = ctx.vertex_array(prog, [(vbo, "3f 3f", "in_pos", "in_power")])
+            owned += [vbo, vao]
+            set_camera(prog, cam, width, height)
+            _table_uniforms(prog, tex, table)
+            ctx.enable(moderngl.BLEND)
+            ctx.blend_equation = moderngl.FUNC_ADD
+            ctx.blend_func = moderngl.ONE, moderngl.ONE
+            vao.render(moderngl.POINTS, vertices=n)
+            ctx.disable(moderngl.BLEND)
         out = read_rgb(fbo, width, height)
-        check(ctx, "glow pass")
+        check(ctx, f"glow pass ({method})")
         return out
     finally:
-        for o in (vao, pw, pos, tex):
+        for o in reversed(owned):
             o.release()

@@ -1,0 +1,38 @@
+// One source's term of Eq. (6): I_k I_l(u_{p,k}, v_{p,k}), with I_l = J / v from the table of J = v · I_l.
+#ifndef V_MIN
+#define V_MIN 1e-7
+#endif
+#ifndef QUADRATIC_V
+#define QUADRATIC_V 0
+#endif
+uniform float T;
+uniform vec3 sigma_t;
+uniform sampler2D table;  // RGBA32F (n_u, n_v); read with texelFetch and interpolated here in float32
+
+vec3 table_J(float u, float v) {
+    ivec2 n = textureSize(table, 0);
+    float fu = clamp((u + T) / (2.0 * T) * float(n.x - 1), 0.0, float(n.x - 1));
+    float x = clamp(v / T, 0.0, 1.0);
+#if QUADRATIC_V
+    x = sqrt(x);
+#endif
+    float fv = clamp(x * float(n.y - 1), 0.0, float(n.y - 1));
+    int iu = min(int(floor(fu)), n.x - 2);
+    int iv = min(int(floor(fv)), n.y - 2);
+    float au = fu - float(iu);
+    float av = fv - float(iv);
+    vec3 j00 = texelFetch(table, ivec2(iu, iv), 0).rgb;
+    vec3 j10 = texelFetch(table, ivec2(iu + 1, iv), 0).rgb;
+    vec3 j01 = texelFetch(table, ivec2(iu, iv + 1), 0).rgb;
+    vec3 j11 = texelFetch(table, ivec2(iu + 1, iv + 1), 0).rgb;
+    return (1.0 - av) * ((1.0 - au) * j00 + au * j10) + av * ((1.0 - au) * j01 + au * j11);
+}
+
+vec3 glow_term(vec3 e, vec3 rel, vec3 power) {
+    float u = -dot(e, rel);               // Eq. (7): u = −d_k (g_k · e_p)
+    float v = length(cross(e, rel));      // Eq. (7), without the cancellation of √(d² − u²)
+    if (v >= T) return vec3(0.0);
+    float uc = max(u, -T);
+    vec3 att = exp(-(uc - u) * sigma_t);  // air between the eye and the window |u| ≤ T
+    return power * att * table_J(uc, v) / max(v, V_MIN);
+}
