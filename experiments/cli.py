@@ -93,7 +93,7 @@ def render_fastpath(args, s: scene.Scene) -> int:
         renderer = FastRenderer(device=args.gl_device)
     except GLContextError as e:
         raise UserError(str(e)) from None
-    frame = renderer.render(storm, w, h, spacing=args.table_spacing)
+    frame = renderer.render(storm, w, h, spacing=args.table_spacing, glow_model=args.glow)
     out = Path(args.out) if args.out else RESULTS / "render" / s.name / "fastpath.exr"
     write_exr(out, frame.composite, metadata={"scene_hash": storm.hash})
     for name, layer in frame.layers.items():
@@ -172,6 +172,9 @@ def cmd_glow_study(args) -> int:
     for r in res["table"]:
         print(f"  {r['spacing']:9s} {r['size']:4d}²  max rel. error {r['max_rel_error']:.2e}  "
               f"mean {r['mean_rel_error']:.2e}  precompute {r['precompute_s'] * 1e3:.0f} ms")
+    for r in res["sun2005"]:
+        print(f"  sun2005 K = {r['K']:2d}  vs uncut: max rel. error {r['max_rel_error_vs_uncut']:.2e}  "
+              f"mean {r['mean_rel_error_vs_uncut']:.2e}")
     for r in res["truncation"]:
         print(f"  T = {r['T_km']:5.1f} km keeps {np.round(r['kept_fraction'], 3).tolist()} of the uncut glow")
     print(f"wrote {out / 'study.json'}")
@@ -221,6 +224,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="fastpath: EGL device (auto: NVIDIA if present, else llvmpipe)")
     sp.add_argument("--table-spacing", default="uniform", choices=("uniform", "quadratic"),
                     help="fastpath: node spacing of the glow table in v")
+    sp.add_argument("--glow", default="table", choices=("table", "sun2005"),
+                    help="fastpath: the paper's truncated table, or the density-independent whole-ray table")
     sp.set_defaults(func=cmd_render)
 
     sp = sub.add_parser("noise", help="relative RMSE and time of the Mitsuba reference against spp")

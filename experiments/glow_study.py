@@ -6,7 +6,9 @@
    with ``truncation=T``) per pixel, for table sizes 32…512 and both v
    spacings; pixels within 1 px of a source's projection excluded. Writes the
    error-vs-size plot and the relative-error map at the scene's table size.
-2. Truncation: the fraction of the uncut single-scattering glow (what the
+2. The density-independent whole-ray table (:mod:`fastpath.glow_sun`, beyond
+   the paper) against the *uncut* quadrature, for phase-polynomial degrees K.
+3. Truncation: the fraction of the uncut single-scattering glow (what the
    Mitsuba reference computes) that the window |u| ≤ T, v ≤ T keeps, for
    several T — the part of the fast path's error that T explains.
 
@@ -78,6 +80,17 @@ def run(s: scene.Scene, out: Path, width: int, truncations=(0.5, 1.5, 5.0, 15.0,
             if n == s.render.table_size:
                 maps[spacing] = np.where(mask, rel, np.nan)
     uncut = single_scattering_point_lights(o, d, src.position, src.intensity, storm.air)
+    from fastpath.glow_sun import build_sun_table, sun_lookup
+    sun_rows = []
+    for K in (2, 6, 12):
+        t0 = time.perf_counter()
+        st = build_sun_table(storm.air, K)
+        t_tab = time.perf_counter() - t0
+        got = sun_lookup(st, o, d, src.position, src.intensity)
+        rel = np.abs(got - uncut).max(axis=-1) / uncut.max(axis=-1).clip(1e-300)
+        sun_rows.append({"K": K, "size": list(st.G.shape[1:]), "precompute_s": t_tab,
+                         "mean_rel_error_vs_uncut": float(rel[mask].mean()),
+                         "max_rel_error_vs_uncut": float(rel[mask].max())})
     trunc_rows = []
     for Tt in truncations:
         cut = direct if Tt == T else single_scattering_point_lights(o, d, src.position, src.intensity, storm.air,
@@ -116,7 +129,7 @@ def run(s: scene.Scene, out: Path, width: int, truncations=(0.5, 1.5, 5.0, 15.0,
     fig.tight_layout()
     _save(fig, out / "truncation.png")
     result = {"scene": s.name, "scene_hash": storm.hash, "resolution": [width, h], "truncation_km": T,
-              "direct_quadrature_s": t_direct, "pixels_compared": int(mask.sum()), "table": rows,
+              "direct_quadrature_s": t_direct, "pixels_compared": int(mask.sum()), "table": rows, "sun2005": sun_rows,
               "truncation": trunc_rows, "provenance": provenance()}
     write_json(out / "study.json", result)
     return result

@@ -93,3 +93,38 @@ def render_glow(ctx: moderngl.Context, table: GlowTable, cam: CameraSpec, lights
     finally:
         for o in reversed(owned):
             o.release()
+
+
+def render_glow_sun(ctx: moderngl.Context, table, cam: CameraSpec, lights: np.ndarray, intensity: np.ndarray,
+                    width: int, height: int) -> np.ndarray:
+    """(height, width, 3) glow of the density-independent model (:mod:`fastpath.glow_sun`), whole rays."""
+    K = table.K
+    prog = program(ctx, vertex="fullscreen.vert", fragment="glow_sun.frag", defines={"K_MAX": K, "V_MIN": f"{V_MIN:e}"})
+    n_xi, n_a = table.G.shape[1:]
+    tex = ctx.texture((n_a, n_xi * (K + 1)), 1, data=table.G.astype(np.float32).tobytes(), dtype="f4")
+    tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+    n = len(lights)
+    pos = ctx.buffer(_vec4(lights) if n else bytes(16))
+    pw = ctx.buffer(_vec4(intensity) if n else bytes(16))
+    vao = ctx.vertex_array(prog, [])
+    _, fbo = float_target(ctx, width, height, "glow")
+    try:
+        set_camera(prog, cam, width, height)
+        prog["n_lights"].value = n
+        prog["sigma_t"].value = tuple(float(x) for x in table.sigma_t)
+        prog["coeffs"].value = tuple(float(x) for x in table.coeffs.reshape(-1))
+        prog["n_xi"].value = n_xi
+        prog["G"].value = 0
+        tex.use(0)
+        pos.bind_to_storage_buffer(0)
+        pw.bind_to_storage_buffer(1)
+        fbo.use()
+        fbo.clear(0.0, 0.0, 0.0, 0.0)
+        ctx.disable(moderngl.BLEND)
+        vao.render(moderngl.TRIANGLES, vertices=3)
+        out = read_rgb(fbo, width, height)
+        check(ctx, "glow pass (sun2005)")
+        return out
+    finally:
+        for o in (vao, pw, pos, tex):
+            o.release()

@@ -16,8 +16,11 @@ import numpy as np
 from scene import Storm
 
 from .context import create_context, renderer_info
-from .glow import render_glow
+from .glow import render_glow, render_glow_sun
+from .glow_sun import build_sun_table
 from .glow_table import GlowTable, build_table
+
+GLOW_MODELS = ("table", "sun2005")
 from .strokes import render_strokes
 
 
@@ -54,14 +57,25 @@ class FastRenderer:
         return tab, dt
 
     def render(self, storm: Storm, width: int | None = None, height: int | None = None,
-               spacing: str = "uniform") -> Frame:
+               spacing: str = "uniform", glow_model: str = "table") -> Frame:
+        """One frame. ``glow_model``: 'table' (the paper's, truncated at T) or 'sun2005' (density-independent,
+        whole rays; :mod:`fastpath.glow_sun`)."""
+        if glow_model not in GLOW_MODELS:
+            raise ValueError(f"glow_model = {glow_model!r}: must be one of {GLOW_MODELS}")
         cam = storm.scene.camera
         w, h = width or cam.width, height or cam.height
         times = {}
         t_all = time.perf_counter()
-        tab, times["table"] = self.table(storm, spacing)
         t0 = time.perf_counter()
-        glow = render_glow(self.ctx, tab, cam, storm.sources.position, storm.sources.intensity, w, h)
+        if glow_model == "sun2005":
+            tab = build_sun_table(storm.air)
+            times["table"] = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            glow = render_glow_sun(self.ctx, tab, cam, storm.sources.position, storm.sources.intensity, w, h)
+        else:
+            tab, times["table"] = self.table(storm, spacing)
+            t0 = time.perf_counter()
+            glow = render_glow(self.ctx, tab, cam, storm.sources.position, storm.sources.intensity, w, h)
         self.ctx.finish()
         times["glow"] = time.perf_counter() - t0
         t0 = time.perf_counter()
@@ -70,6 +84,10 @@ class FastRenderer:
         times["strokes"] = time.perf_counter() - t0
         times["total"] = time.perf_counter() - t_all
         layers = {"glow": glow, "strokes": strokes}
-        info = {"gl": renderer_info(self.ctx), "table_size": tab.n_u, "truncation_km": tab.T,
-                "table_spacing": tab.spacing, "resolution": [w, h], "point_sources": len(storm.sources)}
+        info = {"gl": renderer_info(self.ctx), "glow_model": glow_model, "resolution": [w, h],
+                "point_sources": len(storm.sources)}
+        if glow_model == "table":
+            info.update(table_size=tab.n_u, truncation_km=tab.T, table_spacing=tab.spacing)
+        else:
+            info.update(sun_table=list(tab.G.shape), phase_degree=tab.K)
         return Frame(layers=layers, composite=glow + strokes, times=times, info=info)

@@ -11,8 +11,9 @@ per pixel:
 
 written as ``mean.exr`` (layer ``variance``) with ``sidecar.json`` (scene hash,
 spp, seed, passes, wall time, variant, versions, git commit, grid factor and
-its measured error). The cache key is (scene hash, scattering, integrator,
-spp, resolution, seed); the cache root is ``$TESTBED_CACHE`` or ``cache/`` in
+its measured error). The cache key is (physical scene hash — the scene
+without its fast-path ``render`` settings —, scattering, integrator, spp,
+resolution, seed); the cache root is ``$TESTBED_CACHE`` or ``cache/`` in
 the repository.
 """
 
@@ -133,7 +134,7 @@ def _git_commit() -> str:
 def reference(storm: Storm, settings: ReferenceSettings, *, scene_ref: str | None = None,
               allow_render: bool = True, progress: bool = True) -> Reference:
     """The cached reference of ``storm`` under ``settings``, rendering (or resuming) it if allowed."""
-    key = settings.key(storm.hash)
+    key = settings.key(storm.physical_hash)
     root = cache_root() / key
     if (root / "mean.exr").is_file() and (root / "sidecar.json").is_file():
         return load_reference(root)
@@ -188,7 +189,8 @@ def _render(storm: Storm, settings: ReferenceSettings, root: Path, progress: boo
         times.append(dt)
     mean, var = merge_passes(counts, m1s, m2s)
     sidecar = {
-        "scene": storm.scene.name, "scene_hash": storm.hash, "key": settings.key(storm.hash),
+        "scene": storm.scene.name, "scene_hash": storm.hash, "physical_hash": storm.physical_hash,
+        "key": settings.key(storm.physical_hash),
         "settings": asdict(settings), "spp": int(sum(counts)), "passes": len(counts),
         "pass_seeds": [settings.seed * 1000 + p for p in range(settings.passes)],
         "wall_time_s": float(sum(times)), "setup_time_s": t_setup, "variant": variant,

@@ -58,3 +58,9 @@ def scene_hash(scene: Scene, *, exclude: tuple[str, ...] = ("name", "description
         cloud["path"] = "sha256:" + file_digest(cloud["path"])
     text = HASH_SCHEME + "\n" + canonical_json(data)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def physical_hash(scene: Scene) -> str:
+    """The hash of what a physically based reference depends on: everything but name, description and
+    the ``render`` block (fast-path tunables such as ε or the table size must not invalidate references)."""
+    return scene_hash(scene, exclude=("name", "description", "render"))

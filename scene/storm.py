@@ -15,7 +15,7 @@ import numpy as np
 
 from .cloud import density_grid
 from .field import LatticeField
-from .hashing import scene_hash
+from .hashing import physical_hash, scene_hash
 from .optics import AirOptics, CloudOptics, air_optics, cloud_optics
 from .sources import PointSources, place_sources
 from .spec import Scene
@@ -29,6 +29,8 @@ class Storm:
     scene: Scene
     hash: str
     """:func:`scene.hashing.scene_hash` of ``scene``."""
+    physical_hash: str
+    """:func:`scene.hashing.physical_hash` of ``scene`` (keys reference renders)."""
     segments: Segments
     sources: PointSources
     grid: np.ndarray
@@ -78,7 +80,7 @@ def _build(h: str, scene: Scene) -> Storm:
     hi = np.asarray(scene.cloud.box_max)
     field = LatticeField(q=grid, origin=lo, spacing=(hi - lo) / np.array(grid.shape),
                          radius=scene.cloud.metaball_radius)
-    return Storm(scene=scene, hash=h, segments=segments, sources=sources, grid=grid, field=field,
+    return Storm(scene=scene, hash=h, physical_hash=physical_hash(scene), segments=segments, sources=sources, grid=grid, field=field,
                  air=air_optics(scene.air), cloud=cloud_optics(scene.cloud))
 
 

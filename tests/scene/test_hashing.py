@@ -45,3 +45,10 @@ def test_file_clouds_hash_their_content_not_their_path(tmp_path):
     assert ha == hb
     np.save(b / "c.npy", np.zeros((4, 4, 4), dtype=np.float32))
     assert scene.scene_hash(scene.load(b / "s.toml")) != ha
+
+
+def test_physical_hash_ignores_fast_path_settings(tiny_scene):
+    from scene.hashing import physical_hash
+    tuned = scene.with_overrides(tiny_scene, {"render.epsilon": 0.5, "render.table_size": 32, "name": "x"})
+    assert physical_hash(tuned) == physical_hash(tiny_scene)
+    assert physical_hash(scene.with_overrides(tiny_scene, {"air.density": 2.0})) != physical_hash(tiny_scene)
