@@ -121,7 +121,7 @@ def cmd_render(args) -> int:
     try:
         settings = ReferenceSettings(scattering=args.scattering, spp=args.spp or s.render.spp,
                                      passes=args.passes, seed=s.render.seed if args.seed is None else args.seed,
-                                     width=w, height=h, variant=args.variant)
+                                     width=w, height=h, variant=args.variant, integrator=args.integrator)
     except ValueError as e:
         raise UserError(str(e)) from None
     storm = scene.build_storm(s)
@@ -182,9 +182,12 @@ def cmd_glow_study(args) -> int:
 
 
 def cmd_default(args) -> int:
-    """The README's main job: for now the Fig. 5 scene and its preview."""
-    ns = argparse.Namespace(scene="fig5", set=[], out=None, preview_width=240)
-    return cmd_scene(ns)
+    """The README's main job: the Fig. 5 scene, its preview, and its fast-path frame (minutes at most)."""
+    rc = cmd_scene(argparse.Namespace(scene="fig5", set=[], out=None, preview_width=240))
+    if rc:
+        return rc
+    return cmd_render(argparse.Namespace(scene="fig5", set=[], renderer="fastpath", out=None, width=None,
+                                         height=None, gl_device="auto", table_spacing="uniform", glow="table"))
 
 
 def cmd_list(args) -> int:
@@ -220,6 +223,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--width", type=int, help="image width (default: the camera's; height keeps the aspect)")
     sp.add_argument("--height", type=int, help="image height")
     sp.add_argument("--variant", default="auto", help="groundtruth: auto, cuda_ad_rgb, llvm_ad_rgb, scalar_rgb")
+    sp.add_argument("--integrator", default="volpath", choices=("volpath", "equiangular"),
+                    help="groundtruth: Mitsuba's stock volpath, or equiangular sampling toward the point lights")
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"),
                     help="fastpath: EGL device (auto: NVIDIA if present, else llvmpipe)")
     sp.add_argument("--table-spacing", default="uniform", choices=("uniform", "quadratic"),

@@ -35,7 +35,7 @@ from scene.atomic import write_json
 from scene.exr import read_exr, write_exr
 
 REPO = Path(__file__).resolve().parent.parent
-INTEGRATORS = ("volpath",)
+INTEGRATORS = ("volpath", "equiangular")
 
 
 class MissingReference(LookupError):
@@ -64,7 +64,7 @@ class ReferenceSettings:
     height: int = 48
     """Image height in pixels."""
     integrator: str = "volpath"
-    """Mitsuba integrator: 'volpath' (stock)."""
+    """Mitsuba integrator: 'volpath' (stock) or 'equiangular' (:mod:`groundtruth.equiangular`)."""
     variant: str = "auto"
     """Mitsuba variant: auto, cuda_ad_rgb, llvm_ad_rgb, scalar_rgb."""
     grid_tolerance: float = 0.01
@@ -94,6 +94,7 @@ def cache_root() -> Path:
 def make_command(scene_ref: str, s: ReferenceSettings) -> str:
     """The CLI command that renders this reference into the cache."""
     return shlex.join(["python", "-m", "experiments", "render", scene_ref, "--renderer", "groundtruth",
+                       "--integrator", s.integrator,
                        "--scattering", s.scattering, "--spp", str(s.spp), "--passes", str(s.passes),
                        "--seed", str(s.seed), "--width", str(s.width), "--height", str(s.height)])
 
@@ -159,9 +160,15 @@ def _render(storm: Storm, settings: ReferenceSettings, root: Path, progress: boo
     else:
         vol, factor, grid_err = None, 0, {}
     per_pass = settings.spp // settings.passes
-    mscene = mi.load_dict(storm_scene_dict(storm, vol, scattering=settings.scattering, spp=per_pass,
-                                           width=settings.width, height=settings.height,
-                                           seed=settings.seed))
+    keep = None
+    if settings.integrator == "equiangular":
+        from .equiangular import equiangular_scene
+        mscene, keep = equiangular_scene(storm, vol, scattering=settings.scattering, width=settings.width,
+                                         height=settings.height, spp=per_pass, seed=settings.seed)
+    else:
+        mscene = mi.load_dict(storm_scene_dict(storm, vol, scattering=settings.scattering, spp=per_pass,
+                                               width=settings.width, height=settings.height,
+                                               seed=settings.seed))
     t_setup = time.perf_counter() - t_setup
     (root / "passes").mkdir(parents=True, exist_ok=True)
     counts, m1s, m2s, times = [], [], [], []
@@ -187,6 +194,7 @@ def _render(storm: Storm, settings: ReferenceSettings, root: Path, progress: boo
         m1s.append(m1)
         m2s.append(m2)
         times.append(dt)
+    del keep  # the Python integrator objects had to outlive the renders
     mean, var = merge_passes(counts, m1s, m2s)
     sidecar = {
         "scene": storm.scene.name, "scene_hash": storm.hash, "physical_hash": storm.physical_hash,
