@@ -28,23 +28,13 @@ import numpy as np  # noqa: E402
 
 import scene  # noqa: E402
 from scene.atomic import write_json, write_via  # noqa: E402
-from scene.camera import pixel_directions, project  # noqa: E402
+from scene.camera import far_from_points, pixel_directions  # noqa: E402
 from scene.quadrature import single_scattering_point_lights  # noqa: E402
 
 from .provenance import provenance  # noqa: E402
 
 SIZES = (32, 64, 128, 256, 512)
 SPACINGS = ("uniform", "quadratic")
-
-
-def source_mask(cam, lights, radius_px=1.0):
-    xy, z = project(cam, lights)
-    j, i = np.meshgrid(np.arange(cam.height) + 0.5, np.arange(cam.width) + 0.5, indexing="ij")
-    m = np.ones((cam.height, cam.width), bool)
-    for (x, y), zz in zip(xy, z):
-        if zz > 0:
-            m &= np.hypot(i - x, j - y) > radius_px
-    return m
 
 
 def _save(fig, path):
@@ -64,7 +54,7 @@ def run(s: scene.Scene, out: Path, width: int, truncations=(0.5, 1.5, 5.0, 15.0,
     t0 = time.perf_counter()
     direct = single_scattering_point_lights(o, d, src.position, src.intensity, storm.air, truncation=T)
     t_direct = time.perf_counter() - t0
-    mask = source_mask(cam, src.position) & np.all(direct > 1e-12 * direct.max(), axis=-1)
+    mask = far_from_points(cam, src.position, 1.0) & np.all(direct > 1e-12 * direct.max(), axis=-1)
     rows = []
     maps = {}
     for spacing in SPACINGS:

@@ -84,3 +84,18 @@ def project(cam: CameraSpec, points: np.ndarray) -> tuple[np.ndarray, np.ndarray
     x = (sx + 1.0) * 0.5 * fr.width
     y = (1.0 - sy) * 0.5 * fr.height
     return np.stack([x, y], axis=-1), z
+
+
+def far_from_points(cam: CameraSpec, points: np.ndarray, radius_px: float) -> np.ndarray:
+    """(height, width) mask of pixels whose centre is more than ``radius_px`` from every point's projection.
+
+    Points behind the eye are ignored. Used to leave out the pixels next to a
+    point source, where one ray per pixel and the pixel footprint differ most.
+    """
+    xy, depth = project(cam, points)
+    j, i = np.meshgrid(np.arange(cam.height) + 0.5, np.arange(cam.width) + 0.5, indexing="ij")
+    mask = np.ones((cam.height, cam.width), dtype=bool)
+    for (x, y), z in zip(xy, depth):
+        if z > 0:
+            mask &= np.hypot(i - x, j - y) > radius_px
+    return mask

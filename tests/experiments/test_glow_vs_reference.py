@@ -13,7 +13,7 @@ import pytest
 import scene
 from fastpath.glow import render_glow
 from fastpath.glow_table import build_table
-from scene.camera import directions_at, project
+from scene.camera import directions_at, far_from_points
 from scene.quadrature import single_scattering_point_lights
 
 from ..stats import assert_same_mean
@@ -59,11 +59,7 @@ def test_reference_minus_fast_path_is_the_truncated_part(gl_ctx, mitsuba_variant
     uncut = _box(single_scattering_point_lights(o, d, src.position, src.intensity, storm.air), SS)
     cut = _box(single_scattering_point_lights(o, d, src.position, src.intensity, storm.air, truncation=1.5), SS)
 
-    xy, z = project(cam, src.position)
-    jj, ii = np.meshgrid(np.arange(cam.height) + 0.5, np.arange(cam.width) + 0.5, indexing="ij")
-    mask = np.ones((cam.height, cam.width), bool)
-    for (x, y), zz in zip(xy, z):
-        mask &= np.hypot(ii - x, jj - y) > 2.0
+    mask = far_from_points(cam, src.position, 2.0)
     missing = (uncut - cut)[mask].sum() / uncut[mask].sum()
     assert 0.05 < missing < 0.95, "the scene must have a measurable truncated part"
     # Without the truncated part the fast path is far off; with it, it agrees within noise.

@@ -6,11 +6,10 @@ import pytest
 import scene
 from fastpath.glow import render_glow_sun
 from fastpath.glow_sun import build_sun_table, fit_phase, sun_lookup
-from scene.camera import pixel_directions
+from scene.camera import far_from_points, pixel_directions
 from scene.optics import air_optics
 from scene.quadrature import single_scattering_point_lights
 
-from .test_glow_table import far_from_sources
 
 AIRS = {
     "isotropic": (scene.AirSpec(rayleigh=False, haze_g=0.0, haze_beta_550=0.4), 0, 5e-4),
@@ -39,7 +38,7 @@ def test_whole_ray_glow_matches_uncut_quadrature(name):
     d, o = pixel_directions(cam), np.asarray(cam.position)
     ref = single_scattering_point_lights(o, d, src.position, src.intensity, storm.air)
     got = sun_lookup(build_sun_table(storm.air, K, 128, 128), o, d, src.position, src.intensity)
-    m = far_from_sources(cam, src.position, 1.0)
+    m = far_from_points(cam, src.position, 1.0)
     rel = np.abs(got - ref)[m] / ref[m]
     assert rel.max() < tol, rel.max()
 

@@ -8,7 +8,7 @@ from scipy import integrate
 
 import scene
 from fastpath.glow_table import build_table, glow_lookup
-from scene.camera import pixel_directions, project
+from scene.camera import far_from_points, pixel_directions
 from scene.optics import air_optics
 from scene.quadrature import single_scattering_point_lights
 
@@ -61,16 +61,6 @@ def _scene(n_sources=10, width=48, height=36):
     return scene.build_storm(s)
 
 
-def far_from_sources(cam, lights, radius_px):
-    xy, z = project(cam, lights)
-    j, i = np.meshgrid(np.arange(cam.height) + 0.5, np.arange(cam.width) + 0.5, indexing="ij")
-    m = np.ones((cam.height, cam.width), bool)
-    for (x, y), zz in zip(xy, z):
-        if zz > 0:
-            m &= np.hypot(i - x, j - y) > radius_px
-    return m
-
-
 @pytest.mark.parametrize("spacing", ["uniform", "quadratic"])
 def test_lookup_matches_direct_quadrature_within_half_a_percent(spacing):
     storm = _scene()
@@ -81,7 +71,7 @@ def test_lookup_matches_direct_quadrature_within_half_a_percent(spacing):
     got = glow_lookup(tab, o, d, storm.sources.position, storm.sources.intensity)
     want = single_scattering_point_lights(o, d, storm.sources.position, storm.sources.intensity, storm.air,
                                           truncation=T)
-    mask = far_from_sources(cam, storm.sources.position, 1.0) & (want > 0).all(axis=-1)
+    mask = far_from_points(cam, storm.sources.position, 1.0) & (want > 0).all(axis=-1)
     rel = np.abs(got - want)[mask] / want[mask]
     assert mask.sum() > 0.5 * mask.size
     assert rel.max() < 5e-3, rel.max()

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import scene
-from scene.camera import directions_at, project
+from scene.camera import directions_at, far_from_points
 from scene.optics import air_optics
 from scene.quadrature import single_scattering_point_lights
 
@@ -34,13 +34,7 @@ def footprint_quadrature(cam, air, lights, power, n=6):
 
 
 def away_from_lights(cam, lights, radius_px=2.0):
-    xy, depth = project(cam, lights)
-    j, i = np.meshgrid(np.arange(cam.height) + 0.5, np.arange(cam.width) + 0.5, indexing="ij")
-    mask = np.ones((cam.height, cam.width), dtype=bool)
-    for (x, y), z in zip(xy, depth):
-        if z > 0:
-            mask &= np.hypot(i - x, j - y) > radius_px
-    return mask
+    return far_from_points(cam, lights, radius_px)
 
 
 @pytest.mark.parametrize("phase", sorted(PHASES))

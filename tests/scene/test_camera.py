@@ -51,3 +51,9 @@ def test_pixel_directions_are_unit_and_project_back_to_pixel_centres():
 def test_points_behind_the_eye_have_negative_depth():
     _, depth = project(CAM, np.array([[1.0, -10.0, 0.5]]))
     assert depth[0] < 0
+
+
+def test_far_from_points_masks_the_projection_neighbourhood():
+    from scene.camera import far_from_points
+    m = far_from_points(CAM, np.array([CAM.look_at, [1.0, -10.0, 0.5]]), 2.0)  # the second is behind the eye
+    assert not m[15, 20] and not m[14, 19] and m[15, 23] and m.sum() == CAM.width * CAM.height - 12
