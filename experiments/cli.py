@@ -145,7 +145,8 @@ def cmd_noise(args) -> int:
     s = resolve(args)
     w, h = _resolution(args, s)
     out = Path(args.out) if args.out else RESULTS / "groundtruth-noise" / s.name
-    run(s, args.spp, args.ref_spp, w, h, args.scattering, out, passes=args.passes)
+    run(s, args.spp, args.ref_spp, w, h, args.scattering, out, passes=args.passes, integrator=args.integrator,
+        ref_integrator=args.ref_integrator)
     print(f"wrote {out / 'noise.json'}")
     return 0
 
@@ -241,6 +242,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--scattering", nargs="+", choices=("single", "multiple"), default=["single", "multiple"])
     sp.add_argument("--width", type=int, default=180)
     sp.add_argument("--height", type=int)
+    sp.add_argument("--integrator", default="volpath", choices=("volpath", "equiangular"))
+    sp.add_argument("--ref-integrator", choices=("volpath", "equiangular"),
+                    help="integrator of the comparison render (default: the same)")
     sp.add_argument("--out", help="output directory (default results/groundtruth-noise/NAME)")
     sp.set_defaults(func=cmd_noise)
 
