@@ -21,6 +21,11 @@ proportionally to its intensity (channel mean).
   path segment; Russian roulette after ``rr_depth``. ``max_depth`` means what
   it means for ``volpath``: 2 is single scattering, −1 unbounded.
 
+Status: validated against the quadrature of Eq. 2 in air (tests); through the
+cloud it does not yet agree with stock volpath (issue #4, see
+``tests/groundtruth/test_equiangular.py``) — do not use it as the reference of
+cloudy scenes until that test passes.
+
 The cloud density is the same grid the stock reference uses
 (:func:`groundtruth.volume.converged_cloud`), read through a Mitsuba
 ``gridvolume`` (trilinear): both integrators see one medium.
@@ -89,6 +94,7 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         self.sig_s_m = mi.ScalarColor3f(*[float(x) for x in air.sigma_s_haze])
         self.g_m = float(air.haze_g)
         self.maj_air = float(max(air.sigma_t.max(), 1e-6))
+        self.vacuum_air = bool(air.sigma_t.max() < 1e-6)  # no air: a path that leaves the box escapes
         self.rate = float(max(air.sigma_t.mean(), 1e-3))
         self.has_cloud = volume is not None and float(volume.rho.max()) > 0 and storm.cloud.kappa > 0
         if self.has_cloud:
@@ -198,6 +204,8 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
             in_box = has_box & (t >= tn) & (t < tf)
             maj = dr.select(in_box, self.maj_box if self.has_cloud else self.maj_air, self.maj_air)
             boundary = dr.select(has_box & (t < tn), tn, dr.select(in_box, tf, dr.inf))
+            if dr.hint(self.vacuum_air, mode="scalar"):
+                act &= in_box | (boundary < dr.inf)  # outside the box, with nothing ahead: escaped
             step = -dr.log(1.0 - sampler.next_1d(act)) / maj
             cross = t + step >= boundary
             t[act] = dr.select(cross, boundary, t + step)
