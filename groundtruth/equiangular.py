@@ -21,10 +21,10 @@ proportionally to its intensity (channel mean).
   path segment; Russian roulette after ``rr_depth``. ``max_depth`` means what
   it means for ``volpath``: 2 is single scattering, −1 unbounded.
 
-Status: validated against the quadrature of Eq. 2 in air (tests); through the
-cloud it does not yet agree with stock volpath (issue #4, see
-``tests/groundtruth/test_equiangular.py``) — do not use it as the reference of
-cloudy scenes until that test passes.
+Status: validated against the quadrature of Eq. 2 in air, and per pixel
+against a line-integral oracle through the cloud (slow test); through clouds
+its variance is high (distance sampling ignores where the cloud's σ_s is), so
+it is not yet the low-variance reference of cloudy scenes that issue #4 asks for.
 
 The cloud density is the same grid the stock reference uses
 (:func:`groundtruth.volume.converged_cloud`), read through a Mitsuba

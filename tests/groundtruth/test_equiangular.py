@@ -29,9 +29,9 @@ def test_single_scattering_matches_quadrature(mitsuba_variant, phase):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason="issue #4, open: through the cloud the two integrators disagree "
-                   "(tiny, cloud only, 16×12: equiangular 0.18 of volpath for single, 0.22 for double "
-                   "scattering); which side is wrong is not settled yet")
+@pytest.mark.xfail(strict=False, reason="issue #4, open: through the cloud both estimators are heavy-tailed "
+                   "(equiangular ignores where the cloud's σ_s is), so whole-image z-tests at these spp are "
+                   "not reliable; per pixel both agree with the oracle (test_cloud_oracle.py)")
 @pytest.mark.parametrize("depth", [2, 3])
 def test_agrees_with_volpath_through_the_cloud(mitsuba_variant, tiny_scene, depth):
     import mitsuba as mi
