@@ -160,12 +160,13 @@ def _render(storm: Storm, settings: ReferenceSettings, root: Path, progress: boo
     else:
         vol, factor, grid_err = None, 0, {}
     per_pass = settings.spp // settings.passes
-    keep = None
-    if settings.integrator == "equiangular":
+    keep = mscene = None
+    pending = [p for p in range(settings.passes) if not (root / "passes" / f"pass-{p:04d}.exr").is_file()]
+    if pending and settings.integrator == "equiangular":  # a fully rendered reference only needs its merge
         from .equiangular import equiangular_scene
         mscene, keep = equiangular_scene(storm, vol, scattering=settings.scattering, width=settings.width,
                                          height=settings.height, spp=per_pass, seed=settings.seed)
-    else:
+    elif pending:
         mscene = mi.load_dict(storm_scene_dict(storm, vol, scattering=settings.scattering, spp=per_pass,
                                                width=settings.width, height=settings.height,
                                                seed=settings.seed))

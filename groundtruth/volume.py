@@ -44,9 +44,6 @@ class CloudVolume:
     def cell(self) -> np.ndarray:
         return (self.hi - self.lo) / np.array(self.rho.shape)
 
-    def centres(self, axis: int) -> np.ndarray:
-        return self.lo[axis] + (np.arange(self.rho.shape[axis]) + 0.5) * self.cell[axis]
-
     def interpolate(self, points: np.ndarray) -> np.ndarray:
         """The trilinear interpolation Mitsuba performs (clamped at the border), at (..., 3) points."""
         g = (np.asarray(points) - self.lo) / self.cell - 0.5

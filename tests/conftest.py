@@ -66,6 +66,8 @@ def _gl_context(require_backends):
     except Exception as e:  # noqa: BLE001 - any failure to create a context means "no GL here"
         _missing("a headless OpenGL 4.3 context (EGL)", f"{type(e).__name__}: {e}", require_backends)
     yield ctx
+    from fastpath.shaders import release_cache
+    release_cache(ctx)
     ctx.release()
 
 
