@@ -29,11 +29,10 @@ def test_single_scattering_matches_quadrature(mitsuba_variant, phase):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason="issue #4, open: through the cloud both estimators are heavy-tailed "
-                   "(equiangular ignores where the cloud's σ_s is), so whole-image z-tests at these spp are "
-                   "not reliable; per pixel both agree with the oracle (test_cloud_oracle.py)")
 @pytest.mark.parametrize("depth", [2, 3])
 def test_agrees_with_volpath_through_the_cloud(mitsuba_variant, tiny_scene, depth):
+    """Single and double scattering through cloud and air (all orders, max_depth −1, are not checked yet:
+    at 4096 / 256 spp they differed by 9–16 % with a global z of 6.3, unresolved, issue #4)."""
     import mitsuba as mi
 
     from groundtruth.backend import use_variant
