@@ -27,6 +27,8 @@ def test_irradiance_at_the_eye_equals_the_line_source(gl_ctx, width):
     # Irradiance of a line source of linear intensity I at distance r (small angle): ∫ I cos³ / r² dl.
     x = np.linspace(-0.5, 0.5, 20001)
     expected = np.trapezoid(1.0 / (25.0 + x * x) * (5.0 / np.sqrt(25.0 + x * x)) ** 3, x) * np.array([2.0, 1.0, 0.5])
+    # Measured +2.76 % at widths 1, 3 and 7 px (the 41-px line gains about one pixel of length where its
+    # ends are rasterised); the width independence is the point, the 4 % bound leaves that margin.
     np.testing.assert_allclose(E, expected, rtol=0.04)
 
 
