@@ -41,8 +41,14 @@ def parse_overrides(items: list[str]) -> dict:
 
 
 def resolve(args) -> scene.Scene:
+    """The scene of ``args.scene`` with ``--set`` overrides and the fast-path flags folded into its render block
+    (so that the TOML written beside a result is the resolved configuration)."""
     s = load_scene(args.scene)
     overrides = parse_overrides(getattr(args, "set", None) or [])
+    for flag, field in (("epsilon", "render.epsilon"), ("transmittance", "render.transmittance"), ("lod", "render.lod")):
+        value = getattr(args, flag, None)
+        if value is not None:
+            overrides[field] = {"on": True, "off": False}.get(value, value)
     return scene.with_overrides(s, overrides) if overrides else s
 
 
@@ -93,7 +99,8 @@ def render_fastpath(args, s: scene.Scene) -> int:
         renderer = FastRenderer(device=args.gl_device)
     except GLContextError as e:
         raise UserError(str(e)) from None
-    frame = renderer.render(storm, w, h, spacing=args.table_spacing, glow_model=args.glow)
+    frame = renderer.render(storm, w, h, spacing=args.table_spacing, glow_model=args.glow,
+                            extra_layers=args.extra_layers)
     out = Path(args.out) if args.out else RESULTS / "render" / s.name / "fastpath.exr"
     write_exr(out, frame.composite, metadata={"scene_hash": storm.hash})
     for name, layer in frame.layers.items():
@@ -188,7 +195,8 @@ def cmd_default(args) -> int:
     if rc:
         return rc
     return cmd_render(argparse.Namespace(scene="fig5", set=[], renderer="fastpath", out=None, width=None,
-                                         height=None, gl_device="auto", table_spacing="uniform", glow="table"))
+                                         height=None, gl_device="auto", table_spacing="uniform", glow="table",
+                                         extra_layers=False))
 
 
 def cmd_list(args) -> int:
@@ -230,6 +238,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="fastpath: EGL device (auto: NVIDIA if present, else llvmpipe)")
     sp.add_argument("--table-spacing", default="uniform", choices=("uniform", "quadratic"),
                     help="fastpath: node spacing of the glow table in v")
+    sp.add_argument("--epsilon", type=float, help="fastpath: tolerance ε of Eq. 12 (default: the scene's render.epsilon)")
+    sp.add_argument("--transmittance", choices=("splat", "raymarch"),
+                    help="fastpath: light-to-metaball transmittance kernel (default: the scene's)")
+    sp.add_argument("--lod", choices=("on", "off"), help="fastpath: the octree level of detail (default: the scene's)")
+    sp.add_argument("--extra-layers", action="store_true", help="fastpath: also write the glow and cloud layers alone")
     sp.add_argument("--glow", default="table", choices=("table", "sun2005"),
                     help="fastpath: the paper's truncated table, or the density-independent whole-ray table")
     sp.set_defaults(func=cmd_render)

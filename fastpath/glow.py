@@ -43,55 +43,91 @@ def _table_uniforms(prog, tex, table: GlowTable) -> None:
     tex.use(0)
 
 
+class GlowSplat:
+    """The splat glow of a set of sources, drawable source by source into the bound framebuffer.
+
+    The view pass (:mod:`fastpath.compose`) draws each source's glow at its
+    place in the back-to-front order of the cloud's billboards.
+    """
+
+    def __init__(self, ctx: moderngl.Context, table: GlowTable, cam: CameraSpec, lights: np.ndarray,
+                 intensity: np.ndarray, width: int, height: int):
+        self.ctx = ctx
+        defines = {"V_MIN": f"{V_MIN:e}", "QUADRATIC_V": int(table.spacing == "quadratic")}
+        J = np.zeros(table.J.shape[:2] + (4,), dtype=np.float32)
+        J[..., :3] = table.J
+        self.tex = ctx.texture((table.n_u, table.n_v), 4, data=J.tobytes(), dtype="f4")
+        self.tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self.prog = program(ctx, vertex="glow_splat.vert", geometry="glow_splat.geom", fragment="glow_splat.frag",
+                            defines=defines)
+        n = len(lights)
+        data = np.concatenate([np.asarray(lights, np.float32).reshape(-1, 3),
+                               np.asarray(intensity, np.float32).reshape(-1, 3)], axis=1)
+        self.vbo = ctx.buffer(data.tobytes() if n else bytes(24))
+        self.vao = ctx.vertex_array(self.prog, [(self.vbo, "3f 3f", "in_pos", "in_power")])
+        self.n = n
+        set_camera(self.prog, cam, width, height)
+        _table_uniforms(self.prog, self.tex, table)
+
+    def draw(self, first: int = 0, count: int | None = None) -> None:
+        """Add the glow of sources [first, first + count) to the bound target (RGB added, alpha kept)."""
+        count = self.n - first if count is None else count
+        if count <= 0:
+            return
+        ctx = self.ctx
+        self.tex.use(0)
+        ctx.enable(moderngl.BLEND)
+        ctx.blend_equation = moderngl.FUNC_ADD
+        ctx.blend_func = moderngl.ONE, moderngl.ONE, moderngl.ZERO, moderngl.ONE
+        self.vao.render(moderngl.POINTS, vertices=count, first=first)
+        ctx.disable(moderngl.BLEND)
+
+    def release(self) -> None:
+        for o in (self.vao, self.vbo, self.tex):
+            o.release()
+
+
 def render_glow(ctx: moderngl.Context, table: GlowTable, cam: CameraSpec, lights: np.ndarray,
                 intensity: np.ndarray, width: int, height: int, method: str = "splat") -> np.ndarray:
     """(height, width, 3) glow radiance, W km⁻² sr⁻¹."""
     if method not in METHODS:
         raise ValueError(f"method = {method!r}: must be one of {METHODS}")
+    _, fbo = float_target(ctx, width, height, "glow")
+    fbo.use()
+    fbo.clear(0.0, 0.0, 0.0, 0.0)
+    n = len(lights)
+    if method == "splat":
+        if n:
+            splat = GlowSplat(ctx, table, cam, lights, intensity, width, height)
+            try:
+                splat.draw()
+            finally:
+                splat.release()
+        out = read_rgb(fbo, width, height)
+        check(ctx, "glow pass (splat)")
+        return out
     defines = {"V_MIN": f"{V_MIN:e}", "QUADRATIC_V": int(table.spacing == "quadratic")}
     J = np.zeros(table.J.shape[:2] + (4,), dtype=np.float32)
     J[..., :3] = table.J
     tex = ctx.texture((table.n_u, table.n_v), 4, data=J.tobytes(), dtype="f4")
     tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
-    _, fbo = float_target(ctx, width, height, "glow")
-    fbo.use()
-    fbo.clear(0.0, 0.0, 0.0, 0.0)
-    n = len(lights)
-    owned = [tex]
+    prog = program(ctx, vertex="fullscreen.vert", fragment="glow.frag", defines=defines)
+    pos = ctx.buffer(_vec4(lights) if n else bytes(16))
+    pw = ctx.buffer(_vec4(intensity) if n else bytes(16))
+    vao = ctx.vertex_array(prog, [])
     try:
-        if method == "fullscreen":
-            prog = program(ctx, vertex="fullscreen.vert", fragment="glow.frag", defines=defines)
-            pos = ctx.buffer(_vec4(lights) if n else bytes(16))
-            pw = ctx.buffer(_vec4(intensity) if n else bytes(16))
-            vao = ctx.vertex_array(prog, [])
-            owned += [pos, pw, vao]
-            set_camera(prog, cam, width, height)
-            _table_uniforms(prog, tex, table)
-            prog["n_lights"].value = n
-            pos.bind_to_storage_buffer(0)
-            pw.bind_to_storage_buffer(1)
-            ctx.disable(moderngl.BLEND)
-            vao.render(moderngl.TRIANGLES, vertices=3)
-        elif n:
-            prog = program(ctx, vertex="glow_splat.vert", geometry="glow_splat.geom", fragment="glow_splat.frag",
-                           defines=defines)
-            data = np.concatenate([np.asarray(lights, np.float32).reshape(-1, 3),
-                                   np.asarray(intensity, np.float32).reshape(-1, 3)], axis=1)
-            vbo = ctx.buffer(data.tobytes())
-            vao = ctx.vertex_array(prog, [(vbo, "3f 3f", "in_pos", "in_power")])
-            owned += [vbo, vao]
-            set_camera(prog, cam, width, height)
-            _table_uniforms(prog, tex, table)
-            ctx.enable(moderngl.BLEND)
-            ctx.blend_equation = moderngl.FUNC_ADD
-            ctx.blend_func = moderngl.ONE, moderngl.ONE
-            vao.render(moderngl.POINTS, vertices=n)
-            ctx.disable(moderngl.BLEND)
+        set_camera(prog, cam, width, height)
+        _table_uniforms(prog, tex, table)
+        prog["n_lights"].value = n
+        pos.bind_to_storage_buffer(0)
+        pw.bind_to_storage_buffer(1)
+        ctx.disable(moderngl.BLEND)
+        vao.render(moderngl.TRIANGLES, vertices=3)
         out = read_rgb(fbo, width, height)
-        check(ctx, f"glow pass ({method})")
+        check(ctx, "glow pass (fullscreen)")
         return out
     finally:
-        for o in reversed(owned):
+        for o in (vao, pw, pos, tex):
             o.release()
 
 

@@ -1,8 +1,16 @@
 """The fast path's frame: the layers of a storm image and their timings.
 
 Layers (radiance W km⁻² sr⁻¹ at 675/520/460 nm, (H, W, 3), row 0 at the top):
-``glow`` (paper §4.1), ``strokes`` (§3); the composite is their sum (the
-clouds of §4.2 join with their issue).
+
+* ``view`` — the cloud's billboards back to front with each source's glow
+  at its depth (paper §4.1–4.2, :mod:`fastpath.cloud_view`); without a cloud
+  it is the glow alone. This is what the Mitsuba reference sees.
+* ``strokes`` — the channels (§3), each segment attenuated by the air and by
+  the cloud between it and the eye.
+* ``transmittance`` — the cloud's transmittance along each pixel ray (grey).
+* with ``extra_layers``: ``glow`` (unattenuated) and ``cloud`` (billboards only).
+
+The composite is ``view + strokes``.
 """
 
 from __future__ import annotations
@@ -15,13 +23,34 @@ import numpy as np
 
 from scene import Storm
 
+from .cloud_light import light_cloud
+from .cloud_textures import chord_texture, density_volume
+from .cloud_view import eye_distance_order, render_view
 from .context import create_context, renderer_info
-from .glow import render_glow, render_glow_sun
+from .glow import GlowSplat, render_glow, render_glow_sun
 from .glow_sun import build_sun_table
 from .glow_table import GlowTable, build_table
+from .octree import Octree, build_octree
+from .strokes import render_strokes
+from .transmittance import KERNELS, RaymarchKernel, SplatKernel, SplatSettings
 
 GLOW_MODELS = ("table", "sun2005")
-from .strokes import render_strokes
+
+
+@dataclass(frozen=True)
+class CloudSettings:
+    """Tunables of the cloud stage that the scene's ``render`` block does not hold."""
+
+    face_size: int = 128
+    """Splat kernel: texels along a cube face."""
+    shells: int = 32
+    """Splat kernel: distance shells."""
+    volume_oversample: float = 2.0
+    """Ray-march kernel: density texels per voxel edge."""
+    march_step: float = 0.25
+    """Ray-march kernel: step as a fraction of the voxel edge."""
+    stroke_step: float = 0.02
+    """Strokes' cloud transmittance: midpoint-rule step along the eye ray, km."""
 
 
 @dataclass
@@ -31,17 +60,42 @@ class Frame:
     composite: np.ndarray
     """The final image."""
     times: dict[str, float] = field(default_factory=dict)
-    """Seconds per stage (table precompute, glow, strokes, total)."""
+    """Seconds per stage (table, cloud_lod, cloud_transmittance, cloud_gather, view, strokes, total)."""
     info: dict = field(default_factory=dict)
-    """GL renderer, table settings: for the sidecar."""
+    """GL renderer, table and cloud settings: for the sidecar."""
+
+
+def _eye_optical_depth(storm: Storm, eye: np.ndarray, points: np.ndarray, step: float) -> np.ndarray:
+    """κ ∫ ρ_c dl from the eye to each point (midpoint rule on the field, clipped to its bounds)."""
+    if len(points) == 0 or storm.n_metaballs == 0:
+        return np.zeros(len(points))
+    lo, hi = storm.field.bounds()
+    seg = points - eye
+    L = np.linalg.norm(seg, axis=1)
+    d = seg / np.maximum(L, 1e-12)[:, None]
+    inv = 1.0 / np.where(np.abs(d) > 1e-12, d, 1e-12)
+    t0, t1 = (lo - eye) * inv, (hi - eye) * inv
+    tn = np.maximum(np.minimum(t0, t1).max(axis=1), 0.0)
+    tf = np.minimum(np.maximum(t0, t1).min(axis=1), L)
+    out = np.zeros(len(points))
+    for i in np.flatnonzero(tf > tn):
+        n = max(int(np.ceil((tf[i] - tn[i]) / step)), 1)
+        t = tn[i] + (np.arange(n) + 0.5) * (tf[i] - tn[i]) / n
+        out[i] = storm.cloud.kappa * storm.field.density(eye + t[:, None] * d[i]).sum() * (tf[i] - tn[i]) / n
+    return out
 
 
 class FastRenderer:
-    """Owns one GL context; renders frames of storms."""
+    """Owns one GL context; renders frames of storms (per-storm precomputations are cached)."""
 
-    def __init__(self, ctx: moderngl.Context | None = None, device: str = "auto"):
+    def __init__(self, ctx: moderngl.Context | None = None, device: str = "auto",
+                 cloud: CloudSettings = CloudSettings()):
         self.ctx = ctx or create_context(device)
+        self.cloud = cloud
         self._tables: dict[tuple, GlowTable] = {}
+        self._trees: dict[str, Octree] = {}
+        self._volumes: dict[tuple, RaymarchKernel] = {}
+        self._chord = None
 
     def table(self, storm: Storm, spacing: str = "uniform") -> tuple[GlowTable, float]:
         """The glow table for the storm's air and settings (cached), and its precompute time."""
@@ -56,38 +110,122 @@ class FastRenderer:
         self._tables[key] = tab
         return tab, dt
 
+    def octree(self, storm: Storm) -> tuple[Octree, float]:
+        """The storm's octree (cached by physical hash) and its build time."""
+        if storm.physical_hash in self._trees:
+            return self._trees[storm.physical_hash], 0.0
+        t0 = time.perf_counter()
+        tree = build_octree(storm.field)
+        self._trees[storm.physical_hash] = tree
+        return tree, time.perf_counter() - t0
+
+    def chord_texture(self) -> moderngl.Texture:
+        if self._chord is None:
+            self._chord = chord_texture(self.ctx)
+        return self._chord
+
+    def kernel(self, storm: Storm, name: str) -> tuple[object, float]:
+        """The transmittance kernel ``name`` for this storm, and its precompute time (the density volume)."""
+        if name not in KERNELS:
+            raise ValueError(f"transmittance = {name!r}: must be one of {', '.join(KERNELS)}")
+        c = self.cloud
+        if name == "splat":
+            return SplatKernel(self.ctx, self.chord_texture(), SplatSettings(c.face_size, c.shells)), 0.0
+        key = (storm.physical_hash, c.volume_oversample, c.march_step)
+        if key in self._volumes:
+            return self._volumes[key], 0.0
+        t0 = time.perf_counter()
+        rho, lo, hi = density_volume(storm.field, c.volume_oversample)
+        k = RaymarchKernel(self.ctx, rho, lo, hi, float(storm.field.spacing.min()) * c.march_step)
+        self._volumes[key] = k
+        return k, time.perf_counter() - t0
+
     def render(self, storm: Storm, width: int | None = None, height: int | None = None,
-               spacing: str = "uniform", glow_model: str = "table") -> Frame:
+               spacing: str = "uniform", glow_model: str = "table", transmittance: str | None = None,
+               epsilon: float | None = None, lod: bool | None = None, extra_layers: bool = False) -> Frame:
         """One frame. ``glow_model``: 'table' (the paper's, truncated at T) or 'sun2005' (density-independent,
-        whole rays; :mod:`fastpath.glow_sun`)."""
+        whole rays; :mod:`fastpath.glow_sun`). ``transmittance``, ``epsilon``, ``lod`` default to the
+        scene's ``render`` block; ``lod=False`` is ε = 0 (every leaf for every source)."""
         if glow_model not in GLOW_MODELS:
             raise ValueError(f"glow_model = {glow_model!r}: must be one of {GLOW_MODELS}")
+        rs = storm.scene.render
+        transmittance = rs.transmittance if transmittance is None else transmittance
+        epsilon = rs.epsilon if epsilon is None else epsilon
+        lod = rs.lod if lod is None else lod
+        if not epsilon >= 0.0:
+            raise ValueError(f"epsilon = {epsilon}: must be >= 0")
         cam = storm.scene.camera
         w, h = width or cam.width, height or cam.height
-        times = {}
+        eye = np.asarray(cam.position, dtype=np.float64)
+        ctx = self.ctx
+        times: dict[str, float] = {}
+        info = {"gl": renderer_info(ctx), "glow_model": glow_model, "resolution": [w, h],
+                "point_sources": len(storm.sources)}
         t_all = time.perf_counter()
         t0 = time.perf_counter()
         if glow_model == "sun2005":
             tab = build_sun_table(storm.air)
             times["table"] = time.perf_counter() - t0
-            t0 = time.perf_counter()
-            glow = render_glow_sun(self.ctx, tab, cam, storm.sources.position, storm.sources.intensity, w, h)
+            info.update(sun_table=list(tab.G.shape), phase_degree=tab.K)
         else:
             tab, times["table"] = self.table(storm, spacing)
-            t0 = time.perf_counter()
-            glow = render_glow(self.ctx, tab, cam, storm.sources.position, storm.sources.intensity, w, h)
-        self.ctx.finish()
-        times["glow"] = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        strokes = render_strokes(self.ctx, storm.segments, cam, storm.air.sigma_t, w, h)
-        self.ctx.finish()
-        times["strokes"] = time.perf_counter() - t0
-        times["total"] = time.perf_counter() - t_all
-        layers = {"glow": glow, "strokes": strokes}
-        info = {"gl": renderer_info(self.ctx), "glow_model": glow_model, "resolution": [w, h],
-                "point_sources": len(storm.sources)}
-        if glow_model == "table":
             info.update(table_size=tab.n_u, truncation_km=tab.T, table_spacing=tab.spacing)
+        layers: dict[str, np.ndarray] = {}
+        src = storm.sources
+        if storm.n_metaballs == 0:
+            t0 = time.perf_counter()
+            glow = self._glow(storm, tab, glow_model, w, h)
+            ctx.finish()
+            times["glow"] = time.perf_counter() - t0
+            layers["view"] = glow
+            trans = np.ones((h, w), dtype=np.float32)
         else:
-            info.update(sun_table=list(tab.G.shape), phase_degree=tab.K)
-        return Frame(layers=layers, composite=glow + strokes, times=times, info=info)
+            tree, times["octree"] = self.octree(storm)
+            kernel, times["volume"] = self.kernel(storm, transmittance)
+            light = light_cloud(tree, storm, kernel, eye, epsilon if lod else 0.0)
+            for k, v in light.times.items():
+                times[f"cloud_{k}"] = v
+            info.update(transmittance=transmittance, epsilon=epsilon if lod else 0.0, lod=bool(lod and epsilon > 0),
+                        metaballs=len(tree.leaves), octree_levels=tree.depth + 1,
+                        cut_total=int(sum(light.cut_sizes)), cut_mean=float(np.mean(light.cut_sizes)) if light.cut_sizes else 0.0,
+                        cloud=vars(self.cloud).copy())
+            t0 = time.perf_counter()
+            leaves = tree.leaves
+            if glow_model == "table" and len(src):
+                order, _ = eye_distance_order(src.position, eye)
+                splat = GlowSplat(ctx, tab, cam, src.position[order], src.intensity[order], w, h)
+                try:
+                    view, trans = render_view(ctx, cam, w, h, leaves.centres, leaves.q, leaves.radius,
+                                              light.source_term, storm.cloud.kappa, storm.air.sigma_t,
+                                              self.chord_texture(), glow=splat, glow_positions=src.position[order])
+                finally:
+                    splat.release()
+            else:
+                view, trans = render_view(ctx, cam, w, h, leaves.centres, leaves.q, leaves.radius,
+                                          light.source_term, storm.cloud.kappa, storm.air.sigma_t, self.chord_texture())
+                if glow_model == "sun2005":  # no per-source splat: the whole glow lies behind the cloud
+                    view = view + self._glow(storm, tab, glow_model, w, h) * trans[..., None]
+            ctx.finish()
+            times["view"] = time.perf_counter() - t0
+            layers["view"] = view
+            if extra_layers:
+                layers["glow"] = self._glow(storm, tab, glow_model, w, h)
+                layers["cloud"], _ = render_view(ctx, cam, w, h, leaves.centres, leaves.q, leaves.radius,
+                                                 light.source_term, storm.cloud.kappa, storm.air.sigma_t,
+                                                 self.chord_texture(), target="cloud")
+        t0 = time.perf_counter()
+        seg = storm.segments
+        mid = 0.5 * (seg.p0 + seg.p1)
+        seg_tau = _eye_optical_depth(storm, eye, mid, self.cloud.stroke_step)
+        layers["strokes"] = render_strokes(ctx, seg, cam, storm.air.sigma_t, w, h, transmittance=np.exp(-seg_tau))
+        ctx.finish()
+        times["strokes"] = time.perf_counter() - t0
+        layers["transmittance"] = np.repeat(trans[..., None], 3, axis=2)
+        times["total"] = time.perf_counter() - t_all
+        return Frame(layers=layers, composite=layers["view"] + layers["strokes"], times=times, info=info)
+
+    def _glow(self, storm: Storm, tab, glow_model: str, w: int, h: int) -> np.ndarray:
+        cam, src = storm.scene.camera, storm.sources
+        if glow_model == "sun2005":
+            return render_glow_sun(self.ctx, tab, cam, src.position, src.intensity, w, h)
+        return render_glow(self.ctx, tab, cam, src.position, src.intensity, w, h)

@@ -22,13 +22,15 @@ from .shaders import program
 
 
 def render_strokes(ctx: moderngl.Context, seg: Segments, cam: CameraSpec, sigma_t: np.ndarray,
-                   width: int, height: int) -> np.ndarray:
-    """(height, width, 3) radiance of the lightning channels."""
+                   width: int, height: int, transmittance: np.ndarray | None = None) -> np.ndarray:
+    """(height, width, 3) radiance of the lightning channels; ``transmittance`` (per segment) is the
+    cloud's between the eye and the segment (default 1: no cloud)."""
     prog = program(ctx, vertex="strokes.vert", geometry="strokes.geom", fragment="strokes.frag")
     n = len(seg)
     verts = np.zeros((2 * n, 7), dtype=np.float32)
     verts[0::2, :3], verts[1::2, :3] = seg.p0, seg.p1
-    verts[0::2, 3:6] = verts[1::2, 3:6] = seg.intensity
+    vis = np.ones(n) if transmittance is None else np.asarray(transmittance, dtype=np.float64).reshape(n)
+    verts[0::2, 3:6] = verts[1::2, 3:6] = seg.intensity * vis[:, None]
     # Width scales with the output resolution so that a stroke covers the same part of the image, but
     # not below 1 px: a thinner quad can miss every pixel centre and vanish. A 1 px quad covers one
     # sample per column, so the power (radiance ∝ 1/width) is still right.

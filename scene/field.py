@@ -148,3 +148,56 @@ def density_bruteforce(points: np.ndarray, centres: np.ndarray, q: np.ndarray, r
     p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     d = np.linalg.norm(p[:, None, :] - centres[None, :, :], axis=-1)
     return (wyvill(d / radius) * q[None, :]).sum(axis=1).reshape(np.shape(points)[:-1])
+
+
+def segment_integral(b, u0, u1, R):
+    """∫ f(√(b² + u²)/R) du for u from u0 to u1 (km), the line at distance b from the centre (closed form).
+
+    In units of R, f along the line is Σ_k c_k (β² + s²)^k with s = u/R; the
+    antiderivative of the binomial expansion is Σ_k c_k Σ_j C(k, j) β^{2(k−j)}
+    s^{2j+1}/(2j + 1), evaluated on [u0, u1] clipped to the chord |s| ≤ √(1 − β²).
+    :func:`chord_integral` is the case u0 = −∞, u1 = +∞. Arrays broadcast; R too.
+    """
+    R = np.asarray(R, dtype=np.float64)
+    beta2 = np.minimum((np.asarray(b, dtype=np.float64) / R) ** 2, 1.0)
+    w = np.sqrt(1.0 - beta2)
+    s0 = np.clip(np.asarray(u0, dtype=np.float64) / R, -w, w)
+    s1 = np.clip(np.asarray(u1, dtype=np.float64) / R, -w, w)
+    total = np.zeros(np.broadcast_shapes(beta2.shape, s0.shape, s1.shape))
+    for k, ck in enumerate(WYVILL_COEFFS):
+        for j in range(k + 1):
+            total = total + ck * math.comb(k, j) * beta2 ** (k - j) * (s1 ** (2 * j + 1) - s0 ** (2 * j + 1)) / (2 * j + 1)
+    return R * total
+
+
+def line_integral(a: np.ndarray, b: np.ndarray, centres: np.ndarray, q: np.ndarray, radius,
+                  chunk: int = 1 << 22) -> np.ndarray:
+    """Exact ∫ ρ dl from a to b (km of density) through metaballs (centres, q, radius): the NumPy oracle of Eq. (10).
+
+    ``a`` and ``b`` are (P, 3) endpoints (or broadcastable), ``radius`` a scalar
+    or one radius per metaball (the octree's parent metaballs have larger
+    radii). Sums :func:`segment_integral` over every metaball: O(P × M), for
+    tests and small scenes.
+    """
+    a = np.atleast_2d(np.asarray(a, dtype=np.float64))
+    b = np.atleast_2d(np.asarray(b, dtype=np.float64))
+    a, b = np.broadcast_arrays(a, b)
+    c = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
+    q = np.asarray(q, dtype=np.float64).reshape(-1)
+    Rm = np.broadcast_to(np.asarray(radius, dtype=np.float64), q.shape)
+    seg = b - a
+    L = np.linalg.norm(seg, axis=1)
+    d = seg / np.maximum(L, 1e-300)[:, None]
+    out = np.zeros(len(a))
+    step = max(1, chunk // max(len(c), 1))
+    for s in range(0, len(a), step):
+        rel = c[None, :, :] - a[s:s + step, None, :]             # (p, M, 3)
+        t = np.einsum("pmk,pk->pm", rel, d[s:s + step])           # along the line
+        b2 = np.maximum(np.einsum("pmk,pmk->pm", rel, rel) - t * t, 0.0)
+        near = b2 < Rm[None, :] ** 2
+        if not near.any():
+            continue
+        pi, mi = np.nonzero(near)
+        vals = q[mi] * segment_integral(np.sqrt(b2[pi, mi]), -t[pi, mi], L[s + pi] - t[pi, mi], Rm[mi])
+        np.add.at(out, s + pi, vals)
+    return out

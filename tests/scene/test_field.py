@@ -74,3 +74,22 @@ def test_field_shape_and_large_radius():
     assert got.shape == (5, 7)
     np.testing.assert_allclose(got, density_bruteforce(pts, c, qq, 0.55), atol=1e-6)
     assert fld.density(c)[0] == pytest.approx(2.0)
+
+
+def test_segment_integral_matches_trapezoid_and_chord():
+    from scene.field import chord_integral, segment_integral, wyvill
+    R, b = 0.3, 0.1
+    u = np.linspace(-0.05, 0.2, 200001)
+    assert segment_integral(b, -0.05, 0.2, R) == pytest.approx(np.trapezoid(wyvill(np.hypot(b, u) / R), u), rel=1e-9)
+    assert segment_integral(b, -np.inf, np.inf, R) == pytest.approx(chord_integral(b, R), rel=1e-12)
+    assert segment_integral(0.31, -1, 1, R) == 0.0
+
+
+def test_line_integral_matches_a_sampled_field():
+    from scene.field import density_bruteforce, line_integral
+    rng = np.random.default_rng(0)
+    c, q = rng.uniform(-1, 1, (50, 3)), rng.uniform(0, 1, 50)
+    a, b = np.array([[-1.2, -1.0, -1.0]]), np.array([[1.0, 1.1, 0.9]])
+    ts = np.linspace(0, 1, 20001)
+    dense = np.trapezoid(density_bruteforce(a + ts[:, None] * (b - a), c, q, 0.3), ts) * np.linalg.norm(b - a)
+    assert line_integral(a, b, c, q, 0.3)[0] == pytest.approx(dense, rel=1e-6)

@@ -1,0 +1,128 @@
+"""The cloud kernels on the GPU against their NumPy oracles: transmittance (splat, ray march), the
+source terms of Eq. (9) and the view pass (billboards back to front, glow at its depth)."""
+
+import numpy as np
+import pytest
+
+from fastpath import lod
+from fastpath.cloud_light import gather, source_term_oracle
+from fastpath.cloud_textures import chord_table, chord_texture, density_volume
+from fastpath.cloud_view import eye_distance_order, render_view, view_oracle
+from fastpath.glow import GlowSplat
+from fastpath.glow_table import build_table
+from fastpath.octree import build_octree
+from fastpath.transmittance import (RaymarchKernel, SplatKernel, SplatSettings, optical_depth_oracle,
+                                    splat_instances)
+from scene.field import chord_integral
+
+
+@pytest.fixture(scope="module")
+def tree(tiny_storm):
+    return build_octree(tiny_storm.field)
+
+
+def test_chord_table_is_the_cumulative_chord():
+    t = chord_table(65)
+    beta = np.linspace(0, 1, 65)
+    np.testing.assert_allclose(t[-1], chord_integral(beta, 1.0), rtol=1e-6, atol=1e-7)
+    assert np.all(t[0] == 0) and np.all(np.diff(t, axis=0) >= -1e-7)
+
+
+def _sample(cut, n=200):
+    return np.random.default_rng(1).choice(len(cut), min(n, len(cut)), replace=False)
+
+
+@pytest.mark.parametrize("eps", [0.0, 0.2])
+def test_splat_transmittance_matches_the_line_integral(gl_ctx, tiny_storm, tree, eps):
+    """Measured on tiny (face 128, 32 shells): mean |ΔT| 2e-4…4e-4, max 0.03; τ within 0.1–0.3 %."""
+    st = tiny_storm
+    k = [0, len(st.sources) - 1]
+    cuts = [lod.select(tree, st.sources.position[i], st.sources.intensity[i], eps) for i in k]
+    tex = chord_texture(gl_ctx)
+    try:
+        taus = SplatKernel(gl_ctx, tex, SplatSettings(128, 32)).optical_depth(st.sources.position[k], cuts, st.cloud.kappa)
+    finally:
+        tex.release()
+    for i, cut, tau in zip(k, cuts, taus):
+        sel = _sample(cut)
+        # the occluders are the cut's own metaballs (the LOD coarsens them, as in the paper)
+        ex = optical_depth_oracle(st.sources.position[i], cut.centres[sel], cut.centres, cut.q, cut.radius, st.cloud.kappa)
+        dT = np.abs(np.exp(-tau[sel]) - np.exp(-ex))
+        assert dT.mean() < 2e-3 and dT.max() < 0.08
+        assert np.abs(tau[sel] - ex).mean() < 0.01 * ex.mean()
+
+
+def test_raymarch_transmittance_matches_the_line_integral(gl_ctx, tiny_storm, tree):
+    """Measured on tiny (oversample 2, step h/4): mean |ΔT| ≤ 1e-3, max 0.09; τ within 1.4–1.7 %."""
+    st = tiny_storm
+    rho, lo, hi = density_volume(st.field, 2.0)
+    kern = RaymarchKernel(gl_ctx, rho, lo, hi, float(st.field.spacing.min()) / 4)
+    try:
+        k = [0, len(st.sources) - 1]
+        cuts = [lod.select(tree, st.sources.position[i], st.sources.intensity[i], 0.0) for i in k]
+        taus = kern.optical_depth(st.sources.position[k], cuts, st.cloud.kappa)
+    finally:
+        kern.release()
+    lv = tree.leaves
+    for i, cut, tau in zip(k, cuts, taus):
+        sel = _sample(cut)
+        ex = optical_depth_oracle(st.sources.position[i], cut.centres[sel], lv.centres, lv.q, lv.radius, st.cloud.kappa)
+        dT = np.abs(np.exp(-tau[sel]) - np.exp(-ex))
+        assert dT.mean() < 3e-3 and dT.max() < 0.15
+        assert np.abs(tau[sel] - ex).mean() < 0.03 * ex.mean()
+
+
+def test_splat_instances_cover_the_image_of_each_sphere():
+    """Every direction that hits a metaball's sphere lies in one of its instances' boxes on its face."""
+    from fastpath.transmittance import FACE_FWD, FACE_RIGHT, FACE_UP
+    rng = np.random.default_rng(3)
+    rel = rng.normal(size=(40, 3)) * 2.0
+    R = rng.uniform(0.05, 1.5, 40)
+    inst = splat_instances(rel, np.ones(40), R, 1.02, 0.0, 0.5, 64)
+    for j in range(40):
+        # random directions inside the cone of the sphere
+        d = rel[j] + rng.normal(size=(500, 3)) * R[j] * 0.55
+        dn = d / np.linalg.norm(d, axis=1)[:, None]
+        d = d[(np.linalg.norm(np.cross(dn, rel[j]), axis=1) < R[j]) & (dn @ rel[j] > 0)]
+        d /= np.linalg.norm(d, axis=1)[:, None]
+        mine = inst[np.all(np.isclose(inst[:, :3], rel[j], rtol=1e-6, atol=1e-6), axis=1)]
+        for x in d:
+            f = int(np.argmax(np.abs(x)) * 2 + (x[np.argmax(np.abs(x))] < 0))
+            u, v = x @ FACE_RIGHT[f] / (x @ FACE_FWD[f]), x @ FACE_UP[f] / (x @ FACE_FWD[f])
+            box = mine[mine[:, 11] == f]
+            assert len(box) and np.any((box[:, 4] <= u) & (u <= box[:, 6]) & (box[:, 5] <= v) & (v <= box[:, 7]))
+
+
+def test_source_terms_match_the_oracle(tiny_storm, tree):
+    st = tiny_storm
+    eye = np.asarray(st.scene.camera.position)
+    cuts = [lod.select(tree, p, i, 0.0) for p, i in zip(st.sources.position, st.sources.intensity)]
+    lv = tree.leaves
+    taus = [optical_depth_oracle(p, lv.centres, lv.centres, lv.q, lv.radius, st.cloud.kappa) for p in st.sources.position]
+    got = gather(tree, st, cuts, taus, eye)
+    want = source_term_oracle(st, eye, lv.centres, lv.radius, np.array(taus))
+    np.testing.assert_allclose(got, want, rtol=2e-5, atol=1e-7 * want.max())
+
+
+def test_view_pass_matches_the_oracle(gl_ctx, tiny_storm, tree):
+    """Billboards with random source terms, and every source's glow at its depth: ≤ 1e-4 of the peak."""
+    st = tiny_storm
+    cam, W, H = st.scene.camera, 32, 24
+    lv = tree.leaves
+    S = np.random.default_rng(0).uniform(0.5, 1.5, (len(lv), 3))
+    tab = build_table(st.air, 1.5, 32, 32)
+    order, _ = eye_distance_order(st.sources.position, np.asarray(cam.position))
+    pos, inten = st.sources.position[order], st.sources.intensity[order]
+    tex = chord_texture(gl_ctx)
+    glow = GlowSplat(gl_ctx, tab, cam, pos, inten, W, H)
+    try:
+        got, trans = render_view(gl_ctx, cam, W, H, lv.centres, lv.q, lv.radius, S, st.cloud.kappa, st.air.sigma_t,
+                                 tex, glow=glow, glow_positions=pos)
+    finally:
+        glow.release()
+        tex.release()
+    want, want_t = view_oracle(cam, W, H, lv.centres, lv.q, lv.radius, S, st.cloud.kappa, st.air.sigma_t,
+                               glow=(tab, pos, inten))
+    assert np.abs(got - want).max() < 1e-4 * want.max()
+    assert np.abs(trans - want_t).max() < 1e-3
+    assert 0.0 < trans.min() < 0.5 < trans.max() <= 1.0  # the cloud is in view and not everywhere
