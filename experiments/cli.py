@@ -189,6 +189,25 @@ def cmd_glow_study(args) -> int:
     return 0
 
 
+def cmd_cloud_study(args) -> int:
+    from fastpath.context import GLContextError
+    from groundtruth.reference import MissingReference
+
+    from .cloud_study import run
+    s = resolve(args)
+    w, h = _resolution(args, s)
+    out = Path(args.out) if args.out else RESULTS / "cloud-study" / s.name
+    try:
+        run(s, out, w, h, args.ref_spp, args.ref_passes, args.render_reference, args.scene, force=args.force,
+            device=args.gl_device)
+    except MissingReference as e:
+        raise UserError(f"{e}\n(or pass --render-reference)") from None
+    except GLContextError as e:
+        raise UserError(str(e)) from None
+    print(f"wrote {out / 'cloud-study.json'}")
+    return 0
+
+
 def cmd_default(args) -> int:
     """The README's main job: the Fig. 5 scene, its preview, and its fast-path frame (minutes at most)."""
     rc = cmd_scene(argparse.Namespace(scene="fig5", set=[], out=None, preview_width=240))
@@ -275,6 +294,18 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--width", type=int, default=120, help="image width of the comparison")
     sp.add_argument("--out", help="output directory (default results/glow-study/NAME)")
     sp.set_defaults(func=cmd_glow_study)
+
+    sp = sub.add_parser("cloud-study", help="the fast path's clouds (kernels, LOD, diagnostics) against the reference")
+    scene_arg(sp)
+    sp.add_argument("--width", type=int, default=180)
+    sp.add_argument("--height", type=int)
+    sp.add_argument("--ref-spp", type=int, default=1024, help="spp of the equiangular single-scattering reference")
+    sp.add_argument("--ref-passes", type=int, default=16)
+    sp.add_argument("--render-reference", action="store_true", help="render the reference if it is not cached")
+    sp.add_argument("--force", action="store_true", help="redo rows that are already written")
+    sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
+    sp.add_argument("--out", help="output directory (default results/cloud-study/NAME)")
+    sp.set_defaults(func=cmd_cloud_study)
 
     sp = sub.add_parser("default", help="the default experiment (the README's main job)")
     sp.set_defaults(func=cmd_default)

@@ -55,26 +55,43 @@ def select_cuts(tree: Octree, storm: Storm, epsilon: float) -> list[lod.Cut]:
 
 
 def gather(tree: Octree, storm: Storm, cuts: list[lod.Cut], taus: list[np.ndarray], eye: np.ndarray) -> np.ndarray:
-    """S_j from the per-cut optical depths (NumPy, float32 where it is safe)."""
+    """S_j from the per-cut optical depths (NumPy, float32 per source, in place)."""
     leaves = tree.leaves
     M = len(leaves)
-    c = leaves.centres
-    to_eye = np.asarray(eye, dtype=np.float64) - c
-    to_eye /= np.linalg.norm(to_eye, axis=1, keepdims=True)
-    to_eye = to_eye.astype(np.float32)
-    sigma_air = storm.air.sigma_t
-    g = storm.cloud.g
-    S = np.zeros((M, 3), dtype=np.float64)
+    origin = leaves.centres.mean(axis=0)  # float32 coordinates relative to the cloud's centre
+    c = (leaves.centres - origin).astype(np.float32)
+    e = (np.asarray(eye, dtype=np.float64) - leaves.centres)
+    e /= np.linalg.norm(e, axis=1, keepdims=True)
+    e = e.astype(np.float32)
+    g = float(storm.cloud.g)
+    hg_a, hg_b, hg_c = np.float32((1 - g * g) / (4 * np.pi)), np.float32(1 + g * g), np.float32(2 * g)
+    S = np.zeros((M, 3), dtype=np.float32)
+    w = np.empty((M, 3), dtype=np.float32)
+    cos = np.empty(M, dtype=np.float32)
+    inv = np.empty(M, dtype=np.float32)
+    for s, cut, I_kj in zip(storm.sources.position, cuts, intensities(storm, cuts, taus)):
+        np.subtract(c, (s - origin).astype(np.float32), out=w)                 # source → leaf
+        np.einsum("ij,ij->i", w, w, out=inv)
+        np.sqrt(inv, out=inv)
+        np.einsum("ij,ij->i", w, e, out=cos)
+        np.divide(cos, np.maximum(inv, np.float32(1e-12)), out=cos)          # cos θ_kj
+        np.multiply(cos, -hg_c, out=cos)
+        np.add(cos, hg_b, out=cos)                                            # 1 + g² − 2g cos θ
+        np.sqrt(cos, out=inv)
+        np.multiply(inv, cos, out=inv)
+        np.divide(hg_a, inv, out=inv)                                         # p_HG(cos θ_kj)
+        S += cut.to_leaves(I_kj.astype(np.float32)) * inv[:, None]
+    return S.astype(np.float64) * storm.cloud.albedo[None, :]
+
+
+def intensities(storm: Storm, cuts: list[lod.Cut], taus: list[np.ndarray]) -> list[np.ndarray]:
+    """I_kj (Eq. 9) of every cut node, per source: (n_k, 3) irradiance at the node, W km⁻²."""
+    out = []
     for s, I, cut, tau in zip(storm.sources.position, storm.sources.intensity, cuts, taus):
         r2 = np.maximum(np.sum((cut.centres - s) ** 2, axis=1), cut.radius ** 2 / 3.0)
-        r = np.sqrt(r2)
-        I_kj = I[None, :] * np.exp(-tau[:, None] - sigma_air[None, :] * r[:, None]) / r2[:, None]  # Eq. (9)
-        I_leaf = cut.to_leaves(I_kj.astype(np.float32))
-        w = (c - s).astype(np.float32)
-        w /= np.linalg.norm(w, axis=1, keepdims=True) + np.float32(1e-30)
-        cos = np.einsum("ij,ij->i", w, to_eye)
-        S += I_leaf * phase_hg(cos, g)[:, None].astype(np.float32)
-    return S * storm.cloud.albedo[None, :]
+        out.append(I[None, :] * np.exp(  # Eq. (9)
+            -tau[:, None] - storm.air.sigma_t[None, :] * np.sqrt(r2)[:, None]) / r2[:, None])
+    return out
 
 
 def light_cloud(tree: Octree, storm: Storm, kernel, eye: np.ndarray, epsilon: float) -> CloudLight:

@@ -14,12 +14,37 @@
 
 from __future__ import annotations
 
+import math
+
 import moderngl
 import numpy as np
 
 from scene.field import LatticeField, segment_integral
 
 CHORD_TEXTURE_SIZE = 256
+
+
+def chord_polynomial() -> np.ndarray:
+    """Q with C(β, 1) = √(1 − β²) Q(β²): the whole chord in closed form (``chord_full`` in ``chord.glsl``).
+
+    From :func:`scene.field.chord_integral`: Σ_k c_k Σ_j C(k, j) β^{2(k−j)} 2 w^{2j+1}/(2j + 1) with
+    w² = 1 − β², a cubic in β² times w. The view pass uses it instead of a filtered texture fetch, which
+    costs llvmpipe four times the arithmetic (measured: 0.43 s of a 0.58 s billboard pass at 720×480).
+    """
+    from numpy.polynomial import polynomial as P
+
+    from scene.field import WYVILL_COEFFS
+    q = np.zeros(4)
+    for k, ck in enumerate(WYVILL_COEFFS):
+        for j in range(k + 1):
+            term = P.polymul([0.0] * (k - j) + [1.0], P.polypow([1.0, -1.0], j)) * ck * math.comb(k, j) * 2 / (2 * j + 1)
+            q[:len(term)] += term
+    return q
+
+
+def chord_defines() -> dict[str, str]:
+    """The #defines CHORD_Q0…CHORD_Q3 of :func:`chord_polynomial`."""
+    return {f"CHORD_Q{i}": f"{c:.17g}" for i, c in enumerate(chord_polynomial())}
 
 
 def chord_table(n: int = CHORD_TEXTURE_SIZE) -> np.ndarray:

@@ -27,6 +27,7 @@ import numpy as np
 
 from scene import CameraSpec
 
+from .cloud_textures import chord_defines
 from .gl_util import check, float_target, read_rgb, set_camera
 from .shaders import program
 
@@ -36,6 +37,18 @@ def eye_distance_order(points: np.ndarray, eye: np.ndarray) -> tuple[np.ndarray,
     d = np.linalg.norm(points - eye, axis=1)
     order = np.argsort(-d, kind="stable")
     return order, d[order]
+
+
+def near_eye(cam: CameraSpec, centres: np.ndarray, radius) -> np.ndarray:
+    """Metaballs drawn with the exact per-pixel program (``NEAR_EYE 1``): the eye is in or near the sphere,
+    or its tangent square reaches the eye's plane (a billboard beside or behind the eye)."""
+    from scene.camera import camera_frame
+    rel = centres - np.asarray(cam.position, dtype=np.float64)
+    d = np.linalg.norm(rel, axis=1)
+    R = np.broadcast_to(radius, d.shape)
+    near = d <= 1.1 * R
+    hs = np.where(near, 0.0, R * d / np.sqrt(np.maximum(d * d - R * R, 1e-30)))
+    return near | (rel @ camera_frame(cam).forward - 1.4143 * hs <= 1e-3 * np.maximum(d, 1.0))
 
 
 def render_view(ctx: moderngl.Context, cam: CameraSpec, width: int, height: int, centres: np.ndarray,
@@ -54,15 +67,18 @@ def render_view(ctx: moderngl.Context, cam: CameraSpec, width: int, height: int,
     inst = np.empty((n, 8), dtype=np.float32)
     inst[:, :3], inst[:, 3] = centres[order], q[order]
     inst[:, 4:7], inst[:, 7] = source_term[order], np.broadcast_to(radius, (n,))[order]
-    prog = program(ctx, vertex="billboard.vert", fragment="billboard.frag")
+    near = near_eye(cam, centres[order], np.broadcast_to(radius, (n,))[order]) if n else np.zeros(0, bool)
+    progs = [program(ctx, vertex="billboard.vert", fragment="billboard.frag",
+                     defines={**chord_defines(), "NEAR_EYE": k}) for k in (0, 1)]
     ibo = ctx.buffer(inst.tobytes() if n else bytes(32))
-    vao = ctx.vertex_array(prog, [(ibo, "4f 4f/i", "in_centre_q", "in_source_r")])
     tex, fbo = float_target(ctx, width, height, target)
     try:
-        set_camera(prog, cam, width, height)
-        prog["kappa"].value = float(kappa)
-        prog["sigma_air"].value = tuple(float(x) for x in sigma_air)
-        prog["chord_tex"].value = 0
+        for prog in progs:
+            set_camera(prog, cam, width, height)
+            prog["kappa"].value = float(kappa)
+            prog["sigma_air"].value = tuple(float(x) for x in sigma_air)
+            if "chord_tex" in prog:
+                prog["chord_tex"].value = 0
         fbo.use()
         fbo.clear(0.0, 0.0, 0.0, 1.0)
 
@@ -73,10 +89,11 @@ def render_view(ctx: moderngl.Context, cam: CameraSpec, width: int, height: int,
             ctx.enable(moderngl.BLEND)
             ctx.blend_equation = moderngl.FUNC_ADD
             ctx.blend_func = moderngl.ONE, moderngl.SRC_ALPHA, moderngl.ZERO, moderngl.SRC_ALPHA
-            if lo == 0:
-                vao.render(moderngl.TRIANGLE_STRIP, vertices=4, instances=hi)
-            else:
-                _render_range(ctx, prog, ibo, lo, hi)
+            # runs of the same program, in order
+            cls = near[lo:hi]
+            cuts = np.flatnonzero(np.diff(cls.astype(np.int8))) + 1
+            for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [hi - lo]])):
+                _render_range(ctx, progs[int(cls[a])], ibo, lo + int(a), lo + int(b))
             ctx.disable(moderngl.BLEND)
 
         drawn = 0
@@ -92,7 +109,6 @@ def render_view(ctx: moderngl.Context, cam: CameraSpec, width: int, height: int,
         check(ctx, "cloud view pass")
         return np.ascontiguousarray(data[..., :3]), np.ascontiguousarray(data[..., 3])
     finally:
-        vao.release()
         ibo.release()
 
 
@@ -130,7 +146,7 @@ def view_oracle(cam: CameraSpec, width: int, height: int, centres: np.ndarray, q
     b = np.sqrt(np.maximum(dist[None, :] ** 2 - t * t, 0.0))
     tau = kappa * q[None, :] * segment_integral(b, -t, np.inf, radius)
     alpha = np.exp(-tau)
-    emit = source_term[None, :, :] * (1.0 - alpha)[..., None] * np.exp(-np.maximum(t, 0.0)[..., None] * sigma_air)
+    emit = source_term[None, :, :] * (1.0 - alpha)[..., None] * np.exp(-dist[None, :, None] * sigma_air)
     # transmittance in front of each metaball: product of α of the nearer ones (ties: the GL order)
     order = np.argsort(-dist, kind="stable")
     rank = np.empty_like(order)

@@ -128,24 +128,32 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
 
     @dr.syntax
     def _cloud_tr(self, o, d, tmax, sampler, active):
-        """Ratio-tracking estimate of the cloud's transmittance on [0, tmax] of o + t d."""
+        """Ratio-tracking estimate of the cloud's transmittance on [0, tmax] of o + t d.
+
+        Tracking runs in a parameter s from the box entry, not in t from o: for an
+        origin far from the box (an equiangular distance can be 10⁶ km) the float32
+        t + step would round back to t and the loop would never end.
+        """
         tn, tf = self._box(o, d)
-        t = dr.maximum(tn, 0.0)
-        t1 = dr.minimum(tf, tmax)
+        t0 = dr.maximum(tn, 0.0)
+        ob = o + t0 * d
+        s1 = dr.minimum(tf, tmax) - t0
+        s = mi.Float(0.0)
         tr = mi.Float(1.0)
-        act = mi.Bool(active & (t1 > t))
+        act = mi.Bool(active & (s1 > 0.0))
         inv_maj = 1.0 / self.maj_cloud
         while act:
-            t += -dr.log(1.0 - sampler.next_1d(act)) * inv_maj
-            act &= t < t1
-            rho = self._rho(o + t * d, act)
+            s += -dr.log(1.0 - sampler.next_1d(act)) * inv_maj
+            act &= s < s1
+            rho = self._rho(ob + s * d, act)
             tr[act] *= 1.0 - self.kappa * rho * inv_maj
         return tr
 
     def _transmittance(self, o, d, dist, sampler, active):
         tr = dr.exp(-mi.Color3f(self.sig_t_air) * dist)
         if self.has_cloud:
-            tr *= self._cloud_tr(o, d, dist, sampler, active)
+            # where the air alone leaves nothing, the product is 0 whatever the cloud does: skip tracking
+            tr *= self._cloud_tr(o, d, dist, sampler, active & (dr.max(tr) > 0.0))
         return tr
 
     def _scattering(self, x, cos, active):

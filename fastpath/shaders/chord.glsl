@@ -12,3 +12,12 @@ float chord_part(float beta, float u0, float u1) {
     float y1 = ((clamp(u1, -1.0, 1.0) * 0.5 + 0.5) * (n.y - 1.0) + 0.5) / n.y;
     return texture(chord_tex, vec2(x, y1)).r - texture(chord_tex, vec2(x, y0)).r;
 }
+
+// The whole chord at β, C(β, 1) = √(1 − β²) Q(β²) in closed form (fastpath.cloud_textures.chord_polynomial).
+// Defined only when the program is built with those #defines.
+#ifdef CHORD_Q0
+float chord_full(float beta) {
+    float s = beta * beta;
+    return sqrt(max(1.0 - s, 0.0)) * (CHORD_Q0 + s * (CHORD_Q1 + s * (CHORD_Q2 + s * CHORD_Q3)));
+}
+#endif

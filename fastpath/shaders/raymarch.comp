@@ -1,5 +1,10 @@
 #version 430
 // Optical depth κ ∫ ρ_c dl from a to b by ray marching the density volume (midpoint rule, trilinear).
+// The march stops once τ > TAU_MAX: the transmittance is then below e^−TAU_MAX (≈ 2e-11 for 25), which
+// changes no image, and thick clouds would otherwise spend most steps behind that point.
+#ifndef TAU_MAX
+#define TAU_MAX 25.0
+#endif
 layout(local_size_x = 64) in;
 layout(std430, binding = 0) readonly buffer A { vec4 pa[]; };
 layout(std430, binding = 1) readonly buffer B { vec4 pb[]; };
@@ -29,8 +34,8 @@ void main() {
             int n = max(int(ceil((tf - tn) / step_km)), 1);
             float dt = (tf - tn) / float(n);
             vec3 scale = 1.0 / (box_hi - box_lo);
-            float sum = 0.0;
-            for (int k = 0; k < n; ++k) {
+            float sum = 0.0, sum_max = TAU_MAX / (kappa * dt);
+            for (int k = 0; k < n && sum < sum_max; ++k) {
                 vec3 x = a + dir * (tn + (float(k) + 0.5) * dt);
                 sum += texture(density, (x - box_lo) * scale).r;
             }

@@ -1,0 +1,171 @@
+"""``cloud-study``: the fast path's clouds against the Mitsuba single-scattering reference.
+
+For one scene at a reduced resolution, every variant of the cloud stage —
+transmittance kernel (``splat`` / ``raymarch``) × LOD (ε of the scene / ε = 0)
+— and the diagnostic variants that isolate one approximation each:
+
+* ``T=15`` — the glow table truncated at 15 km instead of the scene's T
+  (what the table's truncation costs);
+* ``splat face 64 / 256`` — the cube's face resolution;
+
+is rendered and compared with the reference (equiangular single scattering,
+from the cache; ``--render-reference`` makes it): relative MSE, the same with
+the reference's noise subtracted, mean relative error, mean HDR-FLIP, the
+brightness ratio; each also inside and outside the cloud's silhouette
+(fast-path transmittance < 0.5 / ≥ 0.5), which separates the cloud's
+billboard approximation from the glow, and away from the channel's image
+(:data:`AWAY_PX`). The LOD is measured in the same run:
+image(ε) against image(ε = 0) and the speed-up of the cloud-lighting stage
+(Eq. 12 cuts + transmittance + Eq. 9 gather).
+
+Rows are written one file each as they finish (``rows/NAME.json``); a killed
+run resumes, a finished one does nothing (``--force`` redoes it).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import scene
+from scene.atomic import write_json
+from scene.exr import write_exr
+
+from .metrics import all_metrics, rel_mse
+from .provenance import provenance
+
+LIGHTING_STAGES = ("cloud_lod", "cloud_transmittance", "cloud_gather")
+AWAY_PX = 3.0
+"""Pixels within this many pixels of the channel's image are left out of the ``away`` metrics: there one
+ray per pixel (the fast path) and the pixel's footprint (Mitsuba's box filter) differ most, as the glow
+is singular (∝ 1/v) at the channel."""
+
+
+def variants(s: scene.Scene) -> list[tuple[str, dict, dict]]:
+    """(name, scene overrides, renderer settings) of every row."""
+    eps = s.render.epsilon
+    rows = []
+    for kern in ("raymarch", "splat"):
+        rows.append((f"{kern} lod eps={eps:g}", {"render.transmittance": kern, "render.lod": True}, {}))
+        rows.append((f"{kern} no-lod", {"render.transmittance": kern, "render.lod": False}, {}))
+    rows.append(("raymarch lod T=15", {"render.transmittance": "raymarch", "render.truncation": 15.0}, {}))
+    for face in (64, 256):
+        rows.append((f"splat lod face={face}", {"render.transmittance": "splat"}, {"face_size": face}))
+    return rows
+
+
+def _masked(ref, test, var, mask) -> dict:
+    if not mask.any():
+        return {"pixels": 0}
+    r, t = ref[mask], test[mask]
+    return {"pixels": int(mask.sum()), "rel_mse": float(np.sum((t - r) ** 2) / np.sum(r * r)),
+            "rel_mse_debiased": float((np.sum((t - r) ** 2) - np.sum(var[mask])) / np.sum(r * r)),
+            "mean_ratio": (t.sum(axis=0) / r.sum(axis=0)).tolist()}
+
+
+def run(s: scene.Scene, out: Path, width: int, height: int, ref_spp: int, ref_passes: int,
+        render_reference: bool, scene_ref: str, force: bool = False, device: str = "auto") -> dict:
+    from fastpath.renderer import CloudSettings, FastRenderer
+    from groundtruth.reference import ReferenceSettings, reference
+
+    storm = scene.build_storm(s)
+    settings = ReferenceSettings(scattering="single", spp=ref_spp, passes=ref_passes, width=width, height=height,
+                                 integrator="equiangular")
+    ref = reference(storm, settings, scene_ref=scene_ref, allow_render=render_reference)
+    m, var = ref.mean, ref.variance
+    from scene.camera import far_from_points
+    cam = scene.CameraSpec(**{**s.camera.__dict__, "width": width, "height": height})
+    seg = storm.segments
+    channel = np.concatenate([seg.p0, seg.p1, 0.5 * (seg.p0 + seg.p1), storm.sources.position])
+    away = far_from_points(cam, channel, AWAY_PX)
+    rows_dir = out / "rows"
+    rows_dir.mkdir(parents=True, exist_ok=True)
+    renderers: dict[tuple, FastRenderer] = {}
+    rows = {}
+    for name, overrides, cloud in variants(s):
+        path = rows_dir / (name.replace(" ", "_").replace("=", "") + ".json")
+        if path.exists() and not force:
+            rows[name] = json.loads(path.read_text())
+            print(f"{name}: done before ({path.name})", file=sys.stderr)
+            continue
+        sv = scene.with_overrides(s, overrides)
+        st = scene.build_storm(sv)
+        key = tuple(sorted(cloud.items()))
+        if key not in renderers:
+            renderers[key] = FastRenderer(device=device, cloud=CloudSettings(**cloud))
+        r = renderers[key]
+        warm = (st.scene.render.transmittance, st.scene.render.truncation)
+        if warm not in getattr(r, "_warmed", set()):  # shader compilation, the density volume, the table
+            r.render(st, width, height)
+            r._warmed = getattr(r, "_warmed", set()) | {warm}
+        frame = r.render(st, width, height)
+        v = frame.layers["view"]
+        inside = frame.layers["transmittance"][..., 0] < 0.5
+        row = {"variant": name, "overrides": overrides, "cloud_settings": cloud,
+               "metrics": all_metrics(m, v, var), "cloud_pixels": _masked(m, v, var, inside),
+               "clear_pixels": _masked(m, v, var, ~inside),
+               "away_from_channel": _masked(m, v, var, away),
+               "cloud_away_from_channel": _masked(m, v, var, inside & away), "times_s": frame.times,
+               "lighting_s": sum(frame.times.get(k, 0.0) for k in LIGHTING_STAGES), "info": frame.info}
+        if overrides.get("render.lod", True) and sv.render.epsilon > 0:
+            t0 = time.perf_counter()
+            full = r.render(st, width, height, lod=False)
+            row["vs_no_lod"] = {"rel_mse": rel_mse(full.layers["view"], v),
+                                "lighting_speedup": sum(full.times.get(k, 0.0) for k in LIGHTING_STAGES) / row["lighting_s"],
+                                "no_lod_lighting_s": sum(full.times.get(k, 0.0) for k in LIGHTING_STAGES),
+                                "wall_s": time.perf_counter() - t0}
+        write_exr(rows_dir / (path.stem + ".exr"), v, metadata={"scene_hash": st.hash, "variant": name})
+        write_json(path, row)
+        rows[name] = row
+        mm = row["metrics"]
+        aw = row["away_from_channel"]
+        print(f"{name:24s} rel MSE {mm['rel_mse']:.4f} (noise-free {mm['rel_mse_debiased']:.4f}; away from the channel "
+              f"{aw.get('rel_mse_debiased', float('nan')):.4f}, in cloud {row['cloud_away_from_channel'].get('rel_mse_debiased', float('nan')):.4f}), FLIP {mm['flip_hdr']:.3f}, "
+              f"ratio {np.round(mm['mean_ratio'], 3).tolist()}, frame {frame.times['total']:.2f} s"
+              + (f", LOD ×{row['vs_no_lod']['lighting_speedup']:.1f} at rel MSE {row['vs_no_lod']['rel_mse']:.2e}"
+                 if "vs_no_lod" in row else ""), file=sys.stderr)
+    write_exr(out / "reference.exr", m, {"variance": var}, metadata={"key": ref.sidecar["key"]})
+    summary = {"scene": s.name, "scene_hash": storm.hash, "resolution": [width, height],
+               "reference": {k: ref.sidecar[k] for k in ("key", "spp", "integrator", "scattering") if k in ref.sidecar},
+               "rows": rows, "command": "python -m " + " ".join(["experiments"] + sys.argv[1:]),
+               "provenance": provenance()}
+    write_json(out / "cloud-study.json", summary)
+    scene.save(s, out / "scene.toml")
+    _plot(out, m, rows_dir, rows)
+    return summary
+
+
+def _plot(out: Path, ref: np.ndarray, rows_dir: Path, rows: dict) -> None:
+    """A panel per variant: log radiance and log₂ ratio against the reference."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from scene.exr import read_exr
+
+    names = list(rows)
+    fig, ax = plt.subplots(2, len(names) + 1, figsize=(3.2 * (len(names) + 1), 5.2))
+    lum = lambda x: x.mean(axis=-1)  # noqa: E731
+    lo, hi = np.log10(np.percentile(lum(ref), 1) + 1e-12), np.log10(lum(ref).max())
+    ax[0, 0].imshow(np.log10(lum(ref) + 1e-12), vmin=lo, vmax=hi)
+    ax[0, 0].set_title("Mitsuba single", fontsize=8)
+    ax[1, 0].axis("off")
+    for i, n in enumerate(names, 1):
+        img = read_exr(rows_dir / (n.replace(" ", "_").replace("=", "") + ".exr"))[0]
+        ax[0, i].imshow(np.log10(lum(img) + 1e-12), vmin=lo, vmax=hi)
+        ax[0, i].set_title(n, fontsize=8)
+        im = ax[1, i].imshow(np.log2(np.maximum(lum(img), 1e-12) / np.maximum(lum(ref), 1e-12)), vmin=-3, vmax=3,
+                             cmap="RdBu_r")
+        ax[1, i].set_title(f"log2 fast/ref, relMSE {rows[n]['metrics']['rel_mse']:.3f}", fontsize=7)
+    for a in ax.ravel():
+        a.set_xticks([])
+        a.set_yticks([])
+    fig.colorbar(im, ax=ax[1, :].tolist(), shrink=0.8)
+    path = out / "cloud-study.png"
+    fig.savefig(path.with_suffix(".tmp.png"), dpi=80)
+    path.with_suffix(".tmp.png").replace(path)
+    plt.close(fig)

@@ -1,0 +1,75 @@
+"""Image error metrics. Every function takes ``(reference, test)`` in that order.
+
+Layout: (H, W, 3) float arrays of radiance in the scene's sample space
+(675/520/460 nm, W km⁻² sr⁻¹), linear, non-negative, unbounded (HDR). FLIP
+converts to linear sRGB first (:func:`scene.colour_space.samples_to_linear_srgb`)
+because HDR-FLIP expects linear sRGB; the other metrics are per channel in
+sample space. A noisy Monte Carlo reference adds its own variance to the MSE:
+:func:`rel_mse_debiased` subtracts it when the variance of the mean is known.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from scene.colour_space import samples_to_linear_srgb
+
+
+def _pair(reference, test) -> tuple[np.ndarray, np.ndarray]:
+    r, t = np.asarray(reference, dtype=np.float64), np.asarray(test, dtype=np.float64)
+    if r.shape != t.shape:
+        raise ValueError(f"reference {r.shape} and test {t.shape} differ in shape")
+    return r, t
+
+
+def rel_mse(reference, test) -> float:
+    """Σ (t − r)² / Σ r² over pixels and channels (0 is perfect; 1 is an error as large as the image)."""
+    r, t = _pair(reference, test)
+    return float(np.sum((t - r) ** 2) / np.sum(r * r))
+
+
+def rel_mse_debiased(reference, reference_variance, test) -> float:
+    """:func:`rel_mse` minus the reference's own noise, Σ Var[r] / Σ r² (an unbiased estimate for a noisy r)."""
+    r, t = _pair(reference, test)
+    return float((np.sum((t - r) ** 2) - np.sum(reference_variance)) / np.sum(r * r))
+
+
+def rmse(reference, test) -> float:
+    """Root mean squared error, radiance units."""
+    r, t = _pair(reference, test)
+    return float(np.sqrt(np.mean((t - r) ** 2)))
+
+
+def mean_rel_error(reference, test, floor: float = 1e-3) -> float:
+    """Mean over pixels of |t − r| / max(r, floor · max r), channels averaged first (a symmetric-ish MAPE)."""
+    r, t = _pair(reference, test)
+    rl, tl = r.mean(axis=-1), t.mean(axis=-1)
+    return float(np.mean(np.abs(tl - rl) / np.maximum(rl, floor * rl.max())))
+
+
+def mean_ratio(reference, test) -> list[float]:
+    """Per-channel Σ t / Σ r (the overall brightness ratio)."""
+    r, t = _pair(reference, test)
+    return (t.sum(axis=(0, 1)) / r.sum(axis=(0, 1))).tolist()
+
+
+def flip_hdr(reference, test) -> tuple[float, np.ndarray]:
+    """Mean HDR-FLIP (NVIDIA's flip-evaluator) and its (H, W) error map, on linear sRGB."""
+    import flip_evaluator
+
+    r, t = _pair(reference, test)
+    rs = np.ascontiguousarray(samples_to_linear_srgb(r), dtype=np.float32)
+    ts = np.ascontiguousarray(samples_to_linear_srgb(t), dtype=np.float32)
+    err, mean, _ = flip_evaluator.evaluate(rs, ts, "HDR", applyMagma=False)
+    return float(mean), np.asarray(err)
+
+
+def all_metrics(reference, test, reference_variance=None) -> dict:
+    """The metrics of a comparison, as a JSON-ready dict."""
+    out = {"rel_mse": rel_mse(reference, test), "rmse": rmse(reference, test),
+           "mean_rel_error": mean_rel_error(reference, test), "mean_ratio": mean_ratio(reference, test),
+           "flip_hdr": flip_hdr(reference, test)[0]}
+    if reference_variance is not None:
+        out["rel_mse_debiased"] = rel_mse_debiased(reference, reference_variance, test)
+        out["reference_noise_rel_mse"] = float(np.sum(reference_variance) / np.sum(np.asarray(reference) ** 2))
+    return out
