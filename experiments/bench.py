@@ -8,7 +8,12 @@ Stages timed here (more join as the renderers grow):
   (footprint quads, the default) and ``fullscreen`` (the paper's per-pixel
   loop; only up to ``fullscreen_max`` sources, it is slow); their ratio is
   measured in the same run;
-* ``strokes``: the GL strokes pass.
+* ``strokes``: the GL strokes pass;
+* ``frame``: whole fast-path frames of the scene (:class:`fastpath.renderer.FastRenderer`) at its
+  resolution for each cloud transmittance kernel, LOD on (the scene's ε) and off (ε = 0): the median of
+  every stage (Eq. 12 cuts, transmittance, Eq. 9 gather, the view pass with the glow, strokes, total) and
+  the LOD's speed-up of the cloud-lighting stage (cuts + transmittance + gather) in the same run. The
+  precomputations cached per scene (glow table, octree, density volume) are timed once, apart.
 
 Every GL timing ends with ``ctx.finish()`` so that it measures the work, not
 its submission. The JSON records the machine, the GL renderer, versions and
@@ -40,8 +45,40 @@ def _median_time(fn, repeats: int) -> dict:
     return {"median_s": statistics.median(ts), "min_s": min(ts), "max_s": max(ts), "repeats": repeats}
 
 
+LIGHTING = ("cloud_lod", "cloud_transmittance", "cloud_gather")
+
+
+def bench_frames(storm, w: int, h: int, kernels: list[str], repeats: int, device: str, ctx) -> dict:
+    """Median stage times of whole frames per kernel, LOD on and off (ε = 0; one repeat for a slow kernel)."""
+    from fastpath.renderer import FastRenderer
+
+    r = FastRenderer(ctx=ctx)
+    first = r.render(storm, w, h, transmittance=kernels[0])  # precomputations and shader compilation
+    pre = {k: first.times.get(k, 0.0) for k in ("table", "octree")}
+    out = {"precompute_s": pre, "kernels": {}}
+    for kern in kernels:
+        t0 = time.perf_counter()
+        r.render(storm, w, h, transmittance=kern)  # warm: this kernel's volume / shaders
+        pre_k = time.perf_counter() - t0
+        rows = {}
+        for lod in (True, False):
+            n = repeats if lod else max(1, repeats // 3)
+            frames = [r.render(storm, w, h, transmittance=kern, lod=lod) for _ in range(n)]
+            stages = {k: statistics.median(f.times[k] for f in frames) for k in frames[0].times}
+            stages["lighting"] = statistics.median(sum(f.times.get(k, 0.0) for k in LIGHTING) for f in frames)
+            rows["lod" if lod else "no_lod"] = {"median_s": stages, "repeats": n, "cut_total": frames[0].info.get("cut_total"),
+                                                "epsilon": frames[0].info.get("epsilon")}
+            print(f"frame {kern:8s} {'LOD' if lod else 'no LOD'} {w}x{h}: "
+                  + ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in stages.items()) + f" (median of {n})", file=sys.stderr)
+        rows["lod_speedup_lighting"] = rows["no_lod"]["median_s"]["lighting"] / rows["lod"]["median_s"]["lighting"]
+        rows["lod_speedup_frame"] = rows["no_lod"]["median_s"]["total"] / rows["lod"]["median_s"]["total"]
+        rows["first_frame_s"] = pre_k
+        out["kernels"][kern] = rows
+    return out
+
+
 def run(s: scene.Scene, out: Path, source_counts: list[int], repeats: int = 5, device: str = "auto",
-        fullscreen_max: int = 500) -> dict:
+        fullscreen_max: int = 500, frame_kernels: tuple[str, ...] = ("raymarch", "splat"), frame_repeats: int = 3) -> dict:
     from fastpath.context import create_context, renderer_info
     from fastpath.glow import render_glow
     from fastpath.glow_table import build_table
@@ -76,6 +113,8 @@ def run(s: scene.Scene, out: Path, source_counts: list[int], repeats: int = 5, d
         lambda: (render_strokes(ctx, storm.segments, cam, storm.air.sigma_t, w, h), ctx.finish()), repeats)}
     print(f"table {r.table_size}²: {res['stages']['table']['median_s'] * 1e3:.1f} ms; strokes "
           f"{res['stages']['strokes']['median_s'] * 1e3:.1f} ms", file=sys.stderr)
+    if frame_kernels:
+        res["stages"]["frame"] = bench_frames(storm, w, h, frame_kernels, frame_repeats, device, ctx)
     res["provenance"] = provenance()
     write_json(out / "bench.json", res)
     scene.save(s, out / "scene.toml")

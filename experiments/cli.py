@@ -165,7 +165,8 @@ def cmd_bench(args) -> int:
     s = resolve(args)
     out = Path(args.out) if args.out else RESULTS / "bench" / s.name
     try:
-        run(s, out, args.sources, repeats=args.repeats, device=args.gl_device)
+        run(s, out, args.sources, repeats=args.repeats, device=args.gl_device, frame_kernels=args.frame_kernels,
+            frame_repeats=args.frame_repeats)
     except GLContextError as e:
         raise UserError(str(e)) from None
     print(f"wrote {out / 'bench.json'}")
@@ -285,6 +286,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--set", action="append", metavar="FIELD=VALUE")
     sp.add_argument("--sources", type=int, nargs="+", default=[50, 500], help="point-source counts for the glow")
     sp.add_argument("--repeats", type=int, default=5)
+    sp.add_argument("--frame-kernels", nargs="*", default=["raymarch", "splat"], choices=("raymarch", "splat"),
+                    help="transmittance kernels of the whole-frame benchmark (none: skip it)")
+    sp.add_argument("--frame-repeats", type=int, default=3, help="frames per kernel with LOD (a third without)")
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
     sp.add_argument("--out", help="output directory (default results/bench/NAME)")
     sp.set_defaults(func=cmd_bench)

@@ -7,6 +7,9 @@ transmittance kernel (``splat`` / ``raymarch``) × LOD (ε of the scene / ε = 0
 * ``T=15`` — the glow table truncated at 15 km instead of the scene's T
   (what the table's truncation costs);
 * ``splat face 64 / 256`` — the cube's face resolution;
+* for every row, the composition of glow and cloud: split per pixel at the
+  cloud's mean extinction depth (ours) against the glow wholly in front of or
+  behind the cloud;
 
 is rendered and compared with the reference (equiangular single scattering,
 from the cache; ``--render-reference`` makes it): relative MSE, the same with
@@ -102,7 +105,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, ref_spp: int, ref_pa
         if warm not in getattr(r, "_warmed", set()):  # shader compilation, the density volume, the table
             r.render(st, width, height)
             r._warmed = getattr(r, "_warmed", set()) | {warm}
-        frame = r.render(st, width, height)
+        frame = r.render(st, width, height, extra_layers=True)
         v = frame.layers["view"]
         inside = frame.layers["transmittance"][..., 0] < 0.5
         row = {"variant": name, "overrides": overrides, "cloud_settings": cloud,
@@ -111,6 +114,13 @@ def run(s: scene.Scene, out: Path, width: int, height: int, ref_spp: int, ref_pa
                "away_from_channel": _masked(m, v, var, away),
                "cloud_away_from_channel": _masked(m, v, var, inside & away), "times_s": frame.times,
                "lighting_s": sum(frame.times.get(k, 0.0) for k in LIGHTING_STAGES), "info": frame.info}
+        # the composition of glow and cloud: ours (split per pixel at the cloud's mean depth) against the two simple
+        # alternatives, the glow in front of the cloud (never attenuated) and behind it (attenuated by all of it)
+        g, c, T = frame.layers["glow"], frame.layers["cloud"], frame.layers["transmittance"]
+        row["composition"] = {
+            "glow_split_at_cloud_depth": {"rel_mse": row["metrics"]["rel_mse"], "cloud_pixels": row["cloud_pixels"]},
+            "glow_in_front": {"rel_mse": rel_mse(m, g + c), "cloud_pixels": _masked(m, g + c, var, inside)},
+            "glow_behind": {"rel_mse": rel_mse(m, g * T + c), "cloud_pixels": _masked(m, g * T + c, var, inside)}}
         if overrides.get("render.lod", True) and sv.render.epsilon > 0:
             t0 = time.perf_counter()
             full = r.render(st, width, height, lod=False)
@@ -128,15 +138,48 @@ def run(s: scene.Scene, out: Path, width: int, height: int, ref_spp: int, ref_pa
               f"ratio {np.round(mm['mean_ratio'], 3).tolist()}, frame {frame.times['total']:.2f} s"
               + (f", LOD ×{row['vs_no_lod']['lighting_speedup']:.1f} at rel MSE {row['vs_no_lod']['rel_mse']:.2e}"
                  if "vs_no_lod" in row else ""), file=sys.stderr)
+    sweep = lod_sweep(s, width, height, out / "lod-sweep.json", renderers.get(()) or FastRenderer(device=device),
+                      force=force)
     write_exr(out / "reference.exr", m, {"variance": var}, metadata={"key": ref.sidecar["key"]})
     summary = {"scene": s.name, "scene_hash": storm.hash, "resolution": [width, height],
                "reference": {k: ref.sidecar[k] for k in ("key", "spp", "integrator", "scattering") if k in ref.sidecar},
-               "rows": rows, "command": "python -m " + " ".join(["experiments"] + sys.argv[1:]),
+               "rows": rows, "lod_sweep": sweep, "command": "python -m " + " ".join(["experiments"] + sys.argv[1:]),
                "provenance": provenance()}
     write_json(out / "cloud-study.json", summary)
     scene.save(s, out / "scene.toml")
     _plot(out, m, rows_dir, rows)
     return summary
+
+
+LOD_EPSILONS = (0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0)
+
+
+def lod_sweep(s: scene.Scene, width: int, height: int, path: Path, renderer, force: bool = False,
+              epsilons=LOD_EPSILONS, kernel: str = "raymarch") -> list[dict]:
+    """ε against ε = 0 in one run: relative MSE of the view, cuts, and the cloud-lighting speed-up.
+
+    Resumable: finished ε values are kept in ``path`` (rewritten atomically after each one)."""
+    storm = scene.build_storm(scene.with_overrides(s, {"render.transmittance": kernel}))
+    done = {} if force or not path.exists() else {e["epsilon"]: e for e in json.loads(path.read_text())["points"]}
+    renderer.render(storm, width, height, lod=False)  # warm
+    ref = renderer.render(storm, width, height, lod=False)
+    t_ref = sum(ref.times.get(k, 0.0) for k in LIGHTING_STAGES)
+    points = []
+    for eps in epsilons:
+        if eps in done:
+            points.append(done[eps])
+            continue
+        f = renderer.render(storm, width, height, epsilon=eps, lod=True)
+        t = sum(f.times.get(k, 0.0) for k in LIGHTING_STAGES)
+        points.append({"epsilon": eps, "rel_mse_vs_no_lod": rel_mse(ref.layers["view"], f.layers["view"]),
+                       "lighting_s": t, "no_lod_lighting_s": t_ref, "lighting_speedup": t_ref / t,
+                       "cut_total": f.info["cut_total"], "no_lod_cut_total": ref.info["cut_total"]})
+        write_json(path, {"kernel": kernel, "resolution": [width, height], "points": points})
+        p = points[-1]
+        print(f"LOD ε = {eps:g}: cuts {p['cut_total']} of {p['no_lod_cut_total']}, lighting ×{p['lighting_speedup']:.1f}, "
+              f"rel MSE vs ε = 0 {p['rel_mse_vs_no_lod']:.2e}", file=sys.stderr)
+    write_json(path, {"kernel": kernel, "resolution": [width, height], "points": points})
+    return points
 
 
 def _plot(out: Path, ref: np.ndarray, rows_dir: Path, rows: dict) -> None:

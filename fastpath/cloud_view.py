@@ -7,17 +7,19 @@ dst = src + α dst, drawn in decreasing distance from the eye, into an RGBA32F
 target cleared to (0, 0, 0, 1), whose alpha ends as the cloud's transmittance
 along each pixel's ray.
 
-Composition with the glow (§4.1): the glow of source k is added to the target
-when the back-to-front sequence reaches the source's distance, so the
-billboards in front of the source attenuate it pixel by pixel (a source
-behind the cloud's edge keeps its glow beside the edge) and those behind it
-do not. This places all of a source's glow at the source's distance along
-the view ray, where most of it comes from (the table integrates within T of
-the source). What the paper's table ignores and we keep ignoring: the
-cloud's extinction *between the source and the scattering air* (glow from a
-source inside the cloud is too bright) and the air's in-scattering inside
-the cloud beyond the source's distance; both are measured against the
-Mitsuba reference, which has them.
+Composition with the glow (§4.1), per pixel: a second target composites
+each billboard's distance d_j like its colour, giving D = Σ_j d_j (T_before,j −
+T_after,j), so t̄ = D / (1 − T_c) is the mean depth at which the cloud
+attenuates the pixel's ray (T_c its transmittance). The glow pass then splits
+every source's glow integral at t̄ (two lookups of the same table: the
+table's integral runs to the window's end, so a part of the ray is a
+difference, ``glow_between`` in ``glow_common.glsl``): the air nearer than t̄
+arrives whole, the air beyond it times T_c. This treats the cloud along a
+ray as one thin layer at t̄; measured against placing all glow in front of,
+behind, or at the depth of its source (``experiments cloud-study``). What
+the paper's table ignores: the cloud's extinction *between the source and the
+scattering air*; the renderer approximates it by one factor per source, the
+cloud's transmittance from the source to the eye (:mod:`fastpath.renderer`).
 """
 
 from __future__ import annotations
@@ -51,15 +53,30 @@ def near_eye(cam: CameraSpec, centres: np.ndarray, radius) -> np.ndarray:
     return near | (rel @ camera_frame(cam).forward - 1.4143 * hs <= 1e-3 * np.maximum(d, 1.0))
 
 
+_targets: dict[tuple, tuple] = {}
+
+
+def _view_target(ctx: moderngl.Context, width: int, height: int, name: str):
+    """Two RGBA32F attachments (colour + transmittance, depth moment) and their framebuffer, pooled like
+    :func:`fastpath.gl_util.float_target`."""
+    key = (id(ctx), name, width, height)
+    if key not in _targets:
+        tex = [ctx.texture((width, height), 4, dtype="f4") for _ in range(2)]
+        for t in tex:
+            t.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        _targets[key] = (tex, ctx.framebuffer(color_attachments=tex))
+    return _targets[key]
+
+
 def render_view(ctx: moderngl.Context, cam: CameraSpec, width: int, height: int, centres: np.ndarray,
                 q: np.ndarray, radius, source_term: np.ndarray, kappa: float, sigma_air: np.ndarray,
-                chord_tex: moderngl.Texture, glow=None, glow_positions: np.ndarray | None = None,
-                target: str = "view") -> tuple[np.ndarray, np.ndarray]:
-    """(H, W, 3) radiance of billboards (+ glow when given) and (H, W) cloud transmittance to the eye.
+                chord_tex: moderngl.Texture, glow=None, target: str = "view") -> tuple[np.ndarray, np.ndarray]:
+    """(H, W, 3) radiance of the billboards (+ the glow, split at the cloud's depth) and (H, W) cloud transmittance.
 
-    ``glow`` is a :class:`fastpath.glow.GlowSplat` whose sources are ordered
-    far to near (``glow_positions`` in that order); ``radius`` is a scalar
-    or one per metaball.
+    ``glow`` is a callable ``glow(cloud_textures) -> (H, W, 3)`` that renders
+    the glow against the cloud's colour and depth textures (the renderer
+    passes one built on :class:`fastpath.glow.GlowSplat`); ``radius`` is a
+    scalar or one per metaball.
     """
     eye = np.asarray(cam.position, dtype=np.float64)
     n = len(q)
@@ -71,7 +88,7 @@ def render_view(ctx: moderngl.Context, cam: CameraSpec, width: int, height: int,
     progs = [program(ctx, vertex="billboard.vert", fragment="billboard.frag",
                      defines={**chord_defines(), "NEAR_EYE": k}) for k in (0, 1)]
     ibo = ctx.buffer(inst.tobytes() if n else bytes(32))
-    tex, fbo = float_target(ctx, width, height, target)
+    tex, fbo = _view_target(ctx, width, height, target)
     try:
         for prog in progs:
             set_camera(prog, cam, width, height)
@@ -81,33 +98,23 @@ def render_view(ctx: moderngl.Context, cam: CameraSpec, width: int, height: int,
                 prog["chord_tex"].value = 0
         fbo.use()
         fbo.clear(0.0, 0.0, 0.0, 1.0)
-
-        def billboards(lo: int, hi: int) -> None:
-            if hi <= lo:
-                return
+        if n:
             chord_tex.use(0)
             ctx.enable(moderngl.BLEND)
             ctx.blend_equation = moderngl.FUNC_ADD
             ctx.blend_func = moderngl.ONE, moderngl.SRC_ALPHA, moderngl.ZERO, moderngl.SRC_ALPHA
-            # runs of the same program, in order
-            cls = near[lo:hi]
-            cuts = np.flatnonzero(np.diff(cls.astype(np.int8))) + 1
-            for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [hi - lo]])):
-                _render_range(ctx, progs[int(cls[a])], ibo, lo + int(a), lo + int(b))
+            # runs of the same program, in back-to-front order
+            cuts = np.flatnonzero(np.diff(near.astype(np.int8))) + 1
+            for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [n]])):
+                _render_range(ctx, progs[int(near[a])], ibo, int(a), int(b))
             ctx.disable(moderngl.BLEND)
-
-        drawn = 0
-        if glow is not None and glow_positions is not None and len(glow_positions):
-            gd = np.linalg.norm(glow_positions - eye, axis=1)
-            for k in range(len(gd)):
-                upto = int(np.searchsorted(-dist, -gd[k], side="right"))  # billboards farther than source k
-                billboards(drawn, upto)
-                drawn = max(drawn, upto)
-                glow.draw(k, 1)
-        billboards(drawn, n)
-        data = np.frombuffer(fbo.read(components=4, dtype="f4"), dtype=np.float32).reshape(height, width, 4)[::-1]
+        data = np.frombuffer(fbo.read(components=4, dtype="f4", attachment=0), dtype=np.float32)
+        data = data.reshape(height, width, 4)[::-1]
         check(ctx, "cloud view pass")
-        return np.ascontiguousarray(data[..., :3]), np.ascontiguousarray(data[..., 3])
+        colour, trans = np.ascontiguousarray(data[..., :3]), np.ascontiguousarray(data[..., 3])
+        if glow is not None:
+            colour = colour + glow(tex)
+        return colour, trans
     finally:
         ibo.release()
 
@@ -129,13 +136,14 @@ def view_oracle(cam: CameraSpec, width: int, height: int, centres: np.ndarray, q
     """NumPy oracle of :func:`render_view` (exact chords, same back-to-front order): radiance and transmittance.
 
     ``glow`` is ``(table, positions, intensities)`` or None; each source's glow
-    (:func:`fastpath.glow_table.glow_lookup`) is attenuated by the billboards
-    nearer to the eye than the source, as in the GL pass.
+    is split at the pixel's mean extinction depth t̄ and the part beyond it
+    attenuated by the cloud's transmittance, as in the GL pass
+    (:func:`fastpath.glow_table.glow_between_lookup`).
     """
     from scene.camera import pixel_directions
     from scene.field import segment_integral
 
-    from .glow_table import glow_lookup
+    from .glow_table import glow_between_lookup
 
     eye = np.asarray(cam.position, dtype=np.float64)
     scaled = type(cam)(**{**vars(cam), "width": width, "height": height}) if (width, height) != (cam.width, cam.height) else cam
@@ -154,11 +162,13 @@ def view_oracle(cam: CameraSpec, width: int, height: int, centres: np.ndarray, q
     a_sorted = alpha[:, order]                                     # far → near
     front = np.concatenate([np.cumprod(a_sorted[:, ::-1], axis=1)[:, ::-1][:, 1:], np.ones((len(dirs), 1))], axis=1)
     L = np.einsum("pm,pmc->pc", front, emit[:, order, :])
+    Tc = np.prod(alpha, axis=1)
     if glow is not None:
         table, pos, inten = glow
+        D = np.einsum("pm,pm->p", front * (1.0 - a_sorted), np.broadcast_to(dist[order], a_sorted.shape))
+        cloudy = Tc <= 0.999999
+        tbar = np.where(cloudy, D / np.maximum(1.0 - Tc, 1e-30), 1e30)
         for xk, ik in zip(pos, inten):
-            dk = np.linalg.norm(xk - eye)
-            nearer = dist[order] < dk
-            atten = np.prod(np.where(nearer[None, :], a_sorted, 1.0), axis=1)
-            L += atten[:, None] * glow_lookup(table, eye, dirs, xk[None], ik[None])
-    return L.reshape(height, width, 3), np.prod(alpha, axis=1).reshape(height, width)
+            L += (glow_between_lookup(table, eye, dirs, xk, ik, 0.0, tbar)
+                  + np.where(cloudy, Tc, 1.0)[:, None] * glow_between_lookup(table, eye, dirs, xk, ik, tbar, 1e30))
+    return L.reshape(height, width, 3), Tc.reshape(height, width)

@@ -46,14 +46,17 @@ def _table_uniforms(prog, tex, table: GlowTable) -> None:
 class GlowSplat:
     """The splat glow of a set of sources, drawable source by source into the bound framebuffer.
 
-    The view pass (:mod:`fastpath.compose`) draws each source's glow at its
-    place in the back-to-front order of the cloud's billboards.
+    With ``cloud`` = (colour texture, depth texture) of the cloud's view pass
+    (:mod:`fastpath.cloud_view`), each pixel's glow is split at the cloud's
+    mean extinction depth and the part behind it is attenuated by the cloud.
     """
 
     def __init__(self, ctx: moderngl.Context, table: GlowTable, cam: CameraSpec, lights: np.ndarray,
-                 intensity: np.ndarray, width: int, height: int):
+                 intensity: np.ndarray, width: int, height: int, cloud: tuple | None = None):
         self.ctx = ctx
-        defines = {"V_MIN": f"{V_MIN:e}", "QUADRATIC_V": int(table.spacing == "quadratic")}
+        self.cloud = cloud
+        defines = {"V_MIN": f"{V_MIN:e}", "QUADRATIC_V": int(table.spacing == "quadratic"),
+                   "CLOUD_SPLIT": int(cloud is not None)}
         J = np.zeros(table.J.shape[:2] + (4,), dtype=np.float32)
         J[..., :3] = table.J
         self.tex = ctx.texture((table.n_u, table.n_v), 4, data=J.tobytes(), dtype="f4")
@@ -68,6 +71,9 @@ class GlowSplat:
         self.n = n
         set_camera(self.prog, cam, width, height)
         _table_uniforms(self.prog, self.tex, table)
+        if cloud is not None:
+            self.prog["cloud_colour"].value = 1
+            self.prog["cloud_depth"].value = 2
 
     def draw(self, first: int = 0, count: int | None = None) -> None:
         """Add the glow of sources [first, first + count) to the bound target (RGB added, alpha kept)."""
@@ -76,6 +82,9 @@ class GlowSplat:
             return
         ctx = self.ctx
         self.tex.use(0)
+        if self.cloud is not None:
+            self.cloud[0].use(1)
+            self.cloud[1].use(2)
         ctx.enable(moderngl.BLEND)
         ctx.blend_equation = moderngl.FUNC_ADD
         ctx.blend_func = moderngl.ONE, moderngl.ONE, moderngl.ZERO, moderngl.ONE

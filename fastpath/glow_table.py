@@ -150,3 +150,21 @@ def glow_lookup(table: GlowTable, origin: np.ndarray, dirs: np.ndarray, lights: 
         contrib = ik * att * J / np.maximum(v, V_MIN)[..., None]
         out += np.where((v < table.T)[..., None], contrib, 0.0)
     return out
+
+
+def glow_between_lookup(table: GlowTable, origin: np.ndarray, dirs: np.ndarray, light: np.ndarray,
+                        intensity: np.ndarray, ta, tb) -> np.ndarray:
+    """NumPy oracle of ``glow_between``: one source's glow from eye-ray distances [ta, tb] only, (..., 3).
+
+    The table's I_l(u') integrates from u' to T seen from u', so the window's part
+    between a = u_eye + ta and b = u_eye + tb (clamped to [−T, T]) seen from the
+    eye is e^{−σ(a − u_eye)} I_l(a) − e^{−σ(b − u_eye)} I_l(b), with I_l(T) = 0.
+    """
+    d = np.asarray(dirs, dtype=np.float64)
+    u_eye, v = local_coords(origin, d, np.asarray(light, dtype=np.float64))
+    a = np.clip(u_eye + ta, -table.T, table.T)
+    b = np.clip(u_eye + tb, -table.T, table.T)
+    ja = np.exp(-(a - u_eye)[..., None] * table.sigma_t) * bilinear(table, a, v)
+    jb = np.where((b < table.T)[..., None], np.exp(-(b - u_eye)[..., None] * table.sigma_t) * bilinear(table, b, v), 0.0)
+    out = np.asarray(intensity) * (ja - jb) / np.maximum(v, V_MIN)[..., None]
+    return np.where(((v < table.T) & (b > a))[..., None], out, 0.0)

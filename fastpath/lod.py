@@ -81,20 +81,17 @@ def select(tree: Octree, source: np.ndarray, intensity: np.ndarray, epsilon: flo
 
 
 def _cut(tree: Octree, chosen: list[tuple[int, np.ndarray]]) -> Cut:
-    level = np.concatenate([np.full(len(n), l) for l, n in chosen])
-    node = np.concatenate([n for _, n in chosen])
-    start = np.concatenate([tree.levels[l].start[n] for l, n in chosen])
+    chosen = [(l, n) for l, n in chosen if len(n)]
+    lv = [tree.levels[l] for l, _ in chosen]
+    start = np.concatenate([v.start[n] for v, (_, n) in zip(lv, chosen)]) if chosen else np.zeros(0, np.int64)
     order = np.argsort(start, kind="stable")
-    level, node, start = level[order], node[order], start[order]
-    centres = np.empty((len(node), 3))
-    q = np.empty(len(node))
-    radius = np.empty(len(node))
-    count = np.empty(len(node), dtype=np.int64)
-    for l in np.unique(level):
-        m = level == l
-        lv = tree.levels[l]
-        centres[m], q[m], radius[m], count[m] = lv.centres[node[m]], lv.q[node[m]], lv.radius, lv.count[node[m]]
-    return Cut(level=level, node=node, centres=centres, q=q, radius=radius, start=start, count=count)
+
+    def cat(f):
+        return np.concatenate([f(v, l, n) for v, (l, n) in zip(lv, chosen)])[order] if chosen else np.zeros(0)
+    return Cut(level=cat(lambda v, l, n: np.full(len(n), l)), node=cat(lambda v, l, n: n),
+               centres=cat(lambda v, l, n: v.centres[n]).reshape(-1, 3), q=cat(lambda v, l, n: v.q[n]),
+               radius=cat(lambda v, l, n: np.full(len(n), v.radius)), start=start[order],
+               count=cat(lambda v, l, n: v.count[n]))
 
 
 def select_bruteforce(tree: Octree, source: np.ndarray, intensity: np.ndarray, epsilon: float) -> np.ndarray:

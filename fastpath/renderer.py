@@ -2,9 +2,13 @@
 
 Layers (radiance W km⁻² sr⁻¹ at 675/520/460 nm, (H, W, 3), row 0 at the top):
 
-* ``view`` — the cloud's billboards back to front with each source's glow
-  at its depth (paper §4.1–4.2, :mod:`fastpath.cloud_view`); without a cloud
-  it is the glow alone. This is what the Mitsuba reference sees.
+* ``view`` — the cloud's billboards back to front and the glow split per
+  pixel at the cloud's mean extinction depth (paper §4.1–4.2,
+  :mod:`fastpath.cloud_view`), each source's glow scaled by the cloud's
+  transmittance between it and the eye (beyond the paper, whose table ignores
+  the cloud: a source inside the cloud lights little of the air outside);
+  without a cloud it is the glow alone. This is what the Mitsuba reference
+  sees.
 * ``strokes`` — the channels (§3), each segment attenuated by the air and by
   the cloud between it and the eye.
 * ``transmittance`` — the cloud's transmittance along each pixel ray (grey).
@@ -25,8 +29,9 @@ from scene import Storm
 
 from .cloud_light import light_cloud
 from .cloud_textures import chord_texture, density_volume
-from .cloud_view import eye_distance_order, render_view
+from .cloud_view import render_view
 from .context import create_context, renderer_info
+from .gl_util import check, float_target, read_rgb
 from .glow import GlowSplat, render_glow, render_glow_sun
 from .glow_sun import build_sun_table
 from .glow_table import GlowTable, build_table
@@ -50,7 +55,7 @@ class CloudSettings:
     march_step: float = 0.25
     """Ray-march kernel: step as a fraction of the voxel edge."""
     stroke_step: float = 0.02
-    """Strokes' cloud transmittance: midpoint-rule step along the eye ray, km."""
+    """Strokes' and sources' cloud transmittance to the eye: midpoint-rule step, km."""
 
 
 @dataclass
@@ -191,20 +196,30 @@ class FastRenderer:
                         cloud=vars(self.cloud).copy())
             t0 = time.perf_counter()
             leaves = tree.leaves
+            glow = None
+            # the cloud between a source and the eye also stands between it and most of the air whose glow
+            # the eye sees near the source's image: each source's glow is scaled by that transmittance
+            src_vis = np.exp(-self._eye_tau(storm, kernel, eye, src.position))
+            info["source_visibility_mean"] = float(src_vis.mean()) if len(src_vis) else 1.0
             if glow_model == "table" and len(src):
-                order, _ = eye_distance_order(src.position, eye)
-                splat = GlowSplat(ctx, tab, cam, src.position[order], src.intensity[order], w, h)
-                try:
-                    view, trans = render_view(ctx, cam, w, h, leaves.centres, leaves.q, leaves.radius,
-                                              light.source_term, storm.cloud.kappa, storm.air.sigma_t,
-                                              self.chord_texture(), glow=splat, glow_positions=src.position[order])
-                finally:
-                    splat.release()
-            else:
-                view, trans = render_view(ctx, cam, w, h, leaves.centres, leaves.q, leaves.radius,
-                                          light.source_term, storm.cloud.kappa, storm.air.sigma_t, self.chord_texture())
-                if glow_model == "sun2005":  # no per-source splat: the whole glow lies behind the cloud
-                    view = view + self._glow(storm, tab, glow_model, w, h) * trans[..., None]
+                def glow(cloud_tex):
+                    splat = GlowSplat(ctx, tab, cam, src.position, src.intensity * src_vis[:, None], w, h,
+                                      cloud=cloud_tex)
+                    _, gfbo = float_target(ctx, w, h, "glow")
+                    try:
+                        gfbo.use()
+                        gfbo.clear(0.0, 0.0, 0.0, 0.0)
+                        splat.draw()
+                        out = read_rgb(gfbo, w, h)
+                        check(ctx, "glow pass (split at the cloud)")
+                        return out
+                    finally:
+                        splat.release()
+            view, trans = render_view(ctx, cam, w, h, leaves.centres, leaves.q, leaves.radius, light.source_term,
+                                      storm.cloud.kappa, storm.air.sigma_t, self.chord_texture(), glow=glow)
+            if glow_model == "sun2005":  # no per-source table segments: the whole glow lies behind the cloud
+                sun = render_glow_sun(ctx, tab, cam, src.position, src.intensity * src_vis[:, None], w, h)
+                view = view + sun * trans[..., None]
             ctx.finish()
             times["view"] = time.perf_counter() - t0
             layers["view"] = view
@@ -216,13 +231,19 @@ class FastRenderer:
         t0 = time.perf_counter()
         seg = storm.segments
         mid = 0.5 * (seg.p0 + seg.p1)
-        seg_tau = _eye_optical_depth(storm, eye, mid, self.cloud.stroke_step)
+        seg_tau = self._eye_tau(storm, kernel, eye, mid) if storm.n_metaballs else np.zeros(len(mid))
         layers["strokes"] = render_strokes(ctx, seg, cam, storm.air.sigma_t, w, h, transmittance=np.exp(-seg_tau))
         ctx.finish()
         times["strokes"] = time.perf_counter() - t0
         layers["transmittance"] = np.repeat(trans[..., None], 3, axis=2)
         times["total"] = time.perf_counter() - t_all
         return Frame(layers=layers, composite=layers["view"] + layers["strokes"], times=times, info=info)
+
+    def _eye_tau(self, storm: Storm, kernel, eye: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """Cloud optical depth from the eye to each point: the ray-march kernel when it is in use, else NumPy."""
+        if isinstance(kernel, RaymarchKernel):
+            return kernel.optical_depth_pairs(np.broadcast_to(eye, points.shape), points, storm.cloud.kappa)
+        return _eye_optical_depth(storm, eye, points, self.cloud.stroke_step)
 
     def _glow(self, storm: Storm, tab, glow_model: str, w: int, h: int) -> np.ndarray:
         cam, src = storm.scene.camera, storm.sources

@@ -244,7 +244,10 @@ class RaymarchKernel:
             ba.bind_to_storage_buffer(0)
             bb.bind_to_storage_buffer(1)
             bo.bind_to_storage_buffer(2)
-            p.run(group_x=(n + 63) // 64)
+            per = 65535 * 64  # GL guarantees 65535 work groups per dimension
+            for base in range(0, n, per):
+                p["base"].value = base
+                p.run(group_x=(min(per, n - base) + 63) // 64)
             tau = np.frombuffer(bo.read(), dtype=np.float32).astype(np.float64)
             check(ctx, "cloud transmittance (raymarch)")
             return tau

@@ -15,6 +15,7 @@ flat in vec3 v_source;
 #endif
 in vec2 v_plane;
 out vec4 frag;
+layout(location = 1) out vec4 depth;   // d (1 − α), α: composited like the colour, gives Σ d_j (T_before − T_after)
 void main() {
     float beta, chord;
 #if NEAR_EYE == 0
@@ -32,4 +33,5 @@ void main() {
 #endif
     float alpha = exp(-kappa * v_q * v_radius * chord);
     frag = vec4(v_source * (1.0 - alpha), alpha);
+    depth = vec4(sqrt(dot(v_rel, v_rel)) * (1.0 - alpha), 0.0, 0.0, alpha);
 }

@@ -36,3 +36,15 @@ vec3 glow_term(vec3 e, vec3 rel, vec3 power) {
     vec3 att = exp(-(uc - u) * sigma_t);  // air between the eye and the window |u| ≤ T
     return power * att * table_J(uc, v) / max(v, V_MIN);
 }
+
+// The glow of one source from eye-ray distances beyond ta only: with u = u_eye + t and the table's
+// I_l(u') the integral from u' to T seen from u', the window's part beyond a = u_eye + ta (clamped to
+// [−T, T]) seen from the eye is e^{−σ(a − u_eye)} I_l(a) (zero at a = T).
+vec3 glow_beyond(vec3 e, vec3 rel, vec3 power, float ta) {
+    float u = -dot(e, rel);
+    float v = length(cross(e, rel));
+    if (v >= T) return vec3(0.0);
+    float a = clamp(u + ta, -T, T);
+    if (a >= T) return vec3(0.0);
+    return power * exp(-(a - u) * sigma_t) * table_J(a, v) / max(v, V_MIN);
+}

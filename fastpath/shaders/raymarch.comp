@@ -15,8 +15,9 @@ uniform vec3 box_hi;
 uniform float step_km;
 uniform float kappa;
 uniform int n_pairs;
+uniform int base;      // first pair of this dispatch (dispatches are at most 65535 groups)
 void main() {
-    int i = int(gl_GlobalInvocationID.x);
+    int i = base + int(gl_GlobalInvocationID.x);
     if (i >= n_pairs) return;
     vec3 a = pa[i].xyz, b = pb[i].xyz;
     vec3 seg = b - a;

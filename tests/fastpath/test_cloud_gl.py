@@ -7,7 +7,7 @@ import pytest
 from fastpath import lod
 from fastpath.cloud_light import gather, source_term_oracle
 from fastpath.cloud_textures import chord_table, chord_texture, density_volume
-from fastpath.cloud_view import eye_distance_order, render_view, view_oracle
+from fastpath.cloud_view import render_view, view_oracle
 from fastpath.glow import GlowSplat
 from fastpath.glow_table import build_table
 from fastpath.octree import build_octree
@@ -109,7 +109,7 @@ def test_source_terms_match_the_oracle(tiny_storm, tree):
 
 @pytest.mark.parametrize("inside", [False, True])
 def test_view_pass_matches_the_oracle(gl_ctx, tiny_storm, tree, inside):
-    """Billboards with random source terms, and every source's glow at its depth: ≤ 1e-4 of the peak;
+    """Billboards with random source terms, and the glow split at the cloud's depth: ≤ 1e-4 of the peak;
     also with the eye inside the cloud (the exact per-pixel program for the metaballs around the eye)."""
     import dataclasses
     st = tiny_storm
@@ -119,15 +119,22 @@ def test_view_pass_matches_the_oracle(gl_ctx, tiny_storm, tree, inside):
     lv = tree.leaves
     S = np.random.default_rng(0).uniform(0.5, 1.5, (len(lv), 3))
     tab = build_table(st.air, 1.5, 32, 32)
-    order, _ = eye_distance_order(st.sources.position, np.asarray(cam.position))
-    pos, inten = st.sources.position[order], st.sources.intensity[order]
+    pos, inten = st.sources.position, st.sources.intensity
     tex = chord_texture(gl_ctx)
-    glow = GlowSplat(gl_ctx, tab, cam, pos, inten, W, H)
+
+    def glow(cloud_tex):
+        from fastpath.gl_util import float_target, read_rgb
+        splat = GlowSplat(gl_ctx, tab, cam, pos, inten, W, H, cloud=cloud_tex)
+        _, fbo = float_target(gl_ctx, W, H, "test-glow")
+        fbo.use()
+        fbo.clear(0.0, 0.0, 0.0, 0.0)
+        splat.draw()
+        splat.release()
+        return read_rgb(fbo, W, H)
     try:
         got, trans = render_view(gl_ctx, cam, W, H, lv.centres, lv.q, lv.radius, S, st.cloud.kappa, st.air.sigma_t,
-                                 tex, glow=glow, glow_positions=pos)
+                                 tex, glow=glow)
     finally:
-        glow.release()
         tex.release()
     want, want_t = view_oracle(cam, W, H, lv.centres, lv.q, lv.radius, S, st.cloud.kappa, st.air.sigma_t,
                                glow=(tab, pos, inten))
