@@ -98,8 +98,9 @@ def run(s: scene.Scene, out: Path, width: int, height: int, ref_spp: int, ref_pa
         sv = scene.with_overrides(s, overrides)
         st = scene.build_storm(sv)
         key = tuple(sorted(cloud.items()))
-        if key not in renderers:
-            renderers[key] = FastRenderer(device=device, cloud=CloudSettings(**cloud))
+        if key not in renderers:  # one GL context for all (objects of one context are not valid in another)
+            ctx = next(iter(renderers.values())).ctx if renderers else None
+            renderers[key] = FastRenderer(ctx=ctx, device=device, cloud=CloudSettings(**cloud))
         r = renderers[key]
         warm = (st.scene.render.transmittance, st.scene.render.truncation)
         if warm not in getattr(r, "_warmed", set()):  # shader compilation, the density volume, the table
@@ -151,7 +152,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, ref_spp: int, ref_pa
     return summary
 
 
-LOD_EPSILONS = (0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0)
+LOD_EPSILONS = (0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0)
 
 
 def lod_sweep(s: scene.Scene, width: int, height: int, path: Path, renderer, force: bool = False,

@@ -55,32 +55,40 @@ def select_cuts(tree: Octree, storm: Storm, epsilon: float) -> list[lod.Cut]:
 
 
 def gather(tree: Octree, storm: Storm, cuts: list[lod.Cut], taus: list[np.ndarray], eye: np.ndarray) -> np.ndarray:
-    """S_j from the per-cut optical depths (NumPy, float32 per source, in place)."""
-    leaves = tree.leaves
-    M = len(leaves)
-    origin = leaves.centres.mean(axis=0)  # float32 coordinates relative to the cloud's centre
-    c = (leaves.centres - origin).astype(np.float32)
-    e = (np.asarray(eye, dtype=np.float64) - leaves.centres)
-    e /= np.linalg.norm(e, axis=1, keepdims=True)
-    e = e.astype(np.float32)
+    """S_j from the per-cut optical depths, at a cost ∝ the cuts (NumPy).
+
+    Each cut node's term I_kj p_HG(cos θ_kj) is evaluated at the node's own
+    centre and summed into its level's array; one push-down at the end adds
+    every level's sums to the leaves below (a leaf in a cut is its own node,
+    so ε = 0 is exact per leaf). Children thus inherit their parent's light
+    *and* phase, the paper's "set to the same value of their parent metaball".
+    """
+    eye = np.asarray(eye, dtype=np.float64)
     g = float(storm.cloud.g)
     hg_a, hg_b, hg_c = np.float32((1 - g * g) / (4 * np.pi)), np.float32(1 + g * g), np.float32(2 * g)
-    S = np.zeros((M, 3), dtype=np.float32)
-    w = np.empty((M, 3), dtype=np.float32)
-    cos = np.empty(M, dtype=np.float32)
-    inv = np.empty(M, dtype=np.float32)
-    for s, cut, I_kj in zip(storm.sources.position, cuts, intensities(storm, cuts, taus)):
-        np.subtract(c, (s - origin).astype(np.float32), out=w)                 # source → leaf
-        np.einsum("ij,ij->i", w, w, out=inv)
-        np.sqrt(inv, out=inv)
-        np.einsum("ij,ij->i", w, e, out=cos)
-        np.divide(cos, np.maximum(inv, np.float32(1e-12)), out=cos)          # cos θ_kj
-        np.multiply(cos, -hg_c, out=cos)
-        np.add(cos, hg_b, out=cos)                                            # 1 + g² − 2g cos θ
-        np.sqrt(cos, out=inv)
-        np.multiply(inv, cos, out=inv)
-        np.divide(hg_a, inv, out=inv)                                         # p_HG(cos θ_kj)
-        S += cut.to_leaves(I_kj.astype(np.float32)) * inv[:, None]
+    sig = storm.air.sigma_t.astype(np.float32)
+    acc = [np.zeros((len(lv), 3), dtype=np.float32) for lv in tree.levels]
+    for s, I, cut, tau in zip(storm.sources.position, storm.sources.intensity, cuts, taus):
+        d = (cut.centres - s).astype(np.float32)                          # source → node
+        e = (eye - cut.centres).astype(np.float32)                        # node → eye
+        r2 = np.einsum("ij,ij->i", d, d)
+        cos = np.einsum("ij,ij->i", d, e) / np.sqrt(r2 * np.einsum("ij,ij->i", e, e) + np.float32(1e-30))
+        r2 = np.maximum(r2, (cut.radius ** 2 / 3.0).astype(np.float32))  # see the module docstring
+        den = hg_b - hg_c * cos
+        w = hg_a / (den * np.sqrt(den) * r2)                              # p_HG / r²
+        # Eq. (9) × phase: I_k exp(−τ − σ_air r) / r² p_HG(cos θ)
+        val = (I.astype(np.float32)[None, :] * np.exp(-tau.astype(np.float32)[:, None] - np.sqrt(r2)[:, None] * sig[None, :])
+               * w[:, None])
+        if cut.level.max(initial=0) == 0:
+            acc[0][cut.node] += val  # a cut holds every node once: plain fancy-index addition is safe
+            continue
+        for l in np.unique(cut.level):
+            m = cut.level == l
+            acc[l][cut.node[m]] += val[m]
+    S = acc[0]
+    for l in range(1, len(acc)):
+        if acc[l].any():
+            S = S + np.repeat(acc[l], tree.levels[l].count, axis=0)
     return S.astype(np.float64) * storm.cloud.albedo[None, :]
 
 

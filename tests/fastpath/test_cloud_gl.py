@@ -146,3 +146,25 @@ def test_view_pass_matches_the_oracle(gl_ctx, tiny_storm, tree, inside):
         from fastpath.cloud_view import near_eye
         assert near_eye(cam, lv.centres, lv.radius).sum() > 0
 
+
+
+def test_children_inherit_their_parents_source_term(tiny_storm, tree):
+    """With LOD, every leaf gets the Eq. 9 term (light and phase) of the cut node above it, per source."""
+    from scene.optics import phase_hg
+    st = tiny_storm
+    eye = np.asarray(st.scene.camera.position)
+    cuts = [lod.select(tree, p, i, 2.0) for p, i in zip(st.sources.position, st.sources.intensity)]
+    assert all(c.level.max() > 0 for c in cuts)
+    rng = np.random.default_rng(2)
+    taus = [rng.uniform(0, 2, len(c)) for c in cuts]
+    want = np.zeros((len(tree.leaves), 3))
+    for s, I, cut, tau in zip(st.sources.position, st.sources.intensity, cuts, taus):
+        c = cut.to_leaves(cut.centres)
+        d = c - s
+        r2 = np.maximum(np.sum(d * d, axis=1), cut.to_leaves(cut.radius) ** 2 / 3)
+        e = (eye - c) / np.linalg.norm(eye - c, axis=1, keepdims=True)
+        cos = np.sum(d * e, axis=1) / np.linalg.norm(d, axis=1)
+        want += (I * np.exp(-cut.to_leaves(tau)[:, None] - st.air.sigma_t * np.sqrt(r2)[:, None]) / r2[:, None]
+                 * phase_hg(cos, st.cloud.g)[:, None])
+    want *= st.cloud.albedo
+    np.testing.assert_allclose(gather(tree, st, cuts, taus, eye), want, rtol=3e-5, atol=1e-6 * want.max())
