@@ -202,7 +202,7 @@ def cmd_cloud_study(args) -> int:
         run(s, out, w, h, args.ref_spp, args.ref_passes, args.render_reference, args.scene, force=args.force,
             device=args.gl_device)
     except MissingReference as e:
-        raise UserError(f"{e}\n(or pass --render-reference)") from None
+        raise UserError(f"{e} (or pass --render-reference)") from None
     except GLContextError as e:
         raise UserError(str(e)) from None
     print(f"wrote {out / 'cloud-study.json'}")

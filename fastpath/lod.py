@@ -65,7 +65,7 @@ def select(tree: Octree, source: np.ndarray, intensity: np.ndarray, epsilon: flo
     imax = float(np.max(intensity))
     L = tree.depth
     if epsilon <= 0.0 or L == 0:
-        return _cut(tree, [(0, np.arange(len(tree.leaves)))])
+        return all_leaves(tree)
     chosen = []
     active = np.arange(len(tree.levels[L]))
     for l in range(L, 0, -1):
@@ -78,6 +78,18 @@ def select(tree: Octree, source: np.ndarray, intensity: np.ndarray, epsilon: flo
         active = np.repeat(cs - np.cumsum(cc) + cc, cc) + np.arange(cc.sum())
     chosen.append((0, active))
     return _cut(tree, chosen)
+
+
+_all_leaves: dict[int, tuple] = {}
+
+
+def all_leaves(tree: Octree) -> Cut:
+    """The cut of every leaf (no LOD), built once per tree (it does not depend on the source)."""
+    hit = _all_leaves.get(id(tree))
+    if hit is None or hit[0] is not tree:
+        _all_leaves.clear()  # one tree at a time: keep the cache from holding old trees
+        hit = _all_leaves[id(tree)] = (tree, _cut(tree, [(0, np.arange(len(tree.leaves)))]))
+    return hit[1]
 
 
 def _cut(tree: Octree, chosen: list[tuple[int, np.ndarray]]) -> Cut:

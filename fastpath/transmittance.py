@@ -46,6 +46,36 @@ def optical_depth_oracle(source: np.ndarray, targets: np.ndarray, centres: np.nd
     return kappa * line_integral(np.broadcast_to(source, np.shape(targets)), targets, centres, q, radius)
 
 
+def optical_depth_sorted_billboards(source: np.ndarray, targets: np.ndarray, centres: np.ndarray, q: np.ndarray,
+                                    radius, kappa: float, own: np.ndarray | None = None) -> np.ndarray:
+    """The paper's own readback, exactly (NumPy, small N): billboards sorted by distance from the source,
+    the frame buffer read at each metaball's centre before its own billboard is drawn.
+
+    So τ_j = Σ over metaballs i nearer the source than j of κ q_i C_i(b_ij), the *whole* chord of i along
+    the ray to j (ahead of the source), whether or not that chord lies in front of j. ``own[j]`` is the
+    index of target j among the metaballs (excluded from its own sum). A reference for what the shells of
+    :class:`SplatKernel` approximate; :func:`optical_depth_oracle` is the exact integral both approximate.
+    """
+    from scene.field import segment_integral
+
+    c = np.asarray(centres, dtype=np.float64)
+    Rm = np.broadcast_to(np.asarray(radius, dtype=np.float64), (len(c),))
+    r_i = np.linalg.norm(c - source, axis=1)
+    out = np.zeros(len(targets))
+    for j, x in enumerate(np.asarray(targets, dtype=np.float64)):
+        d = x - source
+        L = np.linalg.norm(d)
+        d = d / max(L, 1e-300)
+        rel = c - source
+        t = rel @ d
+        b = np.sqrt(np.maximum(np.sum(rel * rel, axis=1) - t * t, 0.0))
+        front = r_i < L
+        if own is not None:
+            front[own[j]] = False
+        out[j] = kappa * np.sum(q[front] * segment_integral(b[front], -t[front], np.inf, Rm[front]))
+    return out
+
+
 @dataclass(frozen=True)
 class SplatSettings:
     """Resolution of the cube of the splat kernel."""

@@ -38,6 +38,8 @@ def test_scene_verb_writes_summary_preview_and_resolved_config(tmp_path):
     (("scene", "missing.toml"), "does not exist"),
     (("scene", "tiny", "--set", "oops"), "FIELD=VALUE"),
     (("render", "tiny", "--renderer", "groundtruth", "--spp", "10", "--passes", "3"), "multiple of"),
+    (("render", "tiny", "--renderer", "fastpath", "--epsilon", "-1"), "render.epsilon = -1.0: must be in [0,"),
+    (("cloud-study", "tiny", "--width", "20", "--ref-spp", "16", "--ref-passes", "1"), "render tiny --renderer groundtruth"),
 ])
 def test_user_errors_are_one_line_without_traceback(args, fragment):
     r = run(*args)
@@ -51,3 +53,17 @@ def test_bad_scene_file(tmp_path):
     p.write_text("[cloud]\nkappa = -1.0\n")
     r = run("scene", str(p))
     assert r.returncode == 2 and "cloud.kappa = -1.0" in r.stderr
+
+
+def test_fastpath_render_with_cloud_flags_writes_layers_and_resolved_config(tmp_path):
+    out = tmp_path / "fast.exr"
+    r = run("render", "tiny", "--renderer", "fastpath", "--transmittance", "splat", "--lod", "off",
+            "--epsilon", "0.5", "--width", "32", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    resolved = scene.load(out.with_suffix(".toml"))
+    assert (resolved.render.transmittance, resolved.render.lod, resolved.render.epsilon) == ("splat", False, 0.5)
+    side = json.loads(out.with_suffix(".json").read_text())
+    assert side["transmittance"] == "splat" and side["lod"] is False and side["epsilon"] == 0.0
+    assert side["cut_total"] == side["metaballs"] * side["point_sources"]
+    for layer in ("view", "strokes", "transmittance"):
+        assert out.with_name(f"fast.{layer}.exr").exists()

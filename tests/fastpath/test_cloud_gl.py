@@ -168,3 +168,36 @@ def test_children_inherit_their_parents_source_term(tiny_storm, tree):
                  * phase_hg(cos, st.cloud.g)[:, None])
     want *= st.cloud.albedo
     np.testing.assert_allclose(gather(tree, st, cuts, taus, eye), want, rtol=3e-5, atol=1e-6 * want.max())
+
+
+def test_paper_sorted_readback_counts_whole_chords_of_nearer_metaballs():
+    from scene.field import chord_integral
+    from fastpath.transmittance import optical_depth_sorted_billboards
+    c = np.array([[1.0, 0, 0], [2.0, 0, 0], [3.0, 0, 0]])
+    q = np.array([1.0, 2.0, 4.0])
+    tau = optical_depth_sorted_billboards(np.zeros(3), c, c, q, 0.4, 1.0, own=np.arange(3))
+    full = chord_integral(0.0, 0.4)
+    np.testing.assert_allclose(tau, [0.0, full, 3 * full])
+
+
+def test_shell_splat_is_closer_to_the_integral_than_the_papers_sorted_readback(gl_ctx, tiny_storm, tree):
+    """Measured on tiny (all sources, 150 metaballs each): mean |ΔT| 1.2e-2 for the paper's readback
+    (whole chords of every nearer metaball), 1.4e-4 for the shells (chords split by distance)."""
+    from fastpath.transmittance import optical_depth_sorted_billboards
+    st, lv = tiny_storm, tree.leaves
+    tex = chord_texture(gl_ctx)
+    kern = SplatKernel(gl_ctx, tex, SplatSettings(128, 32))
+    paper, ours = [], []
+    try:
+        for k in (0, 5, 9):
+            s = st.sources.position[k]
+            cut = lod.select(tree, s, st.sources.intensity[k], 0.0)
+            sel = np.random.default_rng(k).choice(len(cut), 150, replace=False)
+            Te = np.exp(-optical_depth_oracle(s, cut.centres[sel], lv.centres, lv.q, lv.radius, st.cloud.kappa))
+            pap = optical_depth_sorted_billboards(s, cut.centres[sel], lv.centres, lv.q, lv.radius, st.cloud.kappa,
+                                                  own=cut.node[sel])
+            paper.append(np.abs(np.exp(-pap) - Te))
+            ours.append(np.abs(np.exp(-kern.optical_depth([s], [cut], st.cloud.kappa)[0][sel]) - Te))
+    finally:
+        tex.release()
+    assert np.concatenate(ours).mean() < 0.2 * np.concatenate(paper).mean()
