@@ -209,6 +209,35 @@ def cmd_cloud_study(args) -> int:
     return 0
 
 
+def cmd_compare(args) -> int:
+    from fastpath.context import GLContextError
+    from groundtruth.backend import BackendError
+    from groundtruth.reference import MissingReference
+
+    from .compare import run
+    s = resolve(args)
+    w, h = _resolution(args, s)
+    out = Path(args.out) if args.out else RESULTS / "compare" / s.name
+    spp = {"single": args.spp_single, "multiple": args.spp_multiple}
+    try:
+        run(s, out, w, h, args.scattering, spp, args.passes, args.render_reference, args.scene, device=args.gl_device)
+    except MissingReference as e:
+        raise UserError(f"{e} (or pass --render-reference)") from None
+    except (GLContextError, BackendError, ValueError) as e:
+        raise UserError(str(e)) from None
+    print(f"wrote {out / 'compare.json'}")
+    return 0
+
+
+def cmd_store_references(args) -> int:
+    from .regression import CASES, store
+    for case in CASES:
+        if args.cases and case.name not in args.cases:
+            continue
+        print(f"{case.name}: stored {store(case, render=True)}")
+    return 0
+
+
 def cmd_default(args) -> int:
     """The README's main job: the Fig. 5 scene, its preview, and its fast-path frame (minutes at most)."""
     rc = cmd_scene(argparse.Namespace(scene="fig5", set=[], out=None, preview_width=240))
@@ -310,6 +339,24 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
     sp.add_argument("--out", help="output directory (default results/cloud-study/NAME)")
     sp.set_defaults(func=cmd_cloud_study)
+
+    sp = sub.add_parser("compare", help="the fast path against the Mitsuba reference (single and multiple scattering)")
+    scene_arg(sp)
+    sp.add_argument("--width", type=int, default=180)
+    sp.add_argument("--height", type=int)
+    sp.add_argument("--scattering", nargs="+", choices=("single", "multiple"), default=["single", "multiple"])
+    sp.add_argument("--spp-single", type=int, default=1024, help="spp of the single-scattering reference (equiangular)")
+    sp.add_argument("--spp-multiple", type=int, default=64, help="spp of the multiple-scattering reference (volpath)")
+    sp.add_argument("--passes", type=int, default=16, help="reference passes (a divisor of both spp)")
+    sp.add_argument("--render-reference", action="store_true", help="render a reference that is not cached")
+    sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
+    sp.add_argument("--out", help="output directory (default results/compare/NAME)")
+    sp.set_defaults(func=cmd_compare)
+
+    sp = sub.add_parser("store-references",
+                        help="render (or take from the cache) the references of the error-regression tests into tests/references")
+    sp.add_argument("cases", nargs="*", help="case names (default: all of experiments.regression.CASES)")
+    sp.set_defaults(func=cmd_store_references)
 
     sp = sub.add_parser("default", help="the default experiment (the README's main job)")
     sp.set_defaults(func=cmd_default)

@@ -36,6 +36,8 @@ from scene.exr import read_exr, write_exr
 
 REPO = Path(__file__).resolve().parent.parent
 INTEGRATORS = ("volpath", "equiangular")
+STORED = REPO / "tests" / "references"
+"""References kept in the repository (``python -m experiments store-references``)."""
 
 
 class MissingReference(LookupError):
@@ -134,11 +136,15 @@ def _git_commit() -> str:
 
 def reference(storm: Storm, settings: ReferenceSettings, *, scene_ref: str | None = None,
               allow_render: bool = True, progress: bool = True) -> Reference:
-    """The cached reference of ``storm`` under ``settings``, rendering (or resuming) it if allowed."""
+    """The cached reference of ``storm`` under ``settings``, rendering (or resuming) it if allowed.
+
+    Looked up in the cache, then among the references stored in the repository
+    (:data:`STORED`, those of the error-regression tests, read-only)."""
     key = settings.key(storm.physical_hash)
     root = cache_root() / key
-    if (root / "mean.exr").is_file() and (root / "sidecar.json").is_file():
-        return load_reference(root)
+    for where in (root, STORED / key):
+        if (where / "mean.exr").is_file() and (where / "sidecar.json").is_file():
+            return load_reference(where)
     if not allow_render:
         raise MissingReference(key, make_command(scene_ref or f"<{storm.scene.name}.toml>", settings))
     return _render(storm, settings, root, progress)

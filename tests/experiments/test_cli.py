@@ -67,3 +67,14 @@ def test_fastpath_render_with_cloud_flags_writes_layers_and_resolved_config(tmp_
     assert side["cut_total"] == side["metaballs"] * side["point_sources"]
     for layer in ("view", "strokes", "transmittance"):
         assert out.with_name(f"fast.{layer}.exr").exists()
+
+
+def test_compare_writes_metrics_and_panels_against_a_stored_reference(tmp_path):
+    r = run("compare", "tiny", "--width", "64", "--spp-single", "4096", "--scattering", "single",
+            "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    res = json.loads((tmp_path / "compare.json").read_text())
+    m = res["modes"]["single"]
+    assert m["reference"]["spp"] == 4096 and 0.0 < m["ssim_tonemapped"] < 1.0
+    assert set(m["metrics"]) >= {"rel_mse", "rel_mse_debiased", "rmse", "mean_rel_error", "flip_hdr", "mean_ratio"}
+    assert (tmp_path / "compare.png").is_file() and (tmp_path / "scene.toml").is_file()

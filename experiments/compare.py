@@ -1,0 +1,114 @@
+"""``compare``: the fast path against the Mitsuba reference, single and multiple scattering.
+
+For each scattering mode the reference comes from the cache (``--render-reference``
+renders a missing one): single scattering with the equiangular integrator
+(what the paper computes), multiple scattering with stock ``volpath`` (the
+equiangular integrator's multiple scattering is not validated yet, issue #4).
+Metrics (:mod:`experiments.metrics`, ``(reference, test)``): relative MSE (raw
+and with the reference's noise subtracted), RMSE, mean relative error, mean
+HDR-FLIP, SSIM of the tone-mapped images (scikit-image; exposure 1 / the
+reference's 99th-percentile luminance, sRGB transfer, :func:`scene.colour_space.to_display`),
+and the brightness ratio; the fast path's stage times and the reference's
+wall time. Writes ``compare.json``, the resolved ``scene.toml``, the fast
+path's EXR and PNG panels (fast, reference, log₂ ratio, FLIP map).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import scene
+from scene.atomic import write_json
+from scene.colour_space import to_display
+from scene.exr import write_exr
+
+from .metrics import all_metrics, flip_hdr
+from .provenance import provenance
+
+INTEGRATOR = {"single": "equiangular", "multiple": "volpath"}
+
+
+def exposure_of(reference: np.ndarray) -> float:
+    """1 / the 99th percentile of the reference's mean channel: the tone mapping of every panel and of SSIM."""
+    p = float(np.percentile(reference.mean(axis=-1), 99))
+    return 1.0 / p if p > 0 else 1.0
+
+
+def ssim_tonemapped(reference: np.ndarray, test: np.ndarray, exposure: float) -> float:
+    """SSIM of the display images (sRGB in [0, 1]) at the given exposure."""
+    from skimage.metrics import structural_similarity
+    a, b = to_display(reference, exposure), to_display(test, exposure)
+    side = min(a.shape[0], a.shape[1])
+    win = min(7, side if side % 2 else side - 1)
+    return float(structural_similarity(a, b, channel_axis=2, data_range=1.0, win_size=win))
+
+
+def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[str], spp: dict[str, int],
+        passes: int, render_reference: bool, scene_ref: str, device: str = "auto") -> dict:
+    from fastpath.renderer import FastRenderer
+    from groundtruth.reference import ReferenceSettings, reference
+
+    storm = scene.build_storm(s)
+    r = FastRenderer(device=device)
+    r.render(storm, width, height)  # warm: precomputations and shader compilation
+    frame = r.render(storm, width, height)
+    fast = frame.layers["view"]
+    out.mkdir(parents=True, exist_ok=True)
+    write_exr(out / "fastpath.exr", fast, metadata={"scene_hash": storm.hash, "layer": "view"})
+    res = {"scene": s.name, "scene_hash": storm.hash, "resolution": [width, height],
+           "fastpath": {"times_s": frame.times, "info": frame.info}, "modes": {}}
+    panels = []
+    for mode in scatterings:
+        st = ReferenceSettings(scattering=mode, spp=spp[mode], passes=passes, width=width, height=height,
+                               integrator=INTEGRATOR[mode])
+        ref = reference(storm, st, scene_ref=scene_ref, allow_render=render_reference)
+        m = ref.mean.astype(np.float64)
+        exp = exposure_of(m)
+        row = {"reference": {k: ref.sidecar.get(k) for k in ("key", "spp", "integrator", "wall_time_s", "variant")},
+               "metrics": all_metrics(m, fast, ref.variance), "ssim_tonemapped": ssim_tonemapped(m, fast, exp),
+               "exposure": exp}
+        row["time_ratio_reference_over_fastpath"] = (ref.sidecar.get("wall_time_s") or float("nan")) / frame.times["total"]
+        res["modes"][mode] = row
+        panels.append((mode, m, exp))
+        mm = row["metrics"]
+        print(f"{s.name} vs {mode} ({INTEGRATOR[mode]}, {ref.sidecar.get('spp')} spp): rel MSE {mm['rel_mse']:.4f} "
+              f"(noise-free {mm['rel_mse_debiased']:.4f}), mean rel. error {mm['mean_rel_error']:.3f}, "
+              f"FLIP {mm['flip_hdr']:.3f}, SSIM {row['ssim_tonemapped']:.3f}, brightness {np.round(mm['mean_ratio'], 3).tolist()}",
+              file=sys.stderr)
+    res["command"] = "python -m " + " ".join(["experiments"] + sys.argv[1:])
+    res["provenance"] = provenance()
+    write_json(out / "compare.json", res)
+    scene.save(s, out / "scene.toml")
+    _plot(out / "compare.png", fast, panels)
+    return res
+
+
+def _plot(path: Path, fast: np.ndarray, panels: list) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(len(panels), 4, figsize=(14, 2.9 * len(panels)), squeeze=False)
+    for i, (mode, m, exp) in enumerate(panels):
+        ax[i, 0].imshow(to_display(fast, exp))
+        ax[i, 0].set_title(f"fast path (exposure of {mode})", fontsize=8)
+        ax[i, 1].imshow(to_display(m, exp))
+        ax[i, 1].set_title(f"Mitsuba {mode}", fontsize=8)
+        ratio = np.log2(np.maximum(fast.mean(-1), 1e-12) / np.maximum(m.mean(-1), 1e-12))
+        im = ax[i, 2].imshow(ratio, vmin=-3, vmax=3, cmap="RdBu_r")
+        ax[i, 2].set_title("log2 fast / reference", fontsize=8)
+        fig.colorbar(im, ax=ax[i, 2], fraction=0.046)
+        im = ax[i, 3].imshow(flip_hdr(m, fast)[1], vmin=0, vmax=1, cmap="magma")
+        ax[i, 3].set_title("HDR-FLIP", fontsize=8)
+        fig.colorbar(im, ax=ax[i, 3], fraction=0.046)
+    for a in ax.ravel():
+        a.set_xticks([])
+        a.set_yticks([])
+    fig.tight_layout()
+    tmp = path.with_suffix(".tmp.png")
+    fig.savefig(tmp, dpi=90)
+    tmp.replace(path)
+    plt.close(fig)

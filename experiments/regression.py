@@ -1,0 +1,119 @@
+"""Error-regression cases: the fast path against references stored in the repository.
+
+Each case is a scene (a preset plus overrides), a resolution and the
+reference's settings; its reference (mean and variance EXR with the sidecar,
+no passes) lives in ``tests/references/<key>/``, where ``<key>`` is the
+reference cache key (physical scene hash, scattering, integrator, spp,
+resolution, seed), so a change to the physical model makes a new key and the
+test says which command stores it. ``python -m experiments store-references``
+renders (or takes from the cache) and stores every case.
+
+The metrics the tests bound (thresholds set from measurement,
+``tests/experiments/test_error_regression.py``): the relative MSE with the
+reference's noise subtracted, over the whole image, away from the channel's
+image, and in the cloud's pixels away from the channel (see
+:mod:`experiments.cloud_study`).
+"""
+
+from __future__ import annotations
+
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+import scene
+
+from .presets import load_scene
+
+
+
+@dataclass(frozen=True)
+class Case:
+    """One stored comparison."""
+
+    name: str
+    """Case id (test parameter)."""
+    preset: str
+    """Preset scene name."""
+    overrides: dict = field(default_factory=dict)
+    """Dotted-path overrides of the preset (fast-path settings here do not change the reference key)."""
+    width: int = 64
+    """Image width; the height keeps the camera's aspect."""
+    spp: int = 4096
+    """Reference samples per pixel (equiangular single scattering)."""
+    passes: int = 16
+    """Reference passes."""
+
+    def scene(self) -> scene.Scene:
+        s = load_scene(self.preset)
+        return scene.with_overrides(s, self.overrides) if self.overrides else s
+
+    def height(self) -> int:
+        cam = self.scene().camera
+        return max(1, round(self.width * cam.height / cam.width))
+
+    def settings(self):
+        from groundtruth.reference import ReferenceSettings
+        return ReferenceSettings(scattering="single", spp=self.spp, passes=self.passes, width=self.width,
+                                 height=self.height(), integrator="equiangular")
+
+    def key(self) -> str:
+        return self.settings().key(scene.build_storm(self.scene()).physical_hash)
+
+
+CASES = (
+    Case("tiny", "tiny"),
+    Case("tiny-T15", "tiny", {"render.truncation": 15.0}),
+    Case("fig5-T15", "fig5", {"render.truncation": 15.0}, width=90, spp=1024, passes=16),
+    Case("tiny-cloud-only", "tiny", {"air.density": 0.0}),
+)
+"""The stored cases: the paper's settings on tiny; the untruncated glow (T = 15 km), where the fast path
+is within 1e-3 of the reference away from the channel and a regression shows at once; and the cloud
+alone (no air: no glow), where the cloud's own single scattering is the whole image."""
+
+
+STORE = Path(__file__).resolve().parent.parent / "tests" / "references"
+"""Where the stored references live (= :data:`groundtruth.reference.STORED`)."""
+
+
+def store(case: Case, render: bool = True) -> Path:
+    """Copy the case's reference (from the cache, rendered if missing and ``render``) into :data:`STORE`."""
+    from groundtruth.reference import reference
+
+    ref = reference(scene.build_storm(case.scene()), case.settings(), scene_ref=case.preset, allow_render=render)
+    dst = STORE / ref.sidecar["key"]
+    if ref.path.resolve() == dst.resolve():
+        return dst  # already stored
+    dst.mkdir(parents=True, exist_ok=True)
+    for name in ("mean.exr", "sidecar.json"):
+        shutil.copyfile(ref.path / name, dst / (name + ".tmp"))
+        (dst / (name + ".tmp")).replace(dst / name)
+    return dst
+
+
+def measure(case: Case, renderer, reference) -> dict:
+    """The fast path's error against the stored reference, with the masks of the cloud study."""
+    from scene.camera import far_from_points
+
+    from .cloud_study import AWAY_PX
+
+    s = case.scene()
+    storm = scene.build_storm(s)
+    w, h = case.width, case.height()
+    frame = renderer.render(storm, w, h)
+    v, m, var = frame.layers["view"].astype(np.float64), reference.mean.astype(np.float64), reference.variance
+    cam = scene.CameraSpec(**{**s.camera.__dict__, "width": w, "height": h})
+    seg = storm.segments
+    away = far_from_points(cam, np.concatenate([seg.p0, seg.p1, 0.5 * (seg.p0 + seg.p1), storm.sources.position]),
+                           AWAY_PX)
+    cloud = (frame.layers["transmittance"][..., 0] < 0.5) & away
+
+    def debiased(mask):
+        r, t = m[mask], v[mask]
+        return float((np.sum((t - r) ** 2) - np.sum(var[mask])) / np.sum(r * r)) if mask.any() else float("nan")
+
+    every = np.ones(v.shape[:2], dtype=bool)
+    return {"rel_mse": debiased(every), "away": debiased(away), "cloud": debiased(cloud),
+            "ratio": float(v.sum() / m.sum()), "cloud_pixels": int(cloud.sum())}
