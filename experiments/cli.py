@@ -229,6 +229,21 @@ def cmd_compare(args) -> int:
     return 0
 
 
+def cmd_animate(args) -> int:
+    from fastpath.context import GLContextError
+
+    from .animate import run
+    s = resolve(args)
+    out = Path(args.out) if args.out else RESULTS / "animate" / s.name
+    try:
+        res = run(s, out, frames=args.frames, force=args.force, device=args.gl_device, width=args.width,
+                  height=args.height)
+    except (GLContextError, ValueError) as e:
+        raise UserError(str(e)) from None
+    print(f"{res['n_frames']} frames, {res['total_render_s']:.1f} s of rendering; wrote {out / 'frames.json'}")
+    return 0
+
+
 def cmd_store_references(args) -> int:
     from .regression import CASES, store
     for case in CASES:
@@ -352,6 +367,16 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
     sp.add_argument("--out", help="output directory (default results/compare/NAME)")
     sp.set_defaults(func=cmd_compare)
+
+    sp = sub.add_parser("animate", help="fast-path frames along the scene's camera path ([animation] key frames)")
+    scene_arg(sp)
+    sp.add_argument("--frames", type=int, help="number of frames (default: the scene's animation.frames)")
+    sp.add_argument("--width", type=int, help="frame width (default: the camera's)")
+    sp.add_argument("--height", type=int, help="frame height")
+    sp.add_argument("--force", action="store_true", help="render again the frames already written")
+    sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
+    sp.add_argument("--out", help="output directory (default results/animate/NAME)")
+    sp.set_defaults(func=cmd_animate)
 
     sp = sub.add_parser("store-references",
                         help="render (or take from the cache) the references of the error-regression tests into tests/references")

@@ -147,10 +147,12 @@ class FastRenderer:
 
     def render(self, storm: Storm, width: int | None = None, height: int | None = None,
                spacing: str = "uniform", glow_model: str = "table", transmittance: str | None = None,
-               epsilon: float | None = None, lod: bool | None = None, extra_layers: bool = False) -> Frame:
+               epsilon: float | None = None, lod: bool | None = None, extra_layers: bool = False,
+               camera=None) -> Frame:
         """One frame. ``glow_model``: 'table' (the paper's, truncated at T) or 'sun2005' (density-independent,
         whole rays; :mod:`fastpath.glow_sun`). ``transmittance``, ``epsilon``, ``lod`` default to the
-        scene's ``render`` block; ``lod=False`` is ε = 0 (every leaf for every source)."""
+        scene's ``render`` block; ``lod=False`` is ε = 0 (every leaf for every source). ``camera`` replaces the
+        scene's (a frame of an animation: the storm's precomputations are reused)."""
         if glow_model not in GLOW_MODELS:
             raise ValueError(f"glow_model = {glow_model!r}: must be one of {GLOW_MODELS}")
         rs = storm.scene.render
@@ -159,7 +161,7 @@ class FastRenderer:
         lod = rs.lod if lod is None else lod
         if not epsilon >= 0.0:
             raise ValueError(f"epsilon = {epsilon}: must be >= 0")
-        cam = storm.scene.camera
+        cam = camera or storm.scene.camera
         w, h = width or cam.width, height or cam.height
         eye = np.asarray(cam.position, dtype=np.float64)
         ctx = self.ctx
@@ -179,7 +181,7 @@ class FastRenderer:
         src = storm.sources
         if storm.n_metaballs == 0:
             t0 = time.perf_counter()
-            glow = self._glow(storm, tab, glow_model, w, h)
+            glow = self._glow(storm, tab, glow_model, cam, w, h)
             ctx.finish()
             times["glow"] = time.perf_counter() - t0
             layers["view"] = glow
@@ -224,7 +226,7 @@ class FastRenderer:
             times["view"] = time.perf_counter() - t0
             layers["view"] = view
             if extra_layers:
-                layers["glow"] = self._glow(storm, tab, glow_model, w, h)
+                layers["glow"] = self._glow(storm, tab, glow_model, cam, w, h)
                 layers["cloud"], _ = render_view(ctx, cam, w, h, leaves.centres, leaves.q, leaves.radius,
                                                  light.source_term, storm.cloud.kappa, storm.air.sigma_t,
                                                  self.chord_texture(), target="cloud")
@@ -245,8 +247,8 @@ class FastRenderer:
             return kernel.optical_depth_pairs(np.broadcast_to(eye, points.shape), points, storm.cloud.kappa)
         return _eye_optical_depth(storm, eye, points, self.cloud.stroke_step)
 
-    def _glow(self, storm: Storm, tab, glow_model: str, w: int, h: int) -> np.ndarray:
-        cam, src = storm.scene.camera, storm.sources
+    def _glow(self, storm: Storm, tab, glow_model: str, cam, w: int, h: int) -> np.ndarray:
+        src = storm.sources
         if glow_model == "sun2005":
             return render_glow_sun(self.ctx, tab, cam, src.position, src.intensity, w, h)
         return render_glow(self.ctx, tab, cam, src.position, src.intensity, w, h)

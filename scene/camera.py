@@ -15,7 +15,7 @@ true up axis (world frame right-handed, z up).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -99,3 +99,30 @@ def far_from_points(cam: CameraSpec, points: np.ndarray, radius_px: float) -> np
         if z > 0:
             mask &= np.hypot(i - x, j - y) > radius_px
     return mask
+
+
+def _catmull_rom(points: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Uniform Catmull–Rom spline through ``points`` (K, 3) at parameters u ∈ [0, 1] (end points repeated)."""
+    p = np.concatenate([points[:1], points, points[-1:]])
+    K = len(points)
+    x = np.clip(u, 0.0, 1.0) * (K - 1)
+    i = np.minimum(np.floor(x).astype(int), K - 2)
+    t = (x - i)[:, None]
+    p0, p1, p2, p3 = p[i], p[i + 1], p[i + 2], p[i + 3]
+    return 0.5 * (2 * p1 + (-p0 + p2) * t + (2 * p0 - 5 * p1 + 4 * p2 - p3) * t**2 + (-p0 + 3 * p1 - 3 * p2 + p3) * t**3)
+
+
+def camera_path(scene) -> list[CameraSpec]:
+    """The cameras of the scene's animation, one per frame (paper §4.3); [scene.camera] without key frames.
+
+    Eye and look-at follow Catmull–Rom splines through the key frames, passing
+    through every key frame; frame f is at parameter f / (frames − 1).
+    """
+    anim = scene.animation
+    if not anim.keyframes:
+        return [scene.camera]
+    pos = np.array([k.position for k in anim.keyframes], dtype=np.float64)
+    look = np.array([k.look_at for k in anim.keyframes], dtype=np.float64)
+    u = np.linspace(0.0, 1.0, anim.frames) if anim.frames > 1 else np.zeros(1)
+    P, L = _catmull_rom(pos, u), _catmull_rom(look, u)
+    return [replace(scene.camera, position=tuple(map(float, p)), look_at=tuple(map(float, l))) for p, l in zip(P, L)]

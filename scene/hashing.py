@@ -53,6 +53,8 @@ def scene_hash(scene: Scene, *, exclude: tuple[str, ...] = ("name", "description
     data = to_dict(scene)
     for key in exclude:
         data.pop(key, None)
+    if not data.get("animation", {}).get("keyframes"):
+        data.pop("animation", None)  # no camera path: the scene hashes as it did before paths existed
     cloud = data.get("cloud", {})
     if cloud.get("generator") == "file":
         cloud["path"] = "sha256:" + file_digest(cloud["path"])
@@ -62,5 +64,6 @@ def scene_hash(scene: Scene, *, exclude: tuple[str, ...] = ("name", "description
 
 def physical_hash(scene: Scene) -> str:
     """The hash of what a physically based reference depends on: everything but name, description and
-    the ``render`` block (fast-path tunables such as ε or the table size must not invalidate references)."""
-    return scene_hash(scene, exclude=("name", "description", "render"))
+    the ``render`` block (fast-path tunables such as ε or the table size must not invalidate references)
+    and the ``animation`` (a frame is rendered as the scene with that frame's camera)."""
+    return scene_hash(scene, exclude=("name", "description", "render", "animation"))

@@ -307,6 +307,44 @@ class RenderSpec:
 
 
 @dataclass(frozen=True)
+class KeyframeSpec:
+    """One key frame of a camera path: where the eye is and what it looks at."""
+
+    position: Vec3 = (0.0, -12.0, 1.0)
+    """Eye position, km."""
+    look_at: Vec3 = (0.0, 0.0, 3.0)
+    """A point on the optical axis, km; must differ from ``position``."""
+
+    def __post_init__(self):
+        _set(self, "position", V.vec("position", self.position))
+        _set(self, "look_at", V.vec("look_at", self.look_at))
+        if math.dist(self.position, self.look_at) < 1e-9:
+            raise SceneError("look_at", self.look_at, "must differ from position")
+
+
+@dataclass(frozen=True)
+class AnimationSpec:
+    """A camera path (paper §4.3: the camera goes around the clouds, then approaches them).
+
+    The eye and the look-at point follow Catmull–Rom splines through the key
+    frames, at ``frames`` evenly spaced parameters from the first key frame to
+    the last (:func:`scene.camera.camera_path`); the camera's other settings
+    (up, fov, resolution) stay those of ``camera``. No key frames: no animation.
+    """
+
+    frames: int = 30
+    """Number of frames, in [1, 100000]."""
+    keyframes: tuple[KeyframeSpec, ...] = ()
+    """The key frames: none, or at least two."""
+
+    def __post_init__(self):
+        V.positive_int("frames", self.frames, 1, 100000)
+        _set(self, "keyframes", tuple(self.keyframes))
+        if len(self.keyframes) == 1:
+            raise SceneError("keyframes", "1 key frame", "must hold none or at least two key frames")
+
+
+@dataclass(frozen=True)
 class Scene:
     """A whole storm: what both renderers render."""
 
@@ -326,6 +364,8 @@ class Scene:
     """How point sources are placed on the strokes."""
     render: RenderSpec = field(default_factory=RenderSpec)
     """Renderer settings."""
+    animation: AnimationSpec = field(default_factory=AnimationSpec)
+    """An optional camera path (``python -m experiments animate``)."""
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name or any(c in self.name for c in "/\\ "):

@@ -78,3 +78,23 @@ def test_compare_writes_metrics_and_panels_against_a_stored_reference(tmp_path):
     assert m["reference"]["spp"] == 4096 and 0.0 < m["ssim_tonemapped"] < 1.0
     assert set(m["metrics"]) >= {"rel_mse", "rel_mse_debiased", "rmse", "mean_rel_error", "flip_hdr", "mean_ratio"}
     assert (tmp_path / "compare.png").is_file() and (tmp_path / "scene.toml").is_file()
+
+
+def test_animate_renders_the_camera_path_and_resumes(tmp_path):
+    keys = "[{position=[0.0,-8.0,0.8],look_at=[0.0,0.0,2.4]},{position=[6.0,-5.0,0.8],look_at=[0.0,0.0,2.4]}]"
+    args = ("animate", "tiny", "--set", f"animation.keyframes={keys}", "--frames", "3", "--width", "32",
+            "--out", str(tmp_path))
+    r = run(*args)
+    assert r.returncode == 0, r.stderr
+    res = json.loads((tmp_path / "frames.json").read_text())
+    assert res["n_frames"] == 3 and [f["frame"] for f in res["frames"]] == [0, 1, 2]
+    assert (tmp_path / "frame-0002.png").read_bytes()[:4] == b"\x89PNG"
+    stamp = (tmp_path / "frame-0001.exr").stat().st_mtime_ns
+    again = run(*args)
+    assert again.returncode == 0 and "frame 2/3" not in again.stderr  # nothing left to render
+    assert (tmp_path / "frame-0001.exr").stat().st_mtime_ns == stamp
+
+
+def test_animate_without_a_path_is_a_user_error():
+    r = run("animate", "tiny", "--frames", "2")
+    assert r.returncode == 2 and "no camera path" in r.stderr and "Traceback" not in r.stderr
