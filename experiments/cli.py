@@ -7,7 +7,6 @@ Library code raises; only this module turns :class:`scene.SceneError` and
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 import tomllib

@@ -30,7 +30,7 @@ import numpy as np
 from scene import CameraSpec
 
 from .cloud_textures import chord_defines
-from .gl_util import check, float_target, read_rgb, set_camera
+from .gl_util import check, set_camera
 from .shaders import program
 
 
@@ -157,8 +157,6 @@ def view_oracle(cam: CameraSpec, width: int, height: int, centres: np.ndarray, q
     emit = source_term[None, :, :] * (1.0 - alpha)[..., None] * np.exp(-dist[None, :, None] * sigma_air)
     # transmittance in front of each metaball: product of α of the nearer ones (ties: the GL order)
     order = np.argsort(-dist, kind="stable")
-    rank = np.empty_like(order)
-    rank[order] = np.arange(len(order))
     a_sorted = alpha[:, order]                                     # far → near
     front = np.concatenate([np.cumprod(a_sorted[:, ::-1], axis=1)[:, ::-1][:, 1:], np.ones((len(dirs), 1))], axis=1)
     L = np.einsum("pm,pmc->pc", front, emit[:, order, :])

@@ -23,3 +23,16 @@ def test_scene_package_imports_no_renderer():
             "print(bad); sys.exit(1 if bad else 0)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_fig6_presets_carry_their_strokes_and_colours():
+    from scene.colour_space import linear_srgb_to_samples
+
+    from ..conftest import SCENES
+    a = scene.build_storm(scene.load(SCENES / "fig6a.toml"))
+    assert len(a.scene.strokes) == 2 and len(a.sources) == 100
+    assert set(np.unique(a.segments.stroke)) == {0, 1}
+    c = scene.build_storm(scene.load(SCENES / "fig6c.toml"))
+    want = linear_srgb_to_samples(c.scene.strokes[0].color)
+    got = c.sources.intensity.sum(axis=0)
+    np.testing.assert_allclose(got / got.max(), want / want.max(), rtol=1e-9)
