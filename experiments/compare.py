@@ -9,7 +9,10 @@ and with the reference's noise subtracted), RMSE, mean relative error, mean
 HDR-FLIP, SSIM of the tone-mapped images (scikit-image; exposure 1 / the
 reference's 99th-percentile luminance, sRGB transfer, :func:`scene.colour_space.to_display`),
 and the brightness ratio; the fast path's stage times and the reference's
-wall time. Writes ``compare.json``, the resolved ``scene.toml``, the fast
+wall time. A reference whose own noise (Σ Var / Σ r²) exceeds a tenth of the
+relative MSE is flagged (``reference_noise_dominates``): stock ``volpath``
+with point lights has infinite variance, and at a few dozen spp its
+multiple-scattering image is mostly noise. Writes ``compare.json``, the resolved ``scene.toml``, the fast
 path's EXR and PNG panels (fast, reference, log₂ ratio, FLIP map).
 """
 
@@ -71,6 +74,8 @@ def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[st
                "metrics": all_metrics(m, fast, ref.variance), "ssim_tonemapped": ssim_tonemapped(m, fast, exp),
                "exposure": exp}
         row["time_ratio_reference_over_fastpath"] = (ref.sidecar.get("wall_time_s") or float("nan")) / frame.times["total"]
+        noise = row["metrics"]["reference_noise_rel_mse"]
+        row["reference_noise_dominates"] = bool(noise > 0.1 * row["metrics"]["rel_mse"])
         res["modes"][mode] = row
         panels.append((mode, m, exp))
         mm = row["metrics"]
@@ -78,6 +83,9 @@ def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[st
               f"(noise-free {mm['rel_mse_debiased']:.4f}), mean rel. error {mm['mean_rel_error']:.3f}, "
               f"FLIP {mm['flip_hdr']:.3f}, SSIM {row['ssim_tonemapped']:.3f}, brightness {np.round(mm['mean_ratio'], 3).tolist()}",
               file=sys.stderr)
+        if row["reference_noise_dominates"]:
+            print(f"  warning: the reference's own noise (rel MSE {noise:.3g}) is not small against the error: "
+                  f"render it with more spp before trusting these numbers", file=sys.stderr)
     res["command"] = "python -m " + " ".join(["experiments"] + sys.argv[1:])
     res["provenance"] = provenance()
     write_json(out / "compare.json", res)
