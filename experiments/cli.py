@@ -243,6 +243,25 @@ def cmd_animate(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from fastpath.context import GLContextError
+    from groundtruth.reference import MissingReference
+
+    from .sweep import run
+    s = resolve(args)
+    w, h = _resolution(args, s)
+    out = Path(args.out) if args.out else RESULTS / "sweep" / s.name / args.param
+    try:
+        run(s, args.param, args.values, out, w, h, args.ref_spp, args.ref_passes, args.render_reference, args.scene,
+            force=args.force, device=args.gl_device)
+    except MissingReference as e:
+        raise UserError(f"{e} (or pass --render-reference)") from None
+    except (GLContextError, ValueError) as e:
+        raise UserError(str(e)) from None
+    print(f"wrote {out / 'sweep.json'}")
+    return 0
+
+
 def cmd_store_references(args) -> int:
     from .regression import CASES, store
     for case in CASES:
@@ -376,6 +395,20 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
     sp.add_argument("--out", help="output directory (default results/animate/NAME)")
     sp.set_defaults(func=cmd_animate)
+
+    sp = sub.add_parser("sweep", help="fast-path error and time over one render parameter, against one reference")
+    scene_arg(sp)
+    sp.add_argument("--param", required=True, help="epsilon, table_size or truncation")
+    sp.add_argument("--values", nargs="+", required=True, type=float, help="the parameter's values")
+    sp.add_argument("--width", type=int, default=180)
+    sp.add_argument("--height", type=int)
+    sp.add_argument("--ref-spp", type=int, default=1024)
+    sp.add_argument("--ref-passes", type=int, default=16)
+    sp.add_argument("--render-reference", action="store_true", help="render the reference if it is not cached")
+    sp.add_argument("--force", action="store_true", help="redo values already written")
+    sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
+    sp.add_argument("--out", help="output directory (default results/sweep/NAME/PARAM)")
+    sp.set_defaults(func=cmd_sweep)
 
     sp = sub.add_parser("store-references",
                         help="render (or take from the cache) the references of the error-regression tests into tests/references")

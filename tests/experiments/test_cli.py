@@ -40,6 +40,7 @@ def test_scene_verb_writes_summary_preview_and_resolved_config(tmp_path):
     (("render", "tiny", "--renderer", "groundtruth", "--spp", "10", "--passes", "3"), "multiple of"),
     (("render", "tiny", "--renderer", "fastpath", "--epsilon", "-1"), "render.epsilon = -1.0: must be in [0,"),
     (("cloud-study", "tiny", "--width", "20", "--ref-spp", "16", "--ref-passes", "1"), "render tiny --renderer groundtruth"),
+    (("sweep", "tiny", "--param", "c_dist", "--values", "0.1"), "not sweepable yet"),
 ])
 def test_user_errors_are_one_line_without_traceback(args, fragment):
     r = run(*args)
@@ -98,3 +99,22 @@ def test_animate_renders_the_camera_path_and_resumes(tmp_path):
 def test_animate_without_a_path_is_a_user_error():
     r = run("animate", "tiny", "--frames", "2")
     assert r.returncode == 2 and "no camera path" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_sweep_writes_points_and_resumes(tmp_path):
+    args = ("sweep", "tiny", "--param", "truncation", "--values", "1.5", "15", "--width", "64", "--ref-spp", "4096",
+            "--out", str(tmp_path))
+    r = run(*args)
+    assert r.returncode == 0, r.stderr
+    res = json.loads((tmp_path / "sweep.json").read_text())
+    assert [p["value"] for p in res["points"]] == [1.5, 15.0] and res["paper_value"] == 1.5
+    # the untruncated glow is far closer to the reference away from the channel
+    assert res["points"][1]["rel_mse_away"] < 0.1 * res["points"][0]["rel_mse_away"]
+    assert (tmp_path / "sweep.png").is_file()
+    again = run(*args)
+    assert again.returncode == 0 and "truncation = " not in again.stderr  # both points were kept
+
+
+def test_pareto_front_keeps_the_undominated_points():
+    from experiments.sweep import pareto
+    assert pareto([1.0, 2.0, 3.0, 0.5], [0.5, 0.2, 0.3, 0.9]) == [3, 0, 1]

@@ -1,0 +1,151 @@
+"""``sweep``: the fast path's error and time against one fixed reference, over one parameter.
+
+Parameters of the scene's ``render`` block only (``epsilon``, ``table_size``,
+``truncation``): they leave the physical scene, and so the reference, as it
+is (equiangular single scattering, from the cache or ``--render-reference``).
+Every value is rendered after a warm-up of its own settings (the table and
+the shaders are precomputed once per value and timed apart); the row holds
+the metrics of :func:`experiments.metrics.all_metrics`, the relative MSE away
+from the channel and in the cloud (masks of :mod:`experiments.cloud_study`),
+the frame's stage times and the cloud-lighting time. Rows are files
+(``points/PARAM=VALUE.json``): a killed sweep resumes, a finished one does
+nothing. Plots: error and time against the parameter and the time–error
+Pareto front, the paper's value marked.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import scene
+from scene.atomic import write_json
+
+from .cloud_study import AWAY_PX, LIGHTING_STAGES
+from .metrics import all_metrics
+from .provenance import provenance
+
+PARAMS = {"epsilon": ("render.epsilon", float, 0.2), "table_size": ("render.table_size", int, 128),
+          "truncation": ("render.truncation", float, 1.5)}
+"""Sweepable parameter → (scene field, type, the paper's value)."""
+NOT_YET = {"c_dist": "the impostors of issue #7", "c_ang": "the impostors of issue #7",
+           "n_sources": "a reference per source count (the sources are the physical lights)"}
+
+
+def _masks(s: scene.Scene, storm, w: int, h: int, transmittance: np.ndarray):
+    from scene.camera import far_from_points
+    cam = scene.CameraSpec(**{**s.camera.__dict__, "width": w, "height": h})
+    seg = storm.segments
+    away = far_from_points(cam, np.concatenate([seg.p0, seg.p1, 0.5 * (seg.p0 + seg.p1), storm.sources.position]),
+                           AWAY_PX)
+    return away, (transmittance < 0.5) & away
+
+
+def _rel(m, v, var, mask) -> float:
+    if not mask.any():
+        return float("nan")
+    return float((np.sum((v[mask] - m[mask]) ** 2) - np.sum(var[mask])) / np.sum(m[mask] ** 2))
+
+
+def run(s: scene.Scene, param: str, values: list, out: Path, width: int, height: int, ref_spp: int, passes: int,
+        render_reference: bool, scene_ref: str, force: bool = False, device: str = "auto") -> dict:
+    from fastpath.renderer import FastRenderer
+    from groundtruth.reference import ReferenceSettings, reference
+
+    if param in NOT_YET:
+        raise ValueError(f"--param {param}: not sweepable yet (needs {NOT_YET[param]}); "
+                         f"allowed: {', '.join(PARAMS)}")
+    if param not in PARAMS:
+        raise ValueError(f"--param {param}: must be one of {', '.join(PARAMS)}")
+    field, kind, paper = PARAMS[param]
+    storm0 = scene.build_storm(s)
+    ref = reference(storm0, ReferenceSettings(scattering="single", spp=ref_spp, passes=passes, width=width,
+                                              height=height, integrator="equiangular"),
+                    scene_ref=scene_ref, allow_render=render_reference)
+    m, var = ref.mean.astype(np.float64), ref.variance
+    pts = out / "points"
+    pts.mkdir(parents=True, exist_ok=True)
+    r = FastRenderer(device=device)
+    rows = []
+    for raw in values:
+        value = kind(raw)
+        path = pts / f"{param}={value:g}.json"
+        if path.exists() and not force:
+            rows.append(json.loads(path.read_text()))
+            continue
+        try:
+            sv = scene.with_overrides(s, {field: value})
+        except scene.SceneError as e:
+            raise ValueError(str(e)) from None
+        st = scene.build_storm(sv)
+        r.render(st, width, height)  # warm: this value's table, shaders
+        f = r.render(st, width, height)
+        v = f.layers["view"].astype(np.float64)
+        away, cloud = _masks(sv, st, width, height, f.layers["transmittance"][..., 0])
+        row = {"param": param, "value": value, "metrics": all_metrics(m, v, var), "rel_mse_away": _rel(m, v, var, away),
+               "rel_mse_cloud": _rel(m, v, var, cloud), "times_s": f.times,
+               "lighting_s": sum(f.times.get(k, 0.0) for k in LIGHTING_STAGES), "info": f.info}
+        write_json(path, row)
+        rows.append(row)
+        print(f"{param} = {value:g}: rel MSE {row['metrics']['rel_mse']:.4f} (away {row['rel_mse_away']:.4f}), "
+              f"FLIP {row['metrics']['flip_hdr']:.3f}, frame {f.times['total'] * 1e3:.0f} ms", file=sys.stderr)
+    rows.sort(key=lambda x: x["value"])
+    res = {"scene": s.name, "param": param, "paper_value": paper, "resolution": [width, height],
+           "reference": {k: ref.sidecar.get(k) for k in ("key", "spp", "integrator")}, "points": rows,
+           "command": "python -m " + " ".join(["experiments"] + sys.argv[1:]), "provenance": provenance()}
+    write_json(out / "sweep.json", res)
+    scene.save(s, out / "scene.toml")
+    _plot(out / "sweep.png", param, paper, rows)
+    return res
+
+
+def pareto(times: list[float], errors: list[float]) -> list[int]:
+    """Indices of the points no other point beats in both time and error, by increasing time."""
+    order = np.argsort(times, kind="stable")
+    front, best = [], np.inf
+    for i in order:
+        if errors[i] < best:
+            front.append(int(i))
+            best = errors[i]
+    return front
+
+
+def _plot(path: Path, param: str, paper, rows: list[dict]) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    x = [p["value"] for p in rows]
+    err = [p["metrics"]["rel_mse"] for p in rows]
+    away = [p["rel_mse_away"] for p in rows]
+    t = [p["times_s"]["total"] for p in rows]
+    fig, ax = plt.subplots(1, 3, figsize=(13, 3.6))
+    ax[0].plot(x, err, "o-", label="rel MSE")
+    ax[0].plot(x, away, "s--", label="rel MSE away from the channel")
+    ax[1].plot(x, t, "o-")
+    front = pareto(t, err)
+    ax[2].plot(t, err, "o", color="0.6")
+    ax[2].plot([t[i] for i in front], [err[i] for i in front], "o-", color="C3", label="Pareto front")
+    for a in ax[:2]:
+        a.axvline(paper, color="k", ls=":", label=f"paper: {paper:g}")
+        a.set_xlabel(param)
+    if param in ("epsilon",):
+        for a in ax[:2]:
+            a.set_xscale("symlog", linthresh=0.01)
+    ax[0].set_ylabel("relative MSE vs reference")
+    ax[1].set_ylabel("frame time, s")
+    ax[2].set_xlabel("frame time, s")
+    ax[2].set_ylabel("relative MSE")
+    if paper in x:
+        i = x.index(paper)
+        ax[2].plot([t[i]], [err[i]], "k*", ms=12, label="paper's value")
+    for a in ax:
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    tmp = path.with_suffix(".tmp.png")
+    fig.savefig(tmp, dpi=90)
+    tmp.replace(path)
+    plt.close(fig)
