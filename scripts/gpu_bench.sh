@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# The prepared GPU check (README): the fast path on the NVIDIA EGL device and the Mitsuba reference on
+# cuda_ad_rgb, timed, with the same commands as on the CPU machine. Needs the project set up
+# (scripts/setup.sh) and an NVIDIA GPU; fails with a message, never falls back to the CPU.
+#   bash scripts/gpu_bench.sh [OUT_DIR]      (default results/bench-gpu; $OUT on the device machine)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out="${1:-${OUT:-results/bench-gpu}}"
+py=.venv/bin/python
+if ! command -v nvidia-smi > /dev/null || ! nvidia-smi -L > /dev/null 2>&1; then
+    echo "gpu_bench: no NVIDIA GPU here (nvidia-smi finds none); this check needs one" >&2
+    exit 2
+fi
+mkdir -p "$out"
+nvidia-smi -L | tee "$out/gpu.txt"
+# fast path: glow and whole frames on the NVIDIA EGL device (context.py refuses to fall back with gpu)
+"$py" -m experiments bench fig5 --gl-device gpu --sources 50 500 5000 --frame-kernels raymarch splat \
+    --out "$out/fastpath"
+# reference: the fig5 single-scattering equiangular reference on cuda_ad_rgb, into a private cache
+TESTBED_CACHE="$out/cache" "$py" -m experiments render fig5 --renderer groundtruth --integrator equiangular \
+    --scattering single --spp 256 --passes 4 --width 180 --variant cuda_ad_rgb --out "$out/reference/fig5.exr"
+echo "gpu_bench: wrote $out"
