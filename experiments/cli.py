@@ -10,6 +10,7 @@ import argparse
 import sys
 import time
 import tomllib
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -189,75 +190,64 @@ def cmd_glow_study(args) -> int:
     return 0
 
 
-def cmd_cloud_study(args) -> int:
+@contextmanager
+def user_errors(*extra: type):
+    """Turn the library's input errors into :class:`UserError` (one line, exit 2): a missing GL context or
+    Mitsuba backend, a reference not in the cache (with the command that makes it), and ``extra``."""
     from fastpath.context import GLContextError
+    from groundtruth.backend import BackendError
     from groundtruth.reference import MissingReference
+    try:
+        yield
+    except MissingReference as e:
+        raise UserError(f"{e} (or pass --render-reference)") from None
+    except (GLContextError, BackendError, *extra) as e:
+        raise UserError(str(e)) from None
 
+
+def cmd_cloud_study(args) -> int:
     from .cloud_study import run
     s = resolve(args)
     w, h = _resolution(args, s)
     out = Path(args.out) if args.out else RESULTS / "cloud-study" / s.name
-    try:
+    with user_errors():
         run(s, out, w, h, args.ref_spp, args.ref_passes, args.render_reference, args.scene, force=args.force,
             device=args.gl_device)
-    except MissingReference as e:
-        raise UserError(f"{e} (or pass --render-reference)") from None
-    except GLContextError as e:
-        raise UserError(str(e)) from None
     print(f"wrote {out / 'cloud-study.json'}")
     return 0
 
 
 def cmd_compare(args) -> int:
-    from fastpath.context import GLContextError
-    from groundtruth.backend import BackendError
-    from groundtruth.reference import MissingReference
-
     from .compare import run
     s = resolve(args)
     w, h = _resolution(args, s)
     out = Path(args.out) if args.out else RESULTS / "compare" / s.name
     spp = {"single": args.spp_single, "multiple": args.spp_multiple}
-    try:
+    with user_errors(ValueError):  # ReferenceSettings: spp and passes
         run(s, out, w, h, args.scattering, spp, args.passes, args.render_reference, args.scene, device=args.gl_device)
-    except MissingReference as e:
-        raise UserError(f"{e} (or pass --render-reference)") from None
-    except (GLContextError, BackendError, ValueError) as e:
-        raise UserError(str(e)) from None
     print(f"wrote {out / 'compare.json'}")
     return 0
 
 
 def cmd_animate(args) -> int:
-    from fastpath.context import GLContextError
-
     from .animate import run
     s = resolve(args)
     out = Path(args.out) if args.out else RESULTS / "animate" / s.name
-    try:
+    with user_errors(ValueError):  # a scene without a camera path
         res = run(s, out, frames=args.frames, force=args.force, device=args.gl_device, width=args.width,
                   height=args.height)
-    except (GLContextError, ValueError) as e:
-        raise UserError(str(e)) from None
     print(f"{res['n_frames']} frames, {res['total_render_s']:.1f} s of rendering; wrote {out / 'frames.json'}")
     return 0
 
 
 def cmd_sweep(args) -> int:
-    from fastpath.context import GLContextError
-    from groundtruth.reference import MissingReference
-
     from .sweep import run
     s = resolve(args)
     w, h = _resolution(args, s)
     out = Path(args.out) if args.out else RESULTS / "sweep" / s.name / args.param
-    try:
+    with user_errors(ValueError):  # an unknown or not-yet-sweepable parameter, a value out of range
         run(s, args.param, args.values, out, w, h, args.ref_spp, args.ref_passes, args.render_reference, args.scene,
             force=args.force, device=args.gl_device)
-    except MissingReference as e:
-        raise UserError(f"{e} (or pass --render-reference)") from None
-    except (GLContextError, ValueError) as e:
-        raise UserError(str(e)) from None
     print(f"wrote {out / 'sweep.json'}")
     return 0
 
