@@ -13,7 +13,10 @@ Stages timed here (more join as the renderers grow):
   resolution for each cloud transmittance kernel, LOD on (the scene's ε) and off (ε = 0): the median of
   every stage (Eq. 12 cuts, transmittance, Eq. 9 gather, the view pass with the glow, strokes, total) and
   the LOD's speed-up of the cloud-lighting stage (cuts + transmittance + gather) in the same run. The
-  precomputations cached per scene (glow table, octree, density volume) are timed once, apart.
+  precomputations cached per scene (glow table, octree, density volume) are timed once, apart;
+* ``scaling`` (``--scaling``): the ray-march frame against the number of metaballs (the cloud grid
+  scaled, 10³ to a few 10⁵ on this machine: the density volume of 10⁶ metaballs alone would need
+  ~2·10⁸ texels) and against the number of point sources (5 to 5000).
 
 Every GL timing ends with ``ctx.finish()`` so that it measures the work, not
 its submission. The JSON records the machine, the GL renderer, versions and
@@ -77,8 +80,42 @@ def bench_frames(storm, w: int, h: int, kernels: list[str], repeats: int, device
     return out
 
 
+def bench_scaling(s: scene.Scene, w: int, h: int, grid_factors: list[float], source_counts: list[int],
+                  repeats: int, ctx) -> dict:
+    """Frame cost (ray march, LOD) against the number of metaballs (the cloud grid scaled by each factor,
+    the metaball radius with it so the field keeps its shape) and against the number of point sources."""
+    from fastpath.renderer import FastRenderer
+
+    def frames(sc):
+        storm = scene.build_storm(sc)
+        r = FastRenderer(ctx=ctx)
+        t0 = time.perf_counter()
+        r.render(storm, w, h, transmittance="raymarch")  # precomputations (density volume) and shaders
+        first = time.perf_counter() - t0
+        fs = [r.render(storm, w, h, transmittance="raymarch") for _ in range(repeats)]
+        med = {k: statistics.median(f.times[k] for f in fs) for k in fs[0].times}
+        return {"metaballs": storm.n_metaballs, "point_sources": len(storm.sources), "first_frame_s": first,
+                "median_s": med, "cut_total": fs[0].info.get("cut_total"), "repeats": repeats}
+
+    out = {"metaballs": [], "sources": []}
+    for f in grid_factors:
+        res = [max(4, round(n * f)) for n in s.cloud.resolution]
+        sc = scene.with_overrides(s, {"cloud.resolution": res, "cloud.metaball_radius": s.cloud.metaball_radius / f})
+        row = {"grid_factor": f, "grid": res, **frames(sc)}
+        out["metaballs"].append(row)
+        print(f"scaling: {row['metaballs']:8d} metaballs: frame {row['median_s']['total'] * 1e3:.0f} ms "
+              f"(first {row['first_frame_s']:.1f} s)", file=sys.stderr)
+    for n in source_counts:
+        row = {**frames(scene.with_overrides(s, {"sources.count": n}))}
+        out["sources"].append(row)
+        print(f"scaling: {n:5d} sources: frame {row['median_s']['total'] * 1e3:.0f} ms", file=sys.stderr)
+    return out
+
+
 def run(s: scene.Scene, out: Path, source_counts: list[int], repeats: int = 5, device: str = "auto",
-        fullscreen_max: int = 500, frame_kernels: tuple[str, ...] = ("raymarch", "splat"), frame_repeats: int = 3) -> dict:
+        fullscreen_max: int = 500, frame_kernels: tuple[str, ...] = ("raymarch", "splat"), frame_repeats: int = 3,
+        scaling: bool = False, grid_factors: tuple[float, ...] = (0.25, 0.5, 1.0, 1.5),
+        scaling_sources: tuple[int, ...] = (5, 50, 500, 5000)) -> dict:
     from fastpath.context import create_context, renderer_info
     from fastpath.glow import render_glow
     from fastpath.glow_table import build_table
@@ -115,6 +152,8 @@ def run(s: scene.Scene, out: Path, source_counts: list[int], repeats: int = 5, d
           f"{res['stages']['strokes']['median_s'] * 1e3:.1f} ms", file=sys.stderr)
     if frame_kernels:
         res["stages"]["frame"] = bench_frames(storm, w, h, frame_kernels, frame_repeats, device, ctx)
+    if scaling:
+        res["stages"]["scaling"] = bench_scaling(s, w, h, list(grid_factors), list(scaling_sources), frame_repeats, ctx)
     res["provenance"] = provenance()
     write_json(out / "bench.json", res)
     scene.save(s, out / "scene.toml")

@@ -166,7 +166,7 @@ def cmd_bench(args) -> int:
     out = Path(args.out) if args.out else RESULTS / "bench" / s.name
     try:
         run(s, out, args.sources, repeats=args.repeats, device=args.gl_device, frame_kernels=args.frame_kernels,
-            frame_repeats=args.frame_repeats)
+            frame_repeats=args.frame_repeats, scaling=args.scaling)
     except GLContextError as e:
         raise UserError(str(e)) from None
     print(f"wrote {out / 'bench.json'}")
@@ -341,6 +341,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--frame-kernels", nargs="*", default=["raymarch", "splat"], choices=("raymarch", "splat"),
                     help="transmittance kernels of the whole-frame benchmark (none: skip it)")
     sp.add_argument("--frame-repeats", type=int, default=3, help="frames per kernel with LOD (a third without)")
+    sp.add_argument("--scaling", action="store_true",
+                    help="also time frames against the number of metaballs and of point sources")
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
     sp.add_argument("--out", help="output directory (default results/bench/NAME)")
     sp.set_defaults(func=cmd_bench)
