@@ -44,7 +44,7 @@ def preprocess(name: str, defines: dict[str, object] | None = None) -> str:
     if not lines[0].startswith("#version"):
         raise ShaderError(f"{name}: #version must be on line 1")
     extra = [f"#define {k} {v}" for k, v in sorted((defines or {}).items())]
-    return "\n".join([lines[0], *extra, f"#line 2", *lines[1:]])
+    return "\n".join([lines[0], *extra, "#line 2", *lines[1:]])
 
 
 def program(ctx: moderngl.Context, *, vertex: str | None = None, fragment: str | None = None,

@@ -8,7 +8,6 @@ supersampling) as Mitsuba's box filter does.
 """
 
 import numpy as np
-import pytest
 
 import scene
 from fastpath.glow import render_glow

@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-import scene
 from fastpath.glow import render_glow
 from fastpath.glow_table import build_table, glow_lookup
 from scene.camera import pixel_directions
