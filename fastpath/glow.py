@@ -43,6 +43,19 @@ def _table_uniforms(prog, tex, table: GlowTable) -> None:
     tex.use(0)
 
 
+def _table_texture(ctx: moderngl.Context, table: GlowTable) -> moderngl.Texture:
+    """The table J as an RGBA32F texture, read with texelFetch (see the module docstring)."""
+    J = np.zeros(table.J.shape[:2] + (4,), dtype=np.float32)
+    J[..., :3] = table.J
+    tex = ctx.texture((table.n_u, table.n_v), 4, data=J.tobytes(), dtype="f4")
+    tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+    return tex
+
+
+def _table_defines(table: GlowTable) -> dict:
+    return {"V_MIN": f"{V_MIN:e}", "QUADRATIC_V": int(table.spacing == "quadratic")}
+
+
 class GlowSplat:
     """The splat glow of a set of sources, drawable source by source into the bound framebuffer.
 
@@ -55,12 +68,8 @@ class GlowSplat:
                  intensity: np.ndarray, width: int, height: int, cloud: tuple | None = None):
         self.ctx = ctx
         self.cloud = cloud
-        defines = {"V_MIN": f"{V_MIN:e}", "QUADRATIC_V": int(table.spacing == "quadratic"),
-                   "CLOUD_SPLIT": int(cloud is not None)}
-        J = np.zeros(table.J.shape[:2] + (4,), dtype=np.float32)
-        J[..., :3] = table.J
-        self.tex = ctx.texture((table.n_u, table.n_v), 4, data=J.tobytes(), dtype="f4")
-        self.tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        defines = {**_table_defines(table), "CLOUD_SPLIT": int(cloud is not None)}
+        self.tex = _table_texture(ctx, table)
         self.prog = program(ctx, vertex="glow_splat.vert", geometry="glow_splat.geom", fragment="glow_splat.frag",
                             defines=defines)
         n = len(lights)
@@ -115,12 +124,8 @@ def render_glow(ctx: moderngl.Context, table: GlowTable, cam: CameraSpec, lights
         out = read_rgb(fbo, width, height)
         check(ctx, "glow pass (splat)")
         return out
-    defines = {"V_MIN": f"{V_MIN:e}", "QUADRATIC_V": int(table.spacing == "quadratic")}
-    J = np.zeros(table.J.shape[:2] + (4,), dtype=np.float32)
-    J[..., :3] = table.J
-    tex = ctx.texture((table.n_u, table.n_v), 4, data=J.tobytes(), dtype="f4")
-    tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
-    prog = program(ctx, vertex="fullscreen.vert", fragment="glow.frag", defines=defines)
+    tex = _table_texture(ctx, table)
+    prog = program(ctx, vertex="fullscreen.vert", fragment="glow.frag", defines=_table_defines(table))
     pos = ctx.buffer(_vec4(lights) if n else bytes(16))
     pw = ctx.buffer(_vec4(intensity) if n else bytes(16))
     vao = ctx.vertex_array(prog, [])
