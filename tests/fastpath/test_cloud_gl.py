@@ -109,8 +109,9 @@ def test_source_terms_match_the_oracle(tiny_storm, tree):
 
 @pytest.mark.parametrize("inside", [False, True])
 def test_view_pass_matches_the_oracle(gl_ctx, tiny_storm, tree, inside):
-    """Billboards with random source terms, and the glow split at the cloud's depth: ≤ 1e-4 of the peak;
-    also with the eye inside the cloud (the exact per-pixel program for the metaballs around the eye)."""
+    """Billboards with random source terms, and the glow split at the cloud's depth: ≤ 1e-4 of the peak
+    (measured 1.6e-5: float32 and the chord polynomial); also with the eye inside the cloud (the exact
+    per-pixel program for the metaballs around the eye)."""
     import dataclasses
     st = tiny_storm
     cam, W, H = st.scene.camera, 32, 24
