@@ -17,7 +17,7 @@ the reference's noise subtracted, mean relative error, mean HDR-FLIP, the
 brightness ratio; each also inside and outside the cloud's silhouette
 (fast-path transmittance < 0.5 / ≥ 0.5), which separates the cloud's
 billboard approximation from the glow, and away from the channel's image
-(:data:`AWAY_PX`). The LOD is measured in the same run:
+(:data:`experiments.metrics.AWAY_PX`). The LOD is measured in the same run:
 image(ε) against image(ε = 0) and the speed-up of the cloud-lighting stage
 (Eq. 12 cuts + transmittance + Eq. 9 gather).
 
@@ -38,14 +38,11 @@ import scene
 from scene.atomic import write_json
 from scene.exr import write_exr
 
-from .metrics import all_metrics, rel_mse
+from .metrics import all_metrics, away_from_channel, region, rel_mse
 from .provenance import provenance
 
 LIGHTING_STAGES = ("cloud_lod", "cloud_transmittance", "cloud_gather")
-AWAY_PX = 3.0
-"""Pixels within this many pixels of the channel's image are left out of the ``away`` metrics: there one
-ray per pixel (the fast path) and the pixel's footprint (Mitsuba's box filter) differ most, as the glow
-is singular (∝ 1/v) at the channel."""
+
 
 
 def variants(s: scene.Scene) -> list[tuple[str, dict, dict]]:
@@ -61,15 +58,6 @@ def variants(s: scene.Scene) -> list[tuple[str, dict, dict]]:
     return rows
 
 
-def _masked(ref, test, var, mask) -> dict:
-    if not mask.any():
-        return {"pixels": 0}
-    r, t = ref[mask], test[mask]
-    return {"pixels": int(mask.sum()), "rel_mse": float(np.sum((t - r) ** 2) / np.sum(r * r)),
-            "rel_mse_debiased": float((np.sum((t - r) ** 2) - np.sum(var[mask])) / np.sum(r * r)),
-            "mean_ratio": (t.sum(axis=0) / r.sum(axis=0)).tolist()}
-
-
 def run(s: scene.Scene, out: Path, width: int, height: int, ref_spp: int, ref_passes: int,
         render_reference: bool, scene_ref: str, force: bool = False, device: str = "auto") -> dict:
     from fastpath.renderer import CloudSettings, FastRenderer
@@ -80,11 +68,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, ref_spp: int, ref_pa
                                  integrator="equiangular")
     ref = reference(storm, settings, scene_ref=scene_ref, allow_render=render_reference)
     m, var = ref.mean, ref.variance
-    from scene.camera import far_from_points
-    cam = scene.CameraSpec(**{**s.camera.__dict__, "width": width, "height": height})
-    seg = storm.segments
-    channel = np.concatenate([seg.p0, seg.p1, 0.5 * (seg.p0 + seg.p1), storm.sources.position])
-    away = far_from_points(cam, channel, AWAY_PX)
+    away = away_from_channel(s, storm, width, height)
     rows_dir = out / "rows"
     rows_dir.mkdir(parents=True, exist_ok=True)
     renderers: dict[tuple, FastRenderer] = {}
@@ -110,18 +94,18 @@ def run(s: scene.Scene, out: Path, width: int, height: int, ref_spp: int, ref_pa
         v = frame.layers["view"]
         inside = frame.layers["transmittance"][..., 0] < 0.5
         row = {"variant": name, "overrides": overrides, "cloud_settings": cloud,
-               "metrics": all_metrics(m, v, var), "cloud_pixels": _masked(m, v, var, inside),
-               "clear_pixels": _masked(m, v, var, ~inside),
-               "away_from_channel": _masked(m, v, var, away),
-               "cloud_away_from_channel": _masked(m, v, var, inside & away), "times_s": frame.times,
+               "metrics": all_metrics(m, v, var), "cloud_pixels": region(m, var, v, inside),
+               "clear_pixels": region(m, var, v, ~inside),
+               "away_from_channel": region(m, var, v, away),
+               "cloud_away_from_channel": region(m, var, v, inside & away), "times_s": frame.times,
                "lighting_s": sum(frame.times.get(k, 0.0) for k in LIGHTING_STAGES), "info": frame.info}
         # the composition of glow and cloud: ours (split per pixel at the cloud's mean depth) against the two simple
         # alternatives, the glow in front of the cloud (never attenuated) and behind it (attenuated by all of it)
         g, c, T = frame.layers["glow"], frame.layers["cloud"], frame.layers["transmittance"]
         row["composition"] = {
             "glow_split_at_cloud_depth": {"rel_mse": row["metrics"]["rel_mse"], "cloud_pixels": row["cloud_pixels"]},
-            "glow_in_front": {"rel_mse": rel_mse(m, g + c), "cloud_pixels": _masked(m, g + c, var, inside)},
-            "glow_behind": {"rel_mse": rel_mse(m, g * T + c), "cloud_pixels": _masked(m, g * T + c, var, inside)}}
+            "glow_in_front": {"rel_mse": rel_mse(m, g + c), "cloud_pixels": region(m, var, g + c, inside)},
+            "glow_behind": {"rel_mse": rel_mse(m, g * T + c), "cloud_pixels": region(m, var, g * T + c, inside)}}
         if overrides.get("render.lod", True) and sv.render.epsilon > 0:
             t0 = time.perf_counter()
             full = r.render(st, width, height, lod=False)

@@ -34,6 +34,33 @@ def rel_mse_debiased(reference, reference_variance, test) -> float:
     return float((np.sum((t - r) ** 2) - np.sum(reference_variance)) / np.sum(r * r))
 
 
+def region(reference, reference_variance, test, mask) -> dict:
+    """Relative MSE (raw and with the reference's noise subtracted) and brightness ratio over the (H, W) ``mask``."""
+    r, t = _pair(reference, test)
+    if not np.any(mask):
+        return {"pixels": 0, "rel_mse": float("nan"), "rel_mse_debiased": float("nan"), "mean_ratio": [float("nan")] * 3}
+    r, t, var = r[mask], t[mask], np.asarray(reference_variance)[mask]
+    return {"pixels": int(np.count_nonzero(mask)), "rel_mse": float(np.sum((t - r) ** 2) / np.sum(r * r)),
+            "rel_mse_debiased": float((np.sum((t - r) ** 2) - np.sum(var)) / np.sum(r * r)),
+            "mean_ratio": (t.sum(axis=0) / r.sum(axis=0)).tolist()}
+
+
+AWAY_PX = 3.0
+"""Pixels within this many pixels of the channel's image are left out of the "away" metrics: there one ray
+per pixel (the fast path) and the pixel's footprint (Mitsuba's box filter) differ most, as the glow is
+singular (∝ 1/v) at the channel."""
+
+
+def away_from_channel(s, storm, width: int, height: int, radius_px: float = AWAY_PX) -> np.ndarray:
+    """(H, W) mask of the pixels farther than ``radius_px`` from the image of every stroke segment and source."""
+    import scene
+    from scene.camera import far_from_points
+    cam = scene.CameraSpec(**{**s.camera.__dict__, "width": width, "height": height})
+    seg = storm.segments
+    return far_from_points(cam, np.concatenate([seg.p0, seg.p1, 0.5 * (seg.p0 + seg.p1), storm.sources.position]),
+                           radius_px)
+
+
 def rmse(reference, test) -> float:
     """Root mean squared error, radiance units."""
     r, t = _pair(reference, test)

@@ -95,25 +95,16 @@ def store(case: Case, render: bool = True) -> Path:
 
 def measure(case: Case, renderer, reference) -> dict:
     """The fast path's error against the stored reference, with the masks of the cloud study."""
-    from scene.camera import far_from_points
-
-    from .cloud_study import AWAY_PX
+    from .metrics import away_from_channel, region
 
     s = case.scene()
     storm = scene.build_storm(s)
     w, h = case.width, case.height()
     frame = renderer.render(storm, w, h)
     v, m, var = frame.layers["view"].astype(np.float64), reference.mean.astype(np.float64), reference.variance
-    cam = scene.CameraSpec(**{**s.camera.__dict__, "width": w, "height": h})
-    seg = storm.segments
-    away = far_from_points(cam, np.concatenate([seg.p0, seg.p1, 0.5 * (seg.p0 + seg.p1), storm.sources.position]),
-                           AWAY_PX)
+    away = away_from_channel(s, storm, w, h)
     cloud = (frame.layers["transmittance"][..., 0] < 0.5) & away
-
-    def debiased(mask):
-        r, t = m[mask], v[mask]
-        return float((np.sum((t - r) ** 2) - np.sum(var[mask])) / np.sum(r * r)) if mask.any() else float("nan")
-
     every = np.ones(v.shape[:2], dtype=bool)
-    return {"rel_mse": debiased(every), "away": debiased(away), "cloud": debiased(cloud),
-            "ratio": float(v.sum() / m.sum()), "cloud_pixels": int(cloud.sum())}
+    return {"rel_mse": region(m, var, v, every)["rel_mse_debiased"], "away": region(m, var, v, away)["rel_mse_debiased"],
+            "cloud": region(m, var, v, cloud)["rel_mse_debiased"], "ratio": float(v.sum() / m.sum()),
+            "cloud_pixels": int(cloud.sum())}

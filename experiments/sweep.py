@@ -24,8 +24,8 @@ import numpy as np
 import scene
 from scene.atomic import write_json
 
-from .cloud_study import AWAY_PX, LIGHTING_STAGES
-from .metrics import all_metrics
+from .cloud_study import LIGHTING_STAGES
+from .metrics import all_metrics, away_from_channel, region
 from .provenance import provenance
 
 PARAMS = {"epsilon": ("render.epsilon", float, 0.2), "table_size": ("render.table_size", int, 128),
@@ -33,21 +33,6 @@ PARAMS = {"epsilon": ("render.epsilon", float, 0.2), "table_size": ("render.tabl
 """Sweepable parameter → (scene field, type, the paper's value)."""
 NOT_YET = {"c_dist": "the impostors of issue #7", "c_ang": "the impostors of issue #7",
            "n_sources": "a reference per source count (the sources are the physical lights)"}
-
-
-def _masks(s: scene.Scene, storm, w: int, h: int, transmittance: np.ndarray):
-    from scene.camera import far_from_points
-    cam = scene.CameraSpec(**{**s.camera.__dict__, "width": w, "height": h})
-    seg = storm.segments
-    away = far_from_points(cam, np.concatenate([seg.p0, seg.p1, 0.5 * (seg.p0 + seg.p1), storm.sources.position]),
-                           AWAY_PX)
-    return away, (transmittance < 0.5) & away
-
-
-def _rel(m, v, var, mask) -> float:
-    if not mask.any():
-        return float("nan")
-    return float((np.sum((v[mask] - m[mask]) ** 2) - np.sum(var[mask])) / np.sum(m[mask] ** 2))
 
 
 def run(s: scene.Scene, param: str, values: list, out: Path, width: int, height: int, ref_spp: int, passes: int,
@@ -84,9 +69,11 @@ def run(s: scene.Scene, param: str, values: list, out: Path, width: int, height:
         r.render(st, width, height)  # warm: this value's table, shaders
         f = r.render(st, width, height)
         v = f.layers["view"].astype(np.float64)
-        away, cloud = _masks(sv, st, width, height, f.layers["transmittance"][..., 0])
-        row = {"param": param, "value": value, "metrics": all_metrics(m, v, var), "rel_mse_away": _rel(m, v, var, away),
-               "rel_mse_cloud": _rel(m, v, var, cloud), "times_s": f.times,
+        away = away_from_channel(sv, st, width, height)
+        cloud = (f.layers["transmittance"][..., 0] < 0.5) & away
+        row = {"param": param, "value": value, "metrics": all_metrics(m, v, var),
+               "rel_mse_away": region(m, var, v, away)["rel_mse_debiased"],
+               "rel_mse_cloud": region(m, var, v, cloud)["rel_mse_debiased"], "times_s": f.times,
                "lighting_s": sum(f.times.get(k, 0.0) for k in LIGHTING_STAGES), "info": f.info}
         write_json(path, row)
         rows.append(row)

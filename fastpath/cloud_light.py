@@ -92,16 +92,6 @@ def gather(tree: Octree, storm: Storm, cuts: list[lod.Cut], taus: list[np.ndarra
     return S.astype(np.float64) * storm.cloud.albedo[None, :]
 
 
-def intensities(storm: Storm, cuts: list[lod.Cut], taus: list[np.ndarray]) -> list[np.ndarray]:
-    """I_kj (Eq. 9) of every cut node, per source: (n_k, 3) irradiance at the node, W km⁻²."""
-    out = []
-    for s, I, cut, tau in zip(storm.sources.position, storm.sources.intensity, cuts, taus):
-        r2 = np.maximum(np.sum((cut.centres - s) ** 2, axis=1), cut.radius ** 2 / 3.0)
-        out.append(I[None, :] * np.exp(  # Eq. (9)
-            -tau[:, None] - storm.air.sigma_t[None, :] * np.sqrt(r2)[:, None]) / r2[:, None])
-    return out
-
-
 def light_cloud(tree: Octree, storm: Storm, kernel, eye: np.ndarray, epsilon: float) -> CloudLight:
     """Cuts, transmittance and source terms for every leaf: the cloud-lighting stage."""
     times = {}

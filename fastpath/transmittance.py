@@ -180,7 +180,6 @@ class SplatKernel:
         total = int(sum(sizes))
         out_buf = ctx.buffer(reserve=max(total, 1) * 4)
         F, S = self.settings.face_size, self.settings.shells
-        self.instances = 0
         try:
             self.chord_tex.use(0)
             self.layers.use(1)
@@ -199,7 +198,6 @@ class SplatKernel:
                 r0 = max(float((r - cut.radius).min()), 0.0)
                 dr = max((float(r.max()) - r0) / S, 1e-6) * (1.0 + 1e-6)
                 inst = splat_instances(rel, cut.q, cut.radius, self.guard, r0, dr, S)
-                self.instances += len(inst)
                 ibo = ctx.buffer(inst.tobytes())
                 vao = ctx.vertex_array(self.splat, [(ibo, "4f 4f 4f 1f/i", "in_rel_q", "in_box", "in_shell", "in_layer")])
                 nodes = np.empty((n, 4), dtype=np.float32)
