@@ -80,16 +80,9 @@ def select(tree: Octree, source: np.ndarray, intensity: np.ndarray, epsilon: flo
     return _cut(tree, chosen)
 
 
-_all_leaves: dict[int, tuple] = {}
-
-
 def all_leaves(tree: Octree) -> Cut:
-    """The cut of every leaf (no LOD), built once per tree (it does not depend on the source)."""
-    hit = _all_leaves.get(id(tree))
-    if hit is None or hit[0] is not tree:
-        _all_leaves.clear()  # one tree at a time: keep the cache from holding old trees
-        hit = _all_leaves[id(tree)] = (tree, _cut(tree, [(0, np.arange(len(tree.leaves)))]))
-    return hit[1]
+    """The cut of every leaf (no LOD); it does not depend on the source, so the tree keeps it."""
+    return tree.all_leaves_cut
 
 
 def _cut(tree: Octree, chosen: list[tuple[int, np.ndarray]]) -> Cut:

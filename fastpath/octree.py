@@ -21,6 +21,7 @@ tree down to the leaves is one ``np.repeat``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -80,6 +81,12 @@ class Octree:
     def depth(self) -> int:
         """Number of levels above the leaves."""
         return len(self.levels) - 1
+
+    @cached_property
+    def all_leaves_cut(self):
+        """The :class:`fastpath.lod.Cut` of every leaf (ε = 0), built once per tree."""
+        from .lod import _cut
+        return _cut(self, [(0, np.arange(len(self.leaves)))])
 
     def ancestors(self, level: int) -> np.ndarray:
         """(M,) index into ``levels[level]`` of every leaf's ancestor at that level."""
