@@ -240,6 +240,22 @@ def cmd_animate(args) -> int:
     return 0
 
 
+def cmd_impostors(args) -> int:
+    from .impostors import run
+    s = resolve(args)
+    w = args.width or s.camera.width
+    h = args.height or round(w * s.camera.height / s.camera.width)
+    out = Path(args.out) if args.out else RESULTS / "impostors" / s.name
+    with user_errors(ValueError):  # tolerances out of range, a scene without a camera path
+        res = run(s, out, w, h, args.c_dist, args.c_ang, args.crossfade, frames=args.frames, force=args.force,
+                  device=args.gl_device)
+    for row in res["points"]:
+        print(f"C_dist {row['c_dist']:g} C_ang {row['c_ang']:g} crossfade {row['crossfade_frames']}: "
+              f"×{row['speedup']:.2f}, rel MSE {row['rel_mse_mean']:.2e}, popping {row['popping_mean']:.2e}")
+    print(f"wrote {out / 'impostors.json'}")
+    return 0
+
+
 def cmd_sweep(args) -> int:
     from .sweep import run
     s = resolve(args)
@@ -387,6 +403,20 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
     sp.add_argument("--out", help="output directory (default results/animate/NAME)")
     sp.set_defaults(func=cmd_animate)
+
+    sp = sub.add_parser("impostors", help="the camera path with and without hierarchical impostors (§4.3): time, "
+                        "error, popping, over C_dist × C_ang × crossfade")
+    scene_arg(sp)
+    sp.add_argument("--c-dist", type=float, nargs="+", default=[0.1], help="Eq. 13 tolerances, in (0, 1)")
+    sp.add_argument("--c-ang", type=float, nargs="+", default=[5.0], help="angular tolerances, degrees")
+    sp.add_argument("--crossfade", type=int, nargs="+", default=[0], help="crossfade lengths, frames (0: none)")
+    sp.add_argument("--frames", type=int, help="number of frames (default: the scene's animation.frames)")
+    sp.add_argument("--width", type=int, help="frame width (default: the camera's)")
+    sp.add_argument("--height", type=int)
+    sp.add_argument("--force", action="store_true", help="redo points already written")
+    sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
+    sp.add_argument("--out", help="output directory (default results/impostors/NAME)")
+    sp.set_defaults(func=cmd_impostors)
 
     sp = sub.add_parser("sweep", help="fast-path error and time over one render parameter, against one reference")
     scene_arg(sp)

@@ -31,8 +31,12 @@ from .provenance import provenance
 PARAMS = {"epsilon": ("render.epsilon", float, 0.2), "table_size": ("render.table_size", int, 128),
           "truncation": ("render.truncation", float, 1.5)}
 """Sweepable parameter → (scene field, type, the paper's value)."""
-NOT_YET = {"c_dist": "the impostors of issue #7", "c_ang": "the impostors of issue #7",
-           "n_sources": "a reference per source count (the sources are the physical lights)"}
+ELSEWHERE = {"c_dist": "the impostor tolerances act along a camera path: python -m experiments impostors SCENE "
+                       "--c-dist ... --c-ang ...",
+             "c_ang": "the impostor tolerances act along a camera path: python -m experiments impostors SCENE "
+                      "--c-dist ... --c-ang ...",
+             "n_sources": "not sweepable against one reference: the sources are the physical lights "
+                          "(python -m experiments bench SCENE --sources ... times the fast path over their number)"}
 
 
 def run(s: scene.Scene, param: str, values: list, out: Path, width: int, height: int, ref_spp: int, passes: int,
@@ -40,9 +44,8 @@ def run(s: scene.Scene, param: str, values: list, out: Path, width: int, height:
     from fastpath.renderer import FastRenderer
     from groundtruth.reference import ReferenceSettings, reference
 
-    if param in NOT_YET:
-        raise ValueError(f"--param {param}: not sweepable yet (needs {NOT_YET[param]}); "
-                         f"allowed: {', '.join(PARAMS)}")
+    if param in ELSEWHERE:
+        raise ValueError(f"--param {param}: {ELSEWHERE[param]}; allowed here: {', '.join(PARAMS)}")
     if param not in PARAMS:
         raise ValueError(f"--param {param}: must be one of {', '.join(PARAMS)}")
     field, kind, paper = PARAMS[param]

@@ -47,6 +47,8 @@ class CloudLight:
     """Metaballs used per source (Σ = the transmittance evaluations)."""
     times: dict[str, float] = field(default_factory=dict)
     """Seconds: 'lod' (Eq. 12 cuts), 'transmittance' (the kernel), 'gather' (Eq. 9 and the sum)."""
+    transport: "LightTransport | None" = None
+    """The cuts and optical depths it used (for reuse by later frames)."""
 
 
 def select_cuts(tree: Octree, storm: Storm, epsilon: float) -> list[lod.Cut]:
@@ -54,46 +56,102 @@ def select_cuts(tree: Octree, storm: Storm, epsilon: float) -> list[lod.Cut]:
     return [lod.select(tree, p, i, epsilon) for p, i in zip(storm.sources.position, storm.sources.intensity)]
 
 
-def gather(tree: Octree, storm: Storm, cuts: list[lod.Cut], taus: list[np.ndarray], eye: np.ndarray) -> np.ndarray:
-    """S_j from the per-cut optical depths, at a cost ∝ the cuts (NumPy).
+@dataclass(frozen=True)
+class IncidentLight:
+    """Eq. (9) at every cut node of every source, concatenated and sorted by level: what the eye does not change.
 
-    Each cut node's term I_kj p_HG(cos θ_kj) is evaluated at the node's own
-    centre and summed into its level's array; one push-down at the end adds
-    every level's sums to the leaves below (a leaf in a cut is its own node,
-    so ε = 0 is exact per leaf). Children thus inherit their parent's light
-    *and* phase, the paper's "set to the same value of their parent metaball".
+    Row i is one (source, cut node) pair; with the eye only the phase
+    p_HG(cos θ) is left to evaluate (:func:`gather_incident`).
     """
-    eye = np.asarray(eye, dtype=np.float64)
-    g = float(storm.cloud.g)
-    hg_a, hg_b, hg_c = np.float32((1 - g * g) / (4 * np.pi)), np.float32(1 + g * g), np.float32(2 * g)
+
+    level: np.ndarray
+    """(N,) octree level of the node (non-decreasing)."""
+    node: np.ndarray
+    """(N,) index of the node within its level."""
+    start: np.ndarray
+    """(N,) first leaf the node covers."""
+    count: np.ndarray
+    """(N,) leaves it covers."""
+    centres: np.ndarray
+    """(N, 3) float32 node centres, km."""
+    direction: np.ndarray
+    """(N, 3) float32 unit vectors source → node (0 for a source at the centre)."""
+    irradiance: np.ndarray
+    """(N, 3) float32 I_k exp(−τ − σ_air r) / r², W km⁻² (Eq. 9; r² floored at R²/3)."""
+
+
+def incident_light(storm: Storm, cuts: list[lod.Cut], taus: list[np.ndarray]) -> IncidentLight:
+    """The camera-independent factors of the gather (Eq. 9) for every source's cut."""
     sig = storm.air.sigma_t.astype(np.float32)
-    acc = [np.zeros((len(lv), 3), dtype=np.float32) for lv in tree.levels]
+    parts = []
     for s, I, cut, tau in zip(storm.sources.position, storm.sources.intensity, cuts, taus):
         d = (cut.centres - s).astype(np.float32)                          # source → node
-        e = (eye - cut.centres).astype(np.float32)                        # node → eye
         r2 = np.einsum("ij,ij->i", d, d)
-        cos = np.einsum("ij,ij->i", d, e) / np.sqrt(r2 * np.einsum("ij,ij->i", e, e) + np.float32(1e-30))
+        u = d / np.sqrt(r2 + np.float32(1e-30))[:, None]
         r2 = np.maximum(r2, (cut.radius ** 2 / 3.0).astype(np.float32))  # see the module docstring
-        den = hg_b - hg_c * cos
-        w = hg_a / (den * np.sqrt(den) * r2)                              # p_HG / r²
-        # Eq. (9) × phase: I_k exp(−τ − σ_air r) / r² p_HG(cos θ)
-        val = (I.astype(np.float32)[None, :] * np.exp(-tau.astype(np.float32)[:, None] - np.sqrt(r2)[:, None] * sig[None, :])
-               * w[:, None])
-        if cut.level.max(initial=0) == 0:
-            acc[0][cut.node] += val  # a cut holds every node once: plain fancy-index addition is safe
+        E = (I.astype(np.float32)[None, :]
+             * np.exp(-tau.astype(np.float32)[:, None] - np.sqrt(r2)[:, None] * sig[None, :]) / r2[:, None])
+        parts.append((cut.level, cut.node, cut.start, cut.count, cut.centres.astype(np.float32), u, E))
+    cat = [np.concatenate([p[k] for p in parts]) if parts else np.zeros(0) for k in range(7)]
+    order = np.argsort(cat[0], kind="stable")
+    return IncidentLight(*(c[order] for c in cat))
+
+
+def gather_incident(tree: Octree, storm: Storm, inc: IncidentLight, eye: np.ndarray,
+                    needed: np.ndarray | None = None) -> np.ndarray:
+    """S_j = ω_c Σ_k I_kj p_HG(cos θ_kj) per leaf (M, 3), W km⁻² sr⁻¹, from :class:`IncidentLight`.
+
+    Each (source, node) term is evaluated at the node's own centre and summed
+    into its level's array; one push-down at the end adds every level's sums
+    to the leaves below (a leaf in a cut is its own node, so ε = 0 is exact
+    per leaf). Children thus inherit their parent's light *and* phase, the
+    paper's "set to the same value of their parent metaball". ``needed``
+    (bool per leaf) skips the nodes that cover no needed leaf; the other
+    leaves' S_j are then 0.
+    """
+    g = float(storm.cloud.g)
+    hg_a, hg_b, hg_c = np.float32((1 - g * g) / (4 * np.pi)), np.float32(1 + g * g), np.float32(2 * g)
+    level, node, centres, u, E = inc.level, inc.node, inc.centres, inc.direction, inc.irradiance
+    if needed is not None:
+        csum = np.concatenate([[0], np.cumsum(needed)])
+        keep = csum[inc.start + inc.count] > csum[inc.start]
+        level, node, centres, u, E = level[keep], node[keep], centres[keep], u[keep], E[keep]
+    e = np.asarray(eye, dtype=np.float32)[None, :] - centres               # node → eye
+    cos = np.einsum("ij,ij->i", u, e) / np.sqrt(np.einsum("ij,ij->i", e, e) + np.float32(1e-30))
+    den = hg_b - hg_c * cos
+    val = E * (hg_a / (den * np.sqrt(den)))[:, None]                         # Eq. (9) × p_HG
+    bounds = np.searchsorted(level, np.arange(len(tree.levels) + 1))
+    S = np.zeros((len(tree.leaves), 3), dtype=np.float64)
+    for l in range(len(tree.levels)):
+        a, b = bounds[l], bounds[l + 1]
+        if a == b:
             continue
-        for l in np.unique(cut.level):
-            m = cut.level == l
-            acc[l][cut.node[m]] += val[m]
-    S = acc[0]
-    for l in range(1, len(acc)):
-        if acc[l].any():
-            S = S + np.repeat(acc[l], tree.levels[l].count, axis=0)
-    return S.astype(np.float64) * storm.cloud.albedo[None, :]
+        n_l = len(tree.levels[l])
+        acc = np.stack([np.bincount(node[a:b], weights=val[a:b, c], minlength=n_l) for c in range(3)], axis=1)
+        S += acc if l == 0 else np.repeat(acc, tree.levels[l].count, axis=0)
+    return S * storm.cloud.albedo[None, :]
 
 
-def light_cloud(tree: Octree, storm: Storm, kernel, eye: np.ndarray, epsilon: float) -> CloudLight:
-    """Cuts, transmittance and source terms for every leaf: the cloud-lighting stage."""
+def gather(tree: Octree, storm: Storm, cuts: list[lod.Cut], taus: list[np.ndarray], eye: np.ndarray,
+           needed: np.ndarray | None = None) -> np.ndarray:
+    """S_j from the per-cut optical depths (:func:`incident_light` then :func:`gather_incident`), NumPy,
+    at a cost ∝ the cuts."""
+    return gather_incident(tree, storm, incident_light(storm, cuts, taus), eye, needed)
+
+
+@dataclass
+class LightTransport:
+    """The camera-independent part of the cloud lighting: each source's cut and optical depths (Eqs. 10, 12)."""
+
+    cuts: list[lod.Cut]
+    taus: list[np.ndarray]
+    times: dict[str, float]
+    incident: IncidentLight | None = None
+    """The gather's camera-independent factors, kept when the transport is reused across frames."""
+
+
+def light_transport(tree: Octree, storm: Storm, kernel, epsilon: float) -> LightTransport:
+    """Cuts (Eq. 12) and the kernel's optical depths (Eq. 10) of every source: what does not depend on the eye."""
     times = {}
     t0 = time.perf_counter()
     cuts = select_cuts(tree, storm, epsilon)
@@ -101,10 +159,26 @@ def light_cloud(tree: Octree, storm: Storm, kernel, eye: np.ndarray, epsilon: fl
     t0 = time.perf_counter()
     taus = kernel.optical_depth(storm.sources.position, cuts, storm.cloud.kappa)
     times["transmittance"] = time.perf_counter() - t0
+    return LightTransport(cuts, taus, times)
+
+
+def light_cloud(tree: Octree, storm: Storm, kernel, eye: np.ndarray, epsilon: float,
+                transport: LightTransport | None = None, needed: np.ndarray | None = None) -> CloudLight:
+    """Cuts, transmittance and source terms for every leaf: the cloud-lighting stage.
+
+    ``transport`` reuses the cuts and optical depths of an earlier frame (the
+    lights have not moved; their times are then reported as 0); ``needed``
+    restricts the gather (:func:`gather`).
+    """
+    fresh = transport is None
+    transport = light_transport(tree, storm, kernel, epsilon) if fresh else transport
+    times = dict(transport.times) if fresh else {k: 0.0 for k in transport.times}
     t0 = time.perf_counter()
-    S = gather(tree, storm, cuts, taus, eye)
+    if transport.incident is None:
+        transport.incident = incident_light(storm, transport.cuts, transport.taus)
+    S = gather_incident(tree, storm, transport.incident, eye, needed)
     times["gather"] = time.perf_counter() - t0
-    return CloudLight(source_term=S, cut_sizes=[len(c) for c in cuts], times=times)
+    return CloudLight(source_term=S, cut_sizes=[len(c) for c in transport.cuts], times=times, transport=transport)
 
 
 def source_term_oracle(storm: Storm, eye: np.ndarray, centres: np.ndarray, radius: float,

@@ -70,13 +70,17 @@ def _view_target(ctx: moderngl.Context, width: int, height: int, name: str):
 
 def render_view(ctx: moderngl.Context, cam: CameraSpec, width: int, height: int, centres: np.ndarray,
                 q: np.ndarray, radius, source_term: np.ndarray, kappa: float, sigma_air: np.ndarray,
-                chord_tex: moderngl.Texture, glow=None, target: str = "view") -> tuple[np.ndarray, np.ndarray]:
+                chord_tex: moderngl.Texture, glow=None, target: str = "view",
+                impostors=None, layers: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(H, W, 3) radiance of the billboards (+ the glow, split at the cloud's depth) and (H, W) cloud transmittance.
 
     ``glow`` is a callable ``glow(cloud_textures) -> (H, W, 3)`` that renders
     the glow against the cloud's colour and depth textures (the renderer
     passes one built on :class:`fastpath.glow.GlowSplat`); ``radius`` is a
-    scalar or one per metaball.
+    scalar or one per metaball. ``impostors`` is ``(cache, centres, records)``
+    of :class:`fastpath.impostors.ImpostorCache`: textured squares drawn
+    among the billboards in the same back-to-front order (by centre distance).
+    ``layers``, if given, receives ``"cloud"``: the billboards' radiance before the glow is added.
     """
     eye = np.asarray(cam.position, dtype=np.float64)
     n = len(q)
@@ -87,6 +91,17 @@ def render_view(ctx: moderngl.Context, cam: CameraSpec, width: int, height: int,
     near = near_eye(cam, centres[order], np.broadcast_to(radius, (n,))[order]) if n else np.zeros(0, bool)
     progs = [program(ctx, vertex="billboard.vert", fragment="billboard.frag",
                      defines={**chord_defines(), "NEAR_EYE": k}) for k in (0, 1)]
+    # one back-to-front sequence of kinds: 0 billboard, 1 near-eye billboard, 2 impostor
+    kind = near.astype(np.int8)
+    m = 0
+    if impostors is not None and len(impostors[1]):
+        cache, ic, rec = impostors
+        iorder, idist = eye_distance_order(ic, eye)
+        m = len(iorder)
+        merged = np.argsort(-np.concatenate([dist, idist]), kind="stable")
+        kind = np.concatenate([kind, np.full(m, 2, np.int8)])[merged]
+        ibuf = ctx.buffer(np.ascontiguousarray(rec[iorder]).tobytes())
+        iprog = cache.draw_program(cam, width, height, sigma_air)
     ibo = ctx.buffer(inst.tobytes() if n else bytes(32))
     tex, fbo = _view_target(ctx, width, height, target)
     try:
@@ -98,25 +113,51 @@ def render_view(ctx: moderngl.Context, cam: CameraSpec, width: int, height: int,
                 prog["chord_tex"].value = 0
         fbo.use()
         fbo.clear(0.0, 0.0, 0.0, 1.0)
-        if n:
+        if n + m:
             chord_tex.use(0)
+            if m:
+                cache.bind_textures()
             ctx.enable(moderngl.BLEND)
             ctx.blend_equation = moderngl.FUNC_ADD
             ctx.blend_func = moderngl.ONE, moderngl.SRC_ALPHA, moderngl.ZERO, moderngl.SRC_ALPHA
-            # runs of the same program, in back-to-front order
-            cuts = np.flatnonzero(np.diff(near.astype(np.int8))) + 1
-            for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [n]])):
-                _render_range(ctx, progs[int(near[a])], ibo, int(a), int(b))
+            # runs of the same program, in back-to-front order; each run is consecutive in its own buffer
+            cuts = np.flatnonzero(np.diff(kind)) + 1
+            pos = [0, 0]  # next billboard, next impostor
+            for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [len(kind)]])):
+                k = int(kind[a])
+                if k == 2:
+                    _render_impostors(ctx, iprog, ibuf, pos[1], pos[1] + int(b - a))
+                    pos[1] += int(b - a)
+                else:
+                    _render_range(ctx, progs[k], ibo, pos[0], pos[0] + int(b - a))
+                    pos[0] += int(b - a)
             ctx.disable(moderngl.BLEND)
         data = np.frombuffer(fbo.read(components=4, dtype="f4", attachment=0), dtype=np.float32)
         data = data.reshape(height, width, 4)[::-1]
         check(ctx, "cloud view pass")
         colour, trans = np.ascontiguousarray(data[..., :3]), np.ascontiguousarray(data[..., 3])
+        if layers is not None:
+            layers["cloud"] = colour
         if glow is not None:
             colour = colour + glow(tex)
         return colour, trans
     finally:
         ibo.release()
+        if m:
+            ibuf.release()
+
+
+def _render_impostors(ctx, prog, buf, lo: int, hi: int) -> None:
+    """Impostors [lo, hi) of the impostor buffer (records of :meth:`ImpostorCache.instances`)."""
+    v = ctx.vertex_array(prog, [])
+    try:
+        v.bind(prog["in_centre_hs"].location, "f", buf, "4f", offset=lo * 48, stride=48, divisor=1)
+        v.bind(prog["in_made"].location, "f", buf, "4f", offset=lo * 48 + 16, stride=48, divisor=1)
+        if "in_fade" in prog:  # compiled out without a crossfade
+            v.bind(prog["in_fade"].location, "f", buf, "1f", offset=lo * 48 + 32, stride=48, divisor=1)
+        v.render(moderngl.TRIANGLE_STRIP, vertices=4, instances=hi - lo)
+    finally:
+        v.release()
 
 
 def _render_range(ctx, prog, ibo, lo: int, hi: int) -> None:

@@ -63,14 +63,20 @@ def eq12_holds(centres: np.ndarray, radius, source: np.ndarray, imax: float, eps
 def select(tree: Octree, source: np.ndarray, intensity: np.ndarray, epsilon: float) -> Cut:
     """The cut of Eq. (12) for a source at ``source`` (km) with intensity I_k(λ) (W sr⁻¹, (3,))."""
     imax = float(np.max(intensity))
-    L = tree.depth
-    if epsilon <= 0.0 or L == 0:
+    if epsilon <= 0.0 or tree.depth == 0:
         return all_leaves(tree)
+    return top_down(tree, lambda lv, nodes: eq12_holds(lv.centres[nodes], lv.radius, source, imax, epsilon))
+
+
+def top_down(tree: Octree, holds, min_level: int = 1) -> Cut:
+    """The cut of the coarsest nodes (level ≥ ``min_level``) for which ``holds(level, nodes)`` is true,
+    searched from the root; leaves where no ancestor qualifies. ``holds`` returns a mask over ``nodes``."""
     chosen = []
+    L = tree.depth
     active = np.arange(len(tree.levels[L]))
     for l in range(L, 0, -1):
         lv = tree.levels[l]
-        ok = eq12_holds(lv.centres[active], lv.radius, source, imax, epsilon)
+        ok = holds(lv, active) if l >= min_level else np.zeros(len(active), bool)
         chosen.append((l, active[ok]))
         refine = active[~ok]
         # children of the refined nodes: contiguous ranges in the level below

@@ -27,7 +27,7 @@ import numpy as np
 
 from scene import Storm
 
-from .cloud_light import light_cloud
+from .cloud_light import LightTransport, light_cloud
 from .cloud_textures import chord_texture, density_volume
 from .cloud_view import render_view
 from .context import create_context, renderer_info
@@ -35,6 +35,7 @@ from .gl_util import check, float_target, read_rgb
 from .glow import GlowSplat, render_glow, render_glow_sun
 from .glow_sun import build_sun_table
 from .glow_table import GlowTable, build_table
+from .impostors import ImpostorCache, ImpostorSettings, auto_texture_size
 from .octree import Octree, build_octree
 from .strokes import render_strokes
 from .transmittance import KERNELS, RaymarchKernel, SplatKernel, SplatSettings
@@ -68,6 +69,8 @@ class Frame:
     """Seconds per stage (table, cloud_lod, cloud_transmittance, cloud_gather, view, strokes, total)."""
     info: dict = field(default_factory=dict)
     """GL renderer, table and cloud settings: for the sidecar."""
+    cloud: np.ndarray | None = None
+    """(H, W, 3) the cloud's billboards (or impostors) alone, before the glow: a by-product of the view pass."""
 
 
 def _eye_optical_depth(storm: Storm, eye: np.ndarray, points: np.ndarray, step: float) -> np.ndarray:
@@ -100,7 +103,12 @@ class FastRenderer:
         self._tables: dict[tuple, GlowTable] = {}
         self._trees: dict[str, Octree] = {}
         self._volumes: dict[tuple, RaymarchKernel] = {}
+        self._transport: dict[tuple, LightTransport] = {}
         self._chord = None
+
+    def impostor_cache(self, settings: ImpostorSettings, cam, height: int) -> ImpostorCache:
+        """A cache of impostor textures for an animation at this image height (pass it to every frame)."""
+        return ImpostorCache(self.ctx, settings, auto_texture_size(settings, cam, height))
 
     def table(self, storm: Storm, spacing: str = "uniform") -> tuple[GlowTable, float]:
         """The glow table for the storm's air and settings (cached), and its precompute time."""
@@ -148,11 +156,14 @@ class FastRenderer:
     def render(self, storm: Storm, width: int | None = None, height: int | None = None,
                spacing: str = "uniform", glow_model: str = "table", transmittance: str | None = None,
                epsilon: float | None = None, lod: bool | None = None, extra_layers: bool = False,
-               camera=None) -> Frame:
+               camera=None, reuse_lighting: bool = False, impostors: ImpostorCache | None = None) -> Frame:
         """One frame. ``glow_model``: 'table' (the paper's, truncated at T) or 'sun2005' (density-independent,
         whole rays; :mod:`fastpath.glow_sun`). ``transmittance``, ``epsilon``, ``lod`` default to the
         scene's ``render`` block; ``lod=False`` is ε = 0 (every leaf for every source). ``camera`` replaces the
-        scene's (a frame of an animation: the storm's precomputations are reused)."""
+        scene's (a frame of an animation: the storm's precomputations are reused). ``reuse_lighting`` keeps
+        the cuts and source-to-metaball optical depths across calls (they do not depend on the eye; an
+        animation under fixed lightning computes them once). ``impostors`` draws the cloud with the
+        hierarchical impostors of §4.3, reusing the textures the cache holds from earlier frames."""
         if glow_model not in GLOW_MODELS:
             raise ValueError(f"glow_model = {glow_model!r}: must be one of {GLOW_MODELS}")
         rs = storm.scene.render
@@ -189,7 +200,17 @@ class FastRenderer:
         else:
             tree, times["octree"] = self.octree(storm)
             kernel, times["volume"] = self.kernel(storm, transmittance)
-            light = light_cloud(tree, storm, kernel, eye, epsilon if lod else 0.0)
+            eps = epsilon if lod else 0.0
+            lkey = (storm.physical_hash, transmittance, eps)
+            transport = self._transport.get(lkey) if reuse_lighting else None
+            plan = None
+            if impostors is not None:
+                t0 = time.perf_counter()
+                plan = impostors.prepare(tree, cam, w, h, lkey)
+                times["impostor_select"] = time.perf_counter() - t0
+            light = light_cloud(tree, storm, kernel, eye, eps, transport, plan.needed if plan is not None else None)
+            if reuse_lighting and transport is None:
+                self._transport = {lkey: light.transport}
             for k, v in light.times.items():
                 times[f"cloud_{k}"] = v
             info.update(transmittance=transmittance, epsilon=epsilon if lod else 0.0, lod=bool(lod and epsilon > 0),
@@ -217,19 +238,32 @@ class FastRenderer:
                         return out
                     finally:
                         splat.release()
-            view, trans = render_view(ctx, cam, w, h, leaves.centres, leaves.q, leaves.radius, light.source_term,
-                                      storm.cloud.kappa, storm.air.sigma_t, self.chord_texture(), glow=glow)
+            cloud_only: dict = {}
+            if plan is None:
+                view, trans = render_view(ctx, cam, w, h, leaves.centres, leaves.q, leaves.radius, light.source_term,
+                                          storm.cloud.kappa, storm.air.sigma_t, self.chord_texture(), glow=glow,
+                                          layers=cloud_only)
+            else:
+                t1 = time.perf_counter()
+                impostors.build(cam, plan, leaves, light.source_term, storm.cloud.kappa, storm.air.sigma_t,
+                                self.chord_texture())
+                ctx.finish()
+                times["impostor_build"] = time.perf_counter() - t1
+                direct = plan.direct_leaves
+                view, trans = render_view(ctx, cam, w, h, leaves.centres[direct], leaves.q[direct], leaves.radius,
+                                          light.source_term[direct], storm.cloud.kappa, storm.air.sigma_t,
+                                          self.chord_texture(), glow=glow, layers=cloud_only,
+                                          impostors=(impostors, *impostors.instances(plan)))
+                info["impostors"] = vars(plan.stats)
             if glow_model == "sun2005":  # no per-source table segments: the whole glow lies behind the cloud
                 sun = render_glow_sun(ctx, tab, cam, src.position, src.intensity * src_vis[:, None], w, h)
                 view = view + sun * trans[..., None]
             ctx.finish()
-            times["view"] = time.perf_counter() - t0
+            times["view"] = time.perf_counter() - t0 - times.get("impostor_build", 0.0)
             layers["view"] = view
             if extra_layers:
                 layers["glow"] = self._glow(storm, tab, glow_model, cam, w, h)
-                layers["cloud"], _ = render_view(ctx, cam, w, h, leaves.centres, leaves.q, leaves.radius,
-                                                 light.source_term, storm.cloud.kappa, storm.air.sigma_t,
-                                                 self.chord_texture(), target="cloud")
+                layers["cloud"] = cloud_only["cloud"]
         t0 = time.perf_counter()
         seg = storm.segments
         mid = 0.5 * (seg.p0 + seg.p1)
@@ -239,7 +273,8 @@ class FastRenderer:
         times["strokes"] = time.perf_counter() - t0
         layers["transmittance"] = np.repeat(trans[..., None], 3, axis=2)
         times["total"] = time.perf_counter() - t_all
-        return Frame(layers=layers, composite=layers["view"] + layers["strokes"], times=times, info=info)
+        return Frame(layers=layers, composite=layers["view"] + layers["strokes"], times=times, info=info,
+                     cloud=cloud_only.get("cloud") if storm.n_metaballs else None)
 
     def _eye_tau(self, storm: Storm, kernel, eye: np.ndarray, points: np.ndarray) -> np.ndarray:
         """Cloud optical depth from the eye to each point: the ray-march kernel when it is in use, else NumPy."""

@@ -13,14 +13,26 @@ flat in vec3 v_source;
 #ifndef NEAR_EYE
 #define NEAR_EYE 0
 #endif
+#ifndef POINT_SPRITE
+#define POINT_SPRITE 0
+#endif
+#if POINT_SPRITE
+flat in float v_sprite;   // impostor_build.vert: the plane half-width the sprite spans
+#else
 in vec2 v_plane;
+#endif
 out vec4 frag;
 layout(location = 1) out vec4 depth;   // d (1 − α), α: composited like the colour, gives Σ d_j (T_before − T_after)
 void main() {
     float beta, chord;
 #if NEAR_EYE == 0
         // the ray through the plane point p (|p| = ρ) passes at b = ρ d / √(d² + ρ²) from the centre
-        float rho2 = dot(v_plane, v_plane), d2 = dot(v_rel, v_rel);
+#if POINT_SPRITE
+        vec2 plane = v_sprite * (2.0 * gl_PointCoord - 1.0);   // only |plane| matters: no orientation
+#else
+        vec2 plane = v_plane;
+#endif
+        float rho2 = dot(plane, plane), d2 = dot(v_rel, v_rel);
         beta = sqrt(rho2 * d2 / (d2 + rho2)) / v_radius;
         if (beta >= 1.0) discard;
         chord = chord_full(beta);

@@ -40,7 +40,7 @@ def test_scene_verb_writes_summary_preview_and_resolved_config(tmp_path):
     (("render", "tiny", "--renderer", "groundtruth", "--spp", "10", "--passes", "3"), "multiple of"),
     (("render", "tiny", "--renderer", "fastpath", "--epsilon", "-1"), "render.epsilon = -1.0: must be in [0,"),
     (("cloud-study", "tiny", "--width", "20", "--ref-spp", "16", "--ref-passes", "1"), "render tiny --renderer groundtruth"),
-    (("sweep", "tiny", "--param", "c_dist", "--values", "0.1"), "not sweepable yet"),
+    (("sweep", "tiny", "--param", "c_dist", "--values", "0.1"), "experiments impostors"),
 ])
 def test_user_errors_are_one_line_without_traceback(args, fragment):
     r = run(*args)
@@ -99,6 +99,31 @@ def test_animate_renders_the_camera_path_and_resumes(tmp_path):
 def test_animate_without_a_path_is_a_user_error():
     r = run("animate", "tiny", "--frames", "2")
     assert r.returncode == 2 and "no camera path" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_impostors_sweep_measures_time_error_and_popping_and_resumes(tmp_path):
+    keys = "[{position=[0.0,-8.0,0.8],look_at=[0.0,0.0,2.4]},{position=[6.0,-5.0,0.8],look_at=[0.0,0.0,2.4]}]"
+    args = ("impostors", "tiny", "--set", f"animation.keyframes={keys}", "--frames", "4", "--width", "32",
+            "--c-dist", "0.2", "--c-ang", "0", "90", "--crossfade", "0", "2", "--out", str(tmp_path))
+    r = run(*args)
+    assert r.returncode == 0, r.stderr
+    res = json.loads((tmp_path / "impostors.json").read_text())
+    pts = {(p["c_ang"], p["crossfade_frames"]): p for p in res["points"]}
+    assert len(pts) == 4 and (tmp_path / "impostors.png").is_file()
+    # C_ang 0 re-renders every texture every frame; C_ang 90 makes them once on this path
+    assert all(n == m for n, m in zip(pts[0.0, 0]["per_frame"]["rendered"], pts[0.0, 0]["per_frame"]["impostors"]))
+    assert sum(pts[90.0, 0]["per_frame"]["rendered"][1:]) < sum(pts[0.0, 0]["per_frame"]["rendered"][1:])
+    for p in res["points"]:
+        assert len(p["per_frame"]["popping"]) == 4 and p["time_with_s"] > 0 and p["speedup"] > 0
+    # textures kept for the whole path are staler than textures made every frame
+    assert pts[90.0, 0]["cloud_rel_mse_mean"] > pts[0.0, 0]["cloud_rel_mse_mean"]
+    again = run(*args)
+    assert again.returncode == 0 and "without impostors" not in again.stderr  # every point was kept
+
+
+def test_impostors_with_a_bad_tolerance_is_a_user_error():
+    r = run("impostors", "fig5", "--c-dist", "1.5", "--frames", "2")
+    assert r.returncode == 2 and "c_dist" in r.stderr and "(0, 1)" in r.stderr and "Traceback" not in r.stderr
 
 
 def test_sweep_writes_points_and_resumes(tmp_path):
