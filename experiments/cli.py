@@ -164,6 +164,17 @@ def cmd_bench(args) -> int:
     from .bench import run
     s = resolve(args)
     out = Path(args.out) if args.out else RESULTS / "bench" / s.name
+    if args.equal_error:
+        from .equal_error import run as run_equal
+        w = args.width
+        h = round(w * s.camera.height / s.camera.width)
+        probe = {"equiangular": {"single": args.probe_spp[0], "multiple": args.probe_spp[1]},
+                 "volpath": {"single": args.probe_spp[2], "multiple": args.probe_spp[3]}}
+        with user_errors(ValueError):  # ReferenceSettings: spp and passes
+            run_equal(s, out, w, h, args.ref_spp, probe, args.probe_passes, args.scattering, args.render_reference,
+                      args.scene)
+        print(f"wrote {out / 'equal-error.json'}")
+        return 0
     try:
         run(s, out, args.sources, repeats=args.repeats, device=args.gl_device, frame_kernels=args.frame_kernels,
             frame_repeats=args.frame_repeats, scaling=args.scaling)
@@ -277,14 +288,46 @@ def cmd_store_references(args) -> int:
     return 0
 
 
+def cmd_figures(args) -> int:
+    from .figures import run
+    spp = {"single": args.spp_single, "multiple": args.spp_multiple}
+    with user_errors(ValueError):  # an unknown figure, bad spp
+        res = run(args.which, Path(args.out) if args.out else RESULTS / "figures", args.width, spp,
+                  args.render_reference, repeats=args.repeats, force=args.force, device=args.gl_device,
+                  timing_width=args.timing_width)
+    for fig, r in res.items():
+        for row in r["table"]:
+            print(f"{fig}: {row['quantity']}: paper {row['paper']}, ours {row['ours']}")
+    print(f"wrote {', '.join(str((Path(args.out) if args.out else RESULTS / 'figures') / f / 'figure.json') for f in res)}")
+    return 0
+
+
+def cmd_report(args) -> int:
+    from .report import run
+    out = run(Path(args.results) if args.results else RESULTS)
+    print(f"report: {out}")
+    return 0
+
+
 def cmd_default(args) -> int:
-    """The README's main job: the Fig. 5 scene, its preview, and its fast-path frame (minutes at most)."""
+    """The README's main job (minutes on 2 cores): the Fig. 5 scene's preview and fast-path frame, the Fig. 5
+    figure at 90×60 beside its Mitsuba references (rendered if missing) into results/default/figures/, and
+    the report."""
     rc = cmd_scene(argparse.Namespace(scene="fig5", set=[], out=None, preview_width=240))
     if rc:
         return rc
-    return cmd_render(argparse.Namespace(scene="fig5", set=[], renderer="fastpath", out=None, width=None,
-                                         height=None, gl_device="auto", table_spacing="uniform", glow="table",
-                                         extra_layers=False))
+    rc = cmd_render(argparse.Namespace(scene="fig5", set=[], renderer="fastpath", out=None, width=None,
+                                       height=None, gl_device="auto", table_spacing="uniform", glow="table",
+                                       extra_layers=False))
+    if rc:
+        return rc
+    # its own directory, redone every time (force): the default job always renders what it reports
+    rc = cmd_figures(argparse.Namespace(which=["fig5"], out=str(RESULTS / "default" / "figures"), width=90,
+                                        spp_single=1024, spp_multiple=16, render_reference=True, repeats=3,
+                                        force=True, gl_device="auto", timing_width=720))
+    if rc:
+        return rc
+    return cmd_report(argparse.Namespace(results=None))
 
 
 def cmd_list(args) -> int:
@@ -361,6 +404,16 @@ def build_parser() -> argparse.ArgumentParser:
                     help="also time frames against the number of metaballs and of point sources")
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
     sp.add_argument("--out", help="output directory (default results/bench/NAME)")
+    sp.add_argument("--equal-error", action="store_true",
+                    help="instead: Mitsuba's time to the fast path's error and to 1%% RMSE (equal-error.json)")
+    sp.add_argument("--width", type=int, default=180, help="--equal-error: image width")
+    sp.add_argument("--ref-spp", type=int, default=1024, help="--equal-error: single-scattering reference spp")
+    sp.add_argument("--probe-spp", type=int, nargs=4, default=[64, 16, 64, 16],
+                    metavar=("EQ_SINGLE", "EQ_MULTIPLE", "VOLPATH_SINGLE", "VOLPATH_MULTIPLE"),
+                    help="--equal-error: spp of each probe")
+    sp.add_argument("--probe-passes", type=int, default=4, help="--equal-error: passes per probe")
+    sp.add_argument("--scattering", nargs="+", default=["single", "multiple"], choices=("single", "multiple"))
+    sp.add_argument("--render-reference", action="store_true", help="--equal-error: render missing references")
     sp.set_defaults(func=cmd_bench)
 
     sp = sub.add_parser("glow-study", help="glow table accuracy vs size/spacing and what the truncation T keeps")
@@ -436,6 +489,23 @@ def build_parser() -> argparse.ArgumentParser:
                         help="render (or take from the cache) the references of the error-regression tests into tests/references")
     sp.add_argument("cases", nargs="*", help="case names (default: all of experiments.regression.CASES)")
     sp.set_defaults(func=cmd_store_references)
+
+    sp = sub.add_parser("figures", help="the paper's figures (Fig. 5, 6, 7, the §4.3 fly-through) beside Mitsuba")
+    sp.add_argument("which", nargs="*", default=["all"], help="fig5 fig6 fig7 impostors, or all (default)")
+    sp.add_argument("--width", type=int, default=180, help="width of the image panels (the fig5 timing is 720×480)")
+    sp.add_argument("--spp-single", type=int, default=1024, help="equiangular single-scattering reference spp")
+    sp.add_argument("--spp-multiple", type=int, default=64, help="volpath multiple-scattering reference spp")
+    sp.add_argument("--render-reference", action="store_true", help="render references that are not cached")
+    sp.add_argument("--repeats", type=int, default=3, help="warm frames per fig5 timing (median)")
+    sp.add_argument("--timing-width", type=int, default=720, help="width of the fig5 LOD timing (paper: 720)")
+    sp.add_argument("--force", action="store_true", help="redo rows already written")
+    sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
+    sp.add_argument("--out", help="output directory (default results/figures)")
+    sp.set_defaults(func=cmd_figures)
+
+    sp = sub.add_parser("report", help="one static HTML page over results/ (results/index.html)")
+    sp.add_argument("--results", help="the results directory (default results/)")
+    sp.set_defaults(func=cmd_report)
 
     sp = sub.add_parser("default", help="the default experiment (the README's main job)")
     sp.set_defaults(func=cmd_default)

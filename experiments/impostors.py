@@ -1,9 +1,10 @@
 """``impostors``: the fly-through with and without hierarchical impostors (paper §4.3), and the popping.
 
-For the scene's camera path (``[animation]``), one run renders every frame
-twice with one warm renderer: without impostors (every leaf a billboard, the
-reference) and with the impostors of :mod:`fastpath.impostors` at each
-(C_dist, C_ang, crossfade) point. The lightning does not move, so both use
+For the scene's camera path (``[animation]``), every (C_dist, C_ang,
+crossfade) point renders each frame twice with one warm renderer, alternating
+per frame: without impostors (every leaf a billboard, the reference) and with
+the impostors of :mod:`fastpath.impostors` — so the two times of a point are
+measured under the same load. The lightning does not move, so both use
 the same cloud lighting, computed once (``reuse_lighting``: the cuts and
 optical depths do not depend on the eye; the phase toward the eye, which
 does, is gathered per frame for the leaves drawn or re-rendered).
@@ -21,9 +22,7 @@ linear radiance): a texture that jumps when it is replaced shows as a spike.
 Reported as its mean and maximum over the frames.
 
 Rows are files (``points/cdist=…_cang=…_fade=….json``): a killed sweep
-resumes, a finished one does nothing (``--force`` redoes it). The reference
-frames are rendered again by every invocation that has a point to do, so
-the time ratio is always of one run.
+resumes, a finished one does nothing (``--force`` redoes it).
 """
 
 from __future__ import annotations
@@ -55,17 +54,23 @@ def popping(reference: list[np.ndarray], test: list[np.ndarray]) -> list[float]:
     return out
 
 
-def _render_path(r, storm, cams, width, height, impostors=None) -> tuple[list, list[dict], float]:
-    """Frames as (composite, cloud alone, transmittance), their stage times, and the total render time."""
-    frames, rows = [], []
-    t_all = 0.0
+def _grab(f) -> tuple:
+    return (f.composite.astype(np.float64), f.cloud.astype(np.float64),
+            f.layers["transmittance"][..., 0].astype(np.float64))
+
+
+def _render_paths(r, storm, cams, width, height, impostors) -> tuple[list, list, list[dict], list[dict]]:
+    """Both renders of every frame, alternating per frame (without, then with impostors), so that any change
+    of the machine's load falls on both alike. Frames are (composite, cloud alone, transmittance)."""
+    ref, test, ref_rows, test_rows = [], [], [], []
     for cam in cams:
-        f = r.render(storm, width, height, camera=cam, reuse_lighting=True, impostors=impostors)
-        t_all += f.times["total"]
-        frames.append((f.composite.astype(np.float64), f.cloud.astype(np.float64),
-                       f.layers["transmittance"][..., 0].astype(np.float64)))
-        rows.append({"times_s": f.times, **({"impostors": f.info["impostors"]} if impostors is not None else {})})
-    return frames, rows, t_all
+        a = r.render(storm, width, height, camera=cam, reuse_lighting=True)
+        b = r.render(storm, width, height, camera=cam, reuse_lighting=True, impostors=impostors)
+        ref.append(_grab(a))
+        test.append(_grab(b))
+        ref_rows.append({"times_s": a.times})
+        test_rows.append({"times_s": b.times, "impostors": b.info["impostors"]})
+    return ref, test, ref_rows, test_rows
 
 
 def _key(c_dist: float, c_ang: float, fade: int) -> str:
@@ -92,17 +97,17 @@ def run(s: scene.Scene, out: Path, width: int, height: int, c_dists: list[float]
     if todo:
         r = FastRenderer(device=device)
         r.render(storm, width, height, camera=cams[0], reuse_lighting=True)  # warm: tables, volume, lighting, shaders
-        t0 = time.perf_counter()
-        ref, ref_rows, t_ref = _render_path(r, storm, cams, width, height)
-        print(f"without impostors: {len(cams)} frames, {t_ref:.2f} s ({time.perf_counter() - t0:.1f} s wall)",
-              file=sys.stderr)
         for st in todo:
             cache = r.impostor_cache(st, cams[0], height)
             warm = r.impostor_cache(st, cams[0], height)
             r.render(storm, width, height, camera=cams[0], reuse_lighting=True, impostors=warm)  # warm its shaders
             warm.release()
-            test, test_rows, t_imp = _render_path(r, storm, cams, width, height, impostors=cache)
+            t0 = time.perf_counter()
+            ref, test, ref_rows, test_rows = _render_paths(r, storm, cams, width, height, cache)
             cache.release()
+            t_ref = float(sum(x["times_s"]["total"] for x in ref_rows))
+            t_imp = float(sum(x["times_s"]["total"] for x in test_rows))
+            wall = time.perf_counter() - t0
             err = [rel_mse(a[0], b[0]) for a, b in zip(ref, test)]
             err_cloud = [rel_mse(a[1], b[1]) for a, b in zip(ref, test)]
             err_t = [float(np.mean(np.abs(a[2] - b[2]))) for a, b in zip(ref, test)]
@@ -110,7 +115,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, c_dists: list[float]
             pop = popping([a[0] for a in ref], [b[0] for b in test])
             pop_cloud = popping([a[1] for a in ref], [b[1] for b in test])
             row = {"c_dist": st.c_dist, "c_ang": st.c_ang, "crossfade_frames": st.crossfade_frames,
-                   "texture_size": cache.size, "time_without_s": t_ref, "time_with_s": t_imp,
+                   "texture_size": cache.size, "time_without_s": t_ref, "time_with_s": t_imp, "wall_s": wall,
                    "speedup": t_ref / t_imp, "rel_mse_mean": float(np.mean(err)), "rel_mse_max": float(np.max(err)),
                    "cloud_rel_mse_mean": float(np.mean(err_cloud)), "cloud_rel_mse_max": float(np.max(err_cloud)),
                    "transmittance_mae_mean": float(np.mean(err_t)),
@@ -129,10 +134,12 @@ def run(s: scene.Scene, out: Path, width: int, height: int, c_dists: list[float]
                   f"(×{row['speedup']:.2f}), rel MSE mean {row['rel_mse_mean']:.2e} max {row['rel_mse_max']:.2e} "
                   f"(cloud alone {row['cloud_rel_mse_mean']:.2e}), popping mean {row['popping_mean']:.2e} "
                   f"(cloud alone {row['cloud_popping_mean']:.2e})", file=sys.stderr)
-    for st in settings:
-        rows.append(json.loads((pts / f"{_key(st.c_dist, st.c_ang, st.crossfade_frames)}.json").read_text()))
+    # the summary holds every point of the directory (earlier invocations' too: each row carries its own times)
+    for f in sorted(pts.glob("*.json")):
+        rows.append(json.loads(f.read_text()))
+    rows.sort(key=lambda p: (p["c_dist"], p["c_ang"], p["crossfade_frames"]))
     res = {"scene": s.name, "resolution": [width, height], "frames": len(cams), "paper": PAPER, "points": rows,
-           "note": "speedup = time without / with impostors, both measured in the invocation that made the row",
+           "note": "speedup = time without / with impostors, the frames of both rendered alternately in one run",
            "command": "python -m " + " ".join(["experiments"] + sys.argv[1:]), "provenance": provenance()}
     write_json(out / "impostors.json", res)
     scene.save(s, out / "scene.toml")
@@ -145,29 +152,31 @@ def _plot(path: Path, rows: list[dict]) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(1, 3, figsize=(14, 3.8))
+    fig, ax = plt.subplots(1, 4, figsize=(18, 3.8))
     for row in rows:
         lab = f"C_dist {row['c_dist']:g}, C_ang {row['c_ang']:g}, fade {row['crossfade_frames']}"
         pf = row["per_frame"]
         ax[0].plot(pf["rel_mse"], label=lab)
-        ax[1].plot(pf["popping"], label=lab)
+        ax[1].plot(pf["cloud_rel_mse"], label=lab)
+        ax[2].plot(pf["cloud_popping"], label=lab)
     for row in rows:
-        mk = "*" if (row["c_dist"], row["c_ang"]) == (PAPER["c_dist"], PAPER["c_ang"]) else "o"
-        ax[2].plot(row["speedup"], row["rel_mse_mean"], mk, ms=10 if mk == "*" else 5,
-                   color="C3" if row["crossfade_frames"] else "C0")
-        ax[2].annotate(f"{row['c_dist']:g}/{row['c_ang']:g}", (row["speedup"], row["rel_mse_mean"]), fontsize=6)
-    ax[0].set_ylabel("rel MSE vs no impostors")
-    ax[1].set_ylabel("popping P_f")
-    for a in ax[:2]:
+        paper = (row["c_dist"], row["c_ang"]) == (PAPER["c_dist"], PAPER["c_ang"])
+        col = "C3" if row["crossfade_frames"] else "C0"
+        for y, mk in ((row["rel_mse_mean"], "o"), (row["cloud_rel_mse_mean"], "s")):
+            ax[3].plot(row["speedup"], y, mk, ms=9 if paper else 4, color=col, mfc=col if paper else "none")
+        ax[3].annotate(f"{row['c_dist']:g}/{row['c_ang']:g}", (row["speedup"], row["cloud_rel_mse_mean"]), fontsize=6)
+    for a, t in zip(ax[:3], ("composite: rel MSE vs no impostors", "cloud alone: rel MSE vs no impostors",
+                             "cloud alone: popping P_f")):
         a.set_xlabel("frame")
         a.set_yscale("log")
+        a.set_title(t, fontsize=8)
     ax[0].legend(fontsize=5)
-    ax[2].set_xlabel("speed-up (time without / with)")
-    ax[2].set_ylabel("mean rel MSE")
-    ax[2].set_yscale("log")
-    ax[2].axhline(0.01, color="k", ls=":", lw=0.8)
-    ax[2].axvline(4.0, color="k", ls=":", lw=0.8)
-    ax[2].set_title("C_dist/C_ang; star: paper's 0.1/5; red: crossfade", fontsize=8)
+    ax[3].set_xlabel("speed-up (time without / with)")
+    ax[3].set_ylabel("mean per-frame rel MSE")
+    ax[3].set_yscale("log")
+    ax[3].axhline(0.01, color="k", ls=":", lw=0.8)
+    ax[3].axvline(4.0, color="k", ls=":", lw=0.8)
+    ax[3].set_title("o composite, □ cloud alone; C_dist/C_ang; filled: paper's 0.1/5; red: crossfade", fontsize=7)
     fig.tight_layout()
     tmp = path.with_suffix(".tmp.png")
     fig.savefig(tmp, dpi=90)

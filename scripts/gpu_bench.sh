@@ -16,6 +16,8 @@ nvidia-smi -L | tee "$out/gpu.txt"
 # fast path: glow and whole frames on the NVIDIA EGL device (context.py refuses to fall back with gpu)
 "$py" -m experiments bench fig5 --gl-device gpu --sources 50 500 5000 --frame-kernels raymarch splat \
     --out "$out/fastpath"
+# the §4.3 fly-through with and without impostors (the paper's tolerances and a looser C_ang), same device
+"$py" -m experiments impostors fig5 --gl-device gpu --c-dist 0.1 --c-ang 5 20 --out "$out/impostors"
 # reference: the fig5 single-scattering equiangular reference on cuda_ad_rgb, into a private cache
 TESTBED_CACHE="$out/cache" "$py" -m experiments render fig5 --renderer groundtruth --integrator equiangular \
     --scattering single --spp 256 --passes 4 --width 180 --variant cuda_ad_rgb --out "$out/reference/fig5.exr"

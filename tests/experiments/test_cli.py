@@ -1,6 +1,7 @@
 """The command line: the scene verb, clean errors for bad input."""
 
 import json
+import shutil
 import subprocess
 import sys
 
@@ -118,7 +119,7 @@ def test_impostors_sweep_measures_time_error_and_popping_and_resumes(tmp_path):
     # textures kept for the whole path are staler than textures made every frame
     assert pts[90.0, 0]["cloud_rel_mse_mean"] > pts[0.0, 0]["cloud_rel_mse_mean"]
     again = run(*args)
-    assert again.returncode == 0 and "without impostors" not in again.stderr  # every point was kept
+    assert again.returncode == 0 and "C_dist 0.2, C_ang" not in again.stderr  # every point was kept
 
 
 def test_impostors_with_a_bad_tolerance_is_a_user_error():
@@ -143,3 +144,57 @@ def test_sweep_writes_points_and_resumes(tmp_path):
 def test_pareto_front_keeps_the_undominated_points():
     from experiments.sweep import pareto
     assert pareto([1.0, 2.0, 3.0, 0.5], [0.5, 0.2, 0.3, 0.9]) == [3, 0, 1]
+
+
+def test_figures_records_missing_references_and_unreproduced_panels(tmp_path):
+    r = run("figures", "fig5", "fig7", "--width", "24", "--timing-width", "48", "--repeats", "1",
+            "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    f5 = json.loads((tmp_path / "fig5" / "figure.json").read_text())
+    row = f5["rows"][0]
+    assert row["scene"] == "fig5" and row["resolution"] == [24, 16]
+    for mode in ("single", "multiple"):  # not cached at 24×16: the row says how to make it
+        ref = row["references"][mode]
+        assert ref["missing"] and "experiments render fig5 --renderer groundtruth" in ref["command"]
+    t = f5["timing"]
+    assert t["resolution"] == [48, 32] and t["speedup"] > 1  # the octree LOD is faster than every leaf
+    assert {q["quantity"] for q in f5["table"]} >= {"frame with octree, s", "frame without octree, s", "speed-up"}
+    assert (tmp_path / "fig5" / "figure.png").is_file()
+    assert (tmp_path / "fig5" / "images" / "fig5.fastpath_no_lod.exr").is_file()
+    f7 = json.loads((tmp_path / "fig7" / "figure.json").read_text())
+    assert "issue #8" in f7["not_reproduced"]["fig7"]
+    again = run("figures", "fig5", "--width", "24", "--timing-width", "48", "--out", str(tmp_path))
+    assert again.returncode == 0 and "done in" not in again.stderr  # rows kept
+
+
+def test_report_shows_every_result_and_links_its_files(tmp_path):
+    results = tmp_path / "results"
+    r = run("figures", "fig7", "--out", str(results / "figures"))
+    assert r.returncode == 0, r.stderr
+    shutil.copytree(REPO / "results" / "compare" / "tiny", results / "compare" / "tiny")
+    r = run("report", "--results", str(results))
+    assert r.returncode == 0, r.stderr
+    page = (results / "index.html").read_text()
+    assert "report: " + str(results / "index.html") in r.stdout
+    for section in ("figures", "compare", "impostors", "sweep", "bench"):
+        assert f'id="{section}"' in page
+    assert 'src="compare/tiny/compare.png"' in page and "not reproduced" in page
+    assert "nothing here yet" in page  # the sections without results say so
+
+
+def test_equal_error_extrapolates_each_integrator_from_its_probe(tmp_path):
+    r = run("bench", "tiny", "--equal-error", "--width", "32", "--ref-spp", "256", "--probe-spp", "16", "16", "16",
+            "16", "--probe-passes", "4", "--scattering", "single", "--render-reference", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    res = json.loads((tmp_path / "equal-error.json").read_text())
+    rows = res["modes"]["single"]
+    for integ in ("equiangular", "volpath"):
+        row = rows[integ]
+        assert row["c"] > 0 and row["s_per_spp"] > 0
+        # the model: 1 % RMSE needs c / 1e-4 spp; the fast path's error, c / e_fast
+        assert row["time_to_1pct_rmse_s"] == pytest.approx(row["c"] / 1e-4 * row["s_per_spp"])
+        assert row["time_to_fastpath_error_s"] == pytest.approx(row["c"] / res["fastpath"]["rel_mse_vs_single"]
+                                                                * row["s_per_spp"])
+    # equiangular sampling is the lower-variance estimator of the two
+    assert rows["equiangular"]["c"] < rows["volpath"]["c"]
+    assert "infinite variance" in res["caveat"]

@@ -1,0 +1,243 @@
+"""``figures``: the paper's figures reproduced, each beside the Mitsuba images of the same scene.
+
+* ``fig5`` — Fig. 5 (a) with and (b) without the octree (LOD ε = 0.2 vs every
+  leaf for every source), and the time ratio of the two at the paper's
+  720×480 (``--timing-width``; paper: 8 s vs 400 s, i.e. 50×), measured in
+  one run (median of ``--repeats`` warm frames each).
+* ``fig6`` — Fig. 6 (a)–(d): several strokes, pink lightning. (e, f), the
+  sunset, are issue #8 and are listed as not reproduced.
+* ``fig7`` — the terrain and the flight simulation: issue #8, not reproduced.
+* ``impostors`` — the §4.3 fly-through timing (paper: 130 s → 30 s) from the
+  ``impostors`` experiment's row at the paper's C_dist = 0.1, C_ang = 5
+  (``results/impostors/fig5-720/``; run there if it is missing).
+
+Each scene row holds the fast path's image and the Mitsuba single-scattering
+(equiangular) and multiple-scattering (stock ``volpath``) references at the
+figure's width, all tone-mapped with one exposure (the single-scattering
+reference's), with the metrics of :func:`experiments.metrics.all_metrics`.
+References come from the cache (or the stored test references); a missing one
+is rendered with ``--render-reference``, otherwise its panel says which
+command makes it. Rows are files (``rows/SCENE.json``): a killed run
+resumes, a finished one does nothing (``--force`` redoes it). Writes
+``figure.json`` (the paper's figures quoted beside ours) and ``figure.png``
+into ``results/figures/FIG/``.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import scene
+from scene.atomic import write_json
+from scene.colour_space import to_display
+from scene.exr import write_exr
+
+from .compare import INTEGRATOR, exposure_of
+from .metrics import all_metrics
+from .presets import SCENES_DIR as SCENES
+from .provenance import provenance
+
+FIGURES = ("fig5", "fig6", "fig7", "impostors")
+PAPER = {
+    "fig5": {"what": "Fig. 5: one stroke, 50 point sources, ~10⁵ metaballs, 720×480",
+             "time_with_octree_s": 8.0, "time_without_octree_s": 400.0, "speedup": 50.0,
+             "machine": "Pentium 4 2 GHz, GeForce3 (2002)"},
+    "fig6": {"what": "Fig. 6: (a, b) several strokes, (c, d) pink lightning, (e, f) sunset", "panels": 6},
+    "fig7": {"what": "Fig. 7: terrain and flight simulation"},
+    "impostors": {"what": "§4.3 fly-through, 30 frames, C_dist 0.1, C_ang 5", "time_without_s": 130.0,
+                  "time_with_s": 30.0, "speedup": 130.0 / 30.0},
+}
+NOT_REPRODUCED = {"fig6e": "the sunset (sun and sky light), issue #8", "fig6f": "the sunset, issue #8",
+                  "fig7": "terrain and the flight simulation, issue #8"}
+
+
+def _reference(storm, mode: str, spp: int, width: int, height: int, render: bool, scene_ref: str):
+    from groundtruth.reference import MissingReference, ReferenceSettings, reference
+    st = ReferenceSettings(scattering=mode, spp=spp, passes=min(16, spp), width=width, height=height,
+                           integrator=INTEGRATOR[mode])
+    try:
+        return reference(storm, st, scene_ref=scene_ref, allow_render=render), None
+    except MissingReference as e:
+        return None, e.command
+
+
+def _scene_row(name: str, out: Path, width: int, spp: dict, render_reference: bool, renderer, lod_off: bool) -> dict:
+    s = scene.load(SCENES / f"{name}.toml")
+    height = round(width * s.camera.height / s.camera.width)
+    storm = scene.build_storm(s)
+    renderer.render(storm, width, height)  # warm
+    frame = renderer.render(storm, width, height)
+    images = {"fastpath": frame.composite.astype(np.float64)}
+    row = {"scene": name, "scene_hash": storm.hash, "resolution": [width, height],
+           "fastpath": {"times_s": frame.times, "info": frame.info}, "references": {}}
+    if lod_off:
+        f2 = renderer.render(storm, width, height, lod=False)
+        images["fastpath_no_lod"] = f2.composite.astype(np.float64)
+        row["fastpath_no_lod"] = {"times_s": f2.times}
+    for mode in ("single", "multiple"):
+        ref, missing = _reference(storm, mode, spp[mode], width, height, render_reference, name)
+        if ref is None:
+            row["references"][mode] = {"missing": True, "command": missing}
+            continue
+        m = ref.mean.astype(np.float64)
+        images[f"mitsuba_{mode}"] = m
+        # the comparison is of the radiance Mitsuba sees: the fast path's view layer (strokes are not in it)
+        row["references"][mode] = {
+            "reference": {k: ref.sidecar.get(k) for k in ("key", "spp", "integrator", "wall_time_s", "variant")},
+            "metrics": all_metrics(m, frame.layers["view"].astype(np.float64), ref.variance)}
+    exp_src = images.get("mitsuba_single", images["fastpath"])
+    row["exposure"] = exposure_of(exp_src)
+    for k, img in images.items():
+        write_exr(out / "images" / f"{name}.{k}.exr", img.astype(np.float32), metadata={"scene_hash": storm.hash})
+    return row
+
+
+def _fig5_timing(renderer, repeats: int, width: int) -> dict:
+    """Frame time with and without the octree LOD (the paper's is at 720×480), medians of warm frames."""
+    s = scene.load(SCENES / "fig5.toml")
+    storm = scene.build_storm(s)
+    w, h = width, round(width * s.camera.height / s.camera.width)
+    out = {}
+    for label, lod in (("with_octree", True), ("without_octree", False)):
+        renderer.render(storm, w, h, lod=lod)  # warm
+        ts = [renderer.render(storm, w, h, lod=lod).times for _ in range(repeats)]
+        tot = sorted(t["total"] for t in ts)
+        out[label] = {"median_s": tot[len(tot) // 2], "all_s": tot,
+                      "lighting_median_s": float(np.median([t.get("cloud_lod", 0) + t.get("cloud_transmittance", 0)
+                                                            + t.get("cloud_gather", 0) for t in ts]))}
+    out["speedup"] = out["without_octree"]["median_s"] / out["with_octree"]["median_s"]
+    out["resolution"] = [w, h]
+    return out
+
+
+def run(which: list[str], out_root: Path, width: int, spp: dict, render_reference: bool, repeats: int = 3,
+        force: bool = False, device: str = "auto", timing_width: int = 720) -> dict:
+    from fastpath.renderer import FastRenderer
+
+    figs = list(FIGURES) if "all" in which else which
+    for f in figs:
+        if f not in FIGURES:
+            raise ValueError(f"figure {f!r}: must be one of {', '.join(FIGURES)} or all")
+    renderer = None
+    done = {}
+    for fig in figs:
+        out = out_root / fig
+        (out / "rows").mkdir(parents=True, exist_ok=True)
+        res = {"figure": fig, "paper": PAPER[fig], "rows": [], "not_reproduced": {}}
+        if fig == "fig7":
+            res["not_reproduced"]["fig7"] = NOT_REPRODUCED["fig7"]
+        if fig == "impostors":
+            res["impostors"] = _impostor_row(out_root.parent / "impostors" / "fig5-720", force, device)
+        names = {"fig5": ["fig5"], "fig6": ["fig6a", "fig6b", "fig6c", "fig6d"]}.get(fig, [])
+        if fig == "fig6":
+            res["not_reproduced"].update({k: v for k, v in NOT_REPRODUCED.items() if k.startswith("fig6")})
+        for name in names:
+            path = out / "rows" / f"{name}.json"
+            if path.exists() and not force:
+                res["rows"].append(json.loads(path.read_text()))
+                continue
+            if renderer is None:
+                renderer = FastRenderer(device=device)
+            t0 = time.perf_counter()
+            row = _scene_row(name, out, width, spp, render_reference, renderer, lod_off=(fig == "fig5"))
+            write_json(path, row)
+            res["rows"].append(row)
+            print(f"{fig}: {name} done in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+        if fig == "fig5":
+            tpath = out / "rows" / f"timing-{timing_width}.json"
+            if tpath.exists() and not force:
+                res["timing"] = json.loads(tpath.read_text())
+            else:
+                if renderer is None:
+                    renderer = FastRenderer(device=device)
+                res["timing"] = _fig5_timing(renderer, repeats, timing_width)
+                write_json(tpath, res["timing"])
+            t = res["timing"]
+            print(f"fig5 at {t['resolution'][0]}×{t['resolution'][1]}: {t['with_octree']['median_s']:.2f} s with the octree, "
+                  f"{t['without_octree']['median_s']:.2f} s without (×{t['speedup']:.1f}; paper 8 s vs 400 s)",
+                  file=sys.stderr)
+        res["table"] = _quote_table(fig, res)
+        res["command"] = "python -m " + " ".join(["experiments"] + sys.argv[1:])
+        res["provenance"] = provenance()
+        write_json(out / "figure.json", res)
+        if res["rows"]:
+            _plot(out / "figure.png", out, res["rows"])
+        done[fig] = res
+    return done
+
+
+def _impostor_row(path: Path, force: bool, device: str) -> dict:
+    from .impostors import run as run_impostors
+    f = path / "impostors.json"
+    if not f.exists():
+        s = scene.load(SCENES / "fig5.toml")
+        run_impostors(s, path, s.camera.width, s.camera.height, [0.1], [5.0], [0], force=force, device=device)
+    res = json.loads(f.read_text())
+    paper = [p for p in res["points"] if (p["c_dist"], p["c_ang"], p["crossfade_frames"]) == (0.1, 5.0, 0)]
+    keep = ("c_dist", "c_ang", "crossfade_frames", "time_without_s", "time_with_s", "speedup", "rel_mse_mean",
+            "cloud_rel_mse_mean", "popping_mean", "flip_mean")
+    return {"source": str(f), "resolution": res["resolution"], "frames": res["frames"],
+            "paper_settings": {k: paper[0][k] for k in keep} if paper else None,
+            "all": [{k: p[k] for k in keep} for p in res["points"]]}
+
+
+def _quote_table(fig: str, res: dict) -> list[dict]:
+    """The paper's figure beside ours: rows of {quantity, paper, ours}."""
+    rows = []
+    if fig == "fig5" and "timing" in res:
+        t = res["timing"]
+        rows += [{"quantity": "frame with octree, s", "paper": 8.0, "ours": t["with_octree"]["median_s"]},
+                 {"quantity": "frame without octree, s", "paper": 400.0, "ours": t["without_octree"]["median_s"]},
+                 {"quantity": "speed-up", "paper": 50.0, "ours": t["speedup"]}]
+    if fig == "impostors" and res.get("impostors", {}).get("paper_settings"):
+        p = res["impostors"]["paper_settings"]
+        rows += [{"quantity": "30 frames without impostors, s", "paper": 130.0, "ours": p["time_without_s"]},
+                 {"quantity": "30 frames with impostors, s", "paper": 30.0, "ours": p["time_with_s"]},
+                 {"quantity": "speed-up", "paper": 130.0 / 30.0, "ours": p["speedup"]},
+                 {"quantity": "mean per-frame rel MSE (composite / cloud alone)", "paper": None,
+                  "ours": [p["rel_mse_mean"], p["cloud_rel_mse_mean"]]}]
+    for row in res["rows"]:
+        for mode, r in row["references"].items():
+            if "metrics" in r:
+                rows.append({"quantity": f"{row['scene']}: rel MSE vs Mitsuba {mode}", "paper": None,
+                             "ours": r["metrics"]["rel_mse"]})
+    for k, why in res["not_reproduced"].items():
+        rows.append({"quantity": k, "paper": "shown", "ours": f"not reproduced: {why}"})
+    return rows
+
+
+def _plot(path: Path, out: Path, rows: list[dict]) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from scene.exr import read_exr
+
+    cols = ["fastpath", "fastpath_no_lod", "mitsuba_single", "mitsuba_multiple"]
+    titles = {"fastpath": "fast path", "fastpath_no_lod": "fast path, no octree LOD",
+              "mitsuba_single": "Mitsuba single", "mitsuba_multiple": "Mitsuba multiple"}
+    used = [c for c in cols if any((out / "images" / f"{r['scene']}.{c}.exr").exists() for r in rows)]
+    fig, ax = plt.subplots(len(rows), len(used), figsize=(3.6 * len(used), 2.6 * len(rows)), squeeze=False)
+    for i, row in enumerate(rows):
+        for j, c in enumerate(used):
+            a = ax[i, j]
+            p = out / "images" / f"{row['scene']}.{c}.exr"
+            if p.exists():
+                a.imshow(to_display(read_exr(p)[0], row["exposure"]))
+                a.set_title(f"{row['scene']}: {titles[c]}", fontsize=7)
+            else:
+                cmd = row["references"].get(c.removeprefix("mitsuba_"), {}).get("command", "")
+                a.text(0.5, 0.5, "missing:\n" + cmd.replace(" --", "\n--"), ha="center", va="center", fontsize=5,
+                       wrap=True)
+            a.set_xticks([])
+            a.set_yticks([])
+    fig.tight_layout()
+    tmp = path.with_suffix(".tmp.png")
+    fig.savefig(tmp, dpi=90)
+    tmp.replace(path)
+    plt.close(fig)

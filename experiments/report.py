@@ -1,0 +1,259 @@
+"""``report``: one static HTML page over everything in ``results/`` (viewable offline).
+
+Scans the result files the experiment verbs write — ``figures/*/figure.json``
+(and the default job's ``default/figures/*/figure.json``),
+``compare/*/compare.json``, ``impostors/*/impostors.json``,
+``sweep/*/*/sweep.json``, ``cloud-study/*/cloud-study.json``,
+``bench/*/bench.json``, ``scene/*/summary.json`` and the EXRs of ``render/`` —
+and writes ``results/index.html``: the images side by side, the tables, links
+to the EXRs and JSONs, and under each section the command that regenerated
+it (read from the result itself). Renders without a PNG of their own get a
+tone-mapped preview (exposure 1 / the 99th-percentile luminance, the sRGB
+transfer function of :func:`scene.colour_space.to_display`, built on
+colour-science) under ``results/report/``. Nothing is rendered or recomputed:
+the page shows what the results hold, and says which sections are absent.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+from pathlib import Path
+
+import numpy as np
+
+from scene.atomic import write_text
+
+from .provenance import provenance
+
+CSS = """body{font-family:system-ui,sans-serif;max-width:1400px;margin:2em auto;padding:0 1em;color:#222}
+h1{font-size:1.5em}h2{border-bottom:1px solid #ccc;margin-top:2em}h3{font-size:1.05em}
+table{border-collapse:collapse;font-size:.85em;margin:.5em 0}td,th{border:1px solid #ccc;padding:.2em .5em;text-align:right}
+th{background:#f3f3f3}td:first-child,th:first-child{text-align:left}img{max-width:100%;border:1px solid #ddd}
+code{background:#f5f5f5;padding:0 .25em;font-size:.85em}.cmd{color:#555;font-size:.8em}.missing{color:#a00}
+nav a{margin-right:1em}"""
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, bool):
+        return str(v)
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        return f"{v:.4g}"
+    if isinstance(v, (list, tuple)):
+        return ", ".join(_fmt(x) for x in v)
+    return html.escape(str(v))
+
+
+def _table(header: list[str], rows: list[list]) -> str:
+    h = "".join(f"<th>{html.escape(x)}</th>" for x in header)
+    body = "".join("<tr>" + "".join(f"<td>{_fmt(c)}</td>" for c in r) + "</tr>" for r in rows)
+    return f"<table><tr>{h}</tr>{body}</table>"
+
+
+def _cmd(data: dict) -> str:
+    c = data.get("command") or (data.get("provenance") or {}).get("command")
+    return f'<p class="cmd">regenerate: <code>{html.escape(str(c))}</code></p>' if c else ""
+
+
+def _img(results: Path, p: Path) -> str:
+    return f'<p><a href="{p.relative_to(results)}"><img src="{p.relative_to(results)}" loading="lazy"></a></p>'
+
+
+def _link(results: Path, p: Path) -> str:
+    return f'<a href="{p.relative_to(results)}">{html.escape(p.name)}</a>'
+
+
+def _load(p: Path) -> dict | None:
+    try:
+        return json.loads(p.read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+
+
+def _preview(results: Path, exr: Path) -> Path:
+    """A tone-mapped PNG of an EXR under results/report/ (kept while it is newer than the EXR)."""
+    from scene.colour_space import to_display
+    from scene.exr import read_exr
+
+    from .animate import _write_png
+    out = results / "report" / exr.relative_to(results).with_suffix(".png")
+    if out.exists() and out.stat().st_mtime >= exr.stat().st_mtime:
+        return out
+    img = read_exr(exr)[0]
+    p = float(np.percentile(img.mean(axis=-1), 99))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    _write_png(out, to_display(img, 1.0 / p if p > 0 else 1.0))
+    return out
+
+
+def _figures(results: Path) -> str:
+    parts = []
+    for f in sorted(results.glob("**/figures/*/figure.json")):
+        d = _load(f)
+        if not d:
+            continue
+        parts.append(f"<h3>{html.escape(d['figure'])}: {html.escape(d['paper'].get('what', ''))} "
+                     f"({html.escape(str(f.parent.relative_to(results)))})</h3>")
+        png = f.parent / "figure.png"
+        if png.exists():
+            parts.append(_img(results, png))
+        parts.append(_table(["quantity", "paper", "ours"], [[r["quantity"], r["paper"], r["ours"]] for r in d["table"]]))
+        rows = []
+        for row in d["rows"]:
+            for mode, r in row["references"].items():
+                if "metrics" in r:
+                    m = r["metrics"]
+                    rows.append([row["scene"], mode, r["reference"]["integrator"], r["reference"]["spp"], m["rel_mse"],
+                                 m.get("rel_mse_debiased"), m["mean_rel_error"], m["flip_hdr"], m["mean_ratio"],
+                                 row["fastpath"]["times_s"]["total"]])
+                else:
+                    rows.append([row["scene"], mode, "missing", r.get("command"), None, None, None, None, None, None])
+        if rows:
+            parts.append(_table(["scene", "vs", "integrator", "spp", "rel MSE", "noise-free", "mean rel err",
+                                 "HDR-FLIP", "Σt/Σr (RGB)", "fast frame s"], rows))
+        exrs = sorted((f.parent / "images").glob("*.exr"))
+        if exrs:
+            parts.append("<p>EXRs: " + " · ".join(_link(results, e) for e in exrs) + "</p>")
+        parts.append(_cmd(d))
+    return "".join(parts)
+
+
+def _compare(results: Path) -> str:
+    parts = []
+    for f in sorted(results.glob("compare/*/compare.json")):
+        d = _load(f)
+        if not d:
+            continue
+        parts.append(f"<h3>{html.escape(d['scene'])} at {_fmt(d['resolution'])}</h3>")
+        if (f.parent / "compare.png").exists():
+            parts.append(_img(results, f.parent / "compare.png"))
+        rows = []
+        for mode, r in d["modes"].items():
+            m = r["metrics"]
+            rows.append([mode, r["reference"]["integrator"], r["reference"]["spp"], m["rel_mse"], m.get("rel_mse_debiased"),
+                         m["rmse"], m["mean_rel_error"], m["flip_hdr"], r["ssim_tonemapped"], m["mean_ratio"],
+                         r["reference_noise_dominates"], d["fastpath"]["times_s"]["total"], r["reference"].get("wall_time_s")])
+        parts.append(_table(["vs", "integrator", "spp", "rel MSE", "noise-free", "RMSE", "mean rel err", "HDR-FLIP",
+                             "SSIM", "Σt/Σr", "ref noise dominates", "fast s", "reference s"], rows))
+        parts.append(_cmd(d))
+    return "".join(parts)
+
+
+def _impostors(results: Path) -> str:
+    parts = []
+    for f in sorted(results.glob("impostors/*/impostors.json")):
+        d = _load(f)
+        if not d:
+            continue
+        parts.append(f"<h3>{html.escape(d['scene'])}, {d['frames']} frames at {_fmt(d['resolution'])} "
+                     f"({html.escape(f.parent.name)})</h3>")
+        if (f.parent / "impostors.png").exists():
+            parts.append(_img(results, f.parent / "impostors.png"))
+        rows = [[p["c_dist"], p["c_ang"], p["crossfade_frames"], p["time_without_s"], p["time_with_s"], p["speedup"],
+                 p["rel_mse_mean"], p.get("cloud_rel_mse_mean"), p["flip_mean"], p["popping_mean"],
+                 p.get("cloud_popping_mean"), p.get("cloud_popping_max")] for p in d["points"]]
+        parts.append(_table(["C_dist", "C_ang °", "crossfade", "without s", "with s", "speed-up", "rel MSE",
+                             "rel MSE cloud alone", "FLIP", "popping", "popping cloud", "popping cloud max"], rows))
+        parts.append(f"<p>paper: {d['paper']['time_without_s']} s → {d['paper']['time_with_s']} s "
+                     f"(C_dist {d['paper']['c_dist']}, C_ang {d['paper']['c_ang']})</p>")
+        parts.append(_cmd(d))
+    return "".join(parts)
+
+
+def _sweeps(results: Path) -> str:
+    parts = []
+    for f in sorted(results.glob("sweep/*/*/sweep.json")):
+        d = _load(f)
+        if not d:
+            continue
+        parts.append(f"<h3>{html.escape(d['scene'])}: {html.escape(d['param'])} (paper {d['paper_value']})</h3>")
+        if (f.parent / "sweep.png").exists():
+            parts.append(_img(results, f.parent / "sweep.png"))
+        parts.append(_table([d["param"], "rel MSE", "rel MSE away", "FLIP", "frame s"],
+                            [[p["value"], p["metrics"]["rel_mse"], p["rel_mse_away"], p["metrics"]["flip_hdr"],
+                              p["times_s"]["total"]] for p in d["points"]]))
+        parts.append(_cmd(d))
+    return "".join(parts)
+
+
+def _cloud_study(results: Path) -> str:
+    parts = []
+    for f in sorted(results.glob("cloud-study/*/cloud-study.json")):
+        d = _load(f) or {}
+        parts.append(f"<h3>{html.escape(f.parent.name)}</h3>")
+        if (f.parent / "cloud-study.png").exists():
+            parts.append(_img(results, f.parent / "cloud-study.png"))
+        parts.append(f"<p>{_link(results, f)}</p>" + _cmd(d))
+    return "".join(parts)
+
+
+def _bench(results: Path) -> str:
+    parts = []
+    for f in sorted(results.glob("bench/*/bench.json")):
+        d = _load(f)
+        if not d:
+            continue
+        prov = d.get("provenance", {})
+        mach = prov.get("machine", {})
+        parts.append(f"<h3>{html.escape(f.parent.name)}</h3><p>machine: {_fmt(mach.get('cpu'))}, "
+                     f"{_fmt(mach.get('cores'))} cores; GL: {_fmt((d.get('gl') or {}).get('GL_RENDERER'))}; "
+                     f"versions: {_fmt(', '.join(f'{k} {v}' for k, v in (prov.get('versions') or {}).items()))}</p>")
+        kernels = ((d.get("stages") or {}).get("frame") or {}).get("kernels") or {}
+        rows = []
+        for kname, k in kernels.items():
+            for mode in ("lod", "no_lod"):
+                if mode in k:
+                    m = k[mode]["median_s"]
+                    rows.append([kname, mode, k[mode].get("epsilon"), k[mode].get("cut_total"), m.get("cloud_lod"),
+                                 m.get("cloud_transmittance"), m.get("cloud_gather"), m.get("view"), m.get("strokes"),
+                                 m.get("total")])
+        if rows:
+            parts.append(f"<p>frame at {_fmt(d.get('resolution'))}, stage medians (s):</p>")
+            parts.append(_table(["kernel", "LOD", "ε", "cut total", "cuts", "transmittance", "gather", "view",
+                                 "strokes", "total"], rows))
+        parts.append(f"<p>{_link(results, f)}</p>" + _cmd(d))
+    return "".join(parts)
+
+
+def _scenes_and_renders(results: Path) -> str:
+    parts = []
+    for png in sorted(results.glob("scene/*/preview.png")):
+        parts.append(f"<h3>scene {html.escape(png.parent.name)}</h3>" + _img(results, png))
+    for exr in sorted(results.glob("render/*/*.exr")):
+        parts.append(f"<h3>{html.escape(str(exr.relative_to(results)))}</h3>" + _img(results, _preview(results, exr))
+                     + f"<p>{_link(results, exr)}</p>")
+    for j in sorted(results.glob("render/*/*.json")):
+        d = _load(j)
+        if d:
+            parts.append(_cmd(d))
+    return "".join(parts)
+
+
+SECTIONS = [("figures", "The paper's figures", _figures), ("compare", "Fast path against Mitsuba", _compare),
+            ("impostors", "Hierarchical impostors (§4.3)", _impostors), ("sweep", "Parameter sweeps", _sweeps),
+            ("cloud-study", "Cloud studies", _cloud_study), ("bench", "Benchmarks", _bench),
+            ("renders", "Scenes and renders", _scenes_and_renders)]
+
+
+def run(results: Path) -> Path:
+    """Write ``results/index.html``; returns its path."""
+    body, nav = [], []
+    for key, title, fn in SECTIONS:
+        content = fn(results)
+        nav.append(f'<a href="#{key}">{html.escape(title)}</a>')
+        body.append(f'<h2 id="{key}">{html.escape(title)}</h2>'
+                    + (content or '<p class="missing">nothing here yet: run the verb that makes it</p>'))
+    prov = provenance()
+    page = (f"<!doctype html><html><head><meta charset='utf-8'><title>Lightning testbed results</title>"
+            f"<style>{CSS}</style></head><body><h1>Lightning testbed: results</h1>"
+            f"<p>Dobashi, Yamamoto &amp; Nishita's fast path against Mitsuba 3 on one scene description. "
+            f"Page written by <code>python -m experiments report</code> at commit {_fmt(prov.get('git_commit'))}; "
+            f"every section names the command that regenerated it.</p><nav>{''.join(nav)}</nav>"
+            + "".join(body) + "</body></html>")
+    out = results / "index.html"
+    write_text(out, page)
+    return out
