@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 import scene
-from scene.atomic import write_json
+from scene.atomic import write_json, write_via
 from scene.colour_space import to_display
 from scene.exr import write_exr
 
@@ -116,7 +116,5 @@ def _plot(path: Path, fast: np.ndarray, panels: list) -> None:
         a.set_xticks([])
         a.set_yticks([])
     fig.tight_layout()
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=90)
-    tmp.replace(path)
+    write_via(path, lambda p: fig.savefig(p, dpi=90, format="png"))
     plt.close(fig)

@@ -24,7 +24,9 @@ sample variance then underestimates c at any finite n, so its extrapolated
 times are optimistic (lower bounds in practice). The probe's measured rel MSE
 against the reference is reported beside the model's c / n as a check.
 Multiple scattering has no converged reference here: c is normalised by the
-probe's own mean.
+probe's own mean, and a probe whose c approaches n (one sample dominating
+each pixel's estimate) is flagged ``firefly_dominated``: its extrapolation is
+not meaningful.
 """
 
 from __future__ import annotations
@@ -67,7 +69,8 @@ def run(s: scene.Scene, out: Path, width: int, height: int, ref_spp: int, probe_
            "fastpath": {"frame_s": t_fast, "rel_mse_vs_single": e_fast},
            "reference": {k: ref.sidecar.get(k) for k in ("key", "spp", "integrator", "wall_time_s")},
            "model": "rel MSE(n) = c / n from each probe's own variance (see experiments/equal_error.py)",
-           "caveat": "volpath with point lights has infinite variance: its c, and so its times, are underestimated",
+           "caveat": ("volpath with point lights has infinite variance: its c, and so its times, are underestimated; "
+                      "a firefly-dominated probe (c near its spp) gives only a lower bound on c"),
            "modes": {}}
     for mode in scatterings:
         rows = {}
@@ -83,7 +86,10 @@ def run(s: scene.Scene, out: Path, width: int, height: int, ref_spp: int, probe_
             row = {"probe_spp": n, "probe_wall_s": wall, "c": c, "s_per_spp": per_spp,
                    "rel_rmse_at_probe_model": float(np.sqrt(c / n)),
                    "time_to_1pct_rmse_s": c / 1e-4 * per_spp,
-                   "rel_rmse_in_fastpath_time": float(np.sqrt(c / max(t_fast / per_spp, 1e-300)))}
+                   "rel_rmse_in_fastpath_time": float(np.sqrt(c / max(t_fast / per_spp, 1e-300))),
+                   # c cannot exceed n when one sample per pixel dominates (Σ Var / Σ mean² → 1): then the
+                   # probe saw fireflies, not the variance, and its extrapolation means nothing
+                   "firefly_dominated": bool(c > 0.5 * n)}
             if mode == "single":
                 row["rel_mse_at_probe_measured"] = rel_mse_debiased(m, ref.variance, probe.mean.astype(np.float64))
                 row["rel_mse_at_probe_model"] = c / n

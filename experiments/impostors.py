@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 import scene
-from scene.atomic import write_json
+from scene.atomic import write_json, write_via
 from scene.camera import camera_path
 
 from .metrics import flip_hdr, rel_mse
@@ -178,7 +178,5 @@ def _plot(path: Path, rows: list[dict]) -> None:
     ax[3].axvline(4.0, color="k", ls=":", lw=0.8)
     ax[3].set_title("o composite, □ cloud alone; C_dist/C_ang; filled: paper's 0.1/5; red: crossfade", fontsize=7)
     fig.tight_layout()
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=90)
-    tmp.replace(path)
+    write_via(path, lambda p: fig.savefig(p, dpi=90, format="png"))
     plt.close(fig)

@@ -4,7 +4,7 @@ Scans the result files the experiment verbs write — ``figures/*/figure.json``
 (and the default job's ``default/figures/*/figure.json``),
 ``compare/*/compare.json``, ``impostors/*/impostors.json``,
 ``sweep/*/*/sweep.json``, ``cloud-study/*/cloud-study.json``,
-``bench/*/bench.json``, ``scene/*/summary.json`` and the EXRs of ``render/`` —
+``bench/*/bench.json``, ``bench/*/equal-error.json``, ``scene/*/summary.json`` and the EXRs of ``render/`` —
 and writes ``results/index.html``: the images side by side, the tables, links
 to the EXRs and JSONs, and under each section the command that regenerated
 it (read from the result itself). Renders without a PNG of their own get a
@@ -233,9 +233,32 @@ def _scenes_and_renders(results: Path) -> str:
     return "".join(parts)
 
 
+def _equal_error(results: Path) -> str:
+    parts = []
+    for f in sorted(results.glob("bench/*/equal-error.json")):
+        d = _load(f)
+        if not d:
+            continue
+        fp = d["fastpath"]
+        parts.append(f"<h3>{html.escape(d['scene'])} at {_fmt(d['resolution'])}: Mitsuba's time to the fast path's "
+                     f"error</h3><p>fast path: {_fmt(fp['frame_s'])} s a frame, rel MSE {_fmt(fp['rel_mse_vs_single'])} "
+                     f"against single scattering. {html.escape(d['caveat'])}.</p>")
+        rows = []
+        for mode, r in d["modes"].items():
+            for integ in ("equiangular", "volpath"):
+                x = r[integ]
+                rows.append([mode, integ, x["probe_spp"], x["c"], x["s_per_spp"], x.get("time_to_fastpath_error_s"),
+                             x["time_to_1pct_rmse_s"], x["rel_rmse_in_fastpath_time"], x.get("firefly_dominated")])
+        parts.append(_table(["scattering", "integrator", "probe spp", "c", "s / spp", "to fast-path error, s",
+                             "to 1 % RMSE, s", "RMSE in fast-path time", "firefly-dominated (c ≈ n)"], rows))
+        parts.append(_cmd(d))
+    return "".join(parts)
+
+
 SECTIONS = [("figures", "The paper's figures", _figures), ("compare", "Fast path against Mitsuba", _compare),
             ("impostors", "Hierarchical impostors (§4.3)", _impostors), ("sweep", "Parameter sweeps", _sweeps),
             ("cloud-study", "Cloud studies", _cloud_study), ("bench", "Benchmarks", _bench),
+            ("equal-error", "Equal-error time against Mitsuba", _equal_error),
             ("renders", "Scenes and renders", _scenes_and_renders)]
 
 

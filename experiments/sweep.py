@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 import scene
-from scene.atomic import write_json
+from scene.atomic import write_json, write_via
 
 from .cloud_study import LIGHTING_STAGES
 from .metrics import all_metrics, away_from_channel, region
@@ -135,7 +135,5 @@ def _plot(path: Path, param: str, paper, rows: list[dict]) -> None:
     for a in ax:
         a.legend(fontsize=7)
     fig.tight_layout()
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=90)
-    tmp.replace(path)
+    write_via(path, lambda p: fig.savefig(p, dpi=90, format="png"))
     plt.close(fig)
