@@ -4,9 +4,10 @@ Writes ``frame-NNNN.exr`` (the composite, radiance W km⁻² sr⁻¹) and a
 tone-mapped ``frame-NNNN.png`` per frame (one exposure for the whole run:
 1 / the 99th-percentile luminance of frame 0), and ``frames.json`` with the
 cameras and per-frame stage times. The storm is built once; every frame
-reuses its precomputations (glow table, octree, density volume), and its
-cloud lighting is recomputed (the lights do not move, but the phase
-function depends on the eye). Resumable: frames already written are kept, a
+reuses its precomputations (glow table, octree, density volume) and the
+camera-independent cloud lighting (the lights do not move; the phase toward
+the eye is gathered per frame). ``--c-dist``/``--c-ang`` draw the cloud with
+the hierarchical impostors of §4.3. Resumable: frames already written are kept, a
 finished run does nothing (``--force`` redoes it); files are written
 atomically.
 """
@@ -37,7 +38,9 @@ def _write_png(path: Path, rgb01: np.ndarray) -> None:
 
 
 def run(s: scene.Scene, out: Path, frames: int | None = None, force: bool = False, device: str = "auto",
-        width: int | None = None, height: int | None = None) -> dict:
+        width: int | None = None, height: int | None = None, impostors=None) -> dict:
+    """``impostors``: :class:`fastpath.impostors.ImpostorSettings` to draw the cloud with the hierarchical
+    impostors of §4.3 (None: every leaf). A resumed run starts a new texture cache at its first frame."""
     from fastpath.renderer import FastRenderer
 
     if frames is not None:
@@ -63,8 +66,10 @@ def run(s: scene.Scene, out: Path, frames: int | None = None, force: bool = Fals
             continue
         if r is None:
             r = FastRenderer(device=device)
-            r.render(storm, width or cam.width, height or cam.height, camera=cams[0])  # warm
-        frame = r.render(storm, width or cam.width, height or cam.height, camera=cam)
+            r.render(storm, width or cam.width, height or cam.height, camera=cams[0], reuse_lighting=True)  # warm
+            cache = None if impostors is None else r.impostor_cache(impostors, cam, height or cam.height)
+        frame = r.render(storm, width or cam.width, height or cam.height, camera=cam, reuse_lighting=True,
+                         impostors=cache)
         img = frame.composite
         if exposure is None:
             first = img if i == 0 else read_exr(out / "frame-0000.exr")[0]
@@ -73,10 +78,12 @@ def run(s: scene.Scene, out: Path, frames: int | None = None, force: bool = Fals
         write_exr(exr, img, metadata={"scene_hash": storm.hash, "frame": str(i)})
         _write_png(exr.with_suffix(".png"), to_display(img, exposure))
         rows.append({"frame": i, "exr": exr.name, "position": list(cam.position), "look_at": list(cam.look_at),
-                     "times_s": frame.times, "exposure": exposure})
+                     "times_s": frame.times, "exposure": exposure,
+                     **({"impostors": frame.info["impostors"]} if cache is not None else {})})
         write_json(index, {"scene": s.name, "frames": rows})
         print(f"frame {i + 1}/{len(cams)}: {frame.times['total'] * 1e3:.0f} ms", file=sys.stderr)
     res = {"scene": s.name, "scene_hash": storm.hash, "frames": rows, "n_frames": len(cams),
+           "impostors": None if impostors is None else vars(impostors),
            "total_render_s": float(sum(f["times_s"]["total"] for f in rows)),
            "wall_s_this_run": time.perf_counter() - t_all,
            "command": "python -m " + " ".join(["experiments"] + sys.argv[1:]), "provenance": provenance()}

@@ -244,9 +244,15 @@ def cmd_animate(args) -> int:
     from .animate import run
     s = resolve(args)
     out = Path(args.out) if args.out else RESULTS / "animate" / s.name
-    with user_errors(ValueError):  # a scene without a camera path
+    with user_errors(ValueError):  # a scene without a camera path, tolerances out of range
+        imp = None
+        if args.c_dist is not None or args.c_ang is not None:
+            from fastpath.impostors import ImpostorSettings
+            d = ImpostorSettings()
+            imp = ImpostorSettings(c_dist=d.c_dist if args.c_dist is None else args.c_dist,
+                                   c_ang=d.c_ang if args.c_ang is None else args.c_ang)
         res = run(s, out, frames=args.frames, force=args.force, device=args.gl_device, width=args.width,
-                  height=args.height)
+                  height=args.height, impostors=imp)
     print(f"{res['n_frames']} frames, {res['total_render_s']:.1f} s of rendering; wrote {out / 'frames.json'}")
     return 0
 
@@ -453,6 +459,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--width", type=int, help="frame width (default: the camera's)")
     sp.add_argument("--height", type=int, help="frame height")
     sp.add_argument("--force", action="store_true", help="render again the frames already written")
+    sp.add_argument("--c-dist", type=float, help="draw with impostors: Eq. 13 tolerance in (0, 1) (paper 0.1)")
+    sp.add_argument("--c-ang", type=float, help="draw with impostors: angular tolerance, degrees (paper 5)")
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
     sp.add_argument("--out", help="output directory (default results/animate/NAME)")
     sp.set_defaults(func=cmd_animate)

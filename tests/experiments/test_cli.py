@@ -95,6 +95,12 @@ def test_animate_renders_the_camera_path_and_resumes(tmp_path):
     again = run(*args)
     assert again.returncode == 0 and "frame 2/3" not in again.stderr  # nothing left to render
     assert (tmp_path / "frame-0001.exr").stat().st_mtime_ns == stamp
+    # the same path drawn with the hierarchical impostors
+    imp = tmp_path / "impostors"
+    r = run(*args[:-1], str(imp), "--c-dist", "0.2", "--c-ang", "5")
+    assert r.returncode == 0, r.stderr
+    res = json.loads((imp / "frames.json").read_text())
+    assert res["impostors"]["c_dist"] == 0.2 and res["frames"][0]["impostors"]["impostors"] > 0
 
 
 def test_animate_without_a_path_is_a_user_error():
