@@ -10,8 +10,8 @@ taken); the leaves not under any such node are drawn as their own billboards.
 A chosen node's leaves are rendered into a texture "considering the billboard
 of the larger metaball as the screen" (Fig. 4c): a perspective view from the
 eye through the square of the node's tangent cone, into one layer of an
-RGBA32F texture array (premultiplied light and transmittance; a second array
-holds the depth moment the glow composition needs). The view pass then draws
+RGBA32F texture array (premultiplied light and transmittance; a second, R32F
+array holds the depth moment the glow composition needs). The view pass then draws
 one camera-facing textured square per node, sorted with the leaves' billboards
 back to front by centre distance (``impostor.vert/.frag``).
 
@@ -158,8 +158,9 @@ class ImpostorCache:
 
     ``prepare`` decides, for the current eye, which nodes are impostors and
     which of their textures must be (re-)rendered; ``build`` renders those;
-    ``draw_list`` gives the view pass its instances. Textures live in two
-    layered RGBA32F arrays that grow when needed.
+    ``instances`` gives the view pass its records. Textures live in two
+    layered arrays (RGBA32F light and transmittance, R32F depth moment) that
+    grow when needed, up to GL_MAX_ARRAY_TEXTURE_LAYERS.
     """
 
     def __init__(self, ctx: moderngl.Context, settings: ImpostorSettings, size: int):
