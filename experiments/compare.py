@@ -70,7 +70,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[st
         ref = reference(storm, st, scene_ref=scene_ref, allow_render=render_reference)
         m = ref.mean.astype(np.float64)
         exp = exposure_of(m)
-        row = {"reference": {k: ref.sidecar.get(k) for k in ("key", "spp", "integrator", "wall_time_s", "variant")},
+        row = {"reference": ref.summary(),
                "metrics": all_metrics(m, fast, ref.variance), "ssim_tonemapped": ssim_tonemapped(m, fast, exp),
                "exposure": exp}
         row["time_ratio_reference_over_fastpath"] = (ref.sidecar.get("wall_time_s") or float("nan")) / frame.times["total"]

@@ -67,7 +67,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, ref_spp: int, probe_
     e_fast = rel_mse_debiased(m, ref.variance, fast)
     res = {"scene": s.name, "scene_hash": storm.hash, "resolution": [width, height],
            "fastpath": {"frame_s": t_fast, "rel_mse_vs_single": e_fast},
-           "reference": {k: ref.sidecar.get(k) for k in ("key", "spp", "integrator", "wall_time_s")},
+           "reference": ref.summary(),
            "model": "rel MSE(n) = c / n from each probe's own variance (see experiments/equal_error.py)",
            "caveat": ("volpath with point lights has infinite variance: its c, and so its times, are underestimated; "
                       "a firefly-dominated probe (c near its spp) gives only a lower bound on c"),

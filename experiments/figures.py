@@ -88,7 +88,7 @@ def _scene_row(name: str, out: Path, width: int, spp: dict, render_reference: bo
         images[f"mitsuba_{mode}"] = m
         # the comparison is of the radiance Mitsuba sees: the fast path's view layer (strokes are not in it)
         row["references"][mode] = {
-            "reference": {k: ref.sidecar.get(k) for k in ("key", "spp", "integrator", "wall_time_s", "variant")},
+            "reference": ref.summary(),
             "metrics": all_metrics(m, frame.layers["view"].astype(np.float64), ref.variance)}
     exp_src = images.get("mitsuba_single", images["fastpath"])
     row["exposure"] = exposure_of(exp_src)

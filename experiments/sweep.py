@@ -84,7 +84,7 @@ def run(s: scene.Scene, param: str, values: list, out: Path, width: int, height:
               f"FLIP {row['metrics']['flip_hdr']:.3f}, frame {f.times['total'] * 1e3:.0f} ms", file=sys.stderr)
     rows.sort(key=lambda x: x["value"])
     res = {"scene": s.name, "param": param, "paper_value": paper, "resolution": [width, height],
-           "reference": {k: ref.sidecar.get(k) for k in ("key", "spp", "integrator")}, "points": rows,
+           "reference": ref.summary(), "points": rows,
            "command": "python -m " + " ".join(["experiments"] + sys.argv[1:]), "provenance": provenance()}
     write_json(out / "sweep.json", res)
     scene.save(s, out / "scene.toml")

@@ -232,7 +232,6 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
     def _sample_direction(self, x, d, sig_s, sc, sampler, active):
         """A direction from the per-channel mixture phase at x: (ω, pdf)."""
         sr = mi.Color3f(self.sig_s_r)
-        sm = mi.Color3f(self.sig_s_m)
         inv = dr.select(sig_s > 0, dr.rcp(sig_s), 0.0)
         p_c = dr.mean(sc * inv)
         p_r = dr.mean(sr * inv)

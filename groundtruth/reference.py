@@ -120,6 +120,13 @@ class Reference:
     sidecar: dict
     path: Path
 
+    def summary(self) -> dict:
+        """What a result records of the reference it was measured against (key, spp, integrator, time, variant)."""
+        st = self.sidecar.get("settings") or {}
+        return {"key": self.sidecar.get("key"), "spp": self.sidecar.get("spp"), "integrator": st.get("integrator"),
+                "scattering": st.get("scattering"), "wall_time_s": self.sidecar.get("wall_time_s"),
+                "variant": self.sidecar.get("variant")}
+
 
 def load_reference(path: Path) -> Reference:
     mean, layers = read_exr(path / "mean.exr")

@@ -77,7 +77,8 @@ def test_compare_writes_metrics_and_panels_against_a_stored_reference(tmp_path):
     assert r.returncode == 0, r.stderr
     res = json.loads((tmp_path / "compare.json").read_text())
     m = res["modes"]["single"]
-    assert m["reference"]["spp"] == 4096 and 0.0 < m["ssim_tonemapped"] < 1.0
+    assert m["reference"]["spp"] == 4096 and m["reference"]["integrator"] == "equiangular"
+    assert 0.0 < m["ssim_tonemapped"] < 1.0
     assert set(m["metrics"]) >= {"rel_mse", "rel_mse_debiased", "rmse", "mean_rel_error", "flip_hdr", "mean_ratio"}
     assert (tmp_path / "compare.png").is_file() and (tmp_path / "scene.toml").is_file()
 
