@@ -66,7 +66,8 @@ class Frame:
     composite: np.ndarray
     """The final image."""
     times: dict[str, float] = field(default_factory=dict)
-    """Seconds per stage (table, cloud_lod, cloud_transmittance, cloud_gather, view, strokes, total)."""
+    """Seconds per stage (table, cloud_lod, cloud_transmittance, cloud_gather, view, strokes, total; with
+    impostors also impostor_select and impostor_build, which ``view`` then excludes)."""
     info: dict = field(default_factory=dict)
     """GL renderer, table and cloud settings: for the sidecar."""
     cloud: np.ndarray | None = None
