@@ -2,8 +2,11 @@
 
 Writes ``frame-NNNN.exr`` (the composite, radiance W km⁻² sr⁻¹) and a
 tone-mapped ``frame-NNNN.png`` per frame (one exposure for the whole run:
-1 / the 99th-percentile luminance of frame 0), and ``frames.json`` with the
-cameras and per-frame stage times. The storm is built once; every frame
+1 / the 99th-percentile luminance of the first frame with light),
+``animation.gif`` (all frames at the scene's ``flashes.fps``), and
+``frames.json`` with the cameras and per-frame stage times. With
+``[flashes]`` (Fig. 7's flight simulation) each frame's strokes are the
+flashes lit at its time (:mod:`scene.flashes`); a frame with none is black. The storm is built once; every frame
 reuses its precomputations (glow table, octree, density volume) and the
 camera-independent cloud lighting (the lights do not move; the phase toward
 the eye is gathered per frame). ``--c-dist``/``--c-ang`` draw the cloud with
@@ -25,7 +28,8 @@ import scene
 from scene.atomic import write_json, write_via
 from scene.camera import camera_path
 from scene.colour_space import to_display
-from scene.exr import read_exr, write_exr
+from scene.exr import write_exr
+from scene.flashes import frame_scene, schedule
 
 from .provenance import provenance
 
@@ -35,6 +39,14 @@ def _write_png(path: Path, rgb01: np.ndarray) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     write_via(path, lambda p: plt.imsave(p, np.clip(rgb01, 0.0, 1.0), format="png"))
+
+
+def _write_gif(path: Path, pngs: list[Path], fps: float) -> None:
+    """The frames as one looping GIF at ``fps`` (Pillow, matplotlib's own dependency)."""
+    from PIL import Image
+    images = [Image.open(p).convert("RGB") for p in pngs]
+    write_via(path, lambda p: images[0].save(p, format="GIF", save_all=True, append_images=images[1:],
+                                            duration=max(int(round(1000.0 / fps)), 20), loop=0))
 
 
 def run(s: scene.Scene, out: Path, frames: int | None = None, force: bool = False, device: str = "auto",
@@ -48,41 +60,52 @@ def run(s: scene.Scene, out: Path, frames: int | None = None, force: bool = Fals
     if not s.animation.keyframes:
         raise ValueError(f"scene {s.name!r} has no camera path: give [[animation.keyframes]] (at least two)")
     cams = camera_path(s)
+    flashes = schedule(s)
     storm = scene.build_storm(s)
     out.mkdir(parents=True, exist_ok=True)
     index = out / "frames.json"
     done = json.loads(index.read_text())["frames"] if index.exists() and not force else []
     done = {f["frame"]: f for f in done if (out / f["exr"]).is_file()}
-    r = None
-    exposure = None
+    r = cache = None
+    exposure = next((f["exposure"] for f in done.values() if f.get("exposure")), None)
     rows = []
     t_all = time.perf_counter()
     for i, cam in enumerate(cams):
         exr = out / f"frame-{i:04d}.exr"
         if i in done:
             rows.append(done[i])
-            if exposure is None:
-                exposure = done[i]["exposure"]
             continue
-        if r is None:
-            r = FastRenderer(device=device)
-            r.render(storm, width or cam.width, height or cam.height, camera=cams[0], reuse_lighting=True)  # warm
-            cache = None if impostors is None else r.impostor_cache(impostors, cam, height or cam.height)
-        frame = r.render(storm, width or cam.width, height or cam.height, camera=cam, reuse_lighting=True,
-                         impostors=cache)
-        img = frame.composite
-        if exposure is None:
-            first = img if i == 0 else read_exr(out / "frame-0000.exr")[0]
-            p = float(np.percentile(first.mean(axis=-1), 99))
+        w, h = width or cam.width, height or cam.height
+        fs = frame_scene(s, i, flashes)
+        lit = [k for k, f in enumerate(flashes) if f.lit(i / s.flashes.fps)]
+        if fs is None:  # no flash lit: nothing emits at night
+            img, times, info = np.zeros((h, w, 3), dtype=np.float32), {"total": 0.0}, {}
+        else:
+            fstorm = storm if fs is s else scene.build_storm(fs)
+            if r is None:
+                r = FastRenderer(device=device)
+                r.render(fstorm, w, h, camera=cam, reuse_lighting=True)  # warm
+                cache = None if impostors is None else r.impostor_cache(impostors, cam, h)
+            frame = r.render(fstorm, w, h, camera=cam, reuse_lighting=True, impostors=cache)
+            img, times, info = frame.composite, frame.times, frame.info
+        if exposure is None and img.max() > 0:  # one exposure for the run: the first frame with light
+            p = float(np.percentile(img.mean(axis=-1), 99))
             exposure = 1.0 / p if p > 0 else 1.0
         write_exr(exr, img, metadata={"scene_hash": storm.hash, "frame": str(i)})
-        _write_png(exr.with_suffix(".png"), to_display(img, exposure))
+        _write_png(exr.with_suffix(".png"), to_display(img, exposure or 1.0))
         rows.append({"frame": i, "exr": exr.name, "position": list(cam.position), "look_at": list(cam.look_at),
-                     "times_s": frame.times, "exposure": exposure,
-                     **({"impostors": frame.info["impostors"]} if cache is not None else {})})
+                     "times_s": times, "exposure": exposure,
+                     **({"flashes_lit": lit} if flashes else {}),
+                     **({"impostors": info["impostors"]} if cache is not None and "impostors" in info else {})})
         write_json(index, {"scene": s.name, "frames": rows})
-        print(f"frame {i + 1}/{len(cams)}: {frame.times['total'] * 1e3:.0f} ms", file=sys.stderr)
+        print(f"frame {i + 1}/{len(cams)}: {times['total'] * 1e3:.0f} ms"
+              + (f", flashes lit {lit}" if flashes else ""), file=sys.stderr)
+    gif = out / "animation.gif"
+    _write_gif(gif, [out / f"frame-{i:04d}.png" for i in range(len(cams))], s.flashes.fps)
     res = {"scene": s.name, "scene_hash": storm.hash, "frames": rows, "n_frames": len(cams),
+           "fps": s.flashes.fps, "gif": gif.name,
+           "flashes": [{"start_s": f.start_s, "duration_s": f.duration_s, "start_km": list(f.stroke.start),
+                        "ground_km": list(f.stroke.target)} for f in flashes],
            "impostors": None if impostors is None else vars(impostors),
            "total_render_s": float(sum(f["times_s"]["total"] for f in rows)),
            "wall_s_this_run": time.perf_counter() - t_all,

@@ -128,7 +128,8 @@ def cmd_render(args) -> int:
     try:
         settings = ReferenceSettings(scattering=args.scattering, spp=args.spp or s.render.spp,
                                      passes=args.passes, seed=s.render.seed if args.seed is None else args.seed,
-                                     width=w, height=h, variant=args.variant, integrator=args.integrator)
+                                     width=w, height=h, variant=args.variant, integrator=args.integrator,
+                                     sampling=args.sampling)
     except ValueError as e:
         raise UserError(str(e)) from None
     storm = scene.build_storm(s)
@@ -136,8 +137,12 @@ def cmd_render(args) -> int:
         ref = reference(storm, settings, scene_ref=args.scene)
     except BackendError as e:
         raise UserError(str(e)) from None
+    from groundtruth.reference import rel_std_error
+    rse = rel_std_error(ref.mean, ref.variance)
+    rse_text = (f"; relative standard error per pixel: median {rse['median']:.3g}, 95th percentile {rse['p95']:.3g}"
+                if rse["pixels"] else "")
     print(f"reference {ref.sidecar['key']}: {ref.sidecar['spp']} spp in {ref.sidecar['wall_time_s']:.1f} s "
-          f"({ref.sidecar['variant']}), cached at {ref.path}")
+          f"({ref.sidecar['variant']}){rse_text}, cached at {ref.path}")
     if args.out:
         from scene.exr import write_exr
         out = Path(args.out)
@@ -300,7 +305,7 @@ def cmd_figures(args) -> int:
     with user_errors(ValueError):  # an unknown figure, bad spp
         res = run(args.which, Path(args.out) if args.out else RESULTS / "figures", args.width, spp,
                   args.render_reference, repeats=args.repeats, force=args.force, device=args.gl_device,
-                  timing_width=args.timing_width)
+                  timing_width=args.timing_width, flight_width=args.flight_width)
     for fig, r in res.items():
         for row in r["table"]:
             print(f"{fig}: {row['quantity']}: paper {row['paper']}, ours {row['ours']}")
@@ -330,7 +335,7 @@ def cmd_default(args) -> int:
     # its own directory, redone every time (force): the default job always renders what it reports
     rc = cmd_figures(argparse.Namespace(which=["fig5"], out=str(RESULTS / "default" / "figures"), width=90,
                                         spp_single=1024, spp_multiple=16, render_reference=True, repeats=3,
-                                        force=True, gl_device="auto", timing_width=720))
+                                        force=True, gl_device="auto", timing_width=720, flight_width=360))
     if rc:
         return rc
     return cmd_report(argparse.Namespace(results=None))
@@ -371,6 +376,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--variant", default="auto", help="groundtruth: auto, cuda_ad_rgb, llvm_ad_rgb, scalar_rgb")
     sp.add_argument("--integrator", default="volpath", choices=("volpath", "equiangular"),
                     help="groundtruth: Mitsuba's stock volpath, or equiangular sampling toward the point lights")
+    sp.add_argument("--sampling", default="product", choices=("product", "kulla"),
+                    help="groundtruth equiangular: the product sampler (default) or the first estimator")
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"),
                     help="fastpath: EGL device (auto: NVIDIA if present, else llvmpipe)")
     sp.add_argument("--table-spacing", default="uniform", choices=("uniform", "quadratic"),
@@ -506,6 +513,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--render-reference", action="store_true", help="render references that are not cached")
     sp.add_argument("--repeats", type=int, default=3, help="warm frames per fig5 timing (median)")
     sp.add_argument("--timing-width", type=int, default=720, help="width of the fig5 LOD timing (paper: 720)")
+    sp.add_argument("--flight-width", type=int, default=360, help="width of the fig7 flight simulation's frames")
     sp.add_argument("--force", action="store_true", help="redo rows already written")
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
     sp.add_argument("--out", help="output directory (default results/figures)")

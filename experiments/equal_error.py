@@ -42,7 +42,9 @@ from scene.atomic import write_json
 from .metrics import rel_mse_debiased
 from .provenance import provenance
 
-INTEGRATORS = ("equiangular", "volpath")
+INTEGRATORS = {"equiangular": ("equiangular", "product"), "equiangular-kulla": ("equiangular", "kulla"),
+               "volpath": ("volpath", "product")}
+"""Probe label → (integrator, the equiangular estimator): the product sampler, the first estimator, stock volpath."""
 
 
 def variance_constant(variance_of_mean: np.ndarray, n: int, norm: np.ndarray) -> float:
@@ -74,10 +76,10 @@ def run(s: scene.Scene, out: Path, width: int, height: int, ref_spp: int, probe_
            "modes": {}}
     for mode in scatterings:
         rows = {}
-        for integ in INTEGRATORS:
-            n = probe_spp[integ][mode]
+        for integ, (integrator, sampling) in INTEGRATORS.items():
+            n = probe_spp[integrator][mode]
             probe = reference(storm, ReferenceSettings(scattering=mode, spp=n, passes=passes, seed=7, width=width,
-                                                       height=height, integrator=integ),
+                                                       height=height, integrator=integrator, sampling=sampling),
                               scene_ref=scene_ref, allow_render=render_reference)
             wall = float(probe.sidecar.get("wall_time_s") or float("nan"))
             norm = m if mode == "single" else probe.mean
@@ -95,11 +97,14 @@ def run(s: scene.Scene, out: Path, width: int, height: int, ref_spp: int, probe_
                 row["rel_mse_at_probe_model"] = c / n
                 row["time_to_fastpath_error_s"] = c / max(e_fast, 1e-300) * per_spp
                 row["time_to_fastpath_error_over_fastpath"] = row["time_to_fastpath_error_s"] / t_fast
+            row["reference"] = probe.summary()
             rows[integ] = row
             print(f"{s.name} {mode} {integ}: c = {c:.3g}, {per_spp * 1e3:.1f} ms/spp, 1 % RMSE in "
                   f"{row['time_to_1pct_rmse_s']:.3g} s" + (f", the fast path's error in {row['time_to_fastpath_error_s']:.3g} s"
                                                             if mode == "single" else ""), file=sys.stderr)
         rows["volpath_over_equiangular_time"] = rows["volpath"]["time_to_1pct_rmse_s"] / rows["equiangular"]["time_to_1pct_rmse_s"]
+        rows["kulla_over_product_time"] = (rows["equiangular-kulla"]["time_to_1pct_rmse_s"]
+                                           / rows["equiangular"]["time_to_1pct_rmse_s"])
         res["modes"][mode] = rows
     res["command"] = "python -m " + " ".join(["experiments"] + sys.argv[1:])
     res["provenance"] = provenance()

@@ -6,7 +6,11 @@
   one run (median of ``--repeats`` warm frames each).
 * ``fig6`` — Fig. 6 (a)–(d): several strokes, pink lightning. (e, f), the
   sunset, are issue #8 and are listed as not reproduced.
-* ``fig7`` — the terrain and the flight simulation: issue #8, not reproduced.
+* ``fig7`` — the terrain (``fig7.toml``: a Lambertian ground lit by one
+  stroke, beside the references) and the flight simulation: the scene's
+  40-frame flight from take-off into the cloud with its random flashes,
+  rendered by ``animate`` at ``--flight-width`` into ``fig7/flight/``
+  (frames, ``animation.gif``, per-frame times).
 * ``impostors`` — the §4.3 fly-through timing (paper: 130 s → 30 s) from the
   ``impostors`` experiment's row at the paper's C_dist = 0.1, C_ang = 5
   (``results/impostors/fig5-720/``; run there if it is missing).
@@ -52,8 +56,7 @@ PAPER = {
     "impostors": {"what": "§4.3 fly-through, 30 frames, C_dist 0.1, C_ang 5", "time_without_s": 130.0,
                   "time_with_s": 30.0, "speedup": 130.0 / 30.0},
 }
-NOT_REPRODUCED = {"fig6e": "the sunset (sun and sky light), issue #8", "fig6f": "the sunset, issue #8",
-                  "fig7": "terrain and the flight simulation, issue #8"}
+NOT_REPRODUCED = {"fig6e": "the sunset (sun and sky light), issue #8", "fig6f": "the sunset, issue #8"}
 
 
 def _reference(storm, mode: str, spp: int, width: int, height: int, render: bool, scene_ref: str):
@@ -116,7 +119,7 @@ def _fig5_timing(renderer, repeats: int, width: int) -> dict:
 
 
 def run(which: list[str], out_root: Path, width: int, spp: dict, render_reference: bool, repeats: int = 3,
-        force: bool = False, device: str = "auto", timing_width: int = 720) -> dict:
+        force: bool = False, device: str = "auto", timing_width: int = 720, flight_width: int = 360) -> dict:
     from fastpath.renderer import FastRenderer
 
     figs = list(FIGURES) if "all" in which else which
@@ -130,10 +133,10 @@ def run(which: list[str], out_root: Path, width: int, spp: dict, render_referenc
         (out / "rows").mkdir(parents=True, exist_ok=True)
         res = {"figure": fig, "paper": PAPER[fig], "rows": [], "not_reproduced": {}}
         if fig == "fig7":
-            res["not_reproduced"]["fig7"] = NOT_REPRODUCED["fig7"]
+            res["flight"] = _flight(out / "flight", flight_width, force, device)
         if fig == "impostors":
             res["impostors"] = _impostor_row(out_root.parent / "impostors" / "fig5-720", force, device)
-        names = {"fig5": ["fig5"], "fig6": ["fig6a", "fig6b", "fig6c", "fig6d"]}.get(fig, [])
+        names = {"fig5": ["fig5"], "fig6": ["fig6a", "fig6b", "fig6c", "fig6d"], "fig7": ["fig7"]}.get(fig, [])
         if fig == "fig6":
             res["not_reproduced"].update({k: v for k, v in NOT_REPRODUCED.items() if k.startswith("fig6")})
         for name in names:
@@ -171,6 +174,19 @@ def run(which: list[str], out_root: Path, width: int, spp: dict, render_referenc
     return done
 
 
+def _flight(path: Path, width: int, force: bool, device: str) -> dict:
+    """Fig. 7's flight simulation: ``animate`` on fig7.toml (resumable; it keeps finished frames)."""
+    from .animate import run as run_animate
+    s = scene.load(SCENES / "fig7.toml")
+    res = run_animate(s, path, force=force, device=device, width=width,
+                      height=max(1, round(width * s.camera.height / s.camera.width)))
+    lit = [f for f in res["frames"] if f.get("flashes_lit")]
+    return {"source": str(path / "frames.json"), "gif": str(path / res["gif"]), "frames": res["n_frames"],
+            "fps": res["fps"], "flashes": len(res["flashes"]), "frames_with_light": len(lit),
+            "width": width, "total_render_s": res["total_render_s"],
+            "mean_lit_frame_s": float(np.mean([f["times_s"]["total"] for f in lit])) if lit else None}
+
+
 def _impostor_row(path: Path, force: bool, device: str) -> dict:
     from .impostors import run as run_impostors
     f = path / "impostors.json"
@@ -201,6 +217,12 @@ def _quote_table(fig: str, res: dict) -> list[dict]:
                  {"quantity": "speed-up", "paper": 130.0 / 30.0, "ours": p["speedup"]},
                  {"quantity": "mean per-frame rel MSE (composite / cloud alone)", "paper": None,
                   "ours": [p["rel_mse_mean"], p["cloud_rel_mse_mean"]]}]
+    if fig == "fig7" and res.get("flight"):
+        f = res["flight"]
+        rows += [{"quantity": f"flight: frames ({f['fps']:g} fps) / flashes / frames with light", "paper": "shown",
+                  "ours": [f["frames"], f["flashes"], f["frames_with_light"]]},
+                 {"quantity": f"flight: mean lit frame at {f['width']} px wide, s", "paper": None,
+                  "ours": f["mean_lit_frame_s"]}]
     for row in res["rows"]:
         for mode, r in row["references"].items():
             if "metrics" in r:

@@ -245,8 +245,10 @@ def _equal_error(results: Path) -> str:
                      f"against single scattering. {html.escape(d['caveat'])}.</p>")
         rows = []
         for mode, r in d["modes"].items():
-            for integ in ("equiangular", "volpath"):
-                x = r[integ]
+            for integ in ("equiangular", "equiangular-kulla", "volpath"):
+                x = r.get(integ)
+                if x is None:  # results from before the product sampler had no first-estimator probe
+                    continue
                 rows.append([mode, integ, x["probe_spp"], x["c"], x["s_per_spp"], x.get("time_to_fastpath_error_s"),
                              x["time_to_1pct_rmse_s"], x["rel_rmse_in_fastpath_time"], x.get("firefly_dominated")])
         parts.append(_table(["scattering", "integrator", "probe spp", "c", "s / spp", "to fast-path error, s",

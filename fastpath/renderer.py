@@ -7,10 +7,13 @@ Layers (radiance W km⁻² sr⁻¹ at 675/520/460 nm, (H, W, 3), row 0 at the to
   :mod:`fastpath.cloud_view`), each source's glow scaled by the cloud's
   transmittance between it and the eye (beyond the paper, whose table ignores
   the cloud: a source inside the cloud lights little of the air outside);
-  without a cloud it is the glow alone. This is what the Mitsuba reference
-  sees.
+  without a cloud it is the glow alone; with a ground, plus ``ground``. This
+  is what the Mitsuba reference sees.
 * ``strokes`` — the channels (§3), each segment attenuated by the air and by
   the cloud between it and the eye.
+* ``ground`` — with a ground (Fig. 7's terrain): its Lambertian radiance from
+  the point sources (:mod:`fastpath.ground`), times the cloud's transmittance
+  in front of it; included in ``view``.
 * ``transmittance`` — the cloud's transmittance along each pixel ray (grey).
 * with ``extra_layers``: ``glow`` (unattenuated) and ``cloud`` (billboards only).
 
@@ -35,6 +38,7 @@ from .gl_util import check, float_target, read_rgb
 from .glow import GlowSplat, render_glow, render_glow_sun
 from .glow_sun import build_sun_table
 from .glow_table import GlowTable, build_table
+from .ground import render_ground
 from .impostors import ImpostorCache, ImpostorSettings, auto_texture_size
 from .octree import Octree, build_octree
 from .strokes import render_strokes
@@ -66,7 +70,7 @@ class Frame:
     composite: np.ndarray
     """The final image."""
     times: dict[str, float] = field(default_factory=dict)
-    """Seconds per stage (table, cloud_lod, cloud_transmittance, cloud_gather, view, strokes, total; with
+    """Seconds per stage (table, cloud_lod, cloud_transmittance, cloud_gather, view, strokes, ground, total; with
     impostors also impostor_select and impostor_build, which ``view`` then excludes)."""
     info: dict = field(default_factory=dict)
     """GL renderer, table and cloud settings: for the sidecar."""
@@ -75,10 +79,12 @@ class Frame:
 
 
 def _eye_optical_depth(storm: Storm, eye: np.ndarray, points: np.ndarray, step: float) -> np.ndarray:
-    """κ ∫ ρ_c dl from the eye to each point (midpoint rule on the field, clipped to its bounds)."""
+    """κ ∫ ρ_c dl from the eye (one point, or one per point) to each point (midpoint rule on the field,
+    clipped to its bounds)."""
     if len(points) == 0 or storm.n_metaballs == 0:
         return np.zeros(len(points))
     lo, hi = storm.field.bounds()
+    eye = np.broadcast_to(np.asarray(eye, dtype=np.float64), np.shape(points))
     seg = points - eye
     L = np.linalg.norm(seg, axis=1)
     d = seg / np.maximum(L, 1e-12)[:, None]
@@ -90,7 +96,7 @@ def _eye_optical_depth(storm: Storm, eye: np.ndarray, points: np.ndarray, step: 
     for i in np.flatnonzero(tf > tn):
         n = max(int(np.ceil((tf[i] - tn[i]) / step)), 1)
         t = tn[i] + (np.arange(n) + 0.5) * (tf[i] - tn[i]) / n
-        out[i] = storm.cloud.kappa * storm.field.density(eye + t[:, None] * d[i]).sum() * (tf[i] - tn[i]) / n
+        out[i] = storm.cloud.kappa * storm.field.density(eye[i] + t[:, None] * d[i]).sum() * (tf[i] - tn[i]) / n
     return out
 
 
@@ -102,7 +108,7 @@ class FastRenderer:
         self.ctx = ctx or create_context(device)
         self.cloud = cloud
         self._tables: dict[tuple, GlowTable] = {}
-        self._trees: dict[str, Octree] = {}
+        self._trees: dict[object, Octree] = {}
         self._volumes: dict[tuple, RaymarchKernel] = {}
         self._transport: dict[tuple, LightTransport] = {}
         self._chord = None
@@ -125,12 +131,14 @@ class FastRenderer:
         return tab, dt
 
     def octree(self, storm: Storm) -> tuple[Octree, float]:
-        """The storm's octree (cached by physical hash) and its build time."""
-        if storm.physical_hash in self._trees:
-            return self._trees[storm.physical_hash], 0.0
+        """The storm's octree (cached by the cloud's spec: the lightning of an animation's flashes changes,
+        the cloud does not) and its build time."""
+        key = storm.scene.cloud
+        if key in self._trees:
+            return self._trees[key], 0.0
         t0 = time.perf_counter()
         tree = build_octree(storm.field)
-        self._trees[storm.physical_hash] = tree
+        self._trees[key] = tree
         return tree, time.perf_counter() - t0
 
     def chord_texture(self) -> moderngl.Texture:
@@ -145,7 +153,7 @@ class FastRenderer:
         c = self.cloud
         if name == "splat":
             return SplatKernel(self.ctx, self.chord_texture(), SplatSettings(c.face_size, c.shells)), 0.0
-        key = (storm.physical_hash, c.volume_oversample, c.march_step)
+        key = (storm.scene.cloud, c.volume_oversample, c.march_step)
         if key in self._volumes:
             return self._volumes[key], 0.0
         t0 = time.perf_counter()
@@ -272,15 +280,32 @@ class FastRenderer:
         layers["strokes"] = render_strokes(ctx, seg, cam, storm.air.sigma_t, w, h, transmittance=np.exp(-seg_tau))
         ctx.finish()
         times["strokes"] = time.perf_counter() - t0
+        if storm.scene.ground.enabled:
+            t0 = time.perf_counter()
+            g = storm.scene.ground
+            below = src.position.copy()
+            below[:, 2] = g.height
+            # the cloud's shadow on the ground, one number per source: its transmittance straight down
+            vis = (np.exp(-self._eye_tau(storm, kernel, src.position, below)) if storm.n_metaballs
+                   else np.ones(len(src)))
+            ground = render_ground(ctx, cam, w, h, g, storm.air.sigma_t, src.position,
+                                   src.intensity * vis[:, None])
+            layers["ground"] = ground * trans[..., None]  # behind every metaball: the cloud lies above it
+            layers["view"] = layers["view"] + layers["ground"]  # what the reference sees: all but the strokes
+            ctx.finish()
+            times["ground"] = time.perf_counter() - t0
+            info["ground_source_visibility_mean"] = float(vis.mean()) if len(vis) else 1.0
         layers["transmittance"] = np.repeat(trans[..., None], 3, axis=2)
         times["total"] = time.perf_counter() - t_all
         return Frame(layers=layers, composite=layers["view"] + layers["strokes"], times=times, info=info,
                      cloud=cloud_only.get("cloud") if storm.n_metaballs else None)
 
     def _eye_tau(self, storm: Storm, kernel, eye: np.ndarray, points: np.ndarray) -> np.ndarray:
-        """Cloud optical depth from the eye to each point: the ray-march kernel when it is in use, else NumPy."""
+        """Cloud optical depth from the eye (or one start per point) to each point: the ray-march kernel
+        when it is in use, else NumPy."""
         if isinstance(kernel, RaymarchKernel):
-            return kernel.optical_depth_pairs(np.broadcast_to(eye, points.shape), points, storm.cloud.kappa)
+            return kernel.optical_depth_pairs(np.ascontiguousarray(np.broadcast_to(eye, points.shape)), points,
+                                              storm.cloud.kappa)
         return _eye_optical_depth(storm, eye, points, self.cloud.stroke_step)
 
     def _glow(self, storm: Storm, tab, glow_model: str, cam, w: int, h: int) -> np.ndarray:

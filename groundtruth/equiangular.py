@@ -2,12 +2,33 @@
 
 Kulla & Fajardo, "Importance Sampling Techniques for Path Tracing in
 Participating Media", EGSR 2012. Along a ray x(t) = o + t d, light k at x_k
-contributes ∫ T(0,t) σ_s p(cos θ) T(x_t, x_k) I_k / |x_t − x_k|² dt. Sampling t
-with pdf ∝ 1 / (h² + (t − t₀)²) (t₀ the closest approach, h its distance)
-cancels the 1/r² exactly; it is combined by one-sample multiple importance
-sampling (balance heuristic) with exponential distance sampling at the air's
-mean extinction, which serves the far part of the ray. The light is chosen
-proportionally to its intensity (channel mean).
+contributes ∫ T(0,t) σ_s p(cos θ) T(x_t, x_k) I_k / |x_t − x_k|² dt. Writing
+t = t₀ + h tan θ (t₀ the closest approach, h its distance) cancels the 1/r²
+exactly: dt / r² = dθ / h.
+
+The estimator (``sampling = "product"``, the default) draws the pair (light k,
+distance t) by one of two strategies and weighs the sample by the balance
+heuristic over both (one-sample MIS):
+
+* A (probability ``p_equiangular`` = 0.9): k ∝ Ī_k (π/2 − θ_a,k) / h_k, the
+  ray's ∫ I_k / r² dt, mixed defensively with k ∝ Ī_k (``light_defensive``);
+  then θ from a table of ``n_theta`` bins over [θ_a, π/2) weighing the air's
+  integrand in θ, (σ_s,R p_R + σ_s,M p_HG)(cos = −sin θ) e^{−σ̄ (t + r)},
+  plus a floor. Equiangular sampling alone ignores the phase function (the
+  haze's g = 0.7 varies it 30× along a ray) and the light's distance to the
+  ray (50 sources of which one dominates near the stroke): on fig5 the table
+  and the ray's light choice cut the per-sample relative variance c from 11.5
+  to 1.0.
+* B: t from a tabulated free flight, pdf σ̃(t) e^{−τ̃(t)} with σ̃ the air's
+  mean σ_t and, in the cloud box, σ̄_air + κ ρ at the midpoints of bins one grid
+  cell long (a deterministic approximation used only as a density: the
+  estimate uses the exact, tracked transmittance); then k ∝ Ī_k / r_k(t)² at
+  the point (with the same defensive mixture). It follows the cloud's σ_s T,
+  which A knows nothing about.
+
+``sampling = "kulla"`` is the first estimator (light ∝ intensity,
+equiangular MIS exponential at the air's mean extinction), kept so that the
+gain is measured in one run (``bench --equal-error``).
 
 * Transmittance: the uniform air analytically, exp(−σ_t,air ℓ); the cloud
   (grey σ_t,c = κ_c ρ_c) by ratio tracking (Cramer 1978; Novák et al. 2014)
@@ -17,14 +38,19 @@ proportionally to its intensity (channel mean).
 * Multiple scattering (``max_depth`` ≠ 2): the path continues from a real
   collision found by delta tracking with piecewise majorants (air outside the
   box, air + cloud inside; spectral null-collision weights), its direction
-  sampled from the mixture phase; the equiangular estimate is made on every
-  path segment; Russian roulette after ``rr_depth``. ``max_depth`` means what
-  it means for ``volpath``: 2 is single scattering, −1 unbounded.
+  sampled from the mixture phase; the estimate above is made on every path
+  segment; Russian roulette after ``rr_depth``. ``max_depth`` means what it
+  means for ``volpath``: 2 is single scattering, −1 unbounded.
 
-Status: validated against the quadrature of Eq. 2 in air, and per pixel
-against a line-integral oracle through the cloud (slow test); through clouds
-its variance is high (distance sampling ignores where the cloud's σ_s is), so
-it is not yet the low-variance reference of cloudy scenes that issue #4 asks for.
+Validation: the quadrature of Eq. 2 in air (isotropic, Rayleigh, HG); each
+strategy alone and the first estimator against the default mixture through
+cloud and air; per pixel against a line-integral oracle through the cloud and
+against stock ``volpath`` at depths 2, 3 and −1 (slow tests).
+
+What no distance sampler removes: the pixels that contain a source. Their
+radiance is the footprint average of a 1/h singularity (h the ray's distance
+to the source), so the sub-pixel position alone has a heavy variance; on
+fig5 at 90×60 the 20 such pixels carry about 70 % of the image's variance.
 
 The cloud density is the same grid the stock reference uses
 (:func:`groundtruth.volume.converged_cloud`), read through a Mitsuba
@@ -44,6 +70,7 @@ from scene import Storm
 from .volume import CloudVolume
 
 INV_4PI = 1.0 / (4.0 * math.pi)
+INV_PI = 1.0 / math.pi
 
 
 def _hg(g: float, c):
@@ -63,6 +90,12 @@ def _sample_hg(g: float, u):
     return dr.clip((1.0 + g * g - s * s) / (2.0 * g), -1.0, 1.0)
 
 
+def _theta_end(t0, h, tmax):
+    """θ_b of the segment's end: π/2 (less a margin that keeps tan finite) without one."""
+    end = 0.5 * math.pi - 1e-7
+    return end if tmax is None else dr.minimum(dr.atan2(tmax - t0, h), end)
+
+
 def _sample_rayleigh(u):
     """cos θ with pdf ∝ 1 + cos²θ: the real root of μ³ + 3μ + 4 − 8u = 0 (Cardano)."""
     z = 2.0 * u - 1.0
@@ -78,7 +111,16 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         props = props if props is not None else mi.Properties()
         self.max_depth = int(props.get("max_depth", 2))
         self.rr_depth = int(props.get("rr_depth", 5))
-        self.p_equiangular = float(props.get("p_equiangular", 0.5))
+        self.p_equiangular = float(props.get("p_equiangular", 0.9))
+        self.sampling = str(props.get("sampling", "product"))
+        if self.sampling not in ("product", "kulla"):
+            raise ValueError(f"sampling = {self.sampling!r}: must be 'product' or 'kulla'")
+        self.product_sampling = self.sampling == "product"
+        self.bin_cells = float(props.get("bin_cells", 1.0))
+        self.light_defensive = float(props.get("light_defensive", 0.5))
+        self.n_theta = int(props.get("n_theta", 16))
+        self.light_table = int(props.get("light_table", 0))
+        self.theta_floor = float(props.get("theta_floor", 0.01))
 
     # ------------------------------------------------------------------ set-up
     def configure(self, storm: Storm, volume: CloudVolume | None, lights_pos=None, lights_power=None):
@@ -88,6 +130,8 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         self.light_pos = mi.Point3f(pos[:, 0], pos[:, 1], pos[:, 2])
         self.light_power = mi.Color3f(power[:, 0], power[:, 1], power[:, 2])
         self.light_dist = mi.DiscreteDistribution(mi.Float(power.mean(axis=1).astype(np.float32)))
+        self.light_mean = mi.Float(power.mean(axis=1).astype(np.float32))
+        self.light_mean_sum = float(max(power.mean(axis=1).sum(), 1e-30))
         air = storm.air
         self.sig_t_air = mi.ScalarColor3f(*[float(x) for x in air.sigma_t])
         self.sig_s_r = mi.ScalarColor3f(*[float(x) for x in air.sigma_s_rayleigh])
@@ -96,6 +140,14 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         self.maj_air = float(max(air.sigma_t.max(), 1e-6))
         self.vacuum_air = bool(air.sigma_t.max() < 1e-6)  # no air: a path that leaves the box escapes
         self.rate = float(max(air.sigma_t.mean(), 1e-3))
+        self.rate_air = float(air.sigma_t.mean())  # the tabulated free flight's σ̃ outside the cloud (grey)
+        g = storm.scene.ground
+        self.has_ground = bool(g.enabled)
+        if self.has_ground and not self.product_sampling:
+            raise ValueError("sampling = 'kulla' (the first estimator) has no ground: use sampling = 'product'")
+        self.g_height = float(g.height)
+        self.g_extent = float(g.extent)
+        self.g_albedo = mi.ScalarColor3f(*[float(x) for x in g.albedo])
         self.has_cloud = volume is not None and float(volume.rho.max()) > 0 and storm.cloud.kappa > 0
         if self.has_cloud:
             rho = np.ascontiguousarray(np.transpose(volume.rho, (2, 1, 0))[..., None], dtype=np.float32)
@@ -108,6 +160,7 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
             self.hi = mi.ScalarPoint3f(*[float(x) for x in volume.hi])
             self.maj_cloud = self.kappa * float(volume.rho.max()) * 1.0001
             self.maj_box = self.maj_air + self.maj_cloud
+            self.bin = self.bin_cells * float(np.max(volume.cell))
         return self
 
     # ------------------------------------------------------------------ medium
@@ -149,8 +202,20 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
             tr[act] *= 1.0 - self.kappa * rho * inv_maj
         return tr
 
+    def _ground_t(self, o, d):
+        """t where o + t d meets the ground square (∞ if it does not, or there is no ground)."""
+        if not self.has_ground:
+            return mi.Float(dr.inf)
+        dz = dr.select(dr.abs(d.z) < 1e-12, -1e-12, d.z)
+        t = (self.g_height - o.z) / dz
+        p = o + t * d
+        hit = (t > 0.0) & (dr.abs(p.x) <= self.g_extent) & (dr.abs(p.y) <= self.g_extent)
+        return dr.select(hit, t, dr.inf)
+
     def _transmittance(self, o, d, dist, sampler, active):
         tr = dr.exp(-mi.Color3f(self.sig_t_air) * dist)
+        if self.has_ground:  # the opaque ground between the ends (a shadow ray to a light)
+            tr = dr.select(self._ground_t(o, d) < dist * (1.0 - 1e-5), 0.0, tr)
         if self.has_cloud:
             # where the air alone leaves nothing, the product is 0 whatever the cloud does: skip tracking
             tr *= self._cloud_tr(o, d, dist, sampler, active & (dr.max(tr) > 0.0))
@@ -169,9 +234,243 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
             sig_s += sc
         return val, sig_s, sc
 
+    # ------------------------------------------------------------------ light selection
+    def _light_weight(self, i, o, d, x, ray: bool, active, tmax=None):
+        """The unnormalised selection weight of light i: w_A = Ī_i ∫₀^tmax dt / r_i(t)² = Ī_i (θ_b − θ_a) / h
+        for the ray o + t d (ray=True; tmax the ground hit or ∞), or w_B = Ī_i / |x − x_i|² at the point x."""
+        xk = dr.gather(mi.Point3f, self.light_pos, i, active)
+        mean = dr.gather(mi.Float, self.light_mean, i, active)
+        if dr.hint(ray and self.light_table > 0, mode="scalar"):
+            t0, h, th_a, dth, g, total = self._theta_table(i, o, d, active, self.light_table, floor=False, tmax=tmax)
+            return mean * total * dth / h
+        if dr.hint(ray, mode="scalar"):
+            rel = xk - o
+            t0 = dr.dot(rel, d)
+            h = dr.maximum(dr.norm(rel - t0 * d), 1e-7)
+            return mean * (_theta_end(t0, h, tmax) - dr.atan2(-t0, h)) / h
+        return mean * dr.rcp(dr.maximum(dr.squared_norm(xk - x), 1e-12))
+
+    def _light_prob(self, i, o, d, x, ray: bool, total, active, tmax=None):
+        """P(i): the defensive mixture (1 − a) w_i / Σ w + a Ī_i / Σ Ī, a = ``light_defensive``.
+
+        The geometric weight ignores the cloud: a light deep inside it has a large w and no
+        contribution; the intensity term bounds the loss there to a factor 1 / a."""
+        a = self.light_defensive
+        mean = dr.gather(mi.Float, self.light_mean, i, active)
+        return (1.0 - a) * self._light_weight(i, o, d, x, ray, active, tmax) / total + a * mean / self.light_mean_sum
+
+    @dr.syntax
+    def _light_total(self, o, d, x, ray: bool, active, tmax=None):
+        """Σ_i w_i (see :meth:`_light_weight`)."""
+        total = mi.Float(0.0)
+        i = mi.UInt32(0)
+        while active & (i < self.n_lights):
+            total += self._light_weight(i, o, d, x, ray, active, tmax)
+            i += 1
+        return dr.maximum(total, 1e-30)
+
+    @dr.syntax
+    def _light_pick(self, o, d, x, ray: bool, total, u, active, tmax=None):
+        """A light drawn from :meth:`_light_prob` by inverting its CDF at u."""
+        cum = mi.Float(0.0)
+        idx = mi.UInt32(self.n_lights - 1)
+        found = mi.Bool(False)
+        i = mi.UInt32(0)
+        while active & (i < self.n_lights):
+            cum += self._light_prob(i, o, d, x, ray, total, active, tmax)
+            hit = ~found & (cum > u)
+            idx[hit] = i
+            found |= hit
+            i += 1
+        return idx
+
+    # ------------------------------------------------------------------ the angle table
+    def _theta_table(self, k, o, d, active, n=None, floor=True, tmax=None):
+        """The equiangular variable θ (t = t₀ + h tan θ, θ ∈ [θ_a, θ_b), θ_b that of tmax) of light k, in bins.
+
+        Bin j weighs the air's single-scattering integrand in θ at its centre, the channel mean of
+        (σ_s,R p_R + σ_s,M p_HG)(cos = −sin θ) e^{−σ̄ (t + r)} (the 1/r² is already cancelled), plus
+        ``theta_floor`` times the mean so that every θ keeps a density (the cloud is not in the
+        table; strategy B follows it). Returns (t₀, h, θ_a, Δθ, weights, their sum).
+        """
+        xk = dr.gather(mi.Point3f, self.light_pos, k, active)
+        rel = xk - o
+        t0 = dr.dot(rel, d)
+        h = dr.maximum(dr.norm(rel - t0 * d), 1e-7)
+        th_a = dr.atan2(-t0, h)
+        n = self.n_theta if n is None else n
+        dth = (_theta_end(t0, h, tmax) - th_a) / n
+        sr = dr.mean(mi.Color3f(self.sig_s_r))
+        sm = dr.mean(mi.Color3f(self.sig_s_m))
+        g = []
+        for j in range(n):
+            th = th_a + (j + 0.5) * dth
+            c = -dr.sin(th)
+            tj = t0 + h * dr.tan(th)
+            rj = h / dr.maximum(dr.cos(th), 1e-12)
+            g.append((sr * _rayleigh(c) + sm * _hg(self.g_m, c)) * dr.exp(-self.rate_air * (tj + rj)))
+        if not floor:
+            return t0, h, th_a, dth, g, sum(g)
+        mean = sum(g) / n
+        g = [gj + self.theta_floor * mean + 1e-30 for gj in g]
+        return t0, h, th_a, dth, g, sum(g)
+
+    def _theta_sample(self, table, u):
+        """(t, pdf of t): bin j with probability g_j / Σ g, θ uniform in it (u reused)."""
+        t0, h, th_a, dth, g, total = table
+        target = u * total
+        cum = mi.Float(0.0)
+        th = mi.Float(th_a + self.n_theta * dth)
+        pick = mi.Float(g[-1])
+        found = mi.Bool(False)
+        for j, gj in enumerate(g):
+            hit = ~found & (cum + gj > target)
+            th = dr.select(hit, th_a + (j + dr.clip((target - cum) / gj, 0.0, 1.0)) * dth, th)
+            pick = dr.select(hit, gj, pick)
+            found |= hit
+            cum += gj
+        t = t0 + h * dr.tan(th)
+        return t, pick / (total * dth) * h / (h * h + dr.square(t - t0))
+
+    def _theta_pdf(self, table, t):
+        """The density of t under :meth:`_theta_sample` (0 for t < 0)."""
+        t0, h, th_a, dth, g, total = table
+        j = dr.clip(dr.floor((dr.atan2(t - t0, h) - th_a) / dth), 0, self.n_theta - 1)
+        pick = mi.Float(g[0])
+        for jj in range(1, self.n_theta):
+            pick = dr.select(j == jj, g[jj], pick)
+        return dr.select(t >= 0.0, pick / (total * dth) * h / (h * h + dr.square(t - t0)), 0.0)
+
+    # ------------------------------------------------------------------ tabulated free flight
+    @dr.syntax
+    def _tabulated(self, o, d, t_stop, tau_stop, active):
+        """Walk the piecewise-constant extinction σ̃ along o + t d until t = t_stop or τ̃ = tau_stop.
+
+        σ̃ is the air's mean σ_t outside the cloud box and σ̄_air + κ ρ(bin midpoint) in bins of
+        ``self.bin`` km from the box entry: a deterministic approximation of the medium, used only
+        as a sampling density (the estimate itself uses the exact, tracked transmittance). Returns
+        (t, τ̃(t), σ̃(t), reached): sampling passes t_stop = ∞ and tau_stop = τ* ~ Exp(1), so
+        pdf(t) = σ̃(t) e^{−τ̃(t)}; evaluation passes the t and tau_stop = ∞. ``reached`` is False
+        where the medium ends before τ* (no sample; only possible without air).
+        """
+        sa = self.rate_air
+        te, tf = mi.Float(dr.inf), mi.Float(dr.inf)
+        if dr.hint(self.has_cloud, mode="scalar"):
+            tn, tfar = self._box(o, d)
+            hit = tfar > dr.maximum(tn, 0.0)
+            te = dr.select(hit, dr.maximum(tn, 0.0), dr.inf)
+            tf = dr.select(hit, tfar, dr.inf)
+        # the air in front of the box (or the whole ray)
+        t = mi.Float(0.0)
+        tau = mi.Float(0.0)
+        sig = mi.Float(sa)
+        done = mi.Bool(~active)
+        seg_end = te
+        stop_t = t_stop <= seg_end
+        stop_tau = (tau_stop <= sa * seg_end) & (sa > 0.0)
+        by_tau = stop_tau & (~stop_t | (tau_stop <= sa * t_stop))
+        t[~done] = dr.select(by_tau, tau_stop / sa, dr.select(stop_t, t_stop, seg_end))
+        tau[~done] = dr.select(by_tau, tau_stop, sa * t)
+        done |= by_tau | stop_t
+        # the cloud box, bin by bin
+        if dr.hint(self.has_cloud, mode="scalar"):
+            a = mi.Float(te)
+            while ~done & (a < tf):
+                b = dr.minimum(a + self.bin, tf)
+                rho = self._rho(o + (0.5 * (a + b)) * d, ~done)
+                sig[~done] = sa + self.kappa * rho
+                stop_t = t_stop <= b
+                stop_tau = tau_stop <= tau + sig * (b - a)
+                by_tau = stop_tau & (~stop_t | (tau_stop <= tau + sig * (t_stop - a)))
+                tn_ = dr.select(by_tau, a + (tau_stop - tau) / dr.maximum(sig, 1e-30), dr.select(stop_t, t_stop, b))
+                tau[~done] = dr.select(by_tau, tau_stop, tau + sig * (tn_ - a))
+                t[~done] = tn_
+                done |= by_tau | stop_t
+                a = b
+        # the air behind the box
+        rest = ~done
+        sig[rest] = sa
+        by_tau = rest & (sa > 0.0) & ((tau_stop - tau) <= sa * (t_stop - tf))
+        t_end = dr.select(by_tau, tf + (tau_stop - tau) / dr.maximum(sa, 1e-30), t_stop)
+        tau[rest] = dr.select(by_tau, tau_stop, tau + sa * (t_end - tf))
+        t[rest] = t_end
+        reached = active & dr.isfinite(t)
+        return t, tau, sig, reached
+
     # ------------------------------------------------------------------ estimators
     def _single(self, o, d, sampler, active):
-        """One-sample estimate of single scattering along o + t d, t ∈ [0, ∞), from the point lights."""
+        """One-sample estimate of single scattering along o + t d, t ∈ [0, ∞), from the point lights.
+
+        Two strategies over the pair (light k, distance t), combined by one-sample MIS (balance
+        heuristic):
+          A. k ∝ Ī_k ∫ dt / r_k² along the ray, then t equiangular toward k (cancels 1/r_k²);
+          B. t from the tabulated free flight, pdf σ̃(t) e^{−τ̃(t)} (follows where the cloud's
+             σ_s T is), then k ∝ Ī_k / r_k(t)² at that point.
+        The estimate is f(k, t) / (p_A P_A(k) p_A(t | k) + p_B p_B(t) P_B(k | t)).
+        """
+        if dr.hint(not self.product_sampling, mode="scalar"):
+            return self._single_v1(o, d, sampler, active)
+        p_a = self.p_equiangular
+        use_a = sampler.next_1d(active) < p_a
+        u_light = sampler.next_1d(active)
+        u_t = sampler.next_1d(active)
+        tg = self._ground_t(o, d) if self.has_ground else None  # the segment ends at the ground
+        # strategy A: the light from the ray's weights, then θ from the light's angle table
+        wa_tot = self._light_total(o, d, o, True, active, tg)
+        ka = self._light_pick(o, d, o, True, wa_tot, u_light, active & use_a, tg)
+        t_a, _ = self._theta_sample(self._theta_table(ka, o, d, active & use_a, tmax=tg), u_t)
+        # strategy B: the tabulated distance (A's lanes evaluate its pdf at t_a in the same walk)
+        tau_star = -dr.log(1.0 - u_t)
+        t, tau_b, sig_b, reached = self._tabulated(o, d, dr.select(use_a, t_a, dr.inf),
+                                                  dr.select(use_a, dr.inf, tau_star), active)
+        ok = active & reached & (t >= 0.0)
+        if self.has_ground:
+            ok &= t < tg  # B's flights past the ground: no contribution (the pdf stays that of the whole ray)
+        x = o + t * d
+        wb_tot = self._light_total(o, d, x, False, ok)
+        kb = self._light_pick(o, d, x, False, wb_tot, u_light, ok & ~use_a)
+        k = dr.select(use_a, ka, kb)
+        # both strategies' densities of (k, t)
+        xk = dr.gather(mi.Point3f, self.light_pos, k, ok)
+        ik = dr.gather(mi.Color3f, self.light_power, k, ok)
+        pdf_a = (self._light_prob(k, o, d, x, True, wa_tot, ok, tg)
+                 * self._theta_pdf(self._theta_table(k, o, d, ok, tmax=tg), t))
+        pdf_b = sig_b * dr.exp(-tau_b) * self._light_prob(k, o, d, x, False, wb_tot, ok)
+        pdf = p_a * pdf_a + (1.0 - p_a) * pdf_b
+        ok &= (pdf > 0.0) & dr.isfinite(t)
+        to_l = xk - x
+        r = dr.norm(to_l)
+        wl = to_l / r
+        val, _, _ = self._scattering(x, dr.dot(wl, d), ok)
+        tr = self._transmittance(o, d, t, sampler, ok) * self._transmittance(x, wl, r, sampler, ok)
+        L = dr.select(ok, tr * val * ik / (r * r * pdf), 0.0)
+        if self.has_ground:
+            L += self._ground_direct(o, d, tg, u_light, sampler, active)
+        return L
+
+    def _ground_direct(self, o, d, tg, u, sampler, active):
+        """T(o, x_g) (ρ_g / π) cos θ_k I_k T(x_g, x_k) / r_k² at the ground point x_g = o + t_g d, the light k
+        drawn ∝ Ī_k / r_k² (defensive mixture): the ground's direct term in W km⁻² sr⁻¹."""
+        hit = active & dr.isfinite(tg)
+        xg = o + tg * d
+        xg.z = self.g_height + 1e-6  # just above the plane: the shadow ray must not meet it
+        tot = self._light_total(o, d, xg, False, hit)
+        k = self._light_pick(o, d, xg, False, tot, u, hit)
+        pk = self._light_prob(k, o, d, xg, False, tot, hit)
+        xk = dr.gather(mi.Point3f, self.light_pos, k, hit)
+        ik = dr.gather(mi.Color3f, self.light_power, k, hit)
+        to_l = xk - xg
+        r = dr.norm(to_l)
+        wl = to_l / r
+        cos = wl.z
+        hit &= (cos > 0.0) & (pk > 0.0)
+        tr = self._transmittance(o, d, tg, sampler, hit) * self._transmittance(xg, wl, r, sampler, hit)
+        L = tr * mi.Color3f(self.g_albedo) * (INV_PI * cos) * ik / (r * r * pk)
+        return dr.select(hit, L, 0.0)
+
+    def _single_v1(self, o, d, sampler, active):
+        """The first estimator (``sampling = "kulla"``): the light ∝ intensity, equiangular MIS exponential at
+        the air's mean extinction. Kept to measure what the product sampling gains, in one run."""
         idx, pmf = self.light_dist.sample_pmf(sampler.next_1d(active), active)
         xk = dr.gather(mi.Point3f, self.light_pos, idx, active)
         ik = dr.gather(mi.Color3f, self.light_power, idx, active)
@@ -180,13 +479,14 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         h = dr.maximum(dr.norm(rel - t0 * d), 1e-7)
         th_a = dr.atan2(-t0, h)
         th_b = 0.5 * math.pi - 1e-7
-        use_eq = sampler.next_1d(active) < self.p_equiangular
+        p_eq = 0.5
+        use_eq = sampler.next_1d(active) < p_eq
         u = sampler.next_1d(active)
         t_eq = t0 + h * dr.tan(th_a + u * (th_b - th_a))
         t_ex = -dr.log(1.0 - u) / self.rate
         t = dr.select(use_eq, t_eq, t_ex)
-        pdf = (self.p_equiangular * h / ((th_b - th_a) * (h * h + dr.square(t - t0)))
-               + (1.0 - self.p_equiangular) * self.rate * dr.exp(-self.rate * t))
+        pdf = (p_eq * h / ((th_b - th_a) * (h * h + dr.square(t - t0)))
+               + (1.0 - p_eq) * self.rate * dr.exp(-self.rate * t))
         ok = active & (t >= 0.0) & (pdf > 0.0) & dr.isfinite(t)
         x = o + t * d
         to_l = xk - x
@@ -198,8 +498,9 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         return dr.select(ok, L, 0.0)
 
     @dr.syntax
-    def _collide(self, o, d, sampler, active):
-        """Delta tracking to the next real collision: (t, null-collision weight, found)."""
+    def _collide(self, o, d, sampler, active, tmax):
+        """Delta tracking to the next real collision before tmax (the ground): (t, null-collision weight, found);
+        not found with t = tmax finite means the path reached the ground."""
         t = mi.Float(0.0)
         w = mi.Color3f(1.0)
         found = mi.Bool(False)
@@ -211,12 +512,13 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         while act:
             in_box = has_box & (t >= tn) & (t < tf)
             maj = dr.select(in_box, self.maj_box if self.has_cloud else self.maj_air, self.maj_air)
-            boundary = dr.select(has_box & (t < tn), tn, dr.select(in_box, tf, dr.inf))
+            boundary = dr.minimum(dr.select(has_box & (t < tn), tn, dr.select(in_box, tf, dr.inf)), tmax)
             if dr.hint(self.vacuum_air, mode="scalar"):
                 act &= in_box | (boundary < dr.inf)  # outside the box, with nothing ahead: escaped
             step = -dr.log(1.0 - sampler.next_1d(act)) / maj
             cross = t + step >= boundary
             t[act] = dr.select(cross, boundary, t + step)
+            act &= ~(cross & (boundary >= tmax))  # reached the ground
             coll = act & ~cross
             sig_t = mi.Color3f(self.sig_t_air)
             if dr.hint(self.has_cloud, mode="scalar"):
@@ -262,8 +564,12 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         while act:
             L[act] += beta * self._single(o, d, sampler, act)
             act &= depth + 3 <= limit
-            t, w_null, found = self._collide(o, d, sampler, act)
-            act &= found
+            tg = self._ground_t(o, d)
+            t, w_null, found = self._collide(o, d, sampler, act, tg)
+            surf = mi.Bool(False)
+            if dr.hint(self.has_ground, mode="scalar"):
+                surf = act & ~found & dr.isfinite(tg) & (t >= tg)
+            act &= found | surf
             x = o + t * d
             sig_t = mi.Color3f(self.sig_t_air)
             if dr.hint(self.has_cloud, mode="scalar"):
@@ -273,7 +579,13 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
             _, sig_s, sc = self._scattering(x, 0.0, act)
             wn, cos, pdf = self._sample_direction(x, d, sig_s, sc, sampler, act)
             val, _, _ = self._scattering(x, cos, act)
-            beta[act] *= w_null * val / (dr.mean(sig_t) * pdf)
+            beta[act & ~surf] *= w_null * val / (dr.mean(sig_t) * pdf)
+            if dr.hint(self.has_ground, mode="scalar"):
+                # the Lambertian ground: a cosine-distributed direction, weight f cos / pdf = albedo
+                wg = mi.warp.square_to_cosine_hemisphere(sampler.next_2d(surf))
+                beta[surf] *= w_null * mi.Color3f(self.g_albedo)
+                x[surf] = mi.Point3f(x.x, x.y, self.g_height + 1e-6)
+                wn[surf] = wg
             o[act] = x
             d[act] = wn
             depth[act] += 1
@@ -294,7 +606,8 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
 
 def equiangular_scene(storm: Storm, volume: CloudVolume | None, *, scattering: str = "single", width: int,
                       height: int, spp: int, seed: int = 0, max_depth: int | None = None,
-                      lights_pos=None, lights_power=None, camera=None) -> tuple["mi.Scene", tuple]:
+                      lights_pos=None, lights_power=None, camera=None,
+                      sampling: str = "product", options: dict | None = None) -> tuple["mi.Scene", tuple]:
     """A Mitsuba scene holding only the sensor, rendered by the equiangular integrator (with channel moments).
 
     Returns (scene, keep-alive): the second item holds the Python integrator objects, which must outlive
@@ -306,6 +619,9 @@ def equiangular_scene(storm: Storm, volume: CloudVolume | None, *, scattering: s
     depth = SCATTERING[scattering] if max_depth is None else max_depth
     props = mi.Properties()
     props["max_depth"] = depth
+    props["sampling"] = sampling
+    for k, v in (options or {}).items():
+        props[k] = v
     integ = EquiangularIntegrator(props).configure(storm, volume, lights_pos, lights_power)
     cam = camera or storm.scene.camera
     d = scene_dict(cam, storm.air, _NoLights(), width=width, height=height, spp=spp, seed=seed)

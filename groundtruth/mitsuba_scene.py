@@ -67,8 +67,9 @@ def air_phase(air: AirOptics, cloud: CloudOptics | None = None, weight_grid=None
 def scene_dict(camera: CameraSpec, air: AirOptics, lights: Lights, *, scattering: str = "single",
                cloud: CloudOptics | None = None, volume: CloudVolume | None = None, storm: Storm | None = None,
                width: int | None = None, height: int | None = None, spp: int = 16, seed: int = 0,
-               max_depth: int | None = None) -> dict:
-    """The Mitsuba scene. ``volume`` (with ``storm`` for the optics) adds the cloud box, even if empty."""
+               max_depth: int | None = None, ground=None) -> dict:
+    """The Mitsuba scene. ``volume`` (with ``storm`` for the optics) adds the cloud box, even if empty;
+    ``ground`` (an enabled :class:`scene.spec.GroundSpec`) the Lambertian ground square, air above it."""
     if scattering not in SCATTERING:
         raise ValueError(f"scattering must be one of {tuple(SCATTERING)}, not {scattering!r}")
     depth = SCATTERING[scattering] if max_depth is None else max_depth
@@ -101,6 +102,13 @@ def scene_dict(camera: CameraSpec, air: AirOptics, lights: Lights, *, scattering
         eye = np.asarray(camera.position)
         if np.all(eye > lo) and np.all(eye < hi):
             sensor_medium = "cloudmedium"
+    if ground is not None and ground.enabled:
+        # Mitsuba's rectangle: [−1, 1]² at z = 0, normal +z, which is the side its exterior medium lies on
+        d["ground"] = {"type": "rectangle",
+                       "to_world": mi.ScalarTransform4f().translate([0.0, 0.0, float(ground.height)])
+                       .scale([float(ground.extent), float(ground.extent), 1.0]),
+                       "bsdf": {"type": "diffuse", "reflectance": _rgb(ground.albedo)},
+                       "exterior": {"type": "ref", "id": "air"}}
     w = width or camera.width
     h = height or camera.height
     d["sensor"] = {
@@ -123,7 +131,7 @@ def scene_dict(camera: CameraSpec, air: AirOptics, lights: Lights, *, scattering
 def storm_scene_dict(storm: Storm, volume: CloudVolume | None, **kw) -> dict:
     """:func:`scene_dict` for a whole storm (``volume`` None: a cloud-free scene)."""
     return scene_dict(storm.scene.camera, storm.air, Lights(storm.sources.position, storm.sources.intensity),
-                      cloud=storm.cloud, volume=volume, storm=storm, **kw)
+                      cloud=storm.cloud, volume=volume, storm=storm, ground=storm.scene.ground, **kw)
 
 
 def render_moments(scene: "mi.Scene", spp: int, seed: int) -> tuple[np.ndarray, np.ndarray]:

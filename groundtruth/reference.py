@@ -36,6 +36,7 @@ from scene.exr import read_exr, write_exr
 
 REPO = Path(__file__).resolve().parent.parent
 INTEGRATORS = ("volpath", "equiangular")
+SAMPLINGS = ("product", "kulla")
 STORED = REPO / "tests" / "references"
 """References kept in the repository (``python -m experiments store-references``)."""
 
@@ -67,6 +68,10 @@ class ReferenceSettings:
     """Image height in pixels."""
     integrator: str = "volpath"
     """Mitsuba integrator: 'volpath' (stock) or 'equiangular' (:mod:`groundtruth.equiangular`)."""
+    sampling: str = "product"
+    """The equiangular integrator's estimator (ignored by volpath): 'product' (the light by the ray, θ from an
+    angle table, MIS with a tabulated free flight) or 'kulla' (the first one: the light ∝ intensity, equiangular
+    MIS exponential). Both are unbiased; the key tells them apart because a probe's variance and time differ."""
     variant: str = "auto"
     """Mitsuba variant: auto, cuda_ad_rgb, llvm_ad_rgb, scalar_rgb."""
     grid_tolerance: float = 0.01
@@ -81,11 +86,20 @@ class ReferenceSettings:
             raise ValueError(f"spp = {self.spp}, passes = {self.passes}: passes must be in [1, 1000] and spp a multiple of it")
         if self.width < 1 or self.height < 1:
             raise ValueError(f"resolution {self.width}x{self.height}: both must be >= 1")
+        if self.sampling not in SAMPLINGS:
+            raise ValueError(f"sampling = {self.sampling!r}: must be one of {', '.join(SAMPLINGS)}")
         if not 0 < self.grid_tolerance < 1:
             raise ValueError(f"grid_tolerance = {self.grid_tolerance}: must be in (0, 1)")
 
+    def estimator(self) -> str:
+        """The key's integrator part: 'volpath', 'equiangular.product', or 'equiangular' (the first estimator,
+        whose references were keyed before the product sampler existed)."""
+        if self.integrator == "equiangular" and self.sampling != "kulla":
+            return f"equiangular.{self.sampling}"
+        return self.integrator
+
     def key(self, scene_hash: str) -> str:
-        return (f"{scene_hash}-{self.scattering}-{self.integrator}-{self.spp}spp-{self.width}x{self.height}"
+        return (f"{scene_hash}-{self.scattering}-{self.estimator()}-{self.spp}spp-{self.width}x{self.height}"
                 f"-s{self.seed}")
 
 
@@ -97,6 +111,7 @@ def make_command(scene_ref: str, s: ReferenceSettings) -> str:
     """The CLI command that renders this reference into the cache."""
     return shlex.join(["python", "-m", "experiments", "render", scene_ref, "--renderer", "groundtruth",
                        "--integrator", s.integrator,
+                       *(["--sampling", s.sampling] if s.integrator == "equiangular" and s.sampling != "product" else []),
                        "--scattering", s.scattering, "--spp", str(s.spp), "--passes", str(s.passes),
                        "--seed", str(s.seed), "--width", str(s.width), "--height", str(s.height)])
 
@@ -111,6 +126,19 @@ def merge_passes(counts: list[int], m1s: list[np.ndarray], m2s: list[np.ndarray]
     return mean, var_sample / total
 
 
+def rel_std_error(mean: np.ndarray, var: np.ndarray) -> dict:
+    """How converged a reference is: the per-pixel relative standard error σ / μ of the channel-summed
+    radiance (median and 95th percentile over the pixels with light) and that of the image sum."""
+    m = np.asarray(mean, dtype=np.float64).sum(axis=-1)
+    v = np.asarray(var, dtype=np.float64).sum(axis=-1)
+    lit = m > 1e-6 * max(float(m.max()), 1e-300)
+    if not lit.any():
+        return {"median": None, "p95": None, "image": None, "pixels": 0}
+    r = np.sqrt(v[lit]) / m[lit]
+    return {"median": float(np.median(r)), "p95": float(np.percentile(r, 95)),
+            "image": float(np.sqrt(v.sum()) / m.sum()), "pixels": int(lit.sum())}
+
+
 @dataclass(frozen=True)
 class Reference:
     """A merged reference: mean radiance (H, W, 3), W km⁻² sr⁻¹, and the variance of that mean."""
@@ -123,7 +151,10 @@ class Reference:
     def summary(self) -> dict:
         """What a result records of the reference it was measured against (key, spp, integrator, time, variant)."""
         st = self.sidecar.get("settings") or {}
-        return {"key": self.sidecar.get("key"), "spp": self.sidecar.get("spp"), "integrator": st.get("integrator"),
+        integ = st.get("integrator")
+        sampling = st.get("sampling", "kulla") if integ == "equiangular" else None  # older sidecars: the first one
+        return {"key": self.sidecar.get("key"), "spp": self.sidecar.get("spp"), "integrator": integ,
+                "sampling": sampling,
                 "scattering": st.get("scattering"), "wall_time_s": self.sidecar.get("wall_time_s"),
                 "variant": self.sidecar.get("variant")}
 
@@ -178,7 +209,8 @@ def _render(storm: Storm, settings: ReferenceSettings, root: Path, progress: boo
     if pending and settings.integrator == "equiangular":  # a fully rendered reference only needs its merge
         from .equiangular import equiangular_scene
         mscene, keep = equiangular_scene(storm, vol, scattering=settings.scattering, width=settings.width,
-                                         height=settings.height, spp=per_pass, seed=settings.seed)
+                                         height=settings.height, spp=per_pass, seed=settings.seed,
+                                         sampling=settings.sampling)
     elif pending:
         mscene = mi.load_dict(storm_scene_dict(storm, vol, scattering=settings.scattering, spp=per_pass,
                                                width=settings.width, height=settings.height,
@@ -219,6 +251,7 @@ def _render(storm: Storm, settings: ReferenceSettings, root: Path, progress: boo
         "backend": describe(), "grid_factor": factor, "grid_error": grid_err,
         "grid_shape": list(vol.rho.shape) if vol is not None else None,
         "git_commit": _git_commit(), "units": "radiance W km^-2 sr^-1 at 675/520/460 nm (R/G/B)",
+        "rel_std_error": rel_std_error(mean, var),
     }
     write_exr(root / "mean.exr", mean, {"variance": var}, metadata={"key": sidecar["key"]})
     write_json(root / "sidecar.json", sidecar)

@@ -55,6 +55,10 @@ def scene_hash(scene: Scene, *, exclude: tuple[str, ...] = ("name", "description
         data.pop(key, None)
     if not data.get("animation", {}).get("keyframes"):
         data.pop("animation", None)  # no camera path: the scene hashes as it did before paths existed
+    if not data.get("flashes", {}).get("count"):
+        data.pop("flashes", None)  # no flashes: the scene hashes as it did before flashes existed
+    if not data.get("ground", {}).get("enabled"):
+        data.pop("ground", None)  # no ground: the scene hashes as it did before the ground existed
     cloud = data.get("cloud", {})
     if cloud.get("generator") == "file":
         cloud["path"] = "sha256:" + file_digest(cloud["path"])
@@ -65,5 +69,6 @@ def scene_hash(scene: Scene, *, exclude: tuple[str, ...] = ("name", "description
 def physical_hash(scene: Scene) -> str:
     """The hash of what a physically based reference depends on: everything but name, description and
     the ``render`` block (fast-path tunables such as ε or the table size must not invalidate references)
-    and the ``animation`` (a frame is rendered as the scene with that frame's camera)."""
-    return scene_hash(scene, exclude=("name", "description", "render", "animation"))
+    and the ``animation`` and ``flashes`` (a frame is rendered as the scene with that frame's camera and
+    strokes)."""
+    return scene_hash(scene, exclude=("name", "description", "render", "animation", "flashes"))

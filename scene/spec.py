@@ -97,6 +97,33 @@ class AirSpec:
         V.in_range("haze_g", self.haze_g, -1.0, 1.0, lo_open=True, hi_open=True)
 
 
+@dataclass(frozen=True)
+class GroundSpec:
+    """An opaque Lambertian ground: the square z = ``height``, |x|, |y| ≤ ``extent`` (paper Fig. 7's terrain).
+
+    Its outgoing radiance is (albedo / π) times the irradiance from the point
+    sources (through air and cloud in the reference); nothing lies below it.
+    """
+
+    enabled: bool = False
+    """Whether the scene has a ground; off, rays go on below z = height as before."""
+    height: float = 0.0
+    """z of the plane, km, in [−10, 10]; must lie below the camera and the cloud box."""
+    albedo: Vec3 = (0.15, 0.15, 0.15)
+    """Diffuse reflectance per wavelength sample (675, 520, 460 nm), each in [0, 1]."""
+    extent: float = 100.0
+    """Half-size of the square, km, in [1, 10000] (both renderers cut the plane there)."""
+
+    def __post_init__(self):
+        if not isinstance(self.enabled, bool):
+            raise SceneError("enabled", self.enabled, "must be true or false")
+        V.in_range("height", self.height, -10.0, 10.0)
+        _set(self, "albedo", V.vec("albedo", self.albedo, lo=0.0))
+        for i, a in enumerate(self.albedo):
+            V.in_range(f"albedo[{i}]", a, 0.0, 1.0)
+        V.in_range("extent", self.extent, 1.0, 10000.0)
+
+
 CLOUD_GENERATORS = ("thundercloud", "file", "none")
 
 
@@ -345,6 +372,44 @@ class AnimationSpec:
 
 
 @dataclass(frozen=True)
+class FlashesSpec:
+    """Random lightning flashes over an animation (paper Fig. 7's flight simulation; :mod:`scene.flashes`).
+
+    Each flash is a copy of the scene's first stroke that starts at a random
+    voxel centre of the cloud (density ≥ ``min_density`` of the peak) and is
+    steered to a random point on the ground below it, within ``spread`` km; it
+    is lit from a random time in [0, frames / fps) for a random duration in
+    [``duration_min_s``, ``duration_max_s``]. A frame is the scene with the
+    strokes of the flashes lit at its time (none lit: a black night frame).
+    ``count`` = 0: no flashes, the animation keeps the scene's strokes.
+    """
+
+    count: int = 0
+    """Number of flashes, in [0, 1000]."""
+    seed: int = 0
+    """Seed of the schedule, in [0, 2³¹)."""
+    fps: float = 10.0
+    """Frames per second of the animation, in (0, 1000]."""
+    duration_min_s: float = 0.1
+    """Shortest flash, s, in (0, duration_max_s]."""
+    duration_max_s: float = 0.4
+    """Longest flash, s, in [duration_min_s, 0.5) (the paper: under 0.5 s)."""
+    min_density: float = 0.5
+    """Start voxels have at least this fraction of the peak density, in [0, 1)."""
+    spread: float = 2.0
+    """Horizontal distance of a flash's ground point from its start, at most, km, in [0, 50]."""
+
+    def __post_init__(self):
+        V.positive_int("count", self.count, 0, 1000)
+        V.positive_int("seed", self.seed, 0, 2**31 - 1)
+        V.in_range("fps", self.fps, 0.0, 1000.0, lo_open=True)
+        V.in_range("duration_max_s", self.duration_max_s, 0.0, 0.5, lo_open=True, hi_open=True)
+        V.in_range("duration_min_s", self.duration_min_s, 0.0, self.duration_max_s, lo_open=True)
+        V.in_range("min_density", self.min_density, 0.0, 1.0, hi_open=True)
+        V.in_range("spread", self.spread, 0.0, 50.0)
+
+
+@dataclass(frozen=True)
 class Scene:
     """A whole storm: what both renderers render."""
 
@@ -366,6 +431,10 @@ class Scene:
     """Renderer settings."""
     animation: AnimationSpec = field(default_factory=AnimationSpec)
     """An optional camera path (``python -m experiments animate``)."""
+    ground: GroundSpec = field(default_factory=GroundSpec)
+    """An optional ground plane."""
+    flashes: FlashesSpec = field(default_factory=FlashesSpec)
+    """Optional random flashes over the animation (they replace the strokes frame by frame)."""
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name or any(c in self.name for c in "/\\ "):
@@ -373,3 +442,16 @@ class Scene:
         _set(self, "strokes", tuple(self.strokes))
         if len(self.strokes) < 1:
             raise SceneError("strokes", [], "must hold at least one stroke")
+        g = self.ground
+        if g.enabled:
+            if self.camera.position[2] <= g.height:
+                raise SceneError("ground.height", g.height,
+                                 f"must lie below the camera (camera.position z = {self.camera.position[2]:g} km)")
+            bottom = self.cloud.box_min[2] - self.cloud.metaball_radius  # the metaballs reach that far down
+            if self.cloud.generator != "none" and bottom < g.height:
+                raise SceneError("ground.height", g.height,
+                                 f"must lie below the cloud (cloud.box_min z − metaball_radius = {bottom:g} km)")
+            for i, st in enumerate(self.strokes):
+                if st.stop_z < g.height:
+                    raise SceneError(f"strokes[{i}].stop_z", st.stop_z,
+                                     f"must be >= ground.height = {g.height:g} km (a stroke ends at the ground)")

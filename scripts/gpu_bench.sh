@@ -21,4 +21,7 @@ nvidia-smi -L | tee "$out/gpu.txt"
 # reference: the fig5 single-scattering equiangular reference on cuda_ad_rgb, into a private cache
 TESTBED_CACHE="$out/cache" "$py" -m experiments render fig5 --renderer groundtruth --integrator equiangular \
     --scattering single --spp 256 --passes 4 --width 180 --variant cuda_ad_rgb --out "$out/reference/fig5.exr"
+# the converged 720×480 single-scattering reference of fig5 (issue #4): time and reached standard error
+TESTBED_CACHE="$out/cache" "$py" -m experiments render fig5 --renderer groundtruth --integrator equiangular \
+    --scattering single --spp 1024 --passes 8 --width 720 --variant cuda_ad_rgb --out "$out/reference/fig5-720.exr"
 echo "gpu_bench: wrote $out"

@@ -104,6 +104,26 @@ def test_animate_renders_the_camera_path_and_resumes(tmp_path):
     assert res["impostors"]["c_dist"] == 0.2 and res["frames"][0]["impostors"]["impostors"] > 0
 
 
+def test_animate_flight_with_flashes_writes_frames_and_a_gif(tmp_path):
+    """Fig. 7's flight (shortened): frames follow the flash schedule; a frame without a lit flash is black."""
+    from scene.flashes import schedule
+    args = ("animate", "fig7", "--frames", "6", "--width", "24", "--set", "flashes.count=3",
+            "--set", "flashes.fps=4", "--set", "cloud.resolution=[16,16,8]", "--out", str(tmp_path))
+    r = run(*args)
+    assert r.returncode == 0, r.stderr
+    res = json.loads((tmp_path / "frames.json").read_text())
+    assert len(res["flashes"]) == 3 and all(0 < f["duration_s"] < 0.5 for f in res["flashes"])
+    assert (tmp_path / "animation.gif").read_bytes()[:6] in (b"GIF89a", b"GIF87a")
+    s = scene.with_overrides(scene.load(tmp_path / "scene.toml"), {})
+    flashes = schedule(s)
+    from scene.exr import read_exr
+    for f in res["frames"]:
+        lit = [k for k, fl in enumerate(flashes) if fl.lit(f["frame"] / 4.0)]
+        assert f["flashes_lit"] == lit
+        img = read_exr(tmp_path / f["exr"])[0]
+        assert (img.max() > 0) == bool(lit)
+
+
 def test_animate_without_a_path_is_a_user_error():
     r = run("animate", "tiny", "--frames", "2")
     assert r.returncode == 2 and "no camera path" in r.stderr and "Traceback" not in r.stderr
@@ -155,7 +175,7 @@ def test_pareto_front_keeps_the_undominated_points():
 
 def test_figures_records_missing_references_and_unreproduced_panels(tmp_path):
     r = run("figures", "fig5", "fig7", "--width", "24", "--timing-width", "48", "--repeats", "1",
-            "--out", str(tmp_path))
+            "--flight-width", "16", "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr
     f5 = json.loads((tmp_path / "fig5" / "figure.json").read_text())
     row = f5["rows"][0]
@@ -169,14 +189,17 @@ def test_figures_records_missing_references_and_unreproduced_panels(tmp_path):
     assert (tmp_path / "fig5" / "figure.png").is_file()
     assert (tmp_path / "fig5" / "images" / "fig5.fastpath_no_lod.exr").is_file()
     f7 = json.loads((tmp_path / "fig7" / "figure.json").read_text())
-    assert "issue #8" in f7["not_reproduced"]["fig7"]
+    assert f7["rows"][0]["scene"] == "fig7" and not f7["not_reproduced"]  # the terrain still beside Mitsuba
+    fl = f7["flight"]  # and the flight simulation with its flashes
+    assert fl["frames"] == 40 and fl["flashes"] == 12 and 0 < fl["frames_with_light"] < 40
+    assert (tmp_path / "fig7" / "flight" / "animation.gif").is_file()
     again = run("figures", "fig5", "--width", "24", "--timing-width", "48", "--out", str(tmp_path))
     assert again.returncode == 0 and "done in" not in again.stderr  # rows kept
 
 
 def test_report_shows_every_result_and_links_its_files(tmp_path):
     results = tmp_path / "results"
-    r = run("figures", "fig7", "--out", str(results / "figures"))
+    r = run("figures", "fig6", "--width", "24", "--out", str(results / "figures"))
     assert r.returncode == 0, r.stderr
     shutil.copytree(REPO / "results" / "compare" / "tiny", results / "compare" / "tiny")
     r = run("report", "--results", str(results))
@@ -195,13 +218,15 @@ def test_equal_error_extrapolates_each_integrator_from_its_probe(tmp_path):
     assert r.returncode == 0, r.stderr
     res = json.loads((tmp_path / "equal-error.json").read_text())
     rows = res["modes"]["single"]
-    for integ in ("equiangular", "volpath"):
+    for integ in ("equiangular", "equiangular-kulla", "volpath"):
         row = rows[integ]
         assert row["c"] > 0 and row["s_per_spp"] > 0
         # the model: 1 % RMSE needs c / 1e-4 spp; the fast path's error, c / e_fast
         assert row["time_to_1pct_rmse_s"] == pytest.approx(row["c"] / 1e-4 * row["s_per_spp"])
         assert row["time_to_fastpath_error_s"] == pytest.approx(row["c"] / res["fastpath"]["rel_mse_vs_single"]
                                                                 * row["s_per_spp"])
-    # equiangular sampling is the lower-variance estimator of the two
-    assert rows["equiangular"]["c"] < rows["volpath"]["c"]
+    # equiangular sampling is the lower-variance estimator, and the product sampler lower than the first one
+    assert rows["equiangular"]["c"] < rows["equiangular-kulla"]["c"] < rows["volpath"]["c"]
+    assert rows["equiangular"]["reference"]["sampling"] == "product"
+    assert rows["equiangular-kulla"]["reference"]["sampling"] == "kulla"
     assert "infinite variance" in res["caveat"]

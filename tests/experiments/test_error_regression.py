@@ -13,13 +13,15 @@ import pytest
 from experiments.regression import CASES, STORE
 from groundtruth.reference import load_reference
 
-# case: (measured, threshold) per metric; relative MSE with the reference's noise subtracted
+# case: (measured, threshold) per metric; relative MSE with the reference's noise subtracted. Measured
+# against the references of the product-sampling estimator (stored 2026-12-14; the first estimator's heavier
+# tails had put tiny-cloud-only at 0.93 and fig5-T15 at 0.013).
 BOUNDS = {
-    "tiny": {"rel_mse": (0.8311, 0.84), "away": (0.6415, 0.65), "cloud": (0.7598, 0.77)},
-    "tiny-T15": {"rel_mse": (0.6295, 0.64), "away": (0.0005, 0.002), "cloud": (0.0066, 0.012)},
-    "fig5-T15": {"rel_mse": (0.0133, 0.016), "away": (0.00051, 0.002), "cloud": (0.0059, 0.010)},
-    # the cloud alone is 4.4 % as bright as the reference (centre-sampled light in optically thick metaballs)
-    "tiny-cloud-only": {"rel_mse": (0.9325, 0.94), "away": (0.7843, 0.80), "cloud": (0.7802, 0.80)},
+    "tiny": {"rel_mse": (0.8029, 0.81), "away": (0.6418, 0.65), "cloud": (0.7598, 0.77)},
+    "tiny-T15": {"rel_mse": (0.6159, 0.625), "away": (0.0006, 0.002), "cloud": (0.0067, 0.012)},
+    "fig5-T15": {"rel_mse": (0.0066, 0.009), "away": (0.00081, 0.002), "cloud": (0.0066, 0.010)},
+    # the cloud alone is 3.2 % as bright as the reference (centre-sampled light in optically thick metaballs)
+    "tiny-cloud-only": {"rel_mse": (0.9645, 0.975), "away": (0.7923, 0.80), "cloud": (0.7884, 0.80)},
 }
 
 

@@ -1,0 +1,95 @@
+"""The ground of Fig. 7 in the fast path: a full-screen pass over the Lambertian square of the scene model.
+
+The paper brightens its terrain in proportion to the lightning's intensity.
+Here each pixel that sees the ground (the square z = h, |x|, |y| ≤ extent of
+:class:`scene.spec.GroundSpec`) gets its single-bounce radiance, W km⁻² sr⁻¹:
+
+    L_g = e^{−σ_t t_g} (ρ_g / π) Σ_k I_k v_k max(cos θ_k, 0) e^{−σ_t r_k} / r_k²
+
+with t_g the distance to the ground point, r_k, θ_k the distance and zenith
+angle of source k seen from it, σ_t the air's extinction, and v_k the cloud's
+transmittance from source k straight down to the ground: one number per
+source stands for the cloud's shadow (the approximation; the reference
+traces every shadow ray through the cloud). The renderer multiplies L_g by the
+cloud's transmittance in front of each pixel. Not modelled here, and measured
+against the reference instead: the glow's integral still runs past the
+ground, and the ground's light scattered by the air.
+
+:func:`ground_oracle` is the same sum in NumPy at the pixel centres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import moderngl
+import numpy as np
+
+from scene import CameraSpec
+from scene.camera import pixel_directions
+from scene.spec import GroundSpec
+
+from .gl_util import check, float_target, read_rgb, set_camera
+from .shaders import program
+
+
+def ground_hits(cam: CameraSpec, width: int, height: int, ground: GroundSpec) -> tuple[np.ndarray, np.ndarray]:
+    """(t_g (H, W) with ∞ where the ray misses the square, the ground points (H, W, 3)) at pixel centres."""
+    d = pixel_directions(replace(cam, width=width, height=height))
+    eye = np.asarray(cam.position, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(d[..., 2] < 0.0, (ground.height - eye[2]) / d[..., 2], np.inf)
+    x = eye + np.where(np.isfinite(t), t, 0.0)[..., None] * d
+    hit = np.isfinite(t) & (t > 0) & (np.abs(x[..., 0]) <= ground.extent) & (np.abs(x[..., 1]) <= ground.extent)
+    return np.where(hit, t, np.inf), x
+
+
+def ground_oracle(cam: CameraSpec, width: int, height: int, ground: GroundSpec, sigma_t: np.ndarray,
+                  lights: np.ndarray, intensity: np.ndarray) -> np.ndarray:
+    """(H, W, 3) ground radiance, W km⁻² sr⁻¹, of the formula above (``intensity`` already times v_k)."""
+    t, x = ground_hits(cam, width, height, ground)
+    sig = np.asarray(sigma_t, dtype=np.float64)
+    acc = np.zeros((height, width, 3))
+    for p, i in zip(np.asarray(lights, dtype=np.float64), np.asarray(intensity, dtype=np.float64)):
+        rel = p - x
+        r2 = np.maximum(np.sum(rel * rel, axis=-1), 1e-12)
+        r = np.sqrt(r2)
+        c = np.maximum(rel[..., 2] / r, 0.0)
+        acc += i * (c / r2)[..., None] * np.exp(-sig * r[..., None])
+    hit = np.isfinite(t)
+    out = acc * np.asarray(ground.albedo) / np.pi * np.exp(-sig * np.where(hit, t, 0.0)[..., None])
+    return np.where(hit[..., None], out, 0.0).astype(np.float32)
+
+
+def render_ground(ctx: moderngl.Context, cam: CameraSpec, width: int, height: int, ground: GroundSpec,
+                  sigma_t: np.ndarray, lights: np.ndarray, intensity: np.ndarray) -> np.ndarray:
+    """The GL pass of :func:`ground_oracle`: (H, W, 3) float32."""
+    prog = program(ctx, vertex="fullscreen.vert", fragment="ground.frag")
+    n = len(lights)
+
+    def vec4(a):
+        return np.hstack([np.asarray(a, np.float32), np.zeros((len(a), 1), np.float32)]).tobytes()
+
+    pos = ctx.buffer(vec4(lights) if n else bytes(16))
+    pw = ctx.buffer(vec4(intensity) if n else bytes(16))
+    vao = ctx.vertex_array(prog, [])
+    _, fbo = float_target(ctx, width, height, "ground")
+    try:
+        set_camera(prog, cam, width, height)
+        prog["n_lights"].value = n
+        for name, v in (("ground_h", ground.height), ("extent", ground.extent)):
+            prog[name].value = float(v)
+        prog["albedo"].value = tuple(float(x) for x in ground.albedo)
+        prog["sigma_t"].value = tuple(float(x) for x in sigma_t)
+        pos.bind_to_storage_buffer(0)
+        pw.bind_to_storage_buffer(1)
+        fbo.use()
+        fbo.clear(0.0, 0.0, 0.0, 0.0)
+        ctx.disable(moderngl.BLEND)
+        vao.render(moderngl.TRIANGLES, vertices=3)
+        out = read_rgb(fbo, width, height)
+        check(ctx, "ground pass")
+        return out
+    finally:
+        for o in (vao, pw, pos):
+            o.release()

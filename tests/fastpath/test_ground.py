@@ -1,0 +1,45 @@
+"""The ground pass (Fig. 7's terrain) against its NumPy oracle, and in the frame."""
+
+import numpy as np
+
+import scene
+from scene.spec import GroundSpec
+
+
+def test_ground_pass_matches_oracle(gl_ctx):
+    from fastpath.ground import ground_oracle, render_ground
+    cam = scene.CameraSpec(position=(0.0, -6.0, 0.8), look_at=(0.0, 0.0, 0.2), width=48, height=32)
+    ground = GroundSpec(enabled=True, height=0.1, albedo=(0.3, 0.2, 0.1), extent=20.0)
+    rng = np.random.default_rng(1)
+    lights = rng.uniform([-2, -2, 0.1], [2, 2, 3], (7, 3))
+    power = rng.uniform(0.5, 2.0, (7, 3))
+    sig = np.array([0.05, 0.08, 0.12])
+    gl = render_ground(gl_ctx, cam, 48, 32, ground, sig, lights, power)
+    ref = ground_oracle(cam, 48, 32, ground, sig, lights, power)
+    hit = ref.sum(axis=2) > 0
+    assert 0.3 < hit.mean() < 0.9  # the frame holds ground and sky
+    assert np.all(gl[~hit] == 0.0)
+    assert np.max(np.abs(gl - ref)) <= 1e-4 * np.max(ref)
+
+
+def test_ground_in_the_frame(gl_ctx, tiny_scene):
+    from fastpath.renderer import FastRenderer
+    s = scene.with_overrides(tiny_scene, {"ground.enabled": True, "camera.look_at": [0.0, 0.0, 0.3],
+                                          "camera.width": 32, "camera.height": 24})
+    frame = FastRenderer(ctx=gl_ctx).render(scene.build_storm(s))
+    g = frame.layers["ground"]
+    assert g.sum() > 0 and np.all(g[:4] == 0)  # the top rows see the sky and the cloud only
+    assert np.allclose(frame.composite, frame.layers["view"] + frame.layers["strokes"])
+    assert "ground" in frame.times
+
+
+def test_ground_bad_input():
+    import pytest
+    with pytest.raises(scene.SceneError, match="albedo"):
+        GroundSpec(enabled=True, albedo=(0.1, 1.5, 0.1))
+    with pytest.raises(scene.SceneError, match="below the camera"):
+        scene.Scene(camera=scene.CameraSpec(position=(0, -5, 0.5)), ground=GroundSpec(enabled=True, height=0.6),
+                    cloud=scene.CloudSpec(generator="none"))
+    with pytest.raises(scene.SceneError, match="below the cloud"):
+        scene.Scene(ground=GroundSpec(enabled=True, height=1.0), cloud=scene.CloudSpec(box_min=(-1, -1, 0.5)),
+                    camera=scene.CameraSpec(position=(0, -5, 2.0)))
