@@ -146,8 +146,9 @@ def cmd_render(args) -> int:
     if args.out:
         from scene.exr import write_exr
         out = Path(args.out)
-        write_exr(out, ref.mean, {"variance": ref.variance}, metadata={"key": ref.sidecar["key"]})
-        write_json(out.with_suffix(".json"), {**ref.sidecar, "provenance": provenance()})
+        if out.suffix != ".json":  # a .json --out records the reference without its (large) images
+            write_exr(out, ref.mean, {"variance": ref.variance}, metadata={"key": ref.sidecar["key"]})
+        write_json(out.with_suffix(".json"), {**ref.sidecar, "rel_std_error": rse, "provenance": provenance()})
         print(f"wrote {out}")
     return 0
 
@@ -365,7 +366,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("render", help="render a scene with one renderer")
     scene_arg(sp)
     sp.add_argument("--renderer", choices=("fastpath", "groundtruth"), required=True)
-    sp.add_argument("--out", help="write the image (EXR, with a variance layer) and a JSON sidecar here")
+    sp.add_argument("--out", help="write the image (EXR, with a variance layer) and a JSON sidecar here (a .json path: the sidecar only)")
     sp.add_argument("--scattering", choices=("single", "multiple"), default="single",
                     help="groundtruth: single (volpath max_depth 2) or multiple scattering")
     sp.add_argument("--spp", type=int, help="groundtruth: total samples per pixel (default: the scene's render.spp)")

@@ -64,6 +64,19 @@ def test_product_sampling_agrees_with_the_first_estimator(mitsuba_variant, tiny_
 MEDIA = {"air": {"cloud.generator": "none"}, "cloud": {"air.density": 0.0}, "both": {}}
 
 
+def volpath_finite(storm, width, height):
+    """The pixels where stock volpath's estimate has a finite variance: more than 2 px from every source.
+
+    Where a source lies in a pixel's footprint, volpath's 1/r² next-event weight has an infinite variance
+    (∫ dA / h³ over the footprint): its sample mean then falls short of the truth and its sample variance
+    understates the error, so no test against it is meaningful there (measured on tiny, air only, 16×12:
+    the whole image 2 % below both equiangular estimators, global z 4.3; these pixels: 0.3 %, z 2.3)."""
+    from dataclasses import replace
+
+    from scene.camera import far_from_points
+    return far_from_points(replace(storm.scene.camera, width=width, height=height), storm.sources.position, 2.0)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("depth", [2, -1], ids=["single", "multiple"])
 @pytest.mark.parametrize("media", sorted(MEDIA))
@@ -85,7 +98,7 @@ def test_agrees_with_volpath_per_medium(mitsuba_variant, tiny_scene, media, dept
     scn, keep = equiangular_scene(storm, vol, max_depth=depth, width=16, height=12, spp=2048, seed=2)
     b1, b2 = render_moments(scn, 2048, 2)
     assert b1.sum() > 0
-    assert_same_mean(a1, b1, (b2 - b1 * b1) / 2047, (a2 - a1 * a1) / 16383)
+    assert_same_mean(a1, b1, (b2 - b1 * b1) / 2047, (a2 - a1 * a1) / 16383, mask=volpath_finite(storm, 16, 12))
 
 
 @pytest.mark.slow
@@ -108,7 +121,7 @@ def test_agrees_with_volpath_through_the_cloud(mitsuba_variant, tiny_scene, dept
     spp = 2048 if depth < 0 else 1024
     scn, keep = equiangular_scene(storm, vol, max_depth=depth, width=24, height=18, spp=spp, seed=2)
     b1, b2 = render_moments(scn, spp, 2)
-    assert_same_mean(a1, b1, (b2 - b1 * b1) / (spp - 1), (a2 - a1 * a1) / 8191)
+    assert_same_mean(a1, b1, (b2 - b1 * b1) / (spp - 1), (a2 - a1 * a1) / 8191, mask=volpath_finite(storm, 24, 18))
 
 
 @pytest.mark.parametrize("depth", [2, 3])
@@ -137,4 +150,4 @@ def test_ground_agrees_with_volpath(mitsuba_variant, tiny_scene, depth):
     rows = slice(8, 12)
     diff = b1[rows].sum() - c1[rows].sum()
     assert abs(diff) > 10 * np.sqrt(((b2 - b1 * b1)[rows].sum() + (c2 - c1 * c1)[rows].sum()) / 1023)
-    assert_same_mean(a1, b1, (b2 - b1 * b1) / 1023, (a2 - a1 * a1) / 16383)
+    assert_same_mean(a1, b1, (b2 - b1 * b1) / 1023, (a2 - a1 * a1) / 16383, mask=volpath_finite(storm, 16, 12))
