@@ -24,16 +24,11 @@ import numpy as np
 
 from scene import CameraSpec
 
-from .gl_util import check, float_target, read_rgb, set_camera
+from .gl_util import check, float_target, fullscreen_lights_pass, read_rgb, set_camera
 from .glow_table import V_MIN, GlowTable
 from .shaders import program
 
 METHODS = ("splat", "fullscreen")
-
-
-def _vec4(a: np.ndarray) -> bytes:
-    a = np.asarray(a, dtype=np.float32).reshape(-1, 3)
-    return np.concatenate([a, np.zeros((len(a), 1), np.float32)], axis=1).tobytes()
 
 
 def _table_uniforms(prog, tex, table: GlowTable) -> None:
@@ -126,23 +121,11 @@ def render_glow(ctx: moderngl.Context, table: GlowTable, cam: CameraSpec, lights
         return out
     tex = _table_texture(ctx, table)
     prog = program(ctx, vertex="fullscreen.vert", fragment="glow.frag", defines=_table_defines(table))
-    pos = ctx.buffer(_vec4(lights) if n else bytes(16))
-    pw = ctx.buffer(_vec4(intensity) if n else bytes(16))
-    vao = ctx.vertex_array(prog, [])
     try:
-        set_camera(prog, cam, width, height)
-        _table_uniforms(prog, tex, table)
-        prog["n_lights"].value = n
-        pos.bind_to_storage_buffer(0)
-        pw.bind_to_storage_buffer(1)
-        ctx.disable(moderngl.BLEND)
-        vao.render(moderngl.TRIANGLES, vertices=3)
-        out = read_rgb(fbo, width, height)
-        check(ctx, "glow pass (fullscreen)")
-        return out
+        return fullscreen_lights_pass(ctx, prog, cam, width, height, lights, intensity, "glow pass (fullscreen)",
+                                      "glow", lambda p: _table_uniforms(p, tex, table))
     finally:
-        for o in (vao, pw, pos, tex):
-            o.release()
+        tex.release()
 
 
 def render_glow_sun(ctx: moderngl.Context, table, cam: CameraSpec, lights: np.ndarray, intensity: np.ndarray,
@@ -153,28 +136,16 @@ def render_glow_sun(ctx: moderngl.Context, table, cam: CameraSpec, lights: np.nd
     n_xi, n_a = table.G.shape[1:]
     tex = ctx.texture((n_a, n_xi * (K + 1)), 1, data=table.G.astype(np.float32).tobytes(), dtype="f4")
     tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
-    n = len(lights)
-    pos = ctx.buffer(_vec4(lights) if n else bytes(16))
-    pw = ctx.buffer(_vec4(intensity) if n else bytes(16))
-    vao = ctx.vertex_array(prog, [])
-    _, fbo = float_target(ctx, width, height, "glow")
-    try:
-        set_camera(prog, cam, width, height)
-        prog["n_lights"].value = n
-        prog["sigma_t"].value = tuple(float(x) for x in table.sigma_t)
-        prog["coeffs"].value = tuple(float(x) for x in table.coeffs.reshape(-1))
-        prog["n_xi"].value = n_xi
-        prog["G"].value = 0
+
+    def uniforms(p):
+        p["sigma_t"].value = tuple(float(x) for x in table.sigma_t)
+        p["coeffs"].value = tuple(float(x) for x in table.coeffs.reshape(-1))
+        p["n_xi"].value = n_xi
+        p["G"].value = 0
         tex.use(0)
-        pos.bind_to_storage_buffer(0)
-        pw.bind_to_storage_buffer(1)
-        fbo.use()
-        fbo.clear(0.0, 0.0, 0.0, 0.0)
-        ctx.disable(moderngl.BLEND)
-        vao.render(moderngl.TRIANGLES, vertices=3)
-        out = read_rgb(fbo, width, height)
-        check(ctx, "glow pass (sun2005)")
-        return out
+
+    try:
+        return fullscreen_lights_pass(ctx, prog, cam, width, height, lights, intensity, "glow pass (sun2005)",
+                                      "glow", uniforms)
     finally:
-        for o in (vao, pw, pos, tex):
-            o.release()
+        tex.release()

@@ -29,7 +29,7 @@ from scene import CameraSpec
 from scene.camera import pixel_directions
 from scene.spec import GroundSpec
 
-from .gl_util import check, float_target, read_rgb, set_camera
+from .gl_util import fullscreen_lights_pass
 from .shaders import program
 
 
@@ -65,31 +65,12 @@ def render_ground(ctx: moderngl.Context, cam: CameraSpec, width: int, height: in
                   sigma_t: np.ndarray, lights: np.ndarray, intensity: np.ndarray) -> np.ndarray:
     """The GL pass of :func:`ground_oracle`: (H, W, 3) float32."""
     prog = program(ctx, vertex="fullscreen.vert", fragment="ground.frag")
-    n = len(lights)
 
-    def vec4(a):
-        return np.hstack([np.asarray(a, np.float32), np.zeros((len(a), 1), np.float32)]).tobytes()
+    def uniforms(p):
+        p["ground_h"].value = float(ground.height)
+        p["extent"].value = float(ground.extent)
+        p["albedo"].value = tuple(float(x) for x in ground.albedo)
+        p["sigma_t"].value = tuple(float(x) for x in sigma_t)
 
-    pos = ctx.buffer(vec4(lights) if n else bytes(16))
-    pw = ctx.buffer(vec4(intensity) if n else bytes(16))
-    vao = ctx.vertex_array(prog, [])
-    _, fbo = float_target(ctx, width, height, "ground")
-    try:
-        set_camera(prog, cam, width, height)
-        prog["n_lights"].value = n
-        for name, v in (("ground_h", ground.height), ("extent", ground.extent)):
-            prog[name].value = float(v)
-        prog["albedo"].value = tuple(float(x) for x in ground.albedo)
-        prog["sigma_t"].value = tuple(float(x) for x in sigma_t)
-        pos.bind_to_storage_buffer(0)
-        pw.bind_to_storage_buffer(1)
-        fbo.use()
-        fbo.clear(0.0, 0.0, 0.0, 0.0)
-        ctx.disable(moderngl.BLEND)
-        vao.render(moderngl.TRIANGLES, vertices=3)
-        out = read_rgb(fbo, width, height)
-        check(ctx, "ground pass")
-        return out
-    finally:
-        for o in (vao, pw, pos):
-            o.release()
+    return fullscreen_lights_pass(ctx, prog, cam, width, height, lights, intensity, "ground pass", "ground",
+                                  uniforms)

@@ -43,3 +43,33 @@ def test_ground_bad_input():
     with pytest.raises(scene.SceneError, match="below the cloud"):
         scene.Scene(ground=GroundSpec(enabled=True, height=1.0), cloud=scene.CloudSpec(box_min=(-1, -1, 0.5)),
                     camera=scene.CameraSpec(position=(0, -5, 2.0)))
+
+
+def test_ground_matches_the_reference_in_vacuum(gl_ctx, mitsuba_variant, tiny_scene):
+    """Without air and cloud the fast path's ground is exact (no glow, no shadow): it must match the
+    equiangular reference's ground, pixel centre against pixel footprint (a smooth image)."""
+    from fastpath.renderer import FastRenderer
+    from groundtruth.backend import use_variant
+    from groundtruth.equiangular import equiangular_scene
+    from groundtruth.mitsuba_scene import render_moments
+    use_variant(mitsuba_variant)
+    s = scene.with_overrides(tiny_scene, {"ground.enabled": True, "camera.look_at": [0.0, 0.0, 0.3],
+                                          "camera.width": 32, "camera.height": 24, "air.density": 0.0,
+                                          "cloud.generator": "none"})
+    storm = scene.build_storm(s)
+    fast = FastRenderer(ctx=gl_ctx).render(storm).layers["view"].astype(np.float64)
+    scn, keep = equiangular_scene(storm, None, width=32, height=24, spp=1024, seed=1)
+    m1, m2 = render_moments(scn, 1024, 1)
+    ground = fast.sum(axis=2) > 0
+    assert ground.mean() > 0.2
+    # Pixel centre against pixel footprint: they differ where the image is not smooth on the pixel's scale,
+    # next to the horizon (one pixel spans kilometres of ground) and below the sources (the lowest is
+    # 0.18 km up); measured there: ratios 0.46–1.12. Elsewhere the ratio is 1.00 ± 0.02.
+    from scene.camera import far_from_points
+    first = np.argmax(ground.any(axis=1))
+    keep = ground & far_from_points(s.camera, storm.sources.position, 3.0)
+    keep[: first + 3] = False
+    assert keep.sum() > 100
+    assert abs(fast[keep].sum() / m1[keep].sum() - 1.0) < 0.02
+    ratio = fast[keep].sum(axis=1) / m1[keep].sum(axis=1)
+    assert np.median(np.abs(ratio - 1.0)) < 0.03
