@@ -75,8 +75,9 @@ def run(s: scene.Scene, out: Path, width: int, height: int, ref_spp: int, ref_pa
     rows = {}
     for name, overrides, cloud in variants(s):
         path = rows_dir / (name.replace(" ", "_").replace("=", "") + ".json")
-        if path.exists() and not force:
-            rows[name] = json.loads(path.read_text())
+        old = json.loads(path.read_text()) if path.exists() and not force else None
+        if old is not None and old.get("reference_key") == ref.sidecar.get("key"):  # measured against this one
+            rows[name] = old
             print(f"{name}: done before ({path.name})", file=sys.stderr)
             continue
         sv = scene.with_overrides(s, overrides)
@@ -93,7 +94,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, ref_spp: int, ref_pa
         frame = r.render(st, width, height, extra_layers=True)
         v = frame.layers["view"]
         inside = frame.layers["transmittance"][..., 0] < 0.5
-        row = {"variant": name, "overrides": overrides, "cloud_settings": cloud,
+        row = {"variant": name, "overrides": overrides, "cloud_settings": cloud, "reference_key": ref.sidecar.get("key"),
                "metrics": all_metrics(m, v, var), "cloud_pixels": region(m, var, v, inside),
                "clear_pixels": region(m, var, v, ~inside),
                "away_from_channel": region(m, var, v, away),

@@ -63,3 +63,26 @@ def test_cuda_variant_without_a_gpu_is_a_clear_error():
     with pytest.raises(BackendError, match="NVIDIA GPU"):
         resolve_variant("cuda_ad_rgb")
     assert resolve_variant("auto") in ("llvm_ad_rgb", "scalar_rgb")
+
+
+def test_the_key_tells_the_equiangular_estimators_apart():
+    from groundtruth.reference import ReferenceSettings, make_command
+    prod = ReferenceSettings(integrator="equiangular")
+    first = ReferenceSettings(integrator="equiangular", sampling="kulla")
+    assert prod.key("h") == "h-single-equiangular.product-256spp-64x48-s0"
+    assert first.key("h") == "h-single-equiangular-256spp-64x48-s0"  # the first estimator's old keys stay valid
+    assert ReferenceSettings().key("h") == "h-single-volpath-256spp-64x48-s0"
+    assert "--sampling kulla" in make_command("tiny", first) and "--sampling" not in make_command("tiny", prod)
+    with pytest.raises(ValueError, match="sampling"):
+        ReferenceSettings(integrator="equiangular", sampling="other")
+
+
+def test_rel_std_error_of_a_reference():
+    from groundtruth.reference import rel_std_error
+    mean = np.ones((4, 5, 3))
+    var = np.full((4, 5, 3), 0.01)
+    mean[0, 0] = 0.0  # an unlit pixel is left out
+    r = rel_std_error(mean, var)
+    assert r["pixels"] == 19
+    assert r["median"] == pytest.approx(np.sqrt(0.03) / 3.0)
+    assert r["image"] == pytest.approx(np.sqrt(0.01 * 60) / 57.0)
