@@ -19,7 +19,7 @@ def test_ground_pass_matches_oracle(gl_ctx):
     hit = ref.sum(axis=2) > 0
     assert 0.3 < hit.mean() < 0.9  # the frame holds ground and sky
     assert np.all(gl[~hit] == 0.0)
-    assert np.max(np.abs(gl - ref)) <= 1e-4 * np.max(ref)
+    assert np.max(np.abs(gl - ref)) <= 1e-4 * np.max(ref)  # measured 9.5e-7 (llvmpipe): float32 summation
 
 
 def test_ground_in_the_frame(gl_ctx, tiny_scene):
@@ -64,7 +64,8 @@ def test_ground_matches_the_reference_in_vacuum(gl_ctx, mitsuba_variant, tiny_sc
     assert ground.mean() > 0.2
     # Pixel centre against pixel footprint: they differ where the image is not smooth on the pixel's scale,
     # next to the horizon (one pixel spans kilometres of ground) and below the sources (the lowest is
-    # 0.18 km up); measured there: ratios 0.46–1.12. Elsewhere the ratio is 1.00 ± 0.02.
+    # 0.18 km up); measured there: ratios 0.46–1.12. Elsewhere (341 pixels) measured: sum ratio 1.014,
+    # median per-pixel |ratio − 1| 0.014 (the 1024-spp reference's own noise is about 0.01 per pixel).
     from scene.camera import far_from_points
     first = np.argmax(ground.any(axis=1))
     keep = ground & far_from_points(s.camera, storm.sources.position, 3.0)
