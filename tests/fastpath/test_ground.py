@@ -65,7 +65,7 @@ def test_ground_matches_the_reference_in_vacuum(gl_ctx, mitsuba_variant, tiny_sc
     # Pixel centre against pixel footprint: they differ where the image is not smooth on the pixel's scale,
     # next to the horizon (one pixel spans kilometres of ground) and below the sources (the lowest is
     # 0.18 km up); measured there: ratios 0.46–1.12. Elsewhere (341 pixels) measured: sum ratio 1.014,
-    # median per-pixel |ratio − 1| 0.014 (the 1024-spp reference's own noise is about 0.01 per pixel).
+    # median per-pixel |ratio − 1| 0.014.
     from scene.camera import far_from_points
     first = np.argmax(ground.any(axis=1))
     keep = ground & far_from_points(s.camera, storm.sources.position, 3.0)
