@@ -49,8 +49,10 @@ against stock ``volpath`` at depths 2, 3 and −1 (slow tests).
 
 What no distance sampler removes: the pixels that contain a source. Their
 radiance is the footprint average of a 1/h singularity (h the ray's distance
-to the source), so the sub-pixel position alone has a heavy variance; on
-fig5 at 90×60 the 20 such pixels carry about 70 % of the image's variance.
+to the source), so the sub-pixel position alone has a heavy variance. With
+the first estimator the 20 brightest pixels of fig5 at 90×60 carried 70 % of
+the image's variance; with this one the per-sample relative variance is ≈ 1
+everywhere (c = 1.03 over the image, 1.11 without the 30 brightest pixels).
 
 The cloud density is the same grid the stock reference uses
 (:func:`groundtruth.volume.converged_cloud`), read through a Mitsuba
