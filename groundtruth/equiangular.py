@@ -15,7 +15,7 @@ heuristic over both (one-sample MIS):
   then θ from a table of ``n_theta`` bins over [θ_a, π/2) weighing the air's
   integrand in θ, (σ_s,R p_R + σ_s,M p_HG)(cos = −sin θ) e^{−σ̄ (t + r)},
   plus a floor. Equiangular sampling alone ignores the phase function (the
-  haze's g = 0.7 varies it 30× along a ray) and the light's distance to the
+  haze HG, g = 0.7, spans a factor 180 from forward to backward) and the light's distance to the
   ray (50 sources of which one dominates near the stroke): on fig5 the table
   and the ray's light choice cut the per-sample relative variance c from 11.5
   to 1.0.
