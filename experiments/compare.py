@@ -3,7 +3,9 @@
 For each scattering mode the reference comes from the cache (``--render-reference``
 renders a missing one): single scattering with the equiangular integrator
 (what the paper computes), multiple scattering with stock ``volpath`` (the
-equiangular integrator's multiple scattering is not validated yet, issue #4).
+equiangular integrator's multiple scattering agrees with it, slow tests, but is
+no less noisy: both are firefly-dominated at tens of spp, so the cached volpath
+references stay in use).
 Metrics (:mod:`experiments.metrics`, ``(reference, test)``): relative MSE (raw
 and with the reference's noise subtracted), RMSE, mean relative error, mean
 HDR-FLIP, SSIM of the tone-mapped images (scikit-image; exposure 1 / the
