@@ -322,7 +322,7 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         t0, h, th_a, dth, g, total = table
         target = u * total
         cum = mi.Float(0.0)
-        th = mi.Float(th_a + self.n_theta * dth)
+        th = mi.Float(th_a + len(g) * dth)  # θ_b: reached only by rounding
         pick = mi.Float(g[-1])
         found = mi.Bool(False)
         for j, gj in enumerate(g):
@@ -400,7 +400,7 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         return t, tau, sig, reached
 
     # ------------------------------------------------------------------ estimators
-    def _single(self, o, d, sampler, active):
+    def _single(self, o, d, sampler, active, tg=None):
         """One-sample estimate of single scattering along o + t d, t ∈ [0, ∞), from the point lights.
 
         Two strategies over the pair (light k, distance t), combined by one-sample MIS (balance
@@ -416,7 +416,10 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         use_a = sampler.next_1d(active) < p_a
         u_light = sampler.next_1d(active)
         u_t = sampler.next_1d(active)
-        tg = self._ground_t(o, d) if self.has_ground else None  # the segment ends at the ground
+        if self.has_ground and tg is None:  # the segment ends at the ground
+            tg = self._ground_t(o, d)
+        if not self.has_ground:
+            tg = None
         # strategy A: the light from the ray's weights, then θ from the light's angle table
         wa_tot = self._light_total(o, d, o, True, active, tg)
         ka = self._light_pick(o, d, o, True, wa_tot, u_light, active & use_a, tg)
@@ -564,9 +567,9 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         # Another scattering vertex (order depth + 2) is allowed while depth + 3 ≤ max_depth.
         limit = mi.UInt32(2**31 if self.max_depth < 0 else self.max_depth)
         while act:
-            L[act] += beta * self._single(o, d, sampler, act)
+            tg = self._ground_t(o, d)  # once per segment: the estimate and the tracking both end there
+            L[act] += beta * self._single(o, d, sampler, act, tg)
             act &= depth + 3 <= limit
-            tg = self._ground_t(o, d)
             t, w_null, found = self._collide(o, d, sampler, act, tg)
             surf = mi.Bool(False)
             if dr.hint(self.has_ground, mode="scalar"):
