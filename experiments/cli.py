@@ -117,6 +117,27 @@ def render_fastpath(args, s: scene.Scene) -> int:
     return 0
 
 
+def executor_args(sp) -> None:
+    """The executor options of a verb whose units of work are tasks (:mod:`experiments.executors`)."""
+    sp.add_argument("--executor", choices=("local", "ray"), default="local",
+                    help="local: a process pool on this machine (default); ray: an existing Ray cluster "
+                         "(pip install '.[ray]')")
+    sp.add_argument("--address", help="--executor ray: the cluster's address (auto, ray://HOST:10001) or 'local' "
+                                      "for an in-process instance")
+    sp.add_argument("--workers", type=int, help="local: processes (default: the machine's cores); ray local: CPUs")
+
+
+@contextmanager
+def executor_of(args):
+    from .executors import make_executor
+    with user_errors(ValueError, RuntimeError):
+        ex = make_executor(args.executor, args.address, args.workers)
+    try:
+        yield ex
+    finally:
+        ex.close()
+
+
 def cmd_render(args) -> int:
     s = resolve(args)
     if args.renderer == "fastpath":
@@ -134,7 +155,8 @@ def cmd_render(args) -> int:
         raise UserError(str(e)) from None
     storm = scene.build_storm(s)
     try:
-        ref = reference(storm, settings, scene_ref=args.scene)
+        with executor_of(args) as ex:
+            ref = reference(storm, settings, scene_ref=args.scene, executor=ex)
     except BackendError as e:
         raise UserError(str(e)) from None
     from groundtruth.reference import rel_std_error
@@ -246,6 +268,18 @@ def cmd_compare(args) -> int:
     return 0
 
 
+def cmd_ms_study(args) -> int:
+    from .ms_study import run
+    s = resolve(args)
+    w, h = _resolution(args, s)
+    out = Path(args.out) if args.out else RESULTS / "ms-study" / s.name
+    with user_errors(ValueError):
+        run(s, out, w, h, args.spp_multiple, args.spp_single, args.integrator, args.render_reference, args.scene,
+            args.grid, args.timing_width, args.repeats, args.force, device=args.gl_device)
+    print(f"wrote {out / 'study.json'}")
+    return 0
+
+
 def cmd_animate(args) -> int:
     from .animate import run
     s = resolve(args)
@@ -285,8 +319,9 @@ def cmd_sweep(args) -> int:
     w, h = _resolution(args, s)
     out = Path(args.out) if args.out else RESULTS / "sweep" / s.name / args.param
     with user_errors(ValueError):  # an unknown or not-yet-sweepable parameter, a value out of range
-        run(s, args.param, args.values, out, w, h, args.ref_spp, args.ref_passes, args.render_reference, args.scene,
-            force=args.force, device=args.gl_device)
+        with executor_of(args) as ex:
+            run(s, args.param, args.values, out, w, h, args.ref_spp, args.ref_passes, args.render_reference,
+                args.scene, force=args.force, device=args.gl_device, executor=ex)
     print(f"wrote {out / 'sweep.json'}")
     return 0
 
@@ -390,6 +425,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--extra-layers", action="store_true", help="fastpath: also write the glow and cloud layers alone")
     sp.add_argument("--glow", default="table", choices=("table", "sun2005"),
                     help="fastpath: the paper's truncated table, or the density-independent whole-ray table")
+    executor_args(sp)
     sp.set_defaults(func=cmd_render)
 
     sp = sub.add_parser("noise", help="relative RMSE and time of the Mitsuba reference against spp")
@@ -461,6 +497,24 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", help="output directory (default results/compare/NAME)")
     sp.set_defaults(func=cmd_compare)
 
+    sp = sub.add_parser("ms-study", help="the fast path's multiple-scattering approximation (octaves) against "
+                                        "the multiple-scattering reference")
+    scene_arg(sp)
+    sp.add_argument("--width", type=int, default=64)
+    sp.add_argument("--height", type=int)
+    sp.add_argument("--spp-multiple", type=int, default=256, help="spp of the multiple-scattering reference")
+    sp.add_argument("--spp-single", type=int, default=1024, help="spp of the single-scattering reference")
+    sp.add_argument("--integrator", choices=("volpath", "equiangular"), default="equiangular",
+                    help="the multiple-scattering reference's integrator")
+    sp.add_argument("--grid", action="store_true", help="also every octave setting of the grid (N, a, b, c)")
+    sp.add_argument("--timing-width", type=int, default=720, help="width of the timed frames")
+    sp.add_argument("--repeats", type=int, default=3)
+    sp.add_argument("--render-reference", action="store_true", help="render a reference that is not cached")
+    sp.add_argument("--force", action="store_true", help="redo a finished study")
+    sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
+    sp.add_argument("--out", help="output directory (default results/ms-study/NAME)")
+    sp.set_defaults(func=cmd_ms_study)
+
     sp = sub.add_parser("animate", help="fast-path frames along the scene's camera path ([animation] key frames)")
     scene_arg(sp)
     sp.add_argument("--frames", type=int, help="number of frames (default: the scene's animation.frames)")
@@ -499,6 +553,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--force", action="store_true", help="redo values already written")
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
     sp.add_argument("--out", help="output directory (default results/sweep/NAME/PARAM)")
+    executor_args(sp)
     sp.set_defaults(func=cmd_sweep)
 
     sp = sub.add_parser("store-references",

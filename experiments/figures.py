@@ -4,8 +4,9 @@
   leaf for every source), and the time ratio of the two at the paper's
   720×480 (``--timing-width``; paper: 8 s vs 400 s, i.e. 50×), measured in
   one run (median of ``--repeats`` warm frames each).
-* ``fig6`` — Fig. 6 (a)–(d): several strokes, pink lightning. (e, f), the
-  sunset, are issue #8 and are listed as not reproduced.
+* ``fig6`` — Fig. 6 (a)–(f): several strokes, pink lightning, and the
+  sunset (``fig6e``, ``fig6f``: a bounded atmosphere, a low sun reddened by
+  the scene's own air, a sky).
 * ``fig7`` — the terrain (``fig7.toml``: a Lambertian ground lit by one
   stroke, beside the references) and the flight simulation: the scene's
   40-frame flight from take-off into the cloud with its random flashes,
@@ -56,7 +57,7 @@ PAPER = {
     "impostors": {"what": "§4.3 fly-through, 30 frames, C_dist 0.1, C_ang 5", "time_without_s": 130.0,
                   "time_with_s": 30.0, "speedup": 130.0 / 30.0},
 }
-NOT_REPRODUCED = {"fig6e": "the sunset (sun and sky light), issue #8", "fig6f": "the sunset, issue #8"}
+NOT_REPRODUCED: dict[str, str] = {}
 
 
 def _reference(storm, mode: str, spp: int, width: int, height: int, render: bool, scene_ref: str):
@@ -136,7 +137,7 @@ def run(which: list[str], out_root: Path, width: int, spp: dict, render_referenc
             res["flight"] = _flight(out / "flight", flight_width, force, device)
         if fig == "impostors":
             res["impostors"] = _impostor_row(out_root.parent / "impostors" / "fig5-720", force, device)
-        names = {"fig5": ["fig5"], "fig6": ["fig6a", "fig6b", "fig6c", "fig6d"], "fig7": ["fig7"]}.get(fig, [])
+        names = {"fig5": ["fig5"], "fig6": ["fig6a", "fig6b", "fig6c", "fig6d", "fig6e", "fig6f"], "fig7": ["fig7"]}.get(fig, [])
         if fig == "fig6":
             res["not_reproduced"].update({k: v for k, v in NOT_REPRODUCED.items() if k.startswith("fig6")})
         for name in names:

@@ -7,7 +7,9 @@ Every value is rendered after a warm-up of its own settings (the table and
 the shaders are precomputed once per value and timed apart); the row holds
 the metrics of :func:`experiments.metrics.all_metrics`, the relative MSE away
 from the channel and in the cloud (masks of :mod:`experiments.cloud_study`),
-the frame's stage times and the cloud-lighting time. Rows are files
+the frame's stage times and the cloud-lighting time. Each point is a task of an
+executor (``--executor local|ray``, :mod:`experiments.executors`); the driver
+writes its row when it completes. Rows are files
 (``points/PARAM=VALUE.json``): a killed sweep resumes, a finished one does
 nothing. Plots: error and time against the parameter and the time–error
 Pareto front, the paper's value marked.
@@ -17,6 +19,7 @@ from __future__ import annotations
 
 import json
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -25,8 +28,10 @@ import scene
 from scene.atomic import write_json, write_via
 
 from .cloud_study import LIGHTING_STAGES
+from .executors import InlineExecutor, Task
 from .metrics import all_metrics, away_from_channel, region
 from .provenance import provenance
+from .tasks import fastpath_point
 
 PARAMS = {"epsilon": ("render.epsilon", float, 0.2), "table_size": ("render.table_size", int, 128),
           "truncation": ("render.truncation", float, 1.5)}
@@ -40,8 +45,9 @@ ELSEWHERE = {"c_dist": "the impostor tolerances act along a camera path: python 
 
 
 def run(s: scene.Scene, param: str, values: list, out: Path, width: int, height: int, ref_spp: int, passes: int,
-        render_reference: bool, scene_ref: str, force: bool = False, device: str = "auto") -> dict:
-    from fastpath.renderer import FastRenderer
+        render_reference: bool, scene_ref: str, force: bool = False, device: str = "auto", executor=None) -> dict:
+    """``executor`` (:mod:`experiments.executors`) renders the points as tasks (None: in this process); the
+    reference's passes too, when it is rendered here."""
     from groundtruth.reference import ReferenceSettings, reference
 
     if param in ELSEWHERE:
@@ -52,12 +58,13 @@ def run(s: scene.Scene, param: str, values: list, out: Path, width: int, height:
     storm0 = scene.build_storm(s)
     ref = reference(storm0, ReferenceSettings(scattering="single", spp=ref_spp, passes=passes, width=width,
                                               height=height, integrator="equiangular"),
-                    scene_ref=scene_ref, allow_render=render_reference)
+                    scene_ref=scene_ref, allow_render=render_reference, executor=executor)
     m, var = ref.mean.astype(np.float64), ref.variance
     pts = out / "points"
     pts.mkdir(parents=True, exist_ok=True)
-    r = FastRenderer(device=device)
     rows = []
+    tasks, value_of = [], {}
+    t_start = time.perf_counter()
     for raw in values:
         value = kind(raw)
         path = pts / f"{param}={value:g}.json"
@@ -68,22 +75,28 @@ def run(s: scene.Scene, param: str, values: list, out: Path, width: int, height:
             sv = scene.with_overrides(s, {field: value})
         except scene.SceneError as e:
             raise ValueError(str(e)) from None
+        tasks.append(Task(f"{param}={value:g}", fastpath_point, (scene.dumps(sv), width, height, device)))
+        value_of[tasks[-1].key] = value
+    ex = executor if executor is not None else InlineExecutor()
+    for task, f in ex.run(tasks):
+        sv = scene.loads(task.args[0])
+        value = value_of[task.key]
         st = scene.build_storm(sv)
-        r.render(st, width, height)  # warm: this value's table, shaders
-        f = r.render(st, width, height)
-        v = f.layers["view"].astype(np.float64)
+        v = f["view"].astype(np.float64)
         away = away_from_channel(sv, st, width, height)
-        cloud = (f.layers["transmittance"][..., 0] < 0.5) & away
+        cloud = (f["transmittance"][..., 0] < 0.5) & away
         row = {"param": param, "value": value, "metrics": all_metrics(m, v, var),
                "rel_mse_away": region(m, var, v, away)["rel_mse_debiased"],
-               "rel_mse_cloud": region(m, var, v, cloud)["rel_mse_debiased"], "times_s": f.times,
-               "lighting_s": sum(f.times.get(k, 0.0) for k in LIGHTING_STAGES), "info": f.info}
-        write_json(path, row)
+               "rel_mse_cloud": region(m, var, v, cloud)["rel_mse_debiased"], "times_s": f["times"],
+               "lighting_s": sum(f["times"].get(k, 0.0) for k in LIGHTING_STAGES), "info": f["info"]}
+        write_json(pts / f"{task.key}.json", row)
         rows.append(row)
         print(f"{param} = {value:g}: rel MSE {row['metrics']['rel_mse']:.4f} (away {row['rel_mse_away']:.4f}), "
-              f"FLIP {row['metrics']['flip_hdr']:.3f}, frame {f.times['total'] * 1e3:.0f} ms", file=sys.stderr)
+              f"FLIP {row['metrics']['flip_hdr']:.3f}, frame {f['times']['total'] * 1e3:.0f} ms", file=sys.stderr)
     rows.sort(key=lambda x: x["value"])
     res = {"scene": s.name, "param": param, "paper_value": paper, "resolution": [width, height],
+           "executor": (executor or InlineExecutor()).describe(), "points_rendered": len(tasks),
+           "elapsed_s": time.perf_counter() - t_start,
            "reference": ref.summary(), "points": rows,
            "command": "python -m " + " ".join(["experiments"] + sys.argv[1:]), "provenance": provenance()}
     write_json(out / "sweep.json", res)

@@ -34,6 +34,7 @@ from scene import Storm
 from scene.optics import phase_hg
 
 from . import lod
+from .multiple_scattering import OctaveSettings, octave_factor
 from .octree import Octree
 
 
@@ -77,7 +78,9 @@ class IncidentLight:
     direction: np.ndarray
     """(N, 3) float32 unit vectors source → node (0 for a source at the centre)."""
     irradiance: np.ndarray
-    """(N, 3) float32 I_k exp(−τ − σ_air r) / r², W km⁻² (Eq. 9; r² floored at R²/3)."""
+    """(N, 3) float32 I_k exp(−σ_air r) / r², W km⁻², before the cloud (Eq. 9; r² floored at R²/3)."""
+    tau: np.ndarray
+    """(N,) float32 τ_kj, the cloud's optical depth from the source to the node (Eq. 10)."""
 
 
 def incident_light(storm: Storm, cuts: list[lod.Cut], taus: list[np.ndarray]) -> IncidentLight:
@@ -89,16 +92,16 @@ def incident_light(storm: Storm, cuts: list[lod.Cut], taus: list[np.ndarray]) ->
         r2 = np.einsum("ij,ij->i", d, d)
         u = d / np.sqrt(r2 + np.float32(1e-30))[:, None]
         r2 = np.maximum(r2, (cut.radius ** 2 / 3.0).astype(np.float32))  # see the module docstring
-        E = (I.astype(np.float32)[None, :]
-             * np.exp(-tau.astype(np.float32)[:, None] - np.sqrt(r2)[:, None] * sig[None, :]) / r2[:, None])
-        parts.append((cut.level, cut.node, cut.start, cut.count, cut.centres.astype(np.float32), u, E))
-    cat = [np.concatenate([p[k] for p in parts]) if parts else np.zeros(0) for k in range(7)]
+        E = I.astype(np.float32)[None, :] * np.exp(-np.sqrt(r2)[:, None] * sig[None, :]) / r2[:, None]
+        parts.append((cut.level, cut.node, cut.start, cut.count, cut.centres.astype(np.float32), u, E,
+                      tau.astype(np.float32)))
+    cat = [np.concatenate([p[k] for p in parts]) if parts else np.zeros(0) for k in range(8)]
     order = np.argsort(cat[0], kind="stable")
     return IncidentLight(*(c[order] for c in cat))
 
 
 def gather_incident(tree: Octree, storm: Storm, inc: IncidentLight, eye: np.ndarray,
-                    needed: np.ndarray | None = None) -> np.ndarray:
+                    needed: np.ndarray | None = None, octaves: OctaveSettings | None = None) -> np.ndarray:
     """S_j = ω_c Σ_k I_kj p_HG(cos θ_kj) per leaf (M, 3), W km⁻² sr⁻¹, from :class:`IncidentLight`.
 
     Each (source, node) term is evaluated at the node's own centre and summed
@@ -107,19 +110,18 @@ def gather_incident(tree: Octree, storm: Storm, inc: IncidentLight, eye: np.ndar
     per leaf). Children thus inherit their parent's light *and* phase, the
     paper's "set to the same value of their parent metaball". ``needed``
     (bool per leaf) skips the nodes that cover no needed leaf; the other
-    leaves' S_j are then 0.
+    leaves' S_j are then 0. ``octaves`` replaces e^{−τ} p_HG by the octave sum of
+    :mod:`fastpath.multiple_scattering` (None: the paper's single scattering).
     """
     g = float(storm.cloud.g)
-    hg_a, hg_b, hg_c = np.float32((1 - g * g) / (4 * np.pi)), np.float32(1 + g * g), np.float32(2 * g)
-    level, node, centres, u, E = inc.level, inc.node, inc.centres, inc.direction, inc.irradiance
+    level, node, centres, u, E, tau = inc.level, inc.node, inc.centres, inc.direction, inc.irradiance, inc.tau
     if needed is not None:
         csum = np.concatenate([[0], np.cumsum(needed)])
         keep = csum[inc.start + inc.count] > csum[inc.start]
-        level, node, centres, u, E = level[keep], node[keep], centres[keep], u[keep], E[keep]
+        level, node, centres, u, E, tau = level[keep], node[keep], centres[keep], u[keep], E[keep], tau[keep]
     e = np.asarray(eye, dtype=np.float32)[None, :] - centres               # node → eye
     cos = np.einsum("ij,ij->i", u, e) / np.sqrt(np.einsum("ij,ij->i", e, e) + np.float32(1e-30))
-    den = hg_b - hg_c * cos
-    val = E * (hg_a / (den * np.sqrt(den)))[:, None]                         # Eq. (9) × p_HG
+    val = E * octave_factor(tau, cos, g, octaves)[:, None]                   # Eq. (9) × p_HG
     bounds = np.searchsorted(level, np.arange(len(tree.levels) + 1))
     S = np.zeros((len(tree.leaves), 3), dtype=np.float64)
     for l in range(len(tree.levels)):
@@ -133,10 +135,10 @@ def gather_incident(tree: Octree, storm: Storm, inc: IncidentLight, eye: np.ndar
 
 
 def gather(tree: Octree, storm: Storm, cuts: list[lod.Cut], taus: list[np.ndarray], eye: np.ndarray,
-           needed: np.ndarray | None = None) -> np.ndarray:
+           needed: np.ndarray | None = None, octaves: OctaveSettings | None = None) -> np.ndarray:
     """S_j from the per-cut optical depths (:func:`incident_light` then :func:`gather_incident`), NumPy,
     at a cost ∝ the cuts."""
-    return gather_incident(tree, storm, incident_light(storm, cuts, taus), eye, needed)
+    return gather_incident(tree, storm, incident_light(storm, cuts, taus), eye, needed, octaves)
 
 
 @dataclass
@@ -163,7 +165,8 @@ def light_transport(tree: Octree, storm: Storm, kernel, epsilon: float) -> Light
 
 
 def light_cloud(tree: Octree, storm: Storm, kernel, eye: np.ndarray, epsilon: float,
-                transport: LightTransport | None = None, needed: np.ndarray | None = None) -> CloudLight:
+                transport: LightTransport | None = None, needed: np.ndarray | None = None,
+                octaves: OctaveSettings | None = None) -> CloudLight:
     """Cuts, transmittance and source terms for every leaf: the cloud-lighting stage.
 
     ``transport`` reuses the cuts and optical depths of an earlier frame (the
@@ -176,14 +179,15 @@ def light_cloud(tree: Octree, storm: Storm, kernel, eye: np.ndarray, epsilon: fl
     t0 = time.perf_counter()
     if transport.incident is None:
         transport.incident = incident_light(storm, transport.cuts, transport.taus)
-    S = gather_incident(tree, storm, transport.incident, eye, needed)
+    S = gather_incident(tree, storm, transport.incident, eye, needed, octaves)
     times["gather"] = time.perf_counter() - t0
     return CloudLight(source_term=S, cut_sizes=[len(c) for c in transport.cuts], times=times, transport=transport)
 
 
 def source_term_oracle(storm: Storm, eye: np.ndarray, centres: np.ndarray, radius: float,
-                       tau: np.ndarray) -> np.ndarray:
-    """NumPy reference of S_j without LOD: ``tau[k, j]`` the optical depth from source k to metaball j."""
+                       tau: np.ndarray, octaves: OctaveSettings | None = None) -> np.ndarray:
+    """NumPy reference of S_j without LOD: ``tau[k, j]`` the optical depth from source k to metaball j
+    (``octaves``: the octave sum, term by term in float64)."""
     S = np.zeros((len(centres), 3))
     to_eye = eye - centres
     to_eye /= np.linalg.norm(to_eye, axis=1, keepdims=True)
@@ -191,6 +195,11 @@ def source_term_oracle(storm: Storm, eye: np.ndarray, centres: np.ndarray, radiu
         d = centres - s
         r2 = np.maximum(np.sum(d * d, axis=1), radius ** 2 / 3.0)
         w = d / np.linalg.norm(d, axis=1, keepdims=True)
-        S += (I[None, :] * np.exp(-tau[k][:, None] - storm.air.sigma_t * np.sqrt(r2)[:, None]) / r2[:, None]
-              * phase_hg(np.sum(w * to_eye, axis=1), storm.cloud.g)[:, None])
+        cos = np.sum(w * to_eye, axis=1)
+        if octaves is None:
+            f = np.exp(-tau[k]) * phase_hg(cos, storm.cloud.g)
+        else:
+            f = sum(octaves.b ** i * np.exp(-octaves.a ** i * tau[k]) * phase_hg(cos, storm.cloud.g * octaves.c ** i)
+                    for i in range(octaves.n))
+        S += I[None, :] * np.exp(-storm.air.sigma_t * np.sqrt(r2)[:, None]) / r2[:, None] * f[:, None]
     return S * storm.cloud.albedo

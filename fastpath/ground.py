@@ -10,7 +10,10 @@ with t_g the distance to the ground point, r_k, θ_k the distance and zenith
 angle of source k seen from it, σ_t the air's extinction, and v_k the cloud's
 transmittance from source k straight down to the ground: one number per
 source stands for the cloud's shadow (the approximation; the reference
-traces every shadow ray through the cloud). The renderer multiplies L_g by the
+traces every shadow ray through the cloud). With a bounded atmosphere the sun
+adds (ρ_g / π) cos θ_s E_s(x) (no cloud shadow: v_s = 1, the approximation)
+and the sky ρ_g L_sky e^{−σ_t ℓ(x, +z)} (its irradiance π L_sky, with the
+zenith's transmittance). The renderer multiplies L_g by the
 cloud's transmittance in front of each pixel. Not modelled here, and measured
 against the reference instead: the glow's integral still runs past the
 ground, and the ground's light scattered by the air.
@@ -44,9 +47,20 @@ def ground_hits(cam: CameraSpec, width: int, height: int, ground: GroundSpec) ->
     return np.where(hit, t, np.inf), x
 
 
+def _atmosphere(scene) -> dict | None:
+    """The sun's and the sky's parameters of the ground pass (None: no bounded atmosphere)."""
+    if scene is None or not scene.atmosphere.bounded:
+        return None
+    lo, hi = scene.atmosphere.box()
+    return {"box_lo": lo, "box_hi": hi, "sun_dir": scene.sun.direction(),
+            "sun_E": scene.sun.irradiance if scene.sun.enabled else (0.0, 0.0, 0.0),
+            "sky": scene.atmosphere.sky_radiance}
+
+
 def ground_oracle(cam: CameraSpec, width: int, height: int, ground: GroundSpec, sigma_t: np.ndarray,
-                  lights: np.ndarray, intensity: np.ndarray) -> np.ndarray:
-    """(H, W, 3) ground radiance, W km⁻² sr⁻¹, of the formula above (``intensity`` already times v_k)."""
+                  lights: np.ndarray, intensity: np.ndarray, scene=None) -> np.ndarray:
+    """(H, W, 3) ground radiance, W km⁻² sr⁻¹, of the formula above (``intensity`` already times v_k;
+    ``scene`` for its sun and sky)."""
     t, x = ground_hits(cam, width, height, ground)
     sig = np.asarray(sigma_t, dtype=np.float64)
     acc = np.zeros((height, width, 3))
@@ -56,14 +70,23 @@ def ground_oracle(cam: CameraSpec, width: int, height: int, ground: GroundSpec, 
         r = np.sqrt(r2)
         c = np.maximum(rel[..., 2] / r, 0.0)
         acc += i * (c / r2)[..., None] * np.exp(-sig * r[..., None])
+    atm = _atmosphere(scene)
+    if atm is not None:
+        from scene.atmosphere import exit_distance
+        lo, hi = np.asarray(atm["box_lo"]), np.asarray(atm["box_hi"])
+        w = np.asarray(atm["sun_dir"])
+        acc += (np.asarray(atm["sun_E"]) * max(w[2], 0.0)
+                * np.exp(-sig * exit_distance(lo, hi, x, w)[..., None]))
+        acc += np.pi * np.asarray(atm["sky"]) * np.exp(-sig * exit_distance(lo, hi, x, np.array([0.0, 0, 1]))[..., None])
     hit = np.isfinite(t)
     out = acc * np.asarray(ground.albedo) / np.pi * np.exp(-sig * np.where(hit, t, 0.0)[..., None])
     return np.where(hit[..., None], out, 0.0).astype(np.float32)
 
 
 def render_ground(ctx: moderngl.Context, cam: CameraSpec, width: int, height: int, ground: GroundSpec,
-                  sigma_t: np.ndarray, lights: np.ndarray, intensity: np.ndarray) -> np.ndarray:
+                  sigma_t: np.ndarray, lights: np.ndarray, intensity: np.ndarray, scene=None) -> np.ndarray:
     """The GL pass of :func:`ground_oracle`: (H, W, 3) float32."""
+    atm = _atmosphere(scene)
     prog = program(ctx, vertex="fullscreen.vert", fragment="ground.frag")
 
     def uniforms(p):
@@ -71,6 +94,9 @@ def render_ground(ctx: moderngl.Context, cam: CameraSpec, width: int, height: in
         p["extent"].value = float(ground.extent)
         p["albedo"].value = tuple(float(x) for x in ground.albedo)
         p["sigma_t"].value = tuple(float(x) for x in sigma_t)
+        p["has_atm"].value = int(atm is not None)
+        for k, v in (atm or {}).items():
+            p[k].value = tuple(float(x) for x in v)
 
     return fullscreen_lights_pass(ctx, prog, cam, width, height, lights, intensity, "ground pass", "ground",
                                   uniforms)

@@ -14,6 +14,10 @@ Layers (radiance W km⁻² sr⁻¹ at 675/520/460 nm, (H, W, 3), row 0 at the to
 * ``ground`` — with a ground (Fig. 7's terrain): its Lambertian radiance from
   the point sources (:mod:`fastpath.ground`), times the cloud's transmittance
   in front of it; included in ``view``.
+* ``sky`` — with a sun or a sky (Fig. 6e,f's sunset): their light scattered by
+  the air and the sky seen through it (:mod:`fastpath.sky`), times the
+  cloud's transmittance along the pixel; included in ``view``. The sun and
+  the sky also light the metaballs (:mod:`fastpath.sunlight`).
 * ``transmittance`` — the cloud's transmittance along each pixel ray (grey).
 * with ``extra_layers``: ``glow`` (unattenuated) and ``cloud`` (billboards only).
 
@@ -39,7 +43,10 @@ from .glow import GlowSplat, render_glow, render_glow_sun
 from .glow_sun import build_sun_table
 from .glow_table import GlowTable, build_table
 from .ground import render_ground
+from .sky import has_sky_pass, render_sky
+from .sunlight import sun_sky_depths, sun_sky_source_term
 from .impostors import ImpostorCache, ImpostorSettings, auto_texture_size
+from .multiple_scattering import OctaveSettings
 from .octree import Octree, build_octree
 from .strokes import render_strokes
 from .transmittance import KERNELS, RaymarchKernel, SplatKernel, SplatSettings
@@ -111,6 +118,7 @@ class FastRenderer:
         self._trees: dict[object, Octree] = {}
         self._volumes: dict[tuple, RaymarchKernel] = {}
         self._transport: dict[tuple, LightTransport] = {}
+        self._sun_tau: dict[tuple, np.ndarray] = {}
         self._chord = None
 
     def impostor_cache(self, settings: ImpostorSettings, cam, height: int) -> ImpostorCache:
@@ -165,14 +173,17 @@ class FastRenderer:
     def render(self, storm: Storm, width: int | None = None, height: int | None = None,
                spacing: str = "uniform", glow_model: str = "table", transmittance: str | None = None,
                epsilon: float | None = None, lod: bool | None = None, extra_layers: bool = False,
-               camera=None, reuse_lighting: bool = False, impostors: ImpostorCache | None = None) -> Frame:
+               camera=None, reuse_lighting: bool = False, impostors: ImpostorCache | None = None,
+               octaves: OctaveSettings | None = None) -> Frame:
         """One frame. ``glow_model``: 'table' (the paper's, truncated at T) or 'sun2005' (density-independent,
         whole rays; :mod:`fastpath.glow_sun`). ``transmittance``, ``epsilon``, ``lod`` default to the
         scene's ``render`` block; ``lod=False`` is ε = 0 (every leaf for every source). ``camera`` replaces the
         scene's (a frame of an animation: the storm's precomputations are reused). ``reuse_lighting`` keeps
         the cuts and source-to-metaball optical depths across calls (they do not depend on the eye; an
         animation under fixed lightning computes them once). ``impostors`` draws the cloud with the
-        hierarchical impostors of §4.3, reusing the textures the cache holds from earlier frames."""
+        hierarchical impostors of §4.3, reusing the textures the cache holds from earlier frames. ``octaves``
+        adds the cloud's multiple scattering by the octave sum (:mod:`fastpath.multiple_scattering`; beyond
+        the paper); None is the paper's single scattering."""
         if glow_model not in GLOW_MODELS:
             raise ValueError(f"glow_model = {glow_model!r}: must be one of {GLOW_MODELS}")
         rs = storm.scene.render
@@ -187,7 +198,8 @@ class FastRenderer:
         ctx = self.ctx
         times: dict[str, float] = {}
         info = {"gl": renderer_info(ctx), "glow_model": glow_model, "resolution": [w, h],
-                "point_sources": len(storm.sources)}
+                "point_sources": len(storm.sources),
+                "multiple_scattering": vars(octaves).copy() if octaves else None}
         t_all = time.perf_counter()
         t0 = time.perf_counter()
         if glow_model == "sun2005":
@@ -210,18 +222,24 @@ class FastRenderer:
             tree, times["octree"] = self.octree(storm)
             kernel, times["volume"] = self.kernel(storm, transmittance)
             eps = epsilon if lod else 0.0
-            lkey = (storm.physical_hash, transmittance, eps)
+            lkey = (storm.physical_hash, transmittance, eps, octaves.key() if octaves else None)
             transport = self._transport.get(lkey) if reuse_lighting else None
             plan = None
             if impostors is not None:
                 t0 = time.perf_counter()
                 plan = impostors.prepare(tree, cam, w, h, lkey)
                 times["impostor_select"] = time.perf_counter() - t0
-            light = light_cloud(tree, storm, kernel, eye, eps, transport, plan.needed if plan is not None else None)
+            light = light_cloud(tree, storm, kernel, eye, eps, transport, plan.needed if plan is not None else None,
+                                octaves)
             if reuse_lighting and transport is None:
                 self._transport = {lkey: light.transport}
             for k, v in light.times.items():
                 times[f"cloud_{k}"] = v
+            source_term = light.source_term
+            if has_sky_pass(storm):
+                t0 = time.perf_counter()
+                source_term = source_term + self._sun_sky_term(storm, tree, eye, octaves)
+                times["cloud_sun_sky"] = time.perf_counter() - t0
             info.update(transmittance=transmittance, epsilon=epsilon if lod else 0.0, lod=bool(lod and epsilon > 0),
                         metaballs=len(tree.leaves), octree_levels=tree.depth + 1,
                         cut_total=int(sum(light.cut_sizes)), cut_mean=float(np.mean(light.cut_sizes)) if light.cut_sizes else 0.0,
@@ -249,18 +267,18 @@ class FastRenderer:
                         splat.release()
             cloud_only: dict = {}
             if plan is None:
-                view, trans = render_view(ctx, cam, w, h, leaves.centres, leaves.q, leaves.radius, light.source_term,
+                view, trans = render_view(ctx, cam, w, h, leaves.centres, leaves.q, leaves.radius, source_term,
                                           storm.cloud.kappa, storm.air.sigma_t, self.chord_texture(), glow=glow,
                                           layers=cloud_only)
             else:
                 t1 = time.perf_counter()
-                impostors.build(cam, plan, leaves, light.source_term, storm.cloud.kappa, storm.air.sigma_t,
+                impostors.build(cam, plan, leaves, source_term, storm.cloud.kappa, storm.air.sigma_t,
                                 self.chord_texture())
                 ctx.finish()
                 times["impostor_build"] = time.perf_counter() - t1
                 direct = plan.direct_leaves
                 view, trans = render_view(ctx, cam, w, h, leaves.centres[direct], leaves.q[direct], leaves.radius,
-                                          light.source_term[direct], storm.cloud.kappa, storm.air.sigma_t,
+                                          source_term[direct], storm.cloud.kappa, storm.air.sigma_t,
                                           self.chord_texture(), glow=glow, layers=cloud_only,
                                           impostors=(impostors, *impostors.instances(plan)))
                 info["impostors"] = vars(plan.stats)
@@ -289,16 +307,32 @@ class FastRenderer:
             vis = (np.exp(-self._eye_tau(storm, kernel, src.position, below)) if storm.n_metaballs
                    else np.ones(len(src)))
             ground = render_ground(ctx, cam, w, h, g, storm.air.sigma_t, src.position,
-                                   src.intensity * vis[:, None])
+                                   src.intensity * vis[:, None], scene=storm.scene)
             layers["ground"] = ground * trans[..., None]  # behind every metaball: the cloud lies above it
             layers["view"] = layers["view"] + layers["ground"]  # what the reference sees: all but the strokes
             ctx.finish()
             times["ground"] = time.perf_counter() - t0
             info["ground_source_visibility_mean"] = float(vis.mean()) if len(vis) else 1.0
+        if has_sky_pass(storm):
+            t0 = time.perf_counter()
+            layers["sky"] = render_sky(ctx, storm, cam, w, h) * trans[..., None]  # all the air behind the cloud
+            layers["view"] = layers["view"] + layers["sky"]
+            ctx.finish()
+            times["sky"] = time.perf_counter() - t0
         layers["transmittance"] = np.repeat(trans[..., None], 3, axis=2)
         times["total"] = time.perf_counter() - t_all
         return Frame(layers=layers, composite=layers["view"] + layers["strokes"], times=times, info=info,
                      cloud=cloud_only.get("cloud") if storm.n_metaballs else None)
+
+    def _sun_sky_term(self, storm: Storm, tree: Octree, eye: np.ndarray, octaves=None) -> np.ndarray:
+        """S_j of the sun and the sky per leaf (:mod:`fastpath.sunlight`); the optical depths are cached per
+        physical scene (they do not depend on the eye)."""
+        key = (storm.physical_hash, self.cloud.volume_oversample, self.cloud.march_step)
+        centres = tree.leaves.centres
+        if key not in self._sun_tau:
+            march, _ = self.kernel(storm, "raymarch")
+            self._sun_tau = {key: sun_sky_depths(storm, centres, march.optical_depth_pairs)}
+        return sun_sky_source_term(storm, centres, eye, self._sun_tau[key], octaves)
 
     def _eye_tau(self, storm: Storm, kernel, eye: np.ndarray, points: np.ndarray) -> np.ndarray:
         """Cloud optical depth from the eye (or one start per point) to each point: the ray-march kernel

@@ -150,6 +150,20 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         self.g_height = float(g.height)
         self.g_extent = float(g.extent)
         self.g_albedo = mi.ScalarColor3f(*[float(x) for x in g.albedo])
+        a = storm.scene.atmosphere
+        self.bounded = bool(a.bounded)
+        self.has_sky = self.bounded and max(a.sky_radiance) > 0.0
+        self.has_sun = bool(storm.scene.sun.enabled)
+        if (self.bounded or self.has_sun) and not self.product_sampling:
+            raise ValueError("sampling = 'kulla' (the first estimator) has no bounded air, sky or sun: "
+                             "use sampling = 'product'")
+        if self.bounded:
+            lo, hi = a.box()
+            self.air_lo = mi.ScalarPoint3f(*[float(x) for x in lo])
+            self.air_hi = mi.ScalarPoint3f(*[float(x) for x in hi])
+        self.sky = mi.ScalarColor3f(*[float(x) for x in a.sky_radiance])
+        self.sun_dir = mi.ScalarVector3f(*[float(x) for x in storm.scene.sun.direction()])
+        self.sun_E = mi.ScalarColor3f(*[float(x) for x in storm.scene.sun.irradiance])
         self.has_cloud = volume is not None and float(volume.rho.max()) > 0 and storm.cloud.kappa > 0
         if self.has_cloud:
             rho = np.ascontiguousarray(np.transpose(volume.rho, (2, 1, 0))[..., None], dtype=np.float32)
@@ -214,8 +228,21 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         hit = (t > 0.0) & (dr.abs(p.x) <= self.g_extent) & (dr.abs(p.y) <= self.g_extent)
         return dr.select(hit, t, dr.inf)
 
+    def _air_exit(self, o, d):
+        """t where o + t d (o inside) leaves the bounded air (∞ for unbounded air)."""
+        if not self.bounded:
+            return mi.Float(dr.inf)
+        dd = dr.select(dr.abs(d) < 1e-12, 1e-12, d)
+        inv = dr.rcp(dd)
+        ta = (self.air_lo - o) * inv
+        tb = (self.air_hi - o) * inv
+        return dr.maximum(dr.min(dr.maximum(ta, tb)), 0.0)
+
     def _transmittance(self, o, d, dist, sampler, active):
-        tr = dr.exp(-mi.Color3f(self.sig_t_air) * dist)
+        """T(o, o + dist d) per channel: the air (only inside its box, if bounded), the ground, the cloud;
+        dist = ∞ gives the transmittance to the sky."""
+        air_len = dr.minimum(dist, self._air_exit(o, d)) if self.bounded else dist
+        tr = dr.exp(-mi.Color3f(self.sig_t_air) * air_len)
         if self.has_ground:  # the opaque ground between the ends (a shadow ray to a light)
             tr = dr.select(self._ground_t(o, d) < dist * (1.0 - 1e-5), 0.0, tr)
         if self.has_cloud:
@@ -400,7 +427,7 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         return t, tau, sig, reached
 
     # ------------------------------------------------------------------ estimators
-    def _single(self, o, d, sampler, active, tg=None):
+    def _single(self, o, d, sampler, active, tg=None, te=None):
         """One-sample estimate of single scattering along o + t d, t ∈ [0, ∞), from the point lights.
 
         Two strategies over the pair (light k, distance t), combined by one-sample MIS (balance
@@ -408,7 +435,9 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
           A. k ∝ Ī_k ∫ dt / r_k² along the ray, then t equiangular toward k (cancels 1/r_k²);
           B. t from the tabulated free flight, pdf σ̃(t) e^{−τ̃(t)} (follows where the cloud's
              σ_s T is), then k ∝ Ī_k / r_k(t)² at that point.
-        The estimate is f(k, t) / (p_A P_A(k) p_A(t | k) + p_B p_B(t) P_B(k | t)).
+        The estimate is f(k, t) / (p_A P_A(k) p_A(t | k) + p_B p_B(t) P_B(k | t)). The segment ends at the
+        ground (t_g) or where it leaves a bounded air (t_e). The sun and the sky add their own estimate
+        (:meth:`_sun_sky`), the ground its direct light (:meth:`_ground_direct`).
         """
         if dr.hint(not self.product_sampling, mode="scalar"):
             return self._single_v1(o, d, sampler, active)
@@ -418,8 +447,12 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         u_t = sampler.next_1d(active)
         if self.has_ground and tg is None:  # the segment ends at the ground
             tg = self._ground_t(o, d)
-        if not self.has_ground:
-            tg = None
+        if self.bounded and te is None:  # or where it leaves the air
+            te = self._air_exit(o, d)
+        t_ground = tg
+        tg = None
+        if self.has_ground or self.bounded:
+            tg = dr.minimum(t_ground, te) if (self.has_ground and self.bounded) else (t_ground if self.has_ground else te)
         # strategy A: the light from the ray's weights, then θ from the light's angle table
         wa_tot = self._light_total(o, d, o, True, active, tg)
         ka = self._light_pick(o, d, o, True, wa_tot, u_light, active & use_a, tg)
@@ -429,8 +462,8 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         t, tau_b, sig_b, reached = self._tabulated(o, d, dr.select(use_a, t_a, dr.inf),
                                                   dr.select(use_a, dr.inf, tau_star), active)
         ok = active & reached & (t >= 0.0)
-        if self.has_ground:
-            ok &= t < tg  # B's flights past the ground: no contribution (the pdf stays that of the whole ray)
+        if tg is not None:
+            ok &= t < tg  # B's flights past the segment's end: no contribution (the pdf stays that of the whole ray)
         x = o + t * d
         wb_tot = self._light_total(o, d, x, False, ok)
         kb = self._light_pick(o, d, x, False, wb_tot, u_light, ok & ~use_a)
@@ -450,8 +483,42 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         tr = self._transmittance(o, d, t, sampler, ok) * self._transmittance(x, wl, r, sampler, ok)
         L = dr.select(ok, tr * val * ik / (r * r * pdf), 0.0)
         if self.has_ground:
-            L += self._ground_direct(o, d, tg, u_light, sampler, active)
+            L += self._ground_direct(o, d, t_ground, u_light, sampler, active)
+        if self.has_sun or self.has_sky:
+            L += self._sun_sky(o, d, tg, sampler, active)
         return L
+
+    def _sun_sky(self, o, d, t_end, sampler, active):
+        """One-sample estimate of the sun's and the sky's single scattering along o + t d, t ∈ [0, t_end).
+
+        t is drawn from the tabulated free flight truncated to the segment, pdf σ̃ e^{−τ̃(t)} / (1 − e^{−τ̃(t_end)});
+        at x = o + t d the sun adds σ_s p(ω_s · d) E_s,0 T(x → sky along ω_s) and the sky, with ω drawn from
+        the phase function at x (weight σ_s p / pdf = σ_s), σ_s L_sky T(x → sky along ω); both times T(o, x).
+        Radiance in W km⁻² sr⁻¹."""
+        _, tau_end, _, _ = self._tabulated(o, d, t_end, mi.Float(dr.inf), active)
+        mass = 1.0 - dr.exp(-tau_end)
+        act = active & (mass > 1e-7) & dr.isfinite(t_end)
+        u = sampler.next_1d(act)
+        tau_star = -dr.log(1.0 - u * mass)
+        t, tau, sig, reached = self._tabulated(o, d, mi.Float(dr.inf), tau_star, act)
+        act &= reached & (t < t_end)
+        pdf = sig * dr.exp(-tau) / dr.maximum(mass, 1e-30)
+        act &= pdf > 0.0
+        x = o + t * d
+        tr_eye = self._transmittance(o, d, t, sampler, act)
+        L = mi.Color3f(0.0)
+        if self.has_sun:
+            wsun = mi.Vector3f(self.sun_dir)
+            val, _, _ = self._scattering(x, dr.dot(wsun, d), act)
+            L += val * mi.Color3f(self.sun_E) * self._transmittance(x, wsun, mi.Float(dr.inf), sampler, act)
+        if self.has_sky:
+            _, sig_s, sc = self._scattering(x, 0.0, act)
+            # the direction is drawn from the channel-mean mixture phase: weight (σ_s p)(λ) / pdf
+            w, cos, pdf_w = self._sample_direction(x, d, sig_s, sc, sampler, act)
+            val, _, _ = self._scattering(x, cos, act)
+            L += val / dr.maximum(pdf_w, 1e-30) * mi.Color3f(self.sky) * self._transmittance(
+                x, w, mi.Float(dr.inf), sampler, act)
+        return dr.select(act, tr_eye * L / pdf, 0.0)
 
     def _ground_direct(self, o, d, tg, u, sampler, active):
         """T(o, x_g) (ρ_g / π) cos θ_k I_k T(x_g, x_k) / r_k² at the ground point x_g = o + t_g d, the light k
@@ -470,8 +537,20 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         cos = wl.z
         hit &= (cos > 0.0) & (pk > 0.0)
         tr = self._transmittance(o, d, tg, sampler, hit) * self._transmittance(xg, wl, r, sampler, hit)
-        L = tr * mi.Color3f(self.g_albedo) * (INV_PI * cos) * ik / (r * r * pk)
-        return dr.select(hit, L, 0.0)
+        L = dr.select(hit, tr * mi.Color3f(self.g_albedo) * (INV_PI * cos) * ik / (r * r * pk), 0.0)
+        if self.has_sun or self.has_sky:
+            # the sun's (ρ_g / π) cos θ_s E_s,0 T and the sky's ρ_g L_sky T with ω cosine-distributed
+            seen = active & dr.isfinite(tg)
+            lg = mi.Color3f(0.0)
+            if self.has_sun:
+                wsun = mi.Vector3f(self.sun_dir)
+                lg += (INV_PI * wsun.z) * mi.Color3f(self.sun_E) * self._transmittance(
+                    xg, wsun, mi.Float(dr.inf), sampler, seen)
+            if self.has_sky:
+                w = mi.warp.square_to_cosine_hemisphere(sampler.next_2d(seen))
+                lg += mi.Color3f(self.sky) * self._transmittance(xg, w, mi.Float(dr.inf), sampler, seen)
+            L += dr.select(seen, self._transmittance(o, d, tg, sampler, seen) * mi.Color3f(self.g_albedo) * lg, 0.0)
+        return L
 
     def _single_v1(self, o, d, sampler, active):
         """The first estimator (``sampling = "kulla"``): the light ∝ intensity, equiangular MIS exponential at
@@ -566,15 +645,19 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         act = mi.Bool(active)
         # Another scattering vertex (order depth + 2) is allowed while depth + 3 ≤ max_depth.
         limit = mi.UInt32(2**31 if self.max_depth < 0 else self.max_depth)
+        if dr.hint(self.has_sky, mode="scalar"):
+            # the sky seen through the air (order 0); at later vertices the sky is a next event of _sun_sky
+            L += mi.Color3f(self.sky) * self._transmittance(o, d, mi.Float(dr.inf), sampler, act)
         while act:
             tg = self._ground_t(o, d)  # once per segment: the estimate and the tracking both end there
-            L[act] += beta * self._single(o, d, sampler, act, tg)
+            te = self._air_exit(o, d)
+            L[act] += beta * self._single(o, d, sampler, act, tg, te)
             act &= depth + 3 <= limit
-            t, w_null, found = self._collide(o, d, sampler, act, tg)
+            t, w_null, found = self._collide(o, d, sampler, act, dr.minimum(tg, te))
             surf = mi.Bool(False)
             if dr.hint(self.has_ground, mode="scalar"):
-                surf = act & ~found & dr.isfinite(tg) & (t >= tg)
-            act &= found | surf
+                surf = act & ~found & dr.isfinite(tg) & (t >= tg) & (tg <= te)
+            act &= found | surf  # neither: the path left the air (or, unbounded, went on forever)
             x = o + t * d
             sig_t = mi.Color3f(self.sig_t_air)
             if dr.hint(self.has_cloud, mode="scalar"):

@@ -11,6 +11,12 @@
   translate(centre) · scale(half extent): the same box.
 * Lights: one ``point`` emitter per point source, intensity I_k in W sr⁻¹.
   They are not visible to camera rays: the image is scattered light only.
+* Bounded atmosphere (``atmosphere.bounded``): the air is the interior of a
+  ``cube`` with a ``null`` BSDF (the air box), vacuum outside; the sky is a
+  ``constant`` emitter of radiance L_sky (seen by every ray that leaves the
+  box, and sampled by next-event estimation), the sun a ``directional``
+  emitter of irradiance E_s,0 toward −ω_s, attenuated by the air box on its
+  way in exactly as :mod:`scene.atmosphere` states.
 * Integrator: ``volpath`` with ``max_depth`` = 2 (single scattering: one
   scattering vertex and its next-event estimate) or −1 (multiple), wrapped in
   ``channelmoments`` (:mod:`groundtruth.moments`) so every pass also returns
@@ -67,9 +73,10 @@ def air_phase(air: AirOptics, cloud: CloudOptics | None = None, weight_grid=None
 def scene_dict(camera: CameraSpec, air: AirOptics, lights: Lights, *, scattering: str = "single",
                cloud: CloudOptics | None = None, volume: CloudVolume | None = None, storm: Storm | None = None,
                width: int | None = None, height: int | None = None, spp: int = 16, seed: int = 0,
-               max_depth: int | None = None, ground=None) -> dict:
+               max_depth: int | None = None, ground=None, scene=None) -> dict:
     """The Mitsuba scene. ``volume`` (with ``storm`` for the optics) adds the cloud box, even if empty;
-    ``ground`` (an enabled :class:`scene.spec.GroundSpec`) the Lambertian ground square, air above it."""
+    ``ground`` (an enabled :class:`scene.spec.GroundSpec`) the Lambertian ground square, air above it;
+    ``scene`` (a :class:`scene.spec.Scene`) its bounded atmosphere, sky and sun, if it has them."""
     if scattering not in SCATTERING:
         raise ValueError(f"scattering must be one of {tuple(SCATTERING)}, not {scattering!r}")
     depth = SCATTERING[scattering] if max_depth is None else max_depth
@@ -109,6 +116,18 @@ def scene_dict(camera: CameraSpec, air: AirOptics, lights: Lights, *, scattering
                        .scale([float(ground.extent), float(ground.extent), 1.0]),
                        "bsdf": {"type": "diffuse", "reflectance": _rgb(ground.albedo)},
                        "exterior": {"type": "ref", "id": "air"}}
+    if scene is not None and scene.atmosphere.bounded:
+        a = scene.atmosphere
+        lo, hi = (np.asarray(v, dtype=np.float64) for v in a.box())
+        d["airbox"] = {"type": "cube", "bsdf": {"type": "null"},
+                       "to_world": mi.ScalarTransform4f().translate(((lo + hi) / 2).tolist())
+                       .scale(((hi - lo) / 2).tolist()),
+                       "interior": {"type": "ref", "id": "air"}}
+        if max(a.sky_radiance) > 0.0:
+            d["sky"] = {"type": "constant", "radiance": _rgb(a.sky_radiance)}
+        if scene.sun.enabled:
+            d["sun"] = {"type": "directional", "direction": [-x for x in scene.sun.direction()],
+                        "irradiance": _rgb(scene.sun.irradiance)}
     w = width or camera.width
     h = height or camera.height
     d["sensor"] = {
@@ -131,7 +150,8 @@ def scene_dict(camera: CameraSpec, air: AirOptics, lights: Lights, *, scattering
 def storm_scene_dict(storm: Storm, volume: CloudVolume | None, **kw) -> dict:
     """:func:`scene_dict` for a whole storm (``volume`` None: a cloud-free scene)."""
     return scene_dict(storm.scene.camera, storm.air, Lights(storm.sources.position, storm.sources.intensity),
-                      cloud=storm.cloud, volume=volume, storm=storm, ground=storm.scene.ground, **kw)
+                      cloud=storm.cloud, volume=volume, storm=storm, ground=storm.scene.ground, scene=storm.scene,
+                      **kw)
 
 
 def render_moments(scene: "mi.Scene", spp: int, seed: int) -> tuple[np.ndarray, np.ndarray]:

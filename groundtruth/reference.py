@@ -173,11 +173,13 @@ def _git_commit() -> str:
 
 
 def reference(storm: Storm, settings: ReferenceSettings, *, scene_ref: str | None = None,
-              allow_render: bool = True, progress: bool = True) -> Reference:
+              allow_render: bool = True, progress: bool = True, executor=None) -> Reference:
     """The cached reference of ``storm`` under ``settings``, rendering (or resuming) it if allowed.
 
     Looked up in the cache, then among the references stored in the repository
-    (:data:`STORED`, those of the error-regression tests, read-only)."""
+    (:data:`STORED`, those of the error-regression tests, read-only). ``executor`` renders the passes as
+    tasks (any object whose ``run(tasks)`` yields (task, result) pairs, e.g. :mod:`experiments.executors`);
+    None renders them in this process."""
     key = settings.key(storm.physical_hash)
     root = cache_root() / key
     for where in (root, STORED / key):
@@ -185,71 +187,134 @@ def reference(storm: Storm, settings: ReferenceSettings, *, scene_ref: str | Non
             return load_reference(where)
     if not allow_render:
         raise MissingReference(key, make_command(scene_ref or f"<{storm.scene.name}.toml>", settings))
-    return _render(storm, settings, root, progress)
+    return _render(storm, settings, root, progress, executor)
 
 
-def _render(storm: Storm, settings: ReferenceSettings, root: Path, progress: bool) -> Reference:
-    from tqdm import tqdm
+_WORKER: dict = {}
+"""Per process: the Mitsuba scene of the last reference a worker rendered passes of (set up once per image)."""
 
-    from .backend import describe, use_variant
-    variant = use_variant(settings.variant)
+
+@dataclass(frozen=True)
+class PassTask:
+    """A reference pass as a task: the fields :class:`experiments.executors.Task` has."""
+
+    key: str
+    fn: object
+    args: tuple
+    gpu: bool = False
+
+
+def _task(key, fn, args, gpu=False) -> PassTask:
+    return PassTask(key, fn, args, gpu)
+
+
+def render_pass(scene_text: str, settings: dict, p: int) -> dict:
+    """Pass ``p`` of a reference: a task of an executor (plain data in and out; the driver writes the files).
+
+    ``scene_text`` is the scene as TOML, ``settings`` a :class:`ReferenceSettings` as a dict. Returns the
+    pass's first and second moment images (float32, (H, W, 3)), its spp, seed and seconds, and the set-up
+    this worker did for it (0 when it reused the scene of an earlier pass)."""
+    from scene import build_storm, loads
+
+    from .backend import use_variant
+    storm = build_storm(loads(scene_text))
+    st = ReferenceSettings(**settings)
+    variant = use_variant(st.variant)
+    import drjit as dr
     import mitsuba as mi
 
     from .mitsuba_scene import render_moments, storm_scene_dict
     from .volume import converged_cloud
-
-    t_setup = time.perf_counter()
-    if storm.n_metaballs:
-        vol, factor, grid_err = converged_cloud(storm, settings.grid_tolerance)
-    else:
-        vol, factor, grid_err = None, 0, {}
-    per_pass = settings.spp // settings.passes
-    keep = mscene = None
-    pending = [p for p in range(settings.passes) if not (root / "passes" / f"pass-{p:04d}.exr").is_file()]
-    if pending and settings.integrator == "equiangular":  # a fully rendered reference only needs its merge
-        from .equiangular import equiangular_scene
-        mscene, keep = equiangular_scene(storm, vol, scattering=settings.scattering, width=settings.width,
-                                         height=settings.height, spp=per_pass, seed=settings.seed,
-                                         sampling=settings.sampling)
-    elif pending:
-        mscene = mi.load_dict(storm_scene_dict(storm, vol, scattering=settings.scattering, spp=per_pass,
-                                               width=settings.width, height=settings.height,
-                                               seed=settings.seed))
-    t_setup = time.perf_counter() - t_setup
-    (root / "passes").mkdir(parents=True, exist_ok=True)
-    counts, m1s, m2s, times = [], [], [], []
-    bar = tqdm(range(settings.passes), desc=f"reference {storm.scene.name} {settings.scattering}",
-               unit="pass", disable=not progress, file=sys.stderr)
-    for p in bar:
-        f = root / "passes" / f"pass-{p:04d}.exr"
-        if f.is_file():
-            m1, layers = read_exr(f)
-            meta = json.loads((root / "passes" / f"pass-{p:04d}.json").read_text())
-            m1s.append(m1.astype(np.float64))
-            m2s.append(layers["m2"].astype(np.float64))
-            counts.append(meta["spp"])
-            times.append(meta["seconds"])
-            continue
+    threads = os.environ.get("TESTBED_WORKER_THREADS")  # set by a process pool: its workers share the cores
+    if threads:
+        dr.set_thread_count(int(threads))
+    key = st.key(storm.physical_hash)
+    setup = 0.0
+    if _WORKER.get("key") != key:
         t0 = time.perf_counter()
-        m1, m2 = render_moments(mscene, per_pass, settings.seed * 1000 + p)
-        dt = time.perf_counter() - t0
-        write_json(root / "passes" / f"pass-{p:04d}.json", {"spp": per_pass, "seed": settings.seed * 1000 + p,
-                                                             "seconds": dt})
-        write_exr(f, m1, {"m2": m2})  # the image last: its presence marks the pass complete
-        counts.append(per_pass)
-        m1s.append(m1)
-        m2s.append(m2)
-        times.append(dt)
-    del keep  # the Python integrator objects had to outlive the renders
+        _WORKER.clear()
+        if storm.n_metaballs:
+            vol, factor, grid_err = converged_cloud(storm, st.grid_tolerance)
+        else:
+            vol, factor, grid_err = None, 0, {}
+        per_pass = st.spp // st.passes
+        keep = None
+        if st.integrator == "equiangular":
+            from .equiangular import equiangular_scene
+            mscene, keep = equiangular_scene(storm, vol, scattering=st.scattering, width=st.width, height=st.height,
+                                             spp=per_pass, seed=st.seed, sampling=st.sampling)
+        else:
+            mscene = mi.load_dict(storm_scene_dict(storm, vol, scattering=st.scattering, spp=per_pass,
+                                                   width=st.width, height=st.height, seed=st.seed))
+        grid = {"grid_factor": factor, "grid_error": grid_err,
+                "grid_shape": list(vol.rho.shape) if vol is not None else None}
+        # the Python integrator objects (keep) must outlive every render of the scene
+        _WORKER.update(key=key, scene=mscene, keep=keep, grid=grid)
+        setup = time.perf_counter() - t0
+    per_pass = st.spp // st.passes
+    t0 = time.perf_counter()
+    m1, m2 = render_moments(_WORKER["scene"], per_pass, st.seed * 1000 + p)
+    return {"m1": m1.astype(np.float32), "m2": m2.astype(np.float32), "spp": per_pass, "seed": st.seed * 1000 + p,
+            "seconds": time.perf_counter() - t0, "setup_s": setup, "variant": variant, **_WORKER["grid"]}
+
+
+def _render(storm: Storm, settings: ReferenceSettings, root: Path, progress: bool, executor=None) -> Reference:
+    """Render the missing passes (as tasks of ``executor``; None: in this process) and merge all of them.
+
+    Each pass is written as it completes (its JSON, then its image, whose presence marks it complete), and
+    the merge reads every pass back from its file: a resumed, a local and a distributed render merge the
+    same float32 images in the same order."""
+    from tqdm import tqdm
+
+    from scene import dumps
+
+    from .backend import describe
+    t_start = time.perf_counter()
+    (root / "passes").mkdir(parents=True, exist_ok=True)
+    pending = [p for p in range(settings.passes) if not (root / "passes" / f"pass-{p:04d}.exr").is_file()]
+    meta_path = root / "passes" / "grid.json"
+    if pending:
+        text = dumps(storm.scene)
+        tasks = [_task(f"{settings.key(storm.physical_hash)}/pass-{p:04d}", render_pass,
+                       (text, asdict(settings), p), gpu=settings.variant in ("auto", "cuda_ad_rgb"))
+                 for p in pending]
+        run = executor.run(tasks) if executor is not None else ((t, t.fn(*t.args)) for t in tasks)
+        bar = tqdm(total=settings.passes, initial=settings.passes - len(pending),
+                   desc=f"reference {storm.scene.name} {settings.scattering}", unit="pass", disable=not progress,
+                   file=sys.stderr)
+        setup = 0.0
+        for task, res in run:
+            p = task.args[2]
+            setup += res["setup_s"]
+            write_json(root / "passes" / f"pass-{p:04d}.json",
+                       {"spp": res["spp"], "seed": res["seed"], "seconds": res["seconds"], "setup_s": res["setup_s"]})
+            write_exr(root / "passes" / f"pass-{p:04d}.exr", res["m1"], {"m2": res["m2"]})  # last: marks it done
+            if not meta_path.is_file():
+                write_json(meta_path, {k: res[k] for k in ("grid_factor", "grid_error", "grid_shape", "variant")})
+            bar.update(1)
+        bar.close()
+    counts, m1s, m2s, times, setups = [], [], [], [], []
+    for p in range(settings.passes):
+        m1, layers = read_exr(root / "passes" / f"pass-{p:04d}.exr")
+        meta = json.loads((root / "passes" / f"pass-{p:04d}.json").read_text())
+        m1s.append(m1.astype(np.float64))
+        m2s.append(layers["m2"].astype(np.float64))
+        counts.append(meta["spp"])
+        times.append(meta["seconds"])
+        setups.append(meta.get("setup_s", 0.0))
+    grid = json.loads(meta_path.read_text()) if meta_path.is_file() else {}
     mean, var = merge_passes(counts, m1s, m2s)
     sidecar = {
         "scene": storm.scene.name, "scene_hash": storm.hash, "physical_hash": storm.physical_hash,
         "key": settings.key(storm.physical_hash),
         "settings": asdict(settings), "spp": int(sum(counts)), "passes": len(counts),
         "pass_seeds": [settings.seed * 1000 + p for p in range(settings.passes)],
-        "wall_time_s": float(sum(times)), "setup_time_s": t_setup, "variant": variant,
-        "backend": describe(), "grid_factor": factor, "grid_error": grid_err,
-        "grid_shape": list(vol.rho.shape) if vol is not None else None,
+        "wall_time_s": float(sum(times)), "setup_time_s": float(sum(setups)), "variant": grid.get("variant"),
+        # the driver's clock over this call (the passes it rendered, in parallel if the executor has workers)
+        "elapsed_s": time.perf_counter() - t_start, "passes_rendered": len(pending),
+        "backend": describe(), "grid_factor": grid.get("grid_factor"), "grid_error": grid.get("grid_error"),
+        "grid_shape": grid.get("grid_shape"),
+        "executor": executor.describe() if executor is not None else {"executor": "inline", "workers": 1},
         "git_commit": _git_commit(), "units": "radiance W km^-2 sr^-1 at 675/520/460 nm (R/G/B)",
         "rel_std_error": rel_std_error(mean, var),
     }

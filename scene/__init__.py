@@ -19,11 +19,11 @@ Imports no renderer, no Mitsuba, no OpenGL. Both ``fastpath`` and
 
 from .errors import SceneError
 from .hashing import scene_hash
-from .spec import AirSpec, AnimationSpec, CameraSpec, CloudSpec, GroundSpec, KeyframeSpec, RenderSpec, Scene, SourcesSpec, StrokeSpec
+from .spec import AirSpec, AnimationSpec, AtmosphereSpec, SunSpec, CameraSpec, CloudSpec, GroundSpec, KeyframeSpec, RenderSpec, Scene, SourcesSpec, StrokeSpec
 from .storm import Storm, build_storm
 from .tomlio import dumps, load, loads, save, with_overrides
 
 __all__ = [
-    "AirSpec", "AnimationSpec", "CameraSpec", "KeyframeSpec", "CloudSpec", "GroundSpec", "RenderSpec", "Scene", "SceneError", "SourcesSpec", "Storm",
+    "AirSpec", "AnimationSpec", "AtmosphereSpec", "SunSpec", "CameraSpec", "KeyframeSpec", "CloudSpec", "GroundSpec", "RenderSpec", "Scene", "SceneError", "SourcesSpec", "Storm",
     "StrokeSpec", "build_storm", "dumps", "load", "loads", "save", "scene_hash", "with_overrides",
 ]

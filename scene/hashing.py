@@ -59,6 +59,10 @@ def scene_hash(scene: Scene, *, exclude: tuple[str, ...] = ("name", "description
         data.pop("flashes", None)  # no flashes: the scene hashes as it did before flashes existed
     if not data.get("ground", {}).get("enabled"):
         data.pop("ground", None)  # no ground: the scene hashes as it did before the ground existed
+    if not data.get("atmosphere", {}).get("bounded"):
+        data.pop("atmosphere", None)  # unbounded air: the scene hashes as it did before bounds existed
+    if not data.get("sun", {}).get("enabled"):
+        data.pop("sun", None)
     cloud = data.get("cloud", {})
     if cloud.get("generator") == "file":
         cloud["path"] = "sha256:" + file_digest(cloud["path"])

@@ -75,3 +75,58 @@ def single_scattering_point_lights(origin: np.ndarray, dirs: np.ndarray, lights:
                 acc[phi_b <= phi_a] = 0.0
             out[s0:s0 + chunk] += acc * ik
     return out.reshape(*shape, 3)
+
+
+def single_scattering_sun(scene, air: AirOptics, origin: np.ndarray, dirs: np.ndarray,
+                          n_nodes: int = 256) -> np.ndarray:
+    """The sun's single scattering in bounded uniform air, (..., 3) radiance W km⁻² sr⁻¹:
+
+        L = ∫_0^{t_end} σ_s p(ω_s · e) E_s,0 exp(−σ_t ℓ(x_t, ω_s)) exp(−σ_t t) dt,
+
+    t_end where the ray meets the ground or leaves the air box, ℓ the distance to the box toward the sun
+    (:mod:`scene.atmosphere`). ℓ is piecewise linear in t (it changes slope where the sun's exit face
+    changes), so the integral is split at those points and each piece integrated by Gauss–Legendre.
+    """
+    from .atmosphere import air_box, exit_distance
+
+    lo, hi = air_box(scene)
+    o = np.asarray(origin, dtype=np.float64)
+    d = np.asarray(dirs, dtype=np.float64)
+    shape = d.shape[:-1]
+    d = d.reshape(-1, 3)
+    w_s = np.asarray(scene.sun.direction())
+    te = exit_distance(lo, hi, np.broadcast_to(o, d.shape), d)
+    g = scene.ground
+    if g.enabled:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tg = np.where(d[:, 2] < 0, (g.height - o[2]) / d[:, 2], np.inf)
+        xg = o + np.where(np.isfinite(tg), tg, 0.0)[:, None] * d
+        tg = np.where((np.abs(xg[:, 0]) <= g.extent) & (np.abs(xg[:, 1]) <= g.extent), tg, np.inf)
+        te = np.minimum(te, tg)
+    # where the sun's exit face changes along the ray: t at which (face_i − x_i) / ω_i ties for two axes
+    breaks = [np.zeros(len(d)), te]
+    faces = np.where(w_s > 0, hi, lo)
+    ok = np.abs(w_s) > 1e-12
+    for i in range(3):
+        for j in range(i + 1, 3):
+            if ok[i] and ok[j]:
+                # (f_i − o_i − t d_i) / w_i = (f_j − o_j − t d_j) / w_j
+                a = d[:, i] / w_s[i] - d[:, j] / w_s[j]
+                b = (faces[i] - o[i]) / w_s[i] - (faces[j] - o[j]) / w_s[j]
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    tb = np.where(np.abs(a) > 1e-15, b / a, np.nan)
+                breaks.append(np.where((tb > 0) & (tb < te), tb, 0.0))
+    breaks = np.sort(np.stack(breaks, axis=1), axis=1)
+    x, w = np.polynomial.legendre.leggauss(n_nodes)
+    sp = air.scattering_phase(d @ w_s)  # (m, 3)
+    E0 = np.asarray(scene.sun.irradiance, dtype=np.float64)
+    acc = np.zeros((len(d), 3))
+    for k in range(breaks.shape[1] - 1):
+        a, b = breaks[:, k], breaks[:, k + 1]
+        half = 0.5 * (b - a)
+        t = 0.5 * (a + b)[:, None] + half[:, None] * x[None, :]  # (m, n)
+        pts = o + t[..., None] * d[:, None, :]
+        ell = exit_distance(lo, hi, pts, w_s)
+        f = np.exp(-(t + ell)[..., None] * air.sigma_t)
+        acc += np.einsum("mnc,n->mc", f, w) * half[:, None]
+    return (acc * sp * E0).reshape(*shape, 3)

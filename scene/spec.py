@@ -124,6 +124,81 @@ class GroundSpec:
         V.in_range("extent", self.extent, 1.0, 10000.0)
 
 
+@dataclass(frozen=True)
+class AtmosphereSpec:
+    """Where the air ends, and the sky beyond it (paper Fig. 6e,f's sunset).
+
+    Unbounded (the default, every night scene): the uniform air fills all
+    space. Bounded: the air fills the box |x|, |y| ≤ ``extent``,
+    ``bottom`` ≤ z ≤ ``top``; outside it is vacuum, and every ray that leaves
+    the box sees a uniform sky of radiance ``sky_radiance`` (a Mitsuba
+    ``constant`` emitter at infinity). The sun (:class:`SunSpec`) shines into
+    the box from outside, so its light is reddened by the air on its way in
+    (:mod:`scene.atmosphere`).
+    """
+
+    bounded: bool = False
+    """Whether the air ends at the box below; false: the air is unbounded and the other fields unused."""
+    top: float = 10.0
+    """z of the air's top, km, in (−100, 100]."""
+    bottom: float = -1.0
+    """z of the air's bottom, km, in [−100, top)."""
+    extent: float = 400.0
+    """Half-size of the air box along x and y, km, in [1, 10000]."""
+    sky_radiance: Vec3 = (0.0, 0.0, 0.0)
+    """Radiance of the sky beyond the air, W km⁻² sr⁻¹ per wavelength sample (675, 520, 460 nm), each ≥ 0."""
+
+    def __post_init__(self):
+        if not isinstance(self.bounded, bool):
+            raise SceneError("bounded", self.bounded, "must be true or false")
+        V.in_range("top", self.top, -100.0, 100.0, lo_open=True)
+        V.in_range("bottom", self.bottom, -100.0, self.top, hi_open=True)
+        V.in_range("extent", self.extent, 1.0, 10000.0)
+        _set(self, "sky_radiance", V.vec("sky_radiance", self.sky_radiance, lo=0.0))
+        if not self.bounded and max(self.sky_radiance) > 0.0:
+            raise SceneError("sky_radiance", self.sky_radiance,
+                             "must be 0 unless bounded = true (no sky light crosses unbounded air)")
+
+    def box(self) -> tuple[Vec3, Vec3]:
+        """(lower, upper) corners of the air box, km."""
+        e = self.extent
+        return (-e, -e, self.bottom), (e, e, self.top)
+
+
+@dataclass(frozen=True)
+class SunSpec:
+    """A sun: a directional light outside a bounded atmosphere (paper Fig. 6e,f).
+
+    Its light enters the air box from ``direction`` and is attenuated by the
+    air on its way in; at a low elevation the path is long and the blue is
+    scattered out first: the sunset's red comes from the scene's own air model.
+    """
+
+    enabled: bool = False
+    """Whether the scene has a sun (needs ``atmosphere.bounded = true``)."""
+    elevation_deg: float = 5.0
+    """Angle of the sun above the horizon, degrees, in (0, 90] (≤ 0: the sun is below the horizon)."""
+    azimuth_deg: float = 90.0
+    """Direction of the sun in the ground plane, degrees from +x toward +y, in [−360, 360]."""
+    irradiance: Vec3 = (1.0, 1.0, 1.0)
+    """Irradiance on a plane facing the sun, before the air, W km⁻² per wavelength sample, each ≥ 0."""
+
+    def __post_init__(self):
+        if not isinstance(self.enabled, bool):
+            raise SceneError("enabled", self.enabled, "must be true or false")
+        e = V.finite("elevation_deg", self.elevation_deg)
+        if e <= 0.0:
+            raise SceneError("elevation_deg", e, "must be in (0, 90]: the sun is below the horizon")
+        V.in_range("elevation_deg", e, 0.0, 90.0, lo_open=True)
+        V.in_range("azimuth_deg", self.azimuth_deg, -360.0, 360.0)
+        _set(self, "irradiance", V.vec("irradiance", self.irradiance, lo=0.0))
+
+    def direction(self) -> Vec3:
+        """ω_s: the unit vector from the scene toward the sun."""
+        e, a = math.radians(self.elevation_deg), math.radians(self.azimuth_deg)
+        return (math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e))
+
+
 CLOUD_GENERATORS = ("thundercloud", "file", "none")
 
 
@@ -435,6 +510,10 @@ class Scene:
     """An optional ground plane."""
     flashes: FlashesSpec = field(default_factory=FlashesSpec)
     """Optional random flashes over the animation (they replace the strokes frame by frame)."""
+    atmosphere: AtmosphereSpec = field(default_factory=AtmosphereSpec)
+    """Optional bounds of the air and the sky beyond them."""
+    sun: SunSpec = field(default_factory=SunSpec)
+    """An optional sun."""
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name or any(c in self.name for c in "/\\ "):
@@ -455,3 +534,37 @@ class Scene:
                 if st.stop_z < g.height:
                     raise SceneError(f"strokes[{i}].stop_z", st.stop_z,
                                      f"must be >= ground.height = {g.height:g} km (a stroke ends at the ground)")
+        self._check_atmosphere()
+
+    def _check_atmosphere(self):
+        a = self.atmosphere
+        if self.sun.enabled and not a.bounded:
+            raise SceneError("sun.enabled", True,
+                             "needs atmosphere.bounded = true (in unbounded air no sunlight arrives)")
+        if not a.bounded:
+            return
+        lo, hi = a.box()
+
+        def inside(p, margin=0.0):
+            return all(lo[i] + margin < p[i] < hi[i] - margin for i in range(3))
+
+        if not inside(self.camera.position):
+            raise SceneError("camera.position", self.camera.position,
+                             f"must lie inside the air (atmosphere box {lo} … {hi} km)")
+        if self.cloud.generator != "none":
+            r = self.cloud.metaball_radius
+            if not all(self.cloud.box_min[i] - r >= lo[i] and self.cloud.box_max[i] + r <= hi[i] for i in range(3)):
+                raise SceneError("cloud.box_max", self.cloud.box_max,
+                                 f"the cloud box (plus metaball_radius) must lie inside the air box {lo} … {hi} km")
+        for i, st in enumerate(self.strokes):
+            if not inside(st.start):
+                raise SceneError(f"strokes[{i}].start", st.start, f"must lie inside the air box {lo} … {hi} km")
+            if st.stop_z < a.bottom:
+                raise SceneError(f"strokes[{i}].stop_z", st.stop_z,
+                                 f"must be >= atmosphere.bottom = {a.bottom:g} km")
+        g = self.ground
+        if g.enabled:
+            if g.height < a.bottom:
+                raise SceneError("ground.height", g.height, f"must be >= atmosphere.bottom = {a.bottom:g} km")
+            if g.extent > a.extent:
+                raise SceneError("ground.extent", g.extent, f"must be <= atmosphere.extent = {a.extent:g} km")

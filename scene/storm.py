@@ -18,6 +18,7 @@ from .field import LatticeField
 from .hashing import physical_hash, scene_hash
 from .optics import AirOptics, CloudOptics, air_optics, cloud_optics
 from .sources import PointSources, place_sources
+from .errors import SceneError
 from .spec import Scene
 from .strokes import Segments, grow_strokes
 
@@ -74,6 +75,7 @@ class Storm:
 @lru_cache(maxsize=8)
 def _build(h: str, scene: Scene) -> Storm:
     segments = grow_strokes(scene.strokes)
+    _check_inside_air(scene, segments)
     sources = place_sources(segments, scene.sources)
     grid = density_grid(scene.cloud)
     lo = np.asarray(scene.cloud.box_min)
@@ -82,6 +84,21 @@ def _build(h: str, scene: Scene) -> Storm:
                          radius=scene.cloud.metaball_radius)
     return Storm(scene=scene, hash=h, physical_hash=physical_hash(scene), segments=segments, sources=sources, grid=grid, field=field,
                  air=air_optics(scene.air), cloud=cloud_optics(scene.cloud))
+
+
+def _check_inside_air(scene: Scene, segments: Segments) -> None:
+    """A grown stroke may wander; with bounded air every channel point must stay inside it."""
+    a = scene.atmosphere
+    if not a.bounded or len(segments) == 0:
+        return
+    lo, hi = (np.asarray(v) for v in a.box())
+    pts = np.concatenate([segments.p0, segments.p1])
+    out = np.any((pts <= lo) | (pts >= hi), axis=1)
+    if out.any():
+        p = pts[np.argmax(out)]
+        raise SceneError("atmosphere.extent", a.extent,
+                         f"the strokes leave the air box (a channel point at {np.round(p, 3).tolist()} km): "
+                         "enlarge atmosphere.extent / top or move the strokes")
 
 
 def build_storm(scene: Scene) -> Storm:

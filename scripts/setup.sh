@@ -39,6 +39,6 @@ stamp=$(sha256sum pyproject.toml | cut -c1-16)
 if [ "$(cat .venv/.setup-stamp 2>/dev/null)" != "$stamp" ]; then
   echo "[setup] installing Python packages into .venv"
   .venv/bin/python -m pip install -q --upgrade pip
-  .venv/bin/python -m pip install -q -e '.[test]'
+  .venv/bin/python -m pip install -q -e '.[test,ray]'
   echo "$stamp" > .venv/.setup-stamp
 fi

@@ -9,7 +9,22 @@ uniform float ground_h;
 uniform float extent;
 uniform vec3 albedo;
 uniform vec3 sigma_t;
+uniform int has_atm;   // a bounded atmosphere: the sun's (ρ_g / π) cos θ_s E_s(x) and the sky's ρ_g L_sky e^{−σ ℓ_up}
+uniform vec3 box_lo;
+uniform vec3 box_hi;
+uniform vec3 sun_dir;
+uniform vec3 sun_E;
+uniform vec3 sky;
 out vec4 frag;
+
+float exit_dist(vec3 x, vec3 d) {
+    float t = 1e30;
+    for (int i = 0; i < 3; ++i) {
+        if (d[i] > 0.0) t = min(t, (box_hi[i] - x[i]) / d[i]);
+        else if (d[i] < 0.0) t = min(t, (box_lo[i] - x[i]) / d[i]);
+    }
+    return max(t, 0.0);
+}
 
 void main() {
     vec3 e = camera_ray(gl_FragCoord.xy);
@@ -25,6 +40,10 @@ void main() {
         float r = sqrt(r2);
         float c = rel.z / r;
         if (c > 0.0) acc += light_pow[k].rgb * (c / r2) * exp(-sigma_t * r);
+    }
+    if (has_atm != 0) {
+        acc += sun_E * max(sun_dir.z, 0.0) * exp(-sigma_t * exit_dist(x, sun_dir));
+        acc += 3.141592653589793 * sky * exp(-sigma_t * exit_dist(x, vec3(0.0, 0.0, 1.0)));
     }
     frag = vec4(acc * albedo * (0.3183098861837907 * exp(-sigma_t * tg)), 1.0);
 }

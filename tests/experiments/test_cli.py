@@ -208,7 +208,10 @@ def test_report_shows_every_result_and_links_its_files(tmp_path):
     assert "report: " + str(results / "index.html") in r.stdout
     for section in ("figures", "compare", "impostors", "sweep", "bench"):
         assert f'id="{section}"' in page
-    assert 'src="compare/tiny/compare.png"' in page and "not reproduced" in page
+    assert 'src="compare/tiny/compare.png"' in page and "fig6f" in page
+    f6 = json.loads((results / "figures" / "fig6" / "figure.json").read_text())
+    assert [row["scene"] for row in f6["rows"]] == ["fig6a", "fig6b", "fig6c", "fig6d", "fig6e", "fig6f"]
+    assert not f6["not_reproduced"]  # the sunset (e, f) is reproduced
     assert "nothing here yet" in page  # the sections without results say so
 
 

@@ -22,6 +22,30 @@ def test_ground_pass_matches_oracle(gl_ctx):
     assert np.max(np.abs(gl - ref)) <= 1e-4 * np.max(ref)  # measured 9.5e-7 (llvmpipe): float32 summation
 
 
+def test_ground_under_a_sun_matches_oracle(gl_ctx, tiny_scene):
+    """The ground's sun and sky terms (bounded atmosphere) in GL against the oracle, and against the
+    formula at one pixel."""
+    from fastpath.ground import ground_hits, ground_oracle, render_ground
+    s = scene.with_overrides(tiny_scene, {"atmosphere.bounded": True, "atmosphere.top": 12.0,
+                                          "atmosphere.extent": 100.0, "atmosphere.sky_radiance": [0.1, 0.2, 0.3],
+                                          "sun.enabled": True, "sun.elevation_deg": 20.0,
+                                          "sun.irradiance": [3.0, 2.0, 1.0], "ground.enabled": True,
+                                          "ground.extent": 50.0, "camera.look_at": [0.0, 0.0, 0.3]})
+    cam, g = s.camera, s.ground
+    sig = np.array([0.05, 0.08, 0.12])
+    none = np.zeros((0, 3))
+    gl = render_ground(gl_ctx, cam, 32, 24, g, sig, none, none, scene=s)
+    ref = ground_oracle(cam, 32, 24, g, sig, none, none, scene=s)
+    assert ref.max() > 0
+    assert np.max(np.abs(gl - ref)) <= 1e-4 * np.max(ref)
+    t, x = ground_hits(cam, 32, 24, g)
+    j, i = np.unravel_index(np.argmin(np.where(np.isfinite(t), t, np.inf)), t.shape)
+    e = np.radians(20.0)
+    E = np.array([3.0, 2.0, 1.0]) * np.exp(-sig * (12.0 - g.height) / np.sin(e))
+    L = np.array(g.albedo) * (E * np.sin(e) / np.pi + np.array([0.1, 0.2, 0.3]) * np.exp(-sig * 12.0))
+    assert np.allclose(ref[j, i], L * np.exp(-sig * t[j, i]), rtol=1e-5)
+
+
 def test_ground_in_the_frame(gl_ctx, tiny_scene):
     from fastpath.renderer import FastRenderer
     s = scene.with_overrides(tiny_scene, {"ground.enabled": True, "camera.look_at": [0.0, 0.0, 0.3],

@@ -1,0 +1,118 @@
+"""``ms-study``: the fast path's multiple-scattering approximation against the multiple-scattering reference.
+
+For one scene: the Mitsuba multiple-scattering reference (``--integrator``:
+stock ``volpath`` or the equiangular integrator at all orders) and the
+single-scattering one, at a reduced resolution; the fast path without the
+approximation (the paper's single scattering) and with the octave sum
+(:mod:`fastpath.multiple_scattering`) at the default parameters and, with
+``--grid``, over a grid of (N, a, b, c). Per row (metrics of
+:mod:`experiments.metrics`, ``(reference, test)``, radiance at the three
+wavelength samples): relative MSE (raw and less the reference's noise),
+mean relative error, the same on 4×4-pooled images (which divides the
+reference's per-pixel noise by 4), the brightness ratio, and against the
+single-scattering reference as well. The frame time with and without the
+approximation is the median of ``--repeats`` warm frames at ``--timing-width``
+(the paper's 720), measured in one run: the issue's budget is 1.5×.
+
+Writes ``results/ms-study/SCENE/study.json`` (the resolved scene beside it);
+``--grid`` rows are kept in the same file; a finished run is redone only
+with ``--force``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import scene
+from scene.atomic import write_json
+
+from .metrics import mean_ratio, mean_rel_error, rel_mse, rel_mse_debiased
+from .provenance import provenance
+
+GRID = {"n": (4, 8), "a": (0.05, 0.1, 0.2, 0.35, 0.5), "b": (0.5, 0.7, 0.85, 0.95), "c": (0.5,)}
+
+
+def pool(img: np.ndarray, k: int = 4) -> np.ndarray:
+    """Mean over k×k blocks (the image cropped to a multiple of k)."""
+    h, w = (img.shape[0] // k) * k, (img.shape[1] // k) * k
+    return img[:h, :w].reshape(h // k, k, w // k, k, -1).mean(axis=(1, 3))
+
+
+def _metrics(ref, var, test) -> dict:
+    return {"rel_mse": rel_mse(ref, test), "rel_mse_debiased": rel_mse_debiased(ref, var, test),
+            "mean_rel_error": mean_rel_error(ref, test), "mean_rel_error_pooled4": mean_rel_error(pool(ref), pool(test)),
+            "mean_ratio": mean_ratio(ref, test)}
+
+
+def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, spp_single: int, integrator: str,
+        render_reference: bool, scene_ref: str, grid: bool, timing_width: int, repeats: int, force: bool,
+        device: str = "auto") -> dict:
+    from fastpath.multiple_scattering import OctaveSettings
+    from fastpath.renderer import FastRenderer
+    from groundtruth.reference import ReferenceSettings, reference
+
+    path = out / "study.json"
+    if path.exists() and not force:
+        print(f"{path} exists (--force redoes it)", file=sys.stderr)
+        return json.loads(path.read_text())
+    storm = scene.build_storm(s)
+    refs = {}
+    for mode, spp, integ in (("multiple", spp_multiple, integrator), ("single", spp_single, "equiangular")):
+        st = ReferenceSettings(scattering=mode, spp=spp, passes=min(16, spp), width=width, height=height,
+                               integrator=integ)
+        refs[mode] = reference(storm, st, scene_ref=scene_ref, allow_render=render_reference)
+    m_ref, m_var = refs["multiple"].mean.astype(np.float64), refs["multiple"].variance.astype(np.float64)
+    s_ref, s_var = refs["single"].mean.astype(np.float64), refs["single"].variance.astype(np.float64)
+    r = FastRenderer(device=device)
+    r.render(storm, width, height)  # warm
+    default = OctaveSettings()
+    candidates: list[OctaveSettings | None] = [None, default]
+    if grid:
+        candidates += [OctaveSettings(n=n, a=a, b=b, c=c)
+                       for n, a, b, c in itertools.product(GRID["n"], GRID["a"], GRID["b"], GRID["c"])
+                       if (n, a, b, c) != default.key()]
+    rows = []
+    for o in candidates:
+        img = r.render(storm, width, height, octaves=o).layers["view"].astype(np.float64)
+        rows.append({"octaves": vars(o).copy() if o else None,
+                     "vs_multiple": _metrics(m_ref, m_var, img), "vs_single": _metrics(s_ref, s_var, img)})
+    timing = {}
+    th = max(1, round(timing_width * s.camera.height / s.camera.width))
+    for name, o in (("single", None), ("octaves", default)):
+        r.render(storm, timing_width, th, octaves=o)
+        ts = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            r.render(storm, timing_width, th, octaves=o)
+            ts.append(time.perf_counter() - t0)
+        timing[name] = float(np.median(ts))
+    timing["ratio_octaves_over_single"] = timing["octaves"] / timing["single"]
+    best = min(rows[1:], key=lambda row: row["vs_multiple"]["rel_mse_debiased"]) if len(rows) > 1 else None
+    res = {"scene": s.name, "physical_hash": storm.physical_hash, "resolution": [width, height],
+           "references": {k: v.summary() for k, v in refs.items()},
+           "reference_noise": {"multiple_rel_mse": float(m_var.sum() / (m_ref ** 2).sum()),
+                               "multiple_median_rel_std_error": float(np.median(np.sqrt(m_var.mean(-1)) /
+                                                                                np.maximum(m_ref.mean(-1), 1e-30))),
+                               "single_rel_mse": float(s_var.sum() / (s_ref ** 2).sum())},
+           "multiple_over_single_brightness": (m_ref.sum(axis=(0, 1)) / s_ref.sum(axis=(0, 1))).tolist(),
+           "default": vars(default).copy(), "rows": rows, "best_by_rel_mse_debiased": best,
+           "timing": {"width": timing_width, "repeats": repeats, **timing},
+           "command": "python -m " + " ".join(["experiments"] + sys.argv[1:]), "provenance": provenance()}
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(path, res)
+    scene.save(s, out / "scene.toml")
+    for row in rows[:2]:
+        m = row["vs_multiple"]
+        print(f"{s.name} {'octaves ' + str(row['octaves']) if row['octaves'] else 'single (paper)'}: vs multiple "
+              f"rel MSE {m['rel_mse']:.3f} (less noise {m['rel_mse_debiased']:.3f}), mean rel. error "
+              f"{m['mean_rel_error']:.3f} (4×4-pooled {m['mean_rel_error_pooled4']:.3f}), brightness "
+              f"{np.round(m['mean_ratio'], 3).tolist()}", file=sys.stderr)
+    print(f"frame at {timing_width} px: {timing['single']:.3f} s single, {timing['octaves']:.3f} s octaves "
+          f"(×{timing['ratio_octaves_over_single']:.2f})", file=sys.stderr)
+    return res

@@ -1,0 +1,83 @@
+"""A fast multiple-scattering approximation for the cloud: the octave sum (beyond the paper).
+
+The paper's cloud is single scattering: S_j = ω_c Σ_k I_k e^{−τ_kj − σ r} / r²
+p_HG(g, cos θ) (Eq. 9). Thunderclouds have albedo ≈ 1 and optical depths in
+the hundreds, so most of their light has scattered many times. The octave
+approximation of production cloud rendering (Wrenninge, Kulla & Lundqvist,
+"Oz: The Great and Volumetric", SIGGRAPH 2013 talk) replaces the single
+term by a sum of N terms in which the light's extinction shrinks by aⁱ, the
+contribution by bⁱ and the phase eccentricity by cⁱ:
+
+    S_j = ω_c Σ_k I_k e^{−σ r} / r² Σ_{i=0}^{N−1} bⁱ e^{−aⁱ τ_kj} p_HG(cⁱ g, cos θ)
+
+(i = 0 is the single-scattering term). Light that has scattered many times
+has crossed the cloud along many short legs, not the straight line: aⁱ
+lets it through deeper, cⁱ makes it isotropic. It reuses the per-source
+optical depths τ_kj that the paper's machinery already computes (Eq. 10),
+so it costs N evaluations of exp and the HG phase per (source, node) pair of
+the gather, and nothing else. The same sum applies to the sun's and the
+sky's terms (:mod:`fastpath.sunlight`).
+
+The defaults are chosen by measurement against the multiple-scattering
+reference (``python -m experiments ms-study``; README, results/ms-study/).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class OctaveSettings:
+    """The octave sum's parameters."""
+
+    n: int = 4
+    """N: number of terms (1 is single scattering), in [1, 16]."""
+    a: float = 0.5
+    """Extinction scale per octave, in (0, 1]."""
+    b: float = 0.5
+    """Contribution scale per octave, in (0, 1]."""
+    c: float = 0.5
+    """Phase-eccentricity scale per octave, in [0, 1]."""
+
+    def __post_init__(self):
+        if not isinstance(self.n, int) or not 1 <= self.n <= 16:
+            raise ValueError(f"octaves.n = {self.n!r}: must be an integer in [1, 16]")
+        for name, lo_open in (("a", True), ("b", True), ("c", False)):
+            v = getattr(self, name)
+            if not (0.0 < v <= 1.0 if lo_open else 0.0 <= v <= 1.0):
+                raise ValueError(f"octaves.{name} = {v!r}: must be in {'(0' if lo_open else '[0'}, 1]")
+
+    def key(self) -> tuple:
+        return (self.n, self.a, self.b, self.c)
+
+
+def hg32(g: float, cos: np.ndarray) -> np.ndarray:
+    """Henyey–Greenstein phase, float32, sr⁻¹."""
+    a = np.float32((1 - g * g) / (4 * np.pi))
+    den = np.float32(1 + g * g) - np.float32(2 * g) * cos
+    return a / (den * np.sqrt(den))
+
+
+def octave_factor(tau: np.ndarray, cos: np.ndarray, g: float, octaves: OctaveSettings | None) -> np.ndarray:
+    """Σ_i bⁱ e^{−aⁱ τ} p_HG(cⁱ g, cos θ), float32 (N = 1 or None: e^{−τ} p_HG(g, cos θ), single scattering)."""
+    tau = np.asarray(tau, dtype=np.float32)
+    cos = np.asarray(cos, dtype=np.float32)
+    if octaves is None:
+        return np.exp(-tau) * hg32(g, cos)
+    out = np.zeros(np.broadcast_shapes(tau.shape, cos.shape), dtype=np.float32)
+    for i in range(octaves.n):
+        out += np.float32(octaves.b ** i) * np.exp(-np.float32(octaves.a ** i) * tau) * hg32(g * octaves.c ** i, cos)
+    return out
+
+
+def octave_oracle(tau: float, cos: float, g: float, octaves: OctaveSettings) -> float:
+    """The same sum in plain float64 Python, term by term."""
+    total = 0.0
+    for i in range(octaves.n):
+        gi = g * octaves.c ** i
+        den = 1 + gi * gi - 2 * gi * cos
+        total += octaves.b ** i * np.exp(-octaves.a ** i * tau) * (1 - gi * gi) / (4 * np.pi * den ** 1.5)
+    return float(total)

@@ -1,0 +1,68 @@
+#version 430
+// The sun and the sky in the air (fastpath.sky): per pixel, the midpoint rule over N_STEPS steps of the camera
+// ray's air segment [0, t_end) (t_end: the ground or the air box), plus the sky seen through the air.
+#include "camera.glsl"
+#ifndef N_STEPS
+#define N_STEPS 64
+#endif
+uniform vec3 box_lo;
+uniform vec3 box_hi;
+uniform vec3 sigma_t;
+uniform vec3 sigma_s_r;
+uniform vec3 sigma_s_m;
+uniform float haze_g;
+uniform vec3 sun_dir;
+uniform vec3 sun_E;   // E_s,0: 0 without a sun
+uniform vec3 sky;     // L_sky
+uniform int has_ground;
+uniform float ground_h;
+uniform float ground_extent;
+out vec4 frag;
+
+float exit_dist(vec3 x, vec3 d) {
+    float t = 1e30;
+    for (int i = 0; i < 3; ++i) {
+        if (d[i] > 0.0) t = min(t, (box_hi[i] - x[i]) / d[i]);
+        else if (d[i] < 0.0) t = min(t, (box_lo[i] - x[i]) / d[i]);
+    }
+    return max(t, 0.0);
+}
+
+// a(x): the mean over the six axis directions of the air's transmittance to the sky (0 toward a ground)
+vec3 sky_share(vec3 x) {
+    vec3 a = vec3(0.0);
+    for (int i = 0; i < 3; ++i) {
+        vec3 w = vec3(0.0);
+        w[i] = 1.0;
+        a += exp(-sigma_t * exit_dist(x, w));
+        if (i < 2 || has_ground == 0) a += exp(-sigma_t * exit_dist(x, -w));
+    }
+    return a / 6.0;
+}
+
+void main() {
+    vec3 e = camera_ray(gl_FragCoord.xy);
+    float te = exit_dist(cam_eye, e);
+    float tg = 1e30;
+    if (has_ground != 0 && e.z < 0.0) {
+        float t = (ground_h - cam_eye.z) / e.z;
+        vec3 xg = cam_eye + t * e;
+        if (t > 0.0 && abs(xg.x) <= ground_extent && abs(xg.y) <= ground_extent) tg = t;
+    }
+    float tend = min(te, tg);
+    float c = dot(sun_dir, e);
+    float den = 1.0 + haze_g * haze_g - 2.0 * haze_g * c;
+    vec3 sp = sigma_s_r * (0.05968310365946075 * (1.0 + c * c))
+            + sigma_s_m * (0.07957747154594767 * (1.0 - haze_g * haze_g) / (den * sqrt(den)));
+    vec3 sig_s = sigma_s_r + sigma_s_m;
+    float dt = tend / float(N_STEPS);
+    vec3 acc = vec3(0.0);
+    for (int i = 0; i < N_STEPS; ++i) {
+        float t = (float(i) + 0.5) * dt;
+        vec3 x = cam_eye + t * e;
+        vec3 inscatter = sp * sun_E * exp(-sigma_t * exit_dist(x, sun_dir)) + sig_s * sky * sky_share(x);
+        acc += exp(-sigma_t * t) * inscatter;
+    }
+    vec3 bg = tg >= te ? sky * exp(-sigma_t * te) : vec3(0.0);
+    frag = vec4(acc * dt + bg, 1.0);
+}

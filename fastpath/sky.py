@@ -1,0 +1,120 @@
+"""The sun and the sky in the air, fast path (paper Fig. 6e,f's sunset): a full-screen pass.
+
+With a bounded atmosphere (:mod:`scene.atmosphere`) each pixel ray o + t e
+crosses the air for t ∈ [0, t_end) (t_end: the ground or the air box) and
+gets, W km⁻² sr⁻¹,
+
+    L = ∫₀^t_end e^{−σ_t t} [σ_s p_air(ω_s · e) E_s(x_t) + σ_s L_sky a(x_t)] dt + L_sky e^{−σ_t t_e} [no ground]
+
+by the midpoint rule in ``n_steps`` steps. E_s(x) = E_s,0 e^{−σ_t ℓ(x, ω_s)}
+is exact for the model; the sky's in-scattering is approximated:
+a(x) is the mean of e^{−σ_t ℓ(x, ω)} over the six axis directions (0 toward a
+ground), as if the air's phase function were isotropic and the sky's light
+arrived from those six. Not modelled, and measured against the reference
+instead: the cloud's shadow on the air (the renderer multiplies the pass by
+the cloud's transmittance along the pixel, as if all the air lay behind the
+cloud), and the ground's light in the air.
+
+:func:`sky_oracle` is the same sum in NumPy at the pixel centres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import moderngl
+import numpy as np
+
+from scene import CameraSpec, Storm
+from scene.atmosphere import air_box, exit_distance
+from scene.camera import pixel_directions
+from scene.optics import phase_hg, phase_rayleigh
+
+from .gl_util import check, float_target, read_rgb, set_camera
+from .shaders import program
+
+N_STEPS = 64
+"""Midpoint steps along each pixel's air segment."""
+
+_AXES = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=np.float64)
+
+
+def has_sky_pass(storm: Storm) -> bool:
+    """Whether the scene has a sun or a sky for this pass to render."""
+    sc = storm.scene
+    return sc.atmosphere.bounded and (sc.sun.enabled or max(sc.atmosphere.sky_radiance) > 0.0)
+
+
+def _segment_ends(storm: Storm, eye: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    lo, hi = air_box(storm.scene)
+    te = exit_distance(lo, hi, np.broadcast_to(eye, d.shape), d)
+    tg = np.full(te.shape, np.inf)
+    g = storm.scene.ground
+    if g.enabled:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(d[..., 2] < 0.0, (g.height - eye[2]) / d[..., 2], np.inf)
+        x = eye + np.where(np.isfinite(t), t, 0.0)[..., None] * d
+        hit = np.isfinite(t) & (t > 0) & (np.abs(x[..., 0]) <= g.extent) & (np.abs(x[..., 1]) <= g.extent)
+        tg = np.where(hit, t, np.inf)
+    return te, tg
+
+
+def sky_oracle(storm: Storm, cam: CameraSpec, width: int, height: int, n_steps: int = N_STEPS) -> np.ndarray:
+    """(H, W, 3) radiance of the formula above, W km⁻² sr⁻¹, float32."""
+    sc = storm.scene
+    air = storm.air
+    d = pixel_directions(replace(cam, width=width, height=height))
+    eye = np.asarray(cam.position, dtype=np.float64)
+    lo, hi = air_box(sc)
+    te, tg = _segment_ends(storm, eye, d)
+    tend = np.minimum(te, tg)
+    sig = air.sigma_t
+    sun_dir = np.asarray(sc.sun.direction())
+    sun_E = np.asarray(sc.sun.irradiance) if sc.sun.enabled else np.zeros(3)
+    sky = np.asarray(sc.atmosphere.sky_radiance)
+    c = d @ sun_dir
+    sp = (air.sigma_s_rayleigh * phase_rayleigh(c)[..., None] + air.sigma_s_haze * phase_hg(c, air.haze_g)[..., None])
+    axes = _AXES[:5] if sc.ground.enabled else _AXES
+    dt = tend / n_steps
+    acc = np.zeros(d.shape)
+    for i in range(n_steps):
+        t = (i + 0.5) * dt
+        x = eye + t[..., None] * d
+        E = sun_E * np.exp(-sig * exit_distance(lo, hi, x, sun_dir)[..., None])
+        a = sum(np.exp(-sig * exit_distance(lo, hi, x, w)[..., None]) for w in axes) / 6.0
+        acc += np.exp(-sig * t[..., None]) * (sp * E + air.sigma_s * sky * a)
+    bg = np.where((tg >= te)[..., None], sky * np.exp(-sig * te[..., None]), 0.0)
+    return (acc * dt[..., None] + bg).astype(np.float32)
+
+
+def render_sky(ctx: moderngl.Context, storm: Storm, cam: CameraSpec, width: int, height: int,
+               n_steps: int = N_STEPS) -> np.ndarray:
+    """The GL pass of :func:`sky_oracle`: (H, W, 3) float32."""
+    sc = storm.scene
+    air = storm.air
+    prog = program(ctx, vertex="fullscreen.vert", fragment="sky.frag", defines={"N_STEPS": int(n_steps)})
+    lo, hi = air_box(sc)
+    g = sc.ground
+    values = {"box_lo": lo, "box_hi": hi, "sigma_t": air.sigma_t, "sigma_s_r": air.sigma_s_rayleigh,
+              "sigma_s_m": air.sigma_s_haze, "sun_dir": sc.sun.direction(),
+              "sun_E": sc.sun.irradiance if sc.sun.enabled else (0.0, 0.0, 0.0),
+              "sky": sc.atmosphere.sky_radiance}
+    vao = ctx.vertex_array(prog, [])
+    _, fbo = float_target(ctx, width, height, "sky")
+    try:
+        set_camera(prog, cam, width, height)
+        for k, v in values.items():
+            prog[k].value = tuple(float(x) for x in v)
+        prog["haze_g"].value = float(air.haze_g)
+        prog["has_ground"].value = int(g.enabled)
+        prog["ground_h"].value = float(g.height)
+        prog["ground_extent"].value = float(g.extent)
+        fbo.use()
+        fbo.clear(0.0, 0.0, 0.0, 0.0)
+        ctx.disable(moderngl.BLEND)
+        vao.render(moderngl.TRIANGLES, vertices=3)
+        out = read_rgb(fbo, width, height)
+        check(ctx, "sky pass")
+        return out
+    finally:
+        vao.release()

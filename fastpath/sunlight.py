@@ -1,0 +1,90 @@
+"""The sun and the sky on the cloud's metaballs, fast path (paper Fig. 6e,f's sunset).
+
+A directional light is a point source at infinity: the per-light machinery
+of Eqs. (9)–(10) applies with parallel rays. For each leaf metaball j, at
+its centre c_j,
+
+    S_j^sun(λ) = ω_c(λ) E_s(c_j, λ) e^{−τ_s,j} p_HG(−ω_s · e_j)                  # Eq. (9), parallel light
+    S_j^sky(λ) = ω_c(λ) L_sky(λ) e^{−σ_t,air(λ) ℓ(c_j, +z)} e^{−τ_z,j}
+
+W km⁻² sr⁻¹, added to the point sources' S_j: E_s(c_j) the sun's irradiance
+after the air (:func:`scene.atmosphere.sun_irradiance`), e_j the unit vector
+leaf → eye, τ_s,j and τ_z,j the cloud's optical depths (Eq. 10) from c_j to
+the cloud's bounds along ω_s and straight up. The sky term is the
+approximation: it takes the sky's light as arriving with the zenith's
+transmittance from every direction, with ∫ p dω = 1 (the reference traces
+phase-sampled directions to the sky). The optical depths come from the
+ray-march kernel (:class:`fastpath.transmittance.RaymarchKernel`), one ray per
+leaf and direction, whatever kernel the point sources use: the splat kernel's
+cube has no parallel projection here. No LOD: a directional light has no
+1/r² falloff for Eq. (12) to prune.
+
+:func:`sun_sky_depth_oracle` gives the same optical depths by NumPy
+quadrature of the metaball field.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from scene import Storm
+from scene.atmosphere import air_box, exit_distance, sun_irradiance
+
+UP = np.array([0.0, 0.0, 1.0])
+
+
+def directions(storm: Storm) -> np.ndarray:
+    """(2, 3): ω_s (toward the sun; +z when there is none) and +z."""
+    sc = storm.scene
+    w = np.asarray(sc.sun.direction()) if sc.sun.enabled else UP
+    return np.stack([w, UP])
+
+
+def ray_ends(storm: Storm, centres: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """The point where c + t w leaves the cloud's bounds (a little beyond), per centre."""
+    lo, hi = storm.field.bounds()
+    t = exit_distance(lo - 1e-3, hi + 1e-3, np.clip(centres, lo, hi), w)
+    return centres + (t + 1e-3)[:, None] * w
+
+
+def sun_sky_depths(storm: Storm, centres: np.ndarray, optical_depth_pairs) -> np.ndarray:
+    """(2, M) optical depths τ_s, τ_z from each centre along ω_s and +z, by ``optical_depth_pairs(a, b, κ)``."""
+    return np.stack([optical_depth_pairs(centres, ray_ends(storm, centres, w), storm.cloud.kappa)
+                     for w in directions(storm)])
+
+
+def sun_sky_depth_oracle(storm: Storm, centres: np.ndarray, step: float = 0.01) -> np.ndarray:
+    """:func:`sun_sky_depths` by the midpoint rule on the metaball field (NumPy, small M)."""
+    out = np.zeros((2, len(centres)))
+    for k, w in enumerate(directions(storm)):
+        ends = ray_ends(storm, centres, w)
+        for j, (a, b) in enumerate(zip(centres, ends)):
+            L = np.linalg.norm(b - a)
+            n = max(int(np.ceil(L / step)), 1)
+            x = a + ((np.arange(n) + 0.5) / n)[:, None] * (b - a)
+            out[k, j] = storm.cloud.kappa * storm.field.density(x).sum() * L / n
+    return out
+
+
+def sun_sky_source_term(storm: Storm, centres: np.ndarray, eye: np.ndarray, tau: np.ndarray,
+                        octaves=None) -> np.ndarray:
+    """(M, 3) S_j^sun + S_j^sky of the module docstring, W km⁻² sr⁻¹, from the (2, M) optical depths
+    (``octaves``: e^{−τ} p_HG replaced by the octave sum of :mod:`fastpath.multiple_scattering`; the sky's
+    term then takes Σ bⁱ e^{−aⁱ τ_z})."""
+    from .multiple_scattering import octave_factor
+    sc = storm.scene
+    sig = storm.air.sigma_t
+    S = np.zeros((len(centres), 3))
+    if sc.sun.enabled:
+        w = np.asarray(sc.sun.direction())
+        e = np.asarray(eye, dtype=np.float64) - centres
+        e /= np.maximum(np.linalg.norm(e, axis=1, keepdims=True), 1e-12)
+        f = octave_factor(tau[0], e @ (-w), storm.cloud.g, octaves)
+        S += sun_irradiance(sc, sig, centres) * f[:, None]
+    sky = np.asarray(sc.atmosphere.sky_radiance)
+    if sc.atmosphere.bounded and sky.max() > 0:
+        lo, hi = air_box(sc)
+        # ∫ p dω = 1 for any g: the octave sum's phase factor drops out of the sky's term
+        f = octave_factor(tau[1], np.ones(len(centres)), 0.0, octaves) * np.float32(4 * np.pi)
+        S += sky * np.exp(-sig * exit_distance(lo, hi, centres, UP)[:, None]) * f[:, None]
+    return S * storm.cloud.albedo

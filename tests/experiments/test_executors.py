@@ -1,0 +1,105 @@
+"""Executors (issue #11): a local process pool and a local Ray instance give the files an in-process run gives;
+a worker that dies costs only its task."""
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import scene
+from experiments.executors import LocalExecutor, Task, make_executor
+from scene.exr import read_exr
+
+
+def _die_once(marker: str, value: int) -> int:
+    """A task whose first attempt kills its worker process (as an out-of-memory kill would)."""
+    if not os.path.exists(marker):
+        Path(marker).write_text("died")
+        os._exit(1)
+    return value * 10
+
+
+def _square(x: int) -> int:
+    return x * x
+
+
+def test_local_pool_retries_a_dead_worker(tmp_path):
+    ex = LocalExecutor(workers=2)
+    try:
+        tasks = [Task("die", _die_once, (str(tmp_path / "marker"), 4))] + [Task(f"sq{i}", _square, (i,)) for i in range(5)]
+        got = {t.key: r for t, r in ex.run(tasks)}
+    finally:
+        ex.close()
+    assert got == {"die": 40, **{f"sq{i}": i * i for i in range(5)}}
+
+
+def test_bad_executor_options():
+    with pytest.raises(ValueError, match="--address"):
+        make_executor("ray", None)
+    with pytest.raises(ValueError, match="--executor"):
+        make_executor("slurm")
+
+
+def _reference(tmp_path, monkeypatch, name, executor):
+    from groundtruth.reference import ReferenceSettings, reference
+    monkeypatch.setenv("TESTBED_CACHE", str(tmp_path / name))
+    st = scene.build_storm(scene.load(Path(__file__).resolve().parents[2] / "experiments" / "scenes" / "tiny.toml"))
+    r = reference(st, ReferenceSettings(spp=16, passes=4, width=16, height=12, integrator="equiangular"),
+                  progress=False, executor=executor)
+    return read_exr(r.path / "mean.exr"), r
+
+
+def _same(a, b):
+    (ma, la), (mb, lb) = a, b
+    assert np.array_equal(ma, mb) and np.array_equal(la["variance"], lb["variance"])
+
+
+def test_reference_passes_in_a_local_pool_equal_inline(tmp_path, monkeypatch, mitsuba_variant):
+    if mitsuba_variant != "llvm_ad_rgb":
+        pytest.skip("one variant is enough: the pool's workers pick their own")
+    inline, _ = _reference(tmp_path, monkeypatch, "inline", None)
+    ex = LocalExecutor(workers=2)
+    try:
+        pooled, r = _reference(tmp_path, monkeypatch, "pool", ex)
+    finally:
+        ex.close()
+    _same(inline, pooled)
+    assert r.sidecar["executor"]["workers"] == 2
+
+
+@pytest.fixture(scope="module")
+def ray_executor():
+    ray = pytest.importorskip("ray", reason="Ray is an optional dependency: pip install '.[ray]'")
+    from experiments.executors import RayExecutor
+    ex = RayExecutor("local", workers=2)
+    yield ex
+    ray.shutdown()
+
+
+def test_ray_reference_equals_inline(tmp_path, monkeypatch, mitsuba_variant, ray_executor):
+    """Fixed seeds: the merged mean and variance files of a Ray render are those of an in-process one."""
+    if mitsuba_variant != "llvm_ad_rgb":
+        pytest.skip("one variant is enough: Ray's workers pick their own")
+    inline, _ = _reference(tmp_path, monkeypatch, "inline", None)
+    distributed, r = _reference(tmp_path, monkeypatch, "ray", ray_executor)
+    _same(inline, distributed)
+    assert r.sidecar["executor"]["executor"] == "ray"
+
+
+def test_ray_fastpath_points_equal_inline(tiny_scene, ray_executor):
+    """Sweep points rendered by Ray workers are bitwise those of a local pool's worker. (Not of this process:
+    a second GL context here would become current under the session's ``gl_ctx``.)"""
+    from experiments.tasks import fastpath_point
+    texts = [scene.dumps(scene.with_overrides(tiny_scene, {"render.epsilon": e})) for e in (0.0, 1.0)]
+    tasks = [Task(f"epsilon={i}", fastpath_point, (t, 32, 24)) for i, t in enumerate(texts)]
+    local = LocalExecutor(workers=1)
+    try:
+        here = {t.key: r for t, r in local.run(tasks)}
+    finally:
+        local.close()
+    there = {t.key: r for t, r in ray_executor.run(tasks)}
+    for k in here:
+        assert np.array_equal(here[k]["view"], there[k]["view"])
+        assert np.array_equal(here[k]["transmittance"], there[k]["transmittance"])
+    assert not np.array_equal(here["epsilon=0"]["view"], here["epsilon=1"]["view"])

@@ -1,0 +1,55 @@
+"""The octave approximation of the cloud's multiple scattering (fastpath.multiple_scattering)."""
+
+import numpy as np
+import pytest
+
+from fastpath.cloud_light import gather, source_term_oracle
+from fastpath.multiple_scattering import OctaveSettings, octave_factor, octave_oracle
+from fastpath.octree import build_octree
+from fastpath.transmittance import optical_depth_oracle
+from scene.optics import phase_hg
+
+
+def test_octave_factor_matches_the_oracle():
+    o = OctaveSettings(n=5, a=0.3, b=0.6, c=0.4)
+    rng = np.random.default_rng(2)
+    tau, cos = rng.uniform(0, 30, 50), rng.uniform(-1, 1, 50)
+    got = octave_factor(tau, cos, 0.85, o)
+    want = [octave_oracle(t, c, 0.85, o) for t, c in zip(tau, cos)]
+    np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-12)
+
+
+def test_one_octave_is_single_scattering():
+    tau, cos = np.array([0.0, 1.0, 7.0]), np.array([0.9, -0.2, 0.3])
+    np.testing.assert_allclose(octave_factor(tau, cos, 0.85, OctaveSettings(n=1)),
+                               np.exp(-tau) * phase_hg(cos, 0.85), rtol=1e-6)
+    np.testing.assert_allclose(octave_factor(tau, cos, 0.85, None), octave_factor(tau, cos, 0.85, OctaveSettings(n=1)))
+
+
+def test_octaves_only_add_light():
+    tau, cos = np.linspace(0, 40, 9), np.zeros(9)
+    one = octave_factor(tau, cos, 0.85, OctaveSettings(n=1))
+    four = octave_factor(tau, cos, 0.85, OctaveSettings(n=4))
+    assert np.all(four >= one) and four[-1] > 1e3 * one[-1]  # deep in the cloud the higher orders dominate
+
+
+@pytest.mark.parametrize("bad", [{"n": 0}, {"n": 17}, {"a": 0.0}, {"b": 1.5}, {"c": -0.1}])
+def test_bad_octaves(bad):
+    with pytest.raises(ValueError, match="octaves"):
+        OctaveSettings(**bad)
+
+
+def test_gather_with_octaves_matches_the_oracle(tiny_storm):
+    """The gather (float32, per level) against the per-metaball sum in float64, ε = 0."""
+    from fastpath import lod
+    st = tiny_storm
+    tree = build_octree(st.field)
+    eye = np.asarray(st.scene.camera.position)
+    cuts = [lod.select(tree, p, i, 0.0) for p, i in zip(st.sources.position, st.sources.intensity)]
+    lv = tree.leaves
+    taus = [optical_depth_oracle(p, lv.centres, lv.centres, lv.q, lv.radius, st.cloud.kappa) for p in st.sources.position]
+    o = OctaveSettings(n=4, a=0.4, b=0.7, c=0.5)
+    got = gather(tree, st, cuts, taus, eye, octaves=o)
+    want = source_term_oracle(st, eye, lv.centres, lv.radius, np.array(taus), octaves=o)
+    np.testing.assert_allclose(got, want, rtol=2e-5, atol=1e-7 * want.max())
+    assert got.sum() > 1.5 * gather(tree, st, cuts, taus, eye).sum()
