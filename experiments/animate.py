@@ -50,10 +50,13 @@ def _write_gif(path: Path, pngs: list[Path], fps: float) -> None:
 
 
 def run(s: scene.Scene, out: Path, frames: int | None = None, force: bool = False, device: str = "auto",
-        width: int | None = None, height: int | None = None, impostors=None) -> dict:
+        width: int | None = None, height: int | None = None, impostors=None, executor=None) -> dict:
     """``impostors``: :class:`fastpath.impostors.ImpostorSettings` to draw the cloud with the hierarchical
-    impostors of §4.3 (None: every leaf). A resumed run starts a new texture cache at its first frame."""
-    from fastpath.renderer import FastRenderer
+    impostors of §4.3 (None: every leaf). A resumed run starts a new texture cache at its first frame.
+    ``executor`` (:mod:`experiments.executors`) renders the frames as tasks (None: in this process);
+    frames with impostors depend on the frames before them and are always rendered here, in order."""
+    from .executors import InlineExecutor, Task
+    from .tasks import animation_frame
 
     if frames is not None:
         s = scene.with_overrides(s, {"animation.frames": frames})
@@ -66,40 +69,50 @@ def run(s: scene.Scene, out: Path, frames: int | None = None, force: bool = Fals
     index = out / "frames.json"
     done = json.loads(index.read_text())["frames"] if index.exists() and not force else []
     done = {f["frame"]: f for f in done if (out / f["exr"]).is_file()}
-    r = cache = None
-    exposure = next((f["exposure"] for f in done.values() if f.get("exposure")), None)
-    rows = []
+    rows = dict(done)
     t_all = time.perf_counter()
-    for i, cam in enumerate(cams):
+    text = scene.dumps(s)
+    if impostors is not None:
+        results = _with_impostors(s, storm, cams, flashes, done, width, height, device, impostors)
+        executor = None
+    else:
+        tasks = [Task(f"frame-{i:04d}", animation_frame, (text, i, width, height, device))
+                 for i in range(len(cams)) if i not in done]
+        results = (executor or InlineExecutor()).run(tasks)
+    fresh = []
+    for task, res in results:
+        i = int(task.key.split("-")[1])
+        cam = cams[i]
         exr = out / f"frame-{i:04d}.exr"
-        if i in done:
-            rows.append(done[i])
-            continue
-        w, h = width or cam.width, height or cam.height
-        fs = frame_scene(s, i, flashes)
-        lit = [k for k, f in enumerate(flashes) if f.lit(i / s.flashes.fps)]
-        if fs is None:  # no flash lit: nothing emits at night
-            img, times, info = np.zeros((h, w, 3), dtype=np.float32), {"total": 0.0}, {}
-        else:
-            fstorm = storm if fs is s else scene.build_storm(fs)
-            if r is None:
-                r = FastRenderer(device=device)
-                r.render(fstorm, w, h, camera=cam, reuse_lighting=True)  # warm
-                cache = None if impostors is None else r.impostor_cache(impostors, cam, h)
-            frame = r.render(fstorm, w, h, camera=cam, reuse_lighting=True, impostors=cache)
-            img, times, info = frame.composite, frame.times, frame.info
-        if exposure is None and img.max() > 0:  # one exposure for the run: the first frame with light
-            p = float(np.percentile(img.mean(axis=-1), 99))
-            exposure = 1.0 / p if p > 0 else 1.0
-        write_exr(exr, img, metadata={"scene_hash": storm.hash, "frame": str(i)})
-        _write_png(exr.with_suffix(".png"), to_display(img, exposure or 1.0))
-        rows.append({"frame": i, "exr": exr.name, "position": list(cam.position), "look_at": list(cam.look_at),
-                     "times_s": times, "exposure": exposure,
-                     **({"flashes_lit": lit} if flashes else {}),
-                     **({"impostors": info["impostors"]} if cache is not None and "impostors" in info else {})})
-        write_json(index, {"scene": s.name, "frames": rows})
-        print(f"frame {i + 1}/{len(cams)}: {times['total'] * 1e3:.0f} ms"
-              + (f", flashes lit {lit}" if flashes else ""), file=sys.stderr)
+        write_exr(exr, res["image"], metadata={"scene_hash": storm.hash, "frame": str(i)})
+        rows[i] = {"frame": i, "exr": exr.name, "position": list(cam.position), "look_at": list(cam.look_at),
+                   "times_s": res["times"], "exposure": None,
+                   **({"flashes_lit": res["lit"]} if flashes else {}),
+                   **({"impostors": res["info"]["impostors"]} if "impostors" in res["info"] else {})}
+        fresh.append(i)
+        write_json(index, {"scene": s.name, "frames": [rows[k] for k in sorted(rows)]})
+        print(f"frame {i + 1}/{len(cams)}: {res['times']['total'] * 1e3:.0f} ms"
+              + (f", flashes lit {res['lit']}" if flashes else ""), file=sys.stderr)
+    # one exposure for the run: the recorded one, else the first frame with light (in frame order)
+    exposure = next((f["exposure"] for f in done.values() if f.get("exposure")), None)
+    images = {}
+    if exposure is None:
+        from scene.exr import read_exr
+        for i in sorted(rows):
+            img = read_exr(out / rows[i]["exr"])[0]
+            images[i] = img
+            if img.max() > 0:
+                p = float(np.percentile(img.mean(axis=-1), 99))
+                exposure = 1.0 / p if p > 0 else 1.0
+                break
+    for i in sorted(rows):
+        if i in fresh or not (out / f"frame-{i:04d}.png").is_file() or not rows[i].get("exposure"):
+            from scene.exr import read_exr
+            img = images.get(i)
+            img = read_exr(out / rows[i]["exr"])[0] if img is None else img
+            _write_png(out / f"frame-{i:04d}.png", to_display(img, exposure or 1.0))
+        rows[i]["exposure"] = exposure
+    rows = [rows[k] for k in sorted(rows)]
     gif = out / "animation.gif"
     _write_gif(gif, [out / f"frame-{i:04d}.png" for i in range(len(cams))], s.flashes.fps)
     res = {"scene": s.name, "scene_hash": storm.hash, "frames": rows, "n_frames": len(cams),
@@ -108,8 +121,34 @@ def run(s: scene.Scene, out: Path, frames: int | None = None, force: bool = Fals
                         "ground_km": list(f.stroke.target)} for f in flashes],
            "impostors": None if impostors is None else vars(impostors),
            "total_render_s": float(sum(f["times_s"]["total"] for f in rows)),
+           "executor": (executor or InlineExecutor()).describe(),
            "wall_s_this_run": time.perf_counter() - t_all,
            "command": "python -m " + " ".join(["experiments"] + sys.argv[1:]), "provenance": provenance()}
     write_json(index, res)
     scene.save(s, out / "scene.toml")
     return res
+
+
+def _with_impostors(s, storm, cams, flashes, done, width, height, device, impostors):
+    """The frames drawn with impostors, in order, in this process: (task-like key, result) pairs."""
+    from fastpath.renderer import FastRenderer
+
+    from .executors import Task
+    r = cache = None
+    for i, cam in enumerate(cams):
+        if i in done:
+            continue
+        w, h = width or cam.width, height or cam.height
+        fs = frame_scene(s, i, flashes)
+        lit = [k for k, f in enumerate(flashes) if f.lit(i / s.flashes.fps)]
+        if fs is None:  # no flash lit: nothing emits at night
+            res = {"image": np.zeros((h, w, 3), dtype=np.float32), "times": {"total": 0.0}, "info": {}, "lit": lit}
+        else:
+            fstorm = storm if fs is s else scene.build_storm(fs)
+            if r is None:
+                r = FastRenderer(device=device)
+                r.render(fstorm, w, h, camera=cam, reuse_lighting=True)  # warm
+                cache = r.impostor_cache(impostors, cam, h)
+            frame = r.render(fstorm, w, h, camera=cam, reuse_lighting=True, impostors=cache)
+            res = {"image": frame.composite, "times": frame.times, "info": frame.info, "lit": lit}
+        yield Task(f"frame-{i:04d}", None), res

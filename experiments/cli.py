@@ -99,8 +99,12 @@ def render_fastpath(args, s: scene.Scene) -> int:
         renderer = FastRenderer(device=args.gl_device)
     except GLContextError as e:
         raise UserError(str(e)) from None
+    ms = {}
+    if args.multiple_scattering == "octaves":
+        from fastpath.multiple_scattering import CLOUD_OCTAVES, GLOW_OCTAVES
+        ms = {"octaves": CLOUD_OCTAVES, "glow_octaves": GLOW_OCTAVES}
     frame = renderer.render(storm, w, h, spacing=args.table_spacing, glow_model=args.glow,
-                            extra_layers=args.extra_layers)
+                            extra_layers=args.extra_layers, **ms)
     out = Path(args.out) if args.out else RESULTS / "render" / s.name / "fastpath.exr"
     write_exr(out, frame.composite, metadata={"scene_hash": storm.hash})
     for name, layer in frame.layers.items():
@@ -128,10 +132,11 @@ def executor_args(sp) -> None:
 
 
 @contextmanager
-def executor_of(args):
+def executor_of(args, default_workers: int | None = None):
+    """The verb's executor (closed on exit); ``default_workers`` replaces the cores when --workers is not given."""
     from .executors import make_executor
     with user_errors(ValueError, RuntimeError):
-        ex = make_executor(args.executor, args.address, args.workers)
+        ex = make_executor(args.executor, args.address, args.workers or default_workers)
     try:
         yield ex
     finally:
@@ -155,7 +160,10 @@ def cmd_render(args) -> int:
         raise UserError(str(e)) from None
     storm = scene.build_storm(s)
     try:
-        with executor_of(args) as ex:
+        from groundtruth.backend import resolve_variant
+        # one GPU is one worker's: a local pool of processes would each set up the scene on it
+        gpu = args.executor == "local" and resolve_variant(args.variant) == "cuda_ad_rgb"
+        with executor_of(args, 1 if gpu else None) as ex:
             ref = reference(storm, settings, scene_ref=args.scene, executor=ex)
     except BackendError as e:
         raise UserError(str(e)) from None
@@ -263,8 +271,23 @@ def cmd_compare(args) -> int:
     out = Path(args.out) if args.out else RESULTS / "compare" / s.name
     spp = {"single": args.spp_single, "multiple": args.spp_multiple}
     with user_errors(ValueError):  # ReferenceSettings: spp and passes
-        run(s, out, w, h, args.scattering, spp, args.passes, args.render_reference, args.scene, device=args.gl_device)
+        with executor_of(args) as ex:
+            run(s, out, w, h, args.scattering, spp, args.passes, args.render_reference, args.scene,
+                device=args.gl_device, executor=ex)
     print(f"wrote {out / 'compare.json'}")
+    return 0
+
+
+def cmd_executor_bench(args) -> int:
+    from .executor_bench import run
+    s = resolve(args)
+    out = Path(args.out) if args.out else RESULTS / "executors" / s.name
+    with user_errors(ValueError, RuntimeError, ImportError):
+        res = run(s, out, args.workers, args.ref_spp, args.ref_passes, args.width, args.values, args.sweep_ref_spp,
+                  args.scene)
+    for r in res["rows"]:
+        print(f"{r['workers']} worker(s): reference ×{r['reference_speedup']:.2f}, sweep ×{r['sweep_speedup']:.2f}")
+    print(f"wrote {out / 'executor-bench.json'}")
     return 0
 
 
@@ -275,7 +298,7 @@ def cmd_ms_study(args) -> int:
     out = Path(args.out) if args.out else RESULTS / "ms-study" / s.name
     with user_errors(ValueError):
         run(s, out, w, h, args.spp_multiple, args.spp_single, args.integrator, args.render_reference, args.scene,
-            args.grid, args.timing_width, args.repeats, args.force, device=args.gl_device)
+            args.grid, args.timing_width, args.repeats, args.force, device=args.gl_device, glow_grid=args.glow_grid)
     print(f"wrote {out / 'study.json'}")
     return 0
 
@@ -291,8 +314,12 @@ def cmd_animate(args) -> int:
             d = ImpostorSettings()
             imp = ImpostorSettings(c_dist=d.c_dist if args.c_dist is None else args.c_dist,
                                    c_ang=d.c_ang if args.c_ang is None else args.c_ang)
-        res = run(s, out, frames=args.frames, force=args.force, device=args.gl_device, width=args.width,
-                  height=args.height, impostors=imp)
+        if imp is not None and args.executor != "local":
+            raise ValueError("--c-dist/--c-ang: frames with impostors depend on the frames before them and are "
+                             "rendered in this process; leave --executor out")
+        with executor_of(args) as ex:
+            res = run(s, out, frames=args.frames, force=args.force, device=args.gl_device, width=args.width,
+                      height=args.height, impostors=imp, executor=None if imp is not None else ex)
     print(f"{res['n_frames']} frames, {res['total_render_s']:.1f} s of rendering; wrote {out / 'frames.json'}")
     return 0
 
@@ -339,9 +366,10 @@ def cmd_figures(args) -> int:
     from .figures import run
     spp = {"single": args.spp_single, "multiple": args.spp_multiple}
     with user_errors(ValueError):  # an unknown figure, bad spp
-        res = run(args.which, Path(args.out) if args.out else RESULTS / "figures", args.width, spp,
-                  args.render_reference, repeats=args.repeats, force=args.force, device=args.gl_device,
-                  timing_width=args.timing_width, flight_width=args.flight_width)
+        with executor_of(args) as ex:
+            res = run(args.which, Path(args.out) if args.out else RESULTS / "figures", args.width, spp,
+                      args.render_reference, repeats=args.repeats, force=args.force, device=args.gl_device,
+                      timing_width=args.timing_width, flight_width=args.flight_width, executor=ex)
     for fig, r in res.items():
         for row in r["table"]:
             print(f"{fig}: {row['quantity']}: paper {row['paper']}, ours {row['ours']}")
@@ -425,6 +453,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--extra-layers", action="store_true", help="fastpath: also write the glow and cloud layers alone")
     sp.add_argument("--glow", default="table", choices=("table", "sun2005"),
                     help="fastpath: the paper's truncated table, or the density-independent whole-ray table")
+    sp.add_argument("--multiple-scattering", default="none", choices=("none", "octaves"),
+                    help="fastpath: the paper's single scattering, or the octave approximation of multiple "
+                         "scattering in the cloud and the glow (beyond the paper; fastpath.multiple_scattering)")
     executor_args(sp)
     sp.set_defaults(func=cmd_render)
 
@@ -495,7 +526,20 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--render-reference", action="store_true", help="render a reference that is not cached")
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
     sp.add_argument("--out", help="output directory (default results/compare/NAME)")
+    executor_args(sp)
     sp.set_defaults(func=cmd_compare)
+
+    sp = sub.add_parser("executor-bench", help="speed-up of a reference render and an ε sweep with 1 vs N local "
+                                               "Ray workers (pip install '.[ray]')")
+    scene_arg(sp)
+    sp.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    sp.add_argument("--width", type=int, default=180)
+    sp.add_argument("--ref-spp", type=int, default=64)
+    sp.add_argument("--ref-passes", type=int, default=8)
+    sp.add_argument("--values", type=float, nargs="+", default=[0.0, 0.2, 1.0, 5.0], help="the sweep's ε values")
+    sp.add_argument("--sweep-ref-spp", type=int, default=1024, help="spp of the sweep's (cached) reference")
+    sp.add_argument("--out", help="output directory (default results/executors/NAME)")
+    sp.set_defaults(func=cmd_executor_bench)
 
     sp = sub.add_parser("ms-study", help="the fast path's multiple-scattering approximation (octaves) against "
                                         "the multiple-scattering reference")
@@ -507,6 +551,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--integrator", choices=("volpath", "equiangular"), default="equiangular",
                     help="the multiple-scattering reference's integrator")
     sp.add_argument("--grid", action="store_true", help="also every octave setting of the grid (N, a, b, c)")
+    sp.add_argument("--glow-grid", action="store_true", help="also the octave sum on the air's glow, over its grid")
     sp.add_argument("--timing-width", type=int, default=720, help="width of the timed frames")
     sp.add_argument("--repeats", type=int, default=3)
     sp.add_argument("--render-reference", action="store_true", help="render a reference that is not cached")
@@ -525,6 +570,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--c-ang", type=float, help="draw with impostors: angular tolerance, degrees (paper 5)")
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
     sp.add_argument("--out", help="output directory (default results/animate/NAME)")
+    executor_args(sp)
     sp.set_defaults(func=cmd_animate)
 
     sp = sub.add_parser("impostors", help="the camera path with and without hierarchical impostors (§4.3): time, "
@@ -573,6 +619,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--force", action="store_true", help="redo rows already written")
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
     sp.add_argument("--out", help="output directory (default results/figures)")
+    executor_args(sp)
     sp.set_defaults(func=cmd_figures)
 
     sp = sub.add_parser("report", help="one static HTML page over results/ (results/index.html)")

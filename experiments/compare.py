@@ -15,7 +15,10 @@ wall time. A reference whose own noise (Σ Var / Σ r²) exceeds a tenth of the
 relative MSE is flagged (``reference_noise_dominates``): stock ``volpath``
 with point lights has infinite variance, and at a few dozen spp its
 multiple-scattering image is mostly noise. Writes ``compare.json``, the resolved ``scene.toml``, the fast
-path's EXR and PNG panels (fast, reference, log₂ ratio, FLIP map).
+path's EXR and PNG panels (fast, reference, log₂ ratio, FLIP map). Each mode
+also measures the fast path with the octave approximation of multiple
+scattering (:mod:`fastpath.multiple_scattering`, cloud and glow: beyond the
+paper) as ``ms_approximation``, with its frame time over the plain frame's.
 """
 
 from __future__ import annotations
@@ -52,7 +55,8 @@ def ssim_tonemapped(reference: np.ndarray, test: np.ndarray, exposure: float) ->
 
 
 def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[str], spp: dict[str, int],
-        passes: int, render_reference: bool, scene_ref: str, device: str = "auto") -> dict:
+        passes: int, render_reference: bool, scene_ref: str, device: str = "auto", executor=None) -> dict:
+    """``executor`` (:mod:`experiments.executors`) renders missing references' passes as tasks (None: here)."""
     from fastpath.renderer import FastRenderer
     from groundtruth.reference import ReferenceSettings, reference
 
@@ -61,6 +65,11 @@ def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[st
     r.render(storm, width, height)  # warm: precomputations and shader compilation
     frame = r.render(storm, width, height)
     fast = frame.layers["view"]
+    # beyond the paper: the octave approximation of multiple scattering in the cloud and in the glow
+    from fastpath.multiple_scattering import CLOUD_OCTAVES, GLOW_OCTAVES
+    r.render(storm, width, height, octaves=CLOUD_OCTAVES, glow_octaves=GLOW_OCTAVES)  # warm: its table
+    ms_frame = r.render(storm, width, height, octaves=CLOUD_OCTAVES, glow_octaves=GLOW_OCTAVES)
+    fast_ms = ms_frame.layers["view"]
     out.mkdir(parents=True, exist_ok=True)
     write_exr(out / "fastpath.exr", fast, metadata={"scene_hash": storm.hash, "layer": "view"})
     res = {"scene": s.name, "scene_hash": storm.hash, "resolution": [width, height],
@@ -69,12 +78,16 @@ def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[st
     for mode in scatterings:
         st = ReferenceSettings(scattering=mode, spp=spp[mode], passes=passes, width=width, height=height,
                                integrator=INTEGRATOR[mode])
-        ref = reference(storm, st, scene_ref=scene_ref, allow_render=render_reference)
+        ref = reference(storm, st, scene_ref=scene_ref, allow_render=render_reference, executor=executor)
         m = ref.mean.astype(np.float64)
         exp = exposure_of(m)
         row = {"reference": ref.summary(),
                "metrics": all_metrics(m, fast, ref.variance), "ssim_tonemapped": ssim_tonemapped(m, fast, exp),
                "exposure": exp}
+        row["ms_approximation"] = {"octaves": vars(CLOUD_OCTAVES), "glow_octaves": vars(GLOW_OCTAVES),
+                                   "metrics": all_metrics(m, fast_ms, ref.variance),
+                                   "frame_s": ms_frame.times["total"],
+                                   "frame_ratio_over_single": ms_frame.times["total"] / frame.times["total"]}
         row["time_ratio_reference_over_fastpath"] = (ref.sidecar.get("wall_time_s") or float("nan")) / frame.times["total"]
         noise = row["metrics"]["reference_noise_rel_mse"]
         row["reference_noise_dominates"] = bool(noise > 0.1 * row["metrics"]["rel_mse"])
@@ -85,6 +98,9 @@ def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[st
               f"(noise-free {mm['rel_mse_debiased']:.4f}), mean rel. error {mm['mean_rel_error']:.3f}, "
               f"FLIP {mm['flip_hdr']:.3f}, SSIM {row['ssim_tonemapped']:.3f}, brightness {np.round(mm['mean_ratio'], 3).tolist()}",
               file=sys.stderr)
+        mm2 = row["ms_approximation"]["metrics"]
+        print(f"  with the octave approximation: rel MSE {mm2['rel_mse']:.4f}, mean rel. error "
+              f"{mm2['mean_rel_error']:.3f}, brightness {np.round(mm2['mean_ratio'], 3).tolist()}", file=sys.stderr)
         if row["reference_noise_dominates"]:
             print(f"  warning: the reference's own noise (rel MSE {noise:.3g}) is not small against the error: "
                   f"render it with more spp before trusting these numbers", file=sys.stderr)

@@ -60,17 +60,18 @@ PAPER = {
 NOT_REPRODUCED: dict[str, str] = {}
 
 
-def _reference(storm, mode: str, spp: int, width: int, height: int, render: bool, scene_ref: str):
+def _reference(storm, mode: str, spp: int, width: int, height: int, render: bool, scene_ref: str, executor=None):
     from groundtruth.reference import MissingReference, ReferenceSettings, reference
     st = ReferenceSettings(scattering=mode, spp=spp, passes=min(16, spp), width=width, height=height,
                            integrator=INTEGRATOR[mode])
     try:
-        return reference(storm, st, scene_ref=scene_ref, allow_render=render), None
+        return reference(storm, st, scene_ref=scene_ref, allow_render=render, executor=executor), None
     except MissingReference as e:
         return None, e.command
 
 
-def _scene_row(name: str, out: Path, width: int, spp: dict, render_reference: bool, renderer, lod_off: bool) -> dict:
+def _scene_row(name: str, out: Path, width: int, spp: dict, render_reference: bool, renderer, lod_off: bool,
+               executor=None) -> dict:
     s = scene.load(SCENES / f"{name}.toml")
     height = round(width * s.camera.height / s.camera.width)
     storm = scene.build_storm(s)
@@ -84,7 +85,7 @@ def _scene_row(name: str, out: Path, width: int, spp: dict, render_reference: bo
         images["fastpath_no_lod"] = f2.composite.astype(np.float64)
         row["fastpath_no_lod"] = {"times_s": f2.times}
     for mode in ("single", "multiple"):
-        ref, missing = _reference(storm, mode, spp[mode], width, height, render_reference, name)
+        ref, missing = _reference(storm, mode, spp[mode], width, height, render_reference, name, executor)
         if ref is None:
             row["references"][mode] = {"missing": True, "command": missing}
             continue
@@ -120,7 +121,10 @@ def _fig5_timing(renderer, repeats: int, width: int) -> dict:
 
 
 def run(which: list[str], out_root: Path, width: int, spp: dict, render_reference: bool, repeats: int = 3,
-        force: bool = False, device: str = "auto", timing_width: int = 720, flight_width: int = 360) -> dict:
+        force: bool = False, device: str = "auto", timing_width: int = 720, flight_width: int = 360,
+        executor=None) -> dict:
+    """``executor`` (:mod:`experiments.executors`) renders missing references' passes as tasks (None: here);
+    the fast-path frames stay in this process, where they are timed."""
     from fastpath.renderer import FastRenderer
 
     figs = list(FIGURES) if "all" in which else which
@@ -148,7 +152,8 @@ def run(which: list[str], out_root: Path, width: int, spp: dict, render_referenc
             if renderer is None:
                 renderer = FastRenderer(device=device)
             t0 = time.perf_counter()
-            row = _scene_row(name, out, width, spp, render_reference, renderer, lod_off=(fig == "fig5"))
+            row = _scene_row(name, out, width, spp, render_reference, renderer, lod_off=(fig == "fig5"),
+                             executor=executor)
             write_json(path, row)
             res["rows"].append(row)
             print(f"{fig}: {name} done in {time.perf_counter() - t0:.1f} s", file=sys.stderr)

@@ -5,7 +5,10 @@ stock ``volpath`` or the equiangular integrator at all orders) and the
 single-scattering one, at a reduced resolution; the fast path without the
 approximation (the paper's single scattering) and with the octave sum
 (:mod:`fastpath.multiple_scattering`) at the default parameters and, with
-``--grid``, over a grid of (N, a, b, c). Per row (metrics of
+``--grid``, over a grid of (N, a, b, c); with ``--glow-grid`` the octave sum
+applied to the air's glow instead (:func:`fastpath.glow_table.build_octave_table`:
+one table, no per-frame cost; give the table a truncation T that covers the
+scene, e.g. ``--set render.truncation=15``). Per row (metrics of
 :mod:`experiments.metrics`, ``(reference, test)``, radiance at the three
 wavelength samples): relative MSE (raw and less the reference's noise),
 mean relative error, the same on 4×4-pooled images (which divides the
@@ -32,10 +35,12 @@ import numpy as np
 import scene
 from scene.atomic import write_json
 
-from .metrics import mean_ratio, mean_rel_error, rel_mse, rel_mse_debiased
+from .metrics import away_from_channel, mean_ratio, mean_rel_error, region, rel_mse, rel_mse_debiased
 from .provenance import provenance
 
 GRID = {"n": (4, 8), "a": (0.05, 0.1, 0.2, 0.35, 0.5), "b": (0.5, 0.7, 0.85, 0.95), "c": (0.5,)}
+GLOW_GRID = {"n": (2, 3, 4), "a": (0.15, 0.25, 0.35, 0.5), "b": (0.4, 0.5, 0.7), "c": (0.0, 0.5)}
+"""The octave settings of ``--grid`` (the cloud's) and ``--glow-grid`` (the air's glow)."""
 
 
 def pool(img: np.ndarray, k: int = 4) -> np.ndarray:
@@ -52,7 +57,7 @@ def _metrics(ref, var, test) -> dict:
 
 def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, spp_single: int, integrator: str,
         render_reference: bool, scene_ref: str, grid: bool, timing_width: int, repeats: int, force: bool,
-        device: str = "auto") -> dict:
+        device: str = "auto", glow_grid: bool = False) -> dict:
     from fastpath.multiple_scattering import OctaveSettings
     from fastpath.renderer import FastRenderer
     from groundtruth.reference import ReferenceSettings, reference
@@ -77,11 +82,17 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
         candidates += [OctaveSettings(n=n, a=a, b=b, c=c)
                        for n, a, b, c in itertools.product(GRID["n"], GRID["a"], GRID["b"], GRID["c"])
                        if (n, a, b, c) != default.key()]
+    glow = []
+    if glow_grid:
+        glow = [OctaveSettings(n=n, a=a, b=b, c=c)
+                for n, a, b, c in itertools.product(GLOW_GRID["n"], GLOW_GRID["a"], GLOW_GRID["b"], GLOW_GRID["c"])]
+    away = away_from_channel(s, storm, width, height)
     rows = []
-    for o in candidates:
-        img = r.render(storm, width, height, octaves=o).layers["view"].astype(np.float64)
-        rows.append({"octaves": vars(o).copy() if o else None,
-                     "vs_multiple": _metrics(m_ref, m_var, img), "vs_single": _metrics(s_ref, s_var, img)})
+    for o, go in [(o, None) for o in candidates] + [(None, g) for g in glow]:
+        img = r.render(storm, width, height, octaves=o, glow_octaves=go).layers["view"].astype(np.float64)
+        rows.append({"octaves": vars(o).copy() if o else None, "glow_octaves": vars(go).copy() if go else None,
+                     "vs_multiple": _metrics(m_ref, m_var, img), "vs_single": _metrics(s_ref, s_var, img),
+                     "vs_multiple_away_from_channel": region(m_ref, m_var, img, away)})
     timing = {}
     th = max(1, round(timing_width * s.camera.height / s.camera.width))
     for name, o in (("single", None), ("octaves", default)):
@@ -94,6 +105,8 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
         timing[name] = float(np.median(ts))
     timing["ratio_octaves_over_single"] = timing["octaves"] / timing["single"]
     best = min(rows[1:], key=lambda row: row["vs_multiple"]["rel_mse_debiased"]) if len(rows) > 1 else None
+    best_glow = (min((row for row in rows if row["glow_octaves"]), key=lambda row: row["vs_multiple"]["mean_rel_error"])
+                 if glow else None)
     res = {"scene": s.name, "physical_hash": storm.physical_hash, "resolution": [width, height],
            "references": {k: v.summary() for k, v in refs.items()},
            "reference_noise": {"multiple_rel_mse": float(m_var.sum() / (m_ref ** 2).sum()),
@@ -102,6 +115,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
                                "single_rel_mse": float(s_var.sum() / (s_ref ** 2).sum())},
            "multiple_over_single_brightness": (m_ref.sum(axis=(0, 1)) / s_ref.sum(axis=(0, 1))).tolist(),
            "default": vars(default).copy(), "rows": rows, "best_by_rel_mse_debiased": best,
+           "best_glow_by_mean_rel_error": best_glow, "truncation_km": s.render.truncation,
            "timing": {"width": timing_width, "repeats": repeats, **timing},
            "command": "python -m " + " ".join(["experiments"] + sys.argv[1:]), "provenance": provenance()}
     out.mkdir(parents=True, exist_ok=True)
@@ -112,6 +126,11 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
         print(f"{s.name} {'octaves ' + str(row['octaves']) if row['octaves'] else 'single (paper)'}: vs multiple "
               f"rel MSE {m['rel_mse']:.3f} (less noise {m['rel_mse_debiased']:.3f}), mean rel. error "
               f"{m['mean_rel_error']:.3f} (4×4-pooled {m['mean_rel_error_pooled4']:.3f}), brightness "
+              f"{np.round(m['mean_ratio'], 3).tolist()}", file=sys.stderr)
+    if best_glow is not None:
+        m = best_glow["vs_multiple"]
+        print(f"best glow octaves {best_glow['glow_octaves']}: mean rel. error {m['mean_rel_error']:.3f}, rel MSE away "
+              f"from the channel {best_glow['vs_multiple_away_from_channel']['rel_mse']:.3f}, brightness "
               f"{np.round(m['mean_ratio'], 3).tolist()}", file=sys.stderr)
     print(f"frame at {timing_width} px: {timing['single']:.3f} s single, {timing['octaves']:.3f} s octaves "
           f"(×{timing['ratio_octaves_over_single']:.2f})", file=sys.stderr)

@@ -29,3 +29,30 @@ def fastpath_point(scene_text: str, width: int, height: int, device: str = "auto
     return {"view": np.asarray(f.layers["view"], dtype=np.float32),
             "transmittance": np.asarray(f.layers["transmittance"], dtype=np.float32),
             "times": f.times, "info": f.info}
+
+
+_WARM: set = set()
+
+
+def animation_frame(scene_text: str, i: int, width: int | None, height: int | None, device: str = "auto") -> dict:
+    """Frame ``i`` of the scene's camera path, with the flashes lit at its time (none lit: a black frame).
+    Returns the composite (float32 (H, W, 3)), the stage times, the frame's info and the lit flashes. A worker
+    warms its renderer once per storm and reuses the camera-independent cloud lighting across its frames."""
+    import scene
+    from scene.camera import camera_path
+    from scene.flashes import frame_scene, schedule
+    s = scene.loads(scene_text)
+    cam = camera_path(s)[i]
+    flashes = schedule(s)
+    w, h = width or cam.width, height or cam.height
+    lit = [k for k, f in enumerate(flashes) if f.lit(i / s.flashes.fps)]
+    fs = frame_scene(s, i, flashes)
+    if fs is None:  # no flash lit: nothing emits at night
+        return {"image": np.zeros((h, w, 3), dtype=np.float32), "times": {"total": 0.0}, "info": {}, "lit": lit}
+    st = scene.build_storm(fs)
+    r = _renderer(device)
+    if (st.physical_hash, w, h) not in _WARM:
+        r.render(st, w, h, camera=cam, reuse_lighting=True)  # warm: table, octree, volume, lighting
+        _WARM.add((st.physical_hash, w, h))
+    f = r.render(st, w, h, camera=cam, reuse_lighting=True)
+    return {"image": np.asarray(f.composite, dtype=np.float32), "times": f.times, "info": f.info, "lit": lit}

@@ -168,3 +168,22 @@ def glow_between_lookup(table: GlowTable, origin: np.ndarray, dirs: np.ndarray, 
     jb = np.where((b < table.T)[..., None], np.exp(-(b - u_eye)[..., None] * table.sigma_t) * bilinear(table, b, v), 0.0)
     out = np.asarray(intensity) * (ja - jb) / np.maximum(v, V_MIN)[..., None]
     return np.where(((v < table.T) & (b > a))[..., None], out, 0.0)
+
+
+def octave_air(air: AirOptics, i: int, octaves) -> AirOptics:
+    """Octave i of the air (:mod:`fastpath.multiple_scattering`): extinction × aⁱ, scattering × bⁱ, haze
+    eccentricity × cⁱ (Rayleigh is symmetric already)."""
+    a, b, c = octaves.a ** i, octaves.b ** i, octaves.c ** i
+    return AirOptics(sigma_s_rayleigh=air.sigma_s_rayleigh * b, sigma_s_haze=air.sigma_s_haze * b,
+                     sigma_t=air.sigma_t * a, haze_g=air.haze_g * c)
+
+
+def build_octave_table(air: AirOptics, T: float, octaves, n_u: int = 128, n_v: int = 128,
+                       spacing: str = "uniform") -> GlowTable:
+    """The glow's multiple scattering by the octave sum: J = Σ_i J(octave i of the air) (Eq. 5 per octave).
+
+    The lookup is linear in J, so one table holds the whole sum and a frame costs what the paper's does.
+    Only the attenuation in front of the window (an eye farther than T before it) keeps octave 0's σ_t:
+    make T cover the scene."""
+    J = sum(build_table(octave_air(air, i, octaves), T, n_u, n_v, spacing).J for i in range(octaves.n))
+    return GlowTable(J, T, spacing, np.asarray(air.sigma_t, dtype=np.float64))

@@ -18,8 +18,25 @@ so it costs N evaluations of exp and the HG phase per (source, node) pair of
 the gather, and nothing else. The same sum applies to the sun's and the
 sky's terms (:mod:`fastpath.sunlight`).
 
-The defaults are chosen by measurement against the multiple-scattering
-reference (``python -m experiments ms-study``; README, results/ms-study/).
+The same sum applies to the air's glow (:func:`fastpath.glow_table.build_octave_table`):
+the table is linear in its entries, so one table holds all the octaves and a
+frame costs exactly what the paper's does. Measured with ``python -m
+experiments ms-study`` (results/ms-study/; the equiangular multiple-scattering
+reference, 1024 spp at 64×48):
+
+* Air alone (tiny without its cloud, T = 15 km): multiple scattering is 2.5 /
+  3.5 / 4.4 times single scattering (R/G/B) — the glow's higher orders matter
+  at this air density. The single-scattering glow has a mean relative error
+  of 0.79 against it; :data:`GLOW_OCTAVES` (chosen on this scene over the
+  ``--glow-grid``) 0.14, brightness 1.10 / 1.15 / 1.21.
+* The whole tiny storm, same settings: 0.81 → 0.18 (brightness 0.88 / 0.93 /
+  0.95), of which the reference's own noise (per-pixel relative standard
+  error 15 %) is about 0.12.
+* The cloud alone (tiny without air): multiple scattering is 7.5 times single
+  scattering, and the fast path's single-scattering cloud holds 4 % of the
+  latter (light taken at the centres of optically thick metaballs);
+  :data:`CLOUD_OCTAVES` (Wrenninge's a = b = c = ½, N = 4) raises the cloud's
+  light 37×, to a fifth of the reference's.
 """
 
 from __future__ import annotations
@@ -52,6 +69,12 @@ class OctaveSettings:
 
     def key(self) -> tuple:
         return (self.n, self.a, self.b, self.c)
+
+
+CLOUD_OCTAVES = OctaveSettings()
+"""The cloud's octaves: Wrenninge et al.'s a = b = c = ½, N = 4."""
+GLOW_OCTAVES = OctaveSettings(n=2, a=0.15, b=0.4, c=0.0)
+"""The glow's octaves: the lowest mean relative error on tiny's air alone (results/ms-study/tiny-air-only)."""
 
 
 def hg32(g: float, cos: np.ndarray) -> np.ndarray:

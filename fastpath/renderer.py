@@ -41,7 +41,7 @@ from .context import create_context, renderer_info
 from .gl_util import check, float_target, read_rgb
 from .glow import GlowSplat, render_glow, render_glow_sun
 from .glow_sun import build_sun_table
-from .glow_table import GlowTable, build_table
+from .glow_table import GlowTable, build_octave_table, build_table
 from .ground import render_ground
 from .sky import has_sky_pass, render_sky
 from .sunlight import sun_sky_depths, sun_sky_source_term
@@ -125,15 +125,20 @@ class FastRenderer:
         """A cache of impostor textures for an animation at this image height (pass it to every frame)."""
         return ImpostorCache(self.ctx, settings, auto_texture_size(settings, cam, height))
 
-    def table(self, storm: Storm, spacing: str = "uniform") -> tuple[GlowTable, float]:
-        """The glow table for the storm's air and settings (cached), and its precompute time."""
+    def table(self, storm: Storm, spacing: str = "uniform", octaves: OctaveSettings | None = None
+              ) -> tuple[GlowTable, float]:
+        """The glow table for the storm's air and settings (cached), and its precompute time; ``octaves``: the
+        octave sum of the air's multiple scattering in one table (:func:`fastpath.glow_table.build_octave_table`)."""
         r = storm.scene.render
         key = (tuple(storm.air.sigma_t), tuple(storm.air.sigma_s_rayleigh), tuple(storm.air.sigma_s_haze),
-               storm.air.haze_g, r.truncation, r.table_size, spacing)
+               storm.air.haze_g, r.truncation, r.table_size, spacing, octaves.key() if octaves else None)
         if key in self._tables:
             return self._tables[key], 0.0
         t0 = time.perf_counter()
-        tab = build_table(storm.air, r.truncation, r.table_size, r.table_size, spacing)
+        if octaves is not None:
+            tab = build_octave_table(storm.air, r.truncation, octaves, r.table_size, r.table_size, spacing)
+        else:
+            tab = build_table(storm.air, r.truncation, r.table_size, r.table_size, spacing)
         dt = time.perf_counter() - t0
         self._tables[key] = tab
         return tab, dt
@@ -174,7 +179,7 @@ class FastRenderer:
                spacing: str = "uniform", glow_model: str = "table", transmittance: str | None = None,
                epsilon: float | None = None, lod: bool | None = None, extra_layers: bool = False,
                camera=None, reuse_lighting: bool = False, impostors: ImpostorCache | None = None,
-               octaves: OctaveSettings | None = None) -> Frame:
+               octaves: OctaveSettings | None = None, glow_octaves: OctaveSettings | None = None) -> Frame:
         """One frame. ``glow_model``: 'table' (the paper's, truncated at T) or 'sun2005' (density-independent,
         whole rays; :mod:`fastpath.glow_sun`). ``transmittance``, ``epsilon``, ``lod`` default to the
         scene's ``render`` block; ``lod=False`` is ε = 0 (every leaf for every source). ``camera`` replaces the
@@ -183,7 +188,8 @@ class FastRenderer:
         animation under fixed lightning computes them once). ``impostors`` draws the cloud with the
         hierarchical impostors of §4.3, reusing the textures the cache holds from earlier frames. ``octaves``
         adds the cloud's multiple scattering by the octave sum (:mod:`fastpath.multiple_scattering`; beyond
-        the paper); None is the paper's single scattering."""
+        the paper); None is the paper's single scattering. ``glow_octaves`` does the same for the air's glow
+        (one table holds the octave sum: :func:`fastpath.glow_table.build_octave_table`)."""
         if glow_model not in GLOW_MODELS:
             raise ValueError(f"glow_model = {glow_model!r}: must be one of {GLOW_MODELS}")
         rs = storm.scene.render
@@ -199,7 +205,8 @@ class FastRenderer:
         times: dict[str, float] = {}
         info = {"gl": renderer_info(ctx), "glow_model": glow_model, "resolution": [w, h],
                 "point_sources": len(storm.sources),
-                "multiple_scattering": vars(octaves).copy() if octaves else None}
+                "multiple_scattering": vars(octaves).copy() if octaves else None,
+                "glow_multiple_scattering": vars(glow_octaves).copy() if glow_octaves else None}
         t_all = time.perf_counter()
         t0 = time.perf_counter()
         if glow_model == "sun2005":
@@ -207,7 +214,7 @@ class FastRenderer:
             times["table"] = time.perf_counter() - t0
             info.update(sun_table=list(tab.G.shape), phase_degree=tab.K)
         else:
-            tab, times["table"] = self.table(storm, spacing)
+            tab, times["table"] = self.table(storm, spacing, glow_octaves)
             info.update(table_size=tab.n_u, truncation_km=tab.T, table_spacing=tab.spacing)
         layers: dict[str, np.ndarray] = {}
         src = storm.sources

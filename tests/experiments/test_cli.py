@@ -5,6 +5,7 @@ import shutil
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 import scene
@@ -96,6 +97,14 @@ def test_animate_renders_the_camera_path_and_resumes(tmp_path):
     again = run(*args)
     assert again.returncode == 0 and "frame 2/3" not in again.stderr  # nothing left to render
     assert (tmp_path / "frame-0001.exr").stat().st_mtime_ns == stamp
+    # frames are tasks: two workers write the files one writes
+    two = tmp_path / "two-workers"
+    r = run(*args[:-1], str(two), "--executor", "local", "--workers", "2")
+    assert r.returncode == 0, r.stderr
+    from scene.exr import read_exr
+    for i in range(3):
+        assert np.array_equal(read_exr(two / f"frame-{i:04d}.exr")[0], read_exr(tmp_path / f"frame-{i:04d}.exr")[0])
+    assert json.loads((two / "frames.json").read_text())["executor"]["workers"] == 2
     # the same path drawn with the hierarchical impostors
     imp = tmp_path / "impostors"
     r = run(*args[:-1], str(imp), "--c-dist", "0.2", "--c-ang", "5")

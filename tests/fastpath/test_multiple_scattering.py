@@ -53,3 +53,32 @@ def test_gather_with_octaves_matches_the_oracle(tiny_storm):
     want = source_term_oracle(st, eye, lv.centres, lv.radius, np.array(taus), octaves=o)
     np.testing.assert_allclose(got, want, rtol=2e-5, atol=1e-7 * want.max())
     assert got.sum() > 1.5 * gather(tree, st, cuts, taus, eye).sum()
+
+
+def test_octave_glow_table_is_the_sum_of_its_octaves(tiny_storm):
+    """One table holds the octave sum of the glow (the lookup is linear in J): octave i of the air has
+    σ_t × aⁱ, σ_s × bⁱ and the haze's g × cⁱ; N = 1 is the paper's table."""
+    from fastpath.glow_table import build_octave_table, build_table, octave_air
+    air = tiny_storm.air
+    o = OctaveSettings(n=3, a=0.3, b=0.5, c=0.2)
+    tab = build_octave_table(air, 5.0, o, 16, 16)
+    parts = [build_table(octave_air(air, i, o), 5.0, 16, 16).J for i in range(3)]
+    np.testing.assert_allclose(tab.J, sum(parts), rtol=1e-12)
+    a2 = octave_air(air, 2, o)
+    np.testing.assert_allclose(a2.sigma_t, air.sigma_t * 0.09)
+    np.testing.assert_allclose(a2.sigma_s, air.sigma_s * 0.25)
+    assert a2.haze_g == pytest.approx(air.haze_g * 0.04)
+    np.testing.assert_allclose(build_octave_table(air, 5.0, OctaveSettings(n=1), 16, 16).J,
+                               build_table(air, 5.0, 16, 16).J)
+
+
+def test_octaves_in_the_frame(gl_ctx, tiny_storm):
+    from fastpath.multiple_scattering import CLOUD_OCTAVES, GLOW_OCTAVES
+    from fastpath.renderer import FastRenderer
+    r = FastRenderer(ctx=gl_ctx)
+    plain = r.render(tiny_storm, 32, 24)
+    ms = r.render(tiny_storm, 32, 24, octaves=CLOUD_OCTAVES, glow_octaves=GLOW_OCTAVES)
+    assert ms.info["multiple_scattering"] == vars(CLOUD_OCTAVES)
+    assert np.all(ms.layers["view"] >= plain.layers["view"] - 1e-6 * plain.layers["view"].max())
+    assert ms.layers["view"].sum() > 1.2 * plain.layers["view"].sum()
+    assert np.array_equal(ms.layers["strokes"], plain.layers["strokes"])  # the channels themselves are unchanged
