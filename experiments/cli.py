@@ -384,25 +384,26 @@ def cmd_report(args) -> int:
     return 0
 
 
+def default_steps() -> list[list[str]]:
+    """The default job's verbs, each run through the parser so that their options keep their defaults in one
+    place."""
+    return [["scene", "fig5"], ["render", "fig5", "--renderer", "fastpath"],
+            # its own directory, redone every time (force): the default job always renders what it reports
+            ["figures", "fig5", "--out", str(RESULTS / "default" / "figures"), "--width", "90",
+             "--spp-single", "1024", "--spp-multiple", "16", "--render-reference", "--force"],
+            ["report"]]
+
+
 def cmd_default(args) -> int:
     """The README's main job (minutes on 2 cores): the Fig. 5 scene's preview and fast-path frame, the Fig. 5
     figure at 90×60 beside its Mitsuba references (rendered if missing) into results/default/figures/, and
     the report."""
-    rc = cmd_scene(argparse.Namespace(scene="fig5", set=[], out=None, preview_width=240))
-    if rc:
-        return rc
-    rc = cmd_render(argparse.Namespace(scene="fig5", set=[], renderer="fastpath", out=None, width=None,
-                                       height=None, gl_device="auto", table_spacing="uniform", glow="table",
-                                       extra_layers=False))
-    if rc:
-        return rc
-    # its own directory, redone every time (force): the default job always renders what it reports
-    rc = cmd_figures(argparse.Namespace(which=["fig5"], out=str(RESULTS / "default" / "figures"), width=90,
-                                        spp_single=1024, spp_multiple=16, render_reference=True, repeats=3,
-                                        force=True, gl_device="auto", timing_width=720, flight_width=360))
-    if rc:
-        return rc
-    return cmd_report(argparse.Namespace(results=None))
+    for argv in default_steps():
+        sub = build_parser().parse_args(argv)
+        rc = sub.func(sub)
+        if rc:
+            return rc
+    return 0
 
 
 def cmd_list(args) -> int:

@@ -19,7 +19,9 @@
 Each scene row holds the fast path's image and the Mitsuba single-scattering
 (equiangular) and multiple-scattering (stock ``volpath``) references at the
 figure's width, all tone-mapped with one exposure (the single-scattering
-reference's), with the metrics of :func:`experiments.metrics.all_metrics`.
+reference's), with the metrics of :func:`experiments.metrics.all_metrics`, and
+the fast path with the octave approximation of multiple scattering beside it
+(``fastpath_ms``; beyond the paper, :mod:`fastpath.multiple_scattering`).
 References come from the cache (or the stored test references); a missing one
 is rendered with ``--render-reference``, otherwise its panel says which
 command makes it. Rows are files (``rows/SCENE.json``): a killed run
@@ -80,6 +82,12 @@ def _scene_row(name: str, out: Path, width: int, spp: dict, render_reference: bo
     images = {"fastpath": frame.composite.astype(np.float64)}
     row = {"scene": name, "scene_hash": storm.hash, "resolution": [width, height],
            "fastpath": {"times_s": frame.times, "info": frame.info}, "references": {}}
+    # beyond the paper: the octave approximation of multiple scattering (cloud and glow), one more column
+    from fastpath.multiple_scattering import CLOUD_OCTAVES, GLOW_OCTAVES
+    renderer.render(storm, width, height, octaves=CLOUD_OCTAVES, glow_octaves=GLOW_OCTAVES)  # warm: its table
+    fms = renderer.render(storm, width, height, octaves=CLOUD_OCTAVES, glow_octaves=GLOW_OCTAVES)
+    images["fastpath_ms"] = fms.composite.astype(np.float64)
+    row["fastpath_ms"] = {"times_s": fms.times, "octaves": vars(CLOUD_OCTAVES), "glow_octaves": vars(GLOW_OCTAVES)}
     if lod_off:
         f2 = renderer.render(storm, width, height, lod=False)
         images["fastpath_no_lod"] = f2.composite.astype(np.float64)
@@ -94,7 +102,8 @@ def _scene_row(name: str, out: Path, width: int, spp: dict, render_reference: bo
         # the comparison is of the radiance Mitsuba sees: the fast path's view layer (strokes are not in it)
         row["references"][mode] = {
             "reference": ref.summary(),
-            "metrics": all_metrics(m, frame.layers["view"].astype(np.float64), ref.variance)}
+            "metrics": all_metrics(m, frame.layers["view"].astype(np.float64), ref.variance),
+            "metrics_ms_approximation": all_metrics(m, fms.layers["view"].astype(np.float64), ref.variance)}
     exp_src = images.get("mitsuba_single", images["fastpath"])
     row["exposure"] = exposure_of(exp_src)
     for k, img in images.items():
@@ -234,6 +243,10 @@ def _quote_table(fig: str, res: dict) -> list[dict]:
             if "metrics" in r:
                 rows.append({"quantity": f"{row['scene']}: rel MSE vs Mitsuba {mode}", "paper": None,
                              "ours": r["metrics"]["rel_mse"]})
+            if "metrics_ms_approximation" in r:
+                rows.append({"quantity": f"{row['scene']}: rel MSE vs Mitsuba {mode}, with the octave approximation "
+                                         "(beyond the paper)", "paper": None,
+                             "ours": r["metrics_ms_approximation"]["rel_mse"]})
     for k, why in res["not_reproduced"].items():
         rows.append({"quantity": k, "paper": "shown", "ours": f"not reproduced: {why}"})
     return rows
@@ -246,8 +259,9 @@ def _plot(path: Path, out: Path, rows: list[dict]) -> None:
 
     from scene.exr import read_exr
 
-    cols = ["fastpath", "fastpath_no_lod", "mitsuba_single", "mitsuba_multiple"]
+    cols = ["fastpath", "fastpath_no_lod", "fastpath_ms", "mitsuba_single", "mitsuba_multiple"]
     titles = {"fastpath": "fast path", "fastpath_no_lod": "fast path, no octree LOD",
+              "fastpath_ms": "fast path + octaves (multiple scattering)",
               "mitsuba_single": "Mitsuba single", "mitsuba_multiple": "Mitsuba multiple"}
     used = [c for c in cols if any((out / "images" / f"{r['scene']}.{c}.exr").exists() for r in rows)]
     fig, ax = plt.subplots(len(rows), len(used), figsize=(3.6 * len(used), 2.6 * len(rows)), squeeze=False)

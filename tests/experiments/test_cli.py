@@ -242,3 +242,15 @@ def test_equal_error_extrapolates_each_integrator_from_its_probe(tmp_path):
     assert rows["equiangular"]["reference"]["sampling"] == "product"
     assert rows["equiangular-kulla"]["reference"]["sampling"] == "kulla"
     assert "infinite variance" in res["caveat"]
+
+
+def test_the_default_jobs_steps_parse():
+    """The README's main job runs these verbs; each must parse with every option its command reads."""
+    from experiments.cli import build_parser, default_steps
+    for argv in default_steps():
+        args = build_parser().parse_args(argv)
+        assert callable(args.func)
+        if argv[0] in ("render", "figures"):
+            assert args.executor == "local" and args.workers is None
+        if argv[0] == "render":
+            assert args.multiple_scattering == "none"
