@@ -42,6 +42,15 @@ gain is measured in one run (``bench --equal-error``).
   segment; Russian roulette after ``rr_depth``. ``max_depth`` means what it
   means for ``volpath``: 2 is single scattering, −1 unbounded.
 
+* A bounded atmosphere, a sun and a sky (paper Fig. 6e,f; :mod:`scene.atmosphere`): every path segment ends
+  at the ground or where it leaves the air box, and the air's transmittance counts only the length inside
+  it. Per segment one more distance sample, from the tabulated free flight truncated to the segment, takes
+  the sun's next event (σ_s p E_s,0 and the tracked transmittance toward the sun) and a phase-sampled sky
+  direction (σ_s L_sky and the transmittance to the sky); the ground adds the sun's (ρ/π) cos θ E_s,0 term
+  and a cosine-sampled sky; the camera sees the sky through the air. Checked against the sun's quadrature
+  (:func:`scene.quadrature.single_scattering_sun`) and against volpath through cloud and ground
+  (tests/groundtruth/test_sunset.py).
+
 Validation: the quadrature of Eq. 2 in air (isotropic, Rayleigh, HG); each
 strategy alone and the first estimator against the default mixture through
 cloud and air; per pixel against a line-integral oracle through the cloud and
