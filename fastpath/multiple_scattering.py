@@ -29,9 +29,13 @@ reference, 1024 spp at 64×48):
   at this air density. The single-scattering glow has a mean relative error
   of 0.79 against it; :data:`GLOW_OCTAVES` (chosen on this scene over the
   ``--glow-grid``) 0.14, brightness 1.10 / 1.15 / 1.21.
-* The whole tiny storm, same settings: 0.81 → 0.18 (brightness 0.88 / 0.93 /
-  0.95), of which the reference's own noise (per-pixel relative standard
-  error 15 %) is about 0.12.
+* The whole tiny storm, same settings, against a 4096-spp reference (per-pixel
+  relative standard error 10 %, about 0.08 of any mean relative error):
+  0.82 → 0.17, brightness 0.88 / 0.95 / 1.01; away from the channel the
+  relative MSE (less the reference's noise) 0.26 → 0.025. Frame time ×1.00.
+* fig5 (256 spp, per-pixel noise 34 %): multiple scattering is 6 / 12 / 18×
+  single, most of it the cloud's; these octaves overshoot (brightness
+  1.23 / 1.54 / 1.80) — they were chosen on a scene whose light is the air's.
 * The cloud alone (tiny without air): multiple scattering is 7.5 times single
   scattering, and the fast path's single-scattering cloud holds 4 % of the
   latter (light taken at the centres of optically thick metaballs);
