@@ -109,12 +109,7 @@ class LocalExecutor:
             todo = []
             try:
                 for f in as_completed(futs):
-                    t = futs[f]
-                    try:
-                        res = f.result()
-                    except BrokenProcessPool:
-                        raise
-                    yield t, res
+                    yield futs[f], f.result()
             except BrokenProcessPool:
                 # a worker died (killed, out of memory): the pool is gone; what did not finish is retried
                 done = {futs[f].key for f in futs if f.done() and not f.cancelled() and f.exception() is None}

@@ -204,10 +204,6 @@ class PassTask:
     gpu: bool = False
 
 
-def _task(key, fn, args, gpu=False) -> PassTask:
-    return PassTask(key, fn, args, gpu)
-
-
 def render_pass(scene_text: str, settings: dict, p: int) -> dict:
     """Pass ``p`` of a reference: a task of an executor (plain data in and out; the driver writes the files).
 
@@ -275,8 +271,8 @@ def _render(storm: Storm, settings: ReferenceSettings, root: Path, progress: boo
     meta_path = root / "passes" / "grid.json"
     if pending:
         text = dumps(storm.scene)
-        tasks = [_task(f"{settings.key(storm.physical_hash)}/pass-{p:04d}", render_pass,
-                       (text, asdict(settings), p), gpu=settings.variant in ("auto", "cuda_ad_rgb"))
+        tasks = [PassTask(f"{settings.key(storm.physical_hash)}/pass-{p:04d}", render_pass,
+                          (text, asdict(settings), p), gpu=settings.variant in ("auto", "cuda_ad_rgb"))
                  for p in pending]
         run = executor.run(tasks) if executor is not None else ((t, t.fn(*t.args)) for t in tasks)
         bar = tqdm(total=settings.passes, initial=settings.passes - len(pending),

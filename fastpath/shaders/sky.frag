@@ -52,6 +52,8 @@ void main() {
     float tend = min(te, tg);
     float c = dot(sun_dir, e);
     float den = 1.0 + haze_g * haze_g - 2.0 * haze_g * c;
+    // σ_s,R 3/(16π)(1 + cos²) + σ_s,M (1 − g²) / (4π (1 + g² − 2g cos)^{3/2}): Rayleigh and Henyey–Greenstein
+    // (scene.optics, the same phase functions both renderers use)
     vec3 sp = sigma_s_r * (0.05968310365946075 * (1.0 + c * c))
             + sigma_s_m * (0.07957747154594767 * (1.0 - haze_g * haze_g) / (den * sqrt(den)));
     vec3 sig_s = sigma_s_r + sigma_s_m;

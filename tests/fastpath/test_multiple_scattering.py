@@ -80,5 +80,5 @@ def test_octaves_in_the_frame(gl_ctx, tiny_storm):
     ms = r.render(tiny_storm, 32, 24, octaves=CLOUD_OCTAVES, glow_octaves=GLOW_OCTAVES)
     assert ms.info["multiple_scattering"] == vars(CLOUD_OCTAVES)
     assert np.all(ms.layers["view"] >= plain.layers["view"] - 1e-6 * plain.layers["view"].max())
-    assert ms.layers["view"].sum() > 1.2 * plain.layers["view"].sum()
+    assert ms.layers["view"].sum() > 1.2 * plain.layers["view"].sum()  # measured 1.50 (tiny, 32×24)
     assert np.array_equal(ms.layers["strokes"], plain.layers["strokes"])  # the channels themselves are unchanged

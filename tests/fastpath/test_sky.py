@@ -25,7 +25,7 @@ def test_sky_pass_matches_oracle(gl_ctx, tiny_scene, ground):
     gl = render_sky(gl_ctx, st, cam, 40, 30)
     ref = sky_oracle(st, cam, 40, 30)
     assert ref.min() > 0
-    assert np.max(np.abs(gl - ref) / ref) < 1e-3  # float32 against float64 over 64 steps
+    assert np.max(np.abs(gl - ref) / ref) < 1e-5  # measured 9.4e-7: float32 against float64 over 64 steps
 
 
 def test_sky_oracle_converges_to_the_quadrature(tiny_scene):

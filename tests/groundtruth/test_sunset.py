@@ -76,4 +76,4 @@ def test_sunset_matches_volpath(mitsuba_variant, tiny_scene, depth, over):
         c_scn, keep2 = equiangular_scene(no_ground, sample_cloud(no_ground, 2), width=16, height=12, spp=256,
                                          seed=3, max_depth=depth)
         c1, _ = render_moments(c_scn, 256, 3)
-        assert abs(c1.sum() - a1.sum()) > 0.05 * a1.sum()
+        assert abs(c1.sum() - a1.sum()) > 0.05 * a1.sum()  # measured 0.33 (256 spp without the ground)
