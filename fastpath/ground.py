@@ -29,6 +29,7 @@ import moderngl
 import numpy as np
 
 from scene import CameraSpec
+from scene.atmosphere import ground_distance
 from scene.camera import pixel_directions
 from scene.spec import GroundSpec
 
@@ -37,14 +38,12 @@ from .shaders import program
 
 
 def ground_hits(cam: CameraSpec, width: int, height: int, ground: GroundSpec) -> tuple[np.ndarray, np.ndarray]:
-    """(t_g (H, W) with ∞ where the ray misses the square, the ground points (H, W, 3)) at pixel centres."""
+    """(t_g (H, W) with ∞ where the ray misses the square, the ground points (H, W, 3); the eye where it
+    misses) at pixel centres."""
     d = pixel_directions(replace(cam, width=width, height=height))
     eye = np.asarray(cam.position, dtype=np.float64)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(d[..., 2] < 0.0, (ground.height - eye[2]) / d[..., 2], np.inf)
-    x = eye + np.where(np.isfinite(t), t, 0.0)[..., None] * d
-    hit = np.isfinite(t) & (t > 0) & (np.abs(x[..., 0]) <= ground.extent) & (np.abs(x[..., 1]) <= ground.extent)
-    return np.where(hit, t, np.inf), x
+    t = ground_distance(ground, eye, d)
+    return t, eye + np.where(np.isfinite(t), t, 0.0)[..., None] * d
 
 
 def _atmosphere(scene) -> dict | None:

@@ -26,7 +26,7 @@ import moderngl
 import numpy as np
 
 from scene import CameraSpec, Storm
-from scene.atmosphere import air_box, exit_distance
+from scene.atmosphere import air_box, exit_distance, ground_distance
 from scene.camera import pixel_directions
 from scene.optics import phase_hg, phase_rayleigh
 
@@ -47,16 +47,7 @@ def has_sky_pass(storm: Storm) -> bool:
 
 def _segment_ends(storm: Storm, eye: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     lo, hi = air_box(storm.scene)
-    te = exit_distance(lo, hi, np.broadcast_to(eye, d.shape), d)
-    tg = np.full(te.shape, np.inf)
-    g = storm.scene.ground
-    if g.enabled:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.where(d[..., 2] < 0.0, (g.height - eye[2]) / d[..., 2], np.inf)
-        x = eye + np.where(np.isfinite(t), t, 0.0)[..., None] * d
-        hit = np.isfinite(t) & (t > 0) & (np.abs(x[..., 0]) <= g.extent) & (np.abs(x[..., 1]) <= g.extent)
-        tg = np.where(hit, t, np.inf)
-    return te, tg
+    return exit_distance(lo, hi, np.broadcast_to(eye, d.shape), d), ground_distance(storm.scene.ground, eye, d)
 
 
 def sky_oracle(storm: Storm, cam: CameraSpec, width: int, height: int, n_steps: int = N_STEPS) -> np.ndarray:

@@ -41,6 +41,20 @@ def exit_distance(lo: np.ndarray, hi: np.ndarray, x: np.ndarray, d: np.ndarray) 
     return np.maximum(t.min(axis=-1), 0.0)
 
 
+def ground_distance(ground, origin: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """t where origin + t d meets the ground square (``ground``: an enabled :class:`scene.spec.GroundSpec`),
+    ∞ where it misses or there is no ground; d (..., 3) unit directions."""
+    d = np.asarray(d, dtype=np.float64)
+    o = np.asarray(origin, dtype=np.float64)
+    if not ground.enabled:
+        return np.full(d.shape[:-1], np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(d[..., 2] < 0.0, (ground.height - o[..., 2]) / d[..., 2], np.inf)
+    x = o + np.where(np.isfinite(t), t, 0.0)[..., None] * d
+    hit = np.isfinite(t) & (t > 0) & (np.abs(x[..., 0]) <= ground.extent) & (np.abs(x[..., 1]) <= ground.extent)
+    return np.where(hit, t, np.inf)
+
+
 def sun_direction(scene: Scene) -> np.ndarray:
     """ω_s, unit vector toward the sun."""
     return np.asarray(scene.sun.direction(), dtype=np.float64)

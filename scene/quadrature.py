@@ -87,7 +87,7 @@ def single_scattering_sun(scene, air: AirOptics, origin: np.ndarray, dirs: np.nd
     (:mod:`scene.atmosphere`). ℓ is piecewise linear in t (it changes slope where the sun's exit face
     changes), so the integral is split at those points and each piece integrated by Gauss–Legendre.
     """
-    from .atmosphere import air_box, exit_distance
+    from .atmosphere import air_box, exit_distance, ground_distance
 
     lo, hi = air_box(scene)
     o = np.asarray(origin, dtype=np.float64)
@@ -95,14 +95,7 @@ def single_scattering_sun(scene, air: AirOptics, origin: np.ndarray, dirs: np.nd
     shape = d.shape[:-1]
     d = d.reshape(-1, 3)
     w_s = np.asarray(scene.sun.direction())
-    te = exit_distance(lo, hi, np.broadcast_to(o, d.shape), d)
-    g = scene.ground
-    if g.enabled:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            tg = np.where(d[:, 2] < 0, (g.height - o[2]) / d[:, 2], np.inf)
-        xg = o + np.where(np.isfinite(tg), tg, 0.0)[:, None] * d
-        tg = np.where((np.abs(xg[:, 0]) <= g.extent) & (np.abs(xg[:, 1]) <= g.extent), tg, np.inf)
-        te = np.minimum(te, tg)
+    te = np.minimum(exit_distance(lo, hi, np.broadcast_to(o, d.shape), d), ground_distance(scene.ground, o, d))
     # where the sun's exit face changes along the ray: t at which (face_i − x_i) / ω_i ties for two axes
     breaks = [np.zeros(len(d)), te]
     faces = np.where(w_s > 0, hi, lo)

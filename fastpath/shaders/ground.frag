@@ -2,6 +2,7 @@
 // The ground (fastpath.ground): per pixel, the camera ray's hit on the square z = ground_h, |x|, |y| ≤ extent,
 // and its Lambertian radiance e^{−σ_t t_g} (ρ_g / π) Σ_k I_k v_k max(cos θ_k, 0) e^{−σ_t r_k} / r_k².
 #include "camera.glsl"
+#include "air_box.glsl"
 layout(std430, binding = 0) readonly buffer LightPos { vec4 light_pos[]; };
 layout(std430, binding = 1) readonly buffer LightPow { vec4 light_pow[]; };  // I_k · v_k (the cloud's share)
 uniform int n_lights;
@@ -10,21 +11,10 @@ uniform float extent;
 uniform vec3 albedo;
 uniform vec3 sigma_t;
 uniform int has_atm;   // a bounded atmosphere: the sun's (ρ_g / π) cos θ_s E_s(x) and the sky's ρ_g L_sky e^{−σ ℓ_up}
-uniform vec3 box_lo;
-uniform vec3 box_hi;
 uniform vec3 sun_dir;
 uniform vec3 sun_E;
 uniform vec3 sky;
 out vec4 frag;
-
-float exit_dist(vec3 x, vec3 d) {
-    float t = 1e30;
-    for (int i = 0; i < 3; ++i) {
-        if (d[i] > 0.0) t = min(t, (box_hi[i] - x[i]) / d[i]);
-        else if (d[i] < 0.0) t = min(t, (box_lo[i] - x[i]) / d[i]);
-    }
-    return max(t, 0.0);
-}
 
 void main() {
     vec3 e = camera_ray(gl_FragCoord.xy);

@@ -2,11 +2,10 @@
 // The sun and the sky in the air (fastpath.sky): per pixel, the midpoint rule over N_STEPS steps of the camera
 // ray's air segment [0, t_end) (t_end: the ground or the air box), plus the sky seen through the air.
 #include "camera.glsl"
+#include "air_box.glsl"
 #ifndef N_STEPS
 #define N_STEPS 64
 #endif
-uniform vec3 box_lo;
-uniform vec3 box_hi;
 uniform vec3 sigma_t;
 uniform vec3 sigma_s_r;
 uniform vec3 sigma_s_m;
@@ -18,15 +17,6 @@ uniform int has_ground;
 uniform float ground_h;
 uniform float ground_extent;
 out vec4 frag;
-
-float exit_dist(vec3 x, vec3 d) {
-    float t = 1e30;
-    for (int i = 0; i < 3; ++i) {
-        if (d[i] > 0.0) t = min(t, (box_hi[i] - x[i]) / d[i]);
-        else if (d[i] < 0.0) t = min(t, (box_lo[i] - x[i]) / d[i]);
-    }
-    return max(t, 0.0);
-}
 
 // a(x): the mean over the six axis directions of the air's transmittance to the sky (0 toward a ground)
 vec3 sky_share(vec3 x) {

@@ -38,8 +38,8 @@ def test_sky_oracle_converges_to_the_quadrature(tiny_scene):
                                           "camera.width": 24, "camera.height": 16})
     st = scene.build_storm(s)
     q = single_scattering_sun(s, st.air, np.asarray(s.camera.position), pixel_directions(s.camera))
-    assert np.max(np.abs(sky_oracle(st, s.camera, 24, 16) / q - 1)) < 5e-3  # measured 1.3e-3 (fig6e)
-    assert np.max(np.abs(sky_oracle(st, s.camera, 24, 16, n_steps=1024) / q - 1)) < 1e-4
+    assert np.max(np.abs(sky_oracle(st, s.camera, 24, 16) / q - 1)) < 5e-3  # measured 1.0e-3 (1.3e-3 on fig6e)
+    assert np.max(np.abs(sky_oracle(st, s.camera, 24, 16, n_steps=1024) / q - 1)) < 1e-4  # measured 4.0e-6
 
 
 def test_sun_sky_depths_match_oracle(gl_ctx, sunset_storm):
@@ -93,6 +93,6 @@ def test_sunset_frame(gl_ctx, sunset_storm):
     # the sun and the sky add to the cloud's light, and only there: the rest of the frame is the night's
     sun = f.layers["view"] - f.layers["sky"] - night.layers["view"]
     opaque = f.layers["transmittance"][..., 0] < 0.05
-    assert opaque.sum() > 20
-    assert np.mean(sun[opaque].sum(axis=-1) > 1e-6) > 0.5  # the shadowed side may get almost nothing
-    assert sun.min() > -1e-5 * f.layers["view"].max()
+    assert opaque.sum() > 20  # measured 111 of 1200 pixels
+    assert np.mean(sun[opaque].sum(axis=-1) > 1e-6) > 0.5  # measured 0.85; the shadowed side may get almost nothing
+    assert sun.min() > -1e-5 * f.layers["view"].max()  # measured −2.8e-8: float32 rounding

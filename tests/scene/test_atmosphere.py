@@ -24,7 +24,7 @@ def test_the_sun_is_reddened_by_the_air(tiny_scene):
     E = sun_irradiance(s, st.air.sigma_t, x)[0]
     ell = (12.0 - 2.0) / np.sin(np.radians(4.0))
     assert np.allclose(E, np.exp(-st.air.sigma_t * ell))  # irradiance 1 before the air
-    assert E[0] > 2 * E[2]  # Rayleigh's λ⁻⁴ takes the blue first: a red sun
+    assert E[0] > 2 * E[2]  # Rayleigh's λ⁻⁴ takes the blue first: a red sun (measured 1.9e8: tiny's haze over 143 km)
     high = sun_irradiance(scene.with_overrides(s, {"sun.elevation_deg": 80.0}), st.air.sigma_t, x)[0]
     assert np.all(high > E) and high[0] / high[2] < E[0] / E[2]
 
