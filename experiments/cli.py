@@ -100,9 +100,9 @@ def render_fastpath(args, s: scene.Scene) -> int:
     except GLContextError as e:
         raise UserError(str(e)) from None
     ms = {}
-    if args.multiple_scattering == "octaves":
-        from fastpath.multiple_scattering import CLOUD_OCTAVES, GLOW_OCTAVES
-        ms = {"octaves": CLOUD_OCTAVES, "glow_octaves": GLOW_OCTAVES}
+    if args.multiple_scattering != "none":
+        from fastpath.multiple_scattering import ms_model
+        ms = ms_model(args.multiple_scattering)
     frame = renderer.render(storm, w, h, spacing=args.table_spacing, glow_model=args.glow,
                             extra_layers=args.extra_layers, **ms)
     out = Path(args.out) if args.out else RESULTS / "render" / s.name / "fastpath.exr"
@@ -454,9 +454,11 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--extra-layers", action="store_true", help="fastpath: also write the glow and cloud layers alone")
     sp.add_argument("--glow", default="table", choices=("table", "sun2005"),
                     help="fastpath: the paper's truncated table, or the density-independent whole-ray table")
-    sp.add_argument("--multiple-scattering", default="none", choices=("none", "octaves"),
-                    help="fastpath: the paper's single scattering, or the octave approximation of multiple "
-                         "scattering in the cloud and the glow (beyond the paper; fastpath.multiple_scattering)")
+    sp.add_argument("--multiple-scattering", default="none", choices=("none", "octaves", "transport"),
+                    help="fastpath: the paper's single scattering, or an approximation of multiple scattering "
+                         "(beyond the paper; fastpath.multiple_scattering.ms_model): 'octaves' in the cloud and "
+                         "the glow, or 'transport', octaves in the cloud and the point source's radiative "
+                         "transfer in the air")
     executor_args(sp)
     sp.set_defaults(func=cmd_render)
 

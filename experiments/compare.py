@@ -65,10 +65,11 @@ def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[st
     r.render(storm, width, height)  # warm: precomputations and shader compilation
     frame = r.render(storm, width, height)
     fast = frame.layers["view"]
-    # beyond the paper: the octave approximation of multiple scattering in the cloud and in the glow
-    from fastpath.multiple_scattering import CLOUD_OCTAVES, GLOW_OCTAVES
-    r.render(storm, width, height, octaves=CLOUD_OCTAVES, glow_octaves=GLOW_OCTAVES)  # warm: its table
-    ms_frame = r.render(storm, width, height, octaves=CLOUD_OCTAVES, glow_octaves=GLOW_OCTAVES)
+    # beyond the paper: the fast path's multiple-scattering approximation (cloud and glow)
+    from fastpath.multiple_scattering import DEFAULT_MS_MODEL, describe, ms_model
+    ms_kw = ms_model(DEFAULT_MS_MODEL)
+    r.render(storm, width, height, **ms_kw)  # warm: its table
+    ms_frame = r.render(storm, width, height, **ms_kw)
     fast_ms = ms_frame.layers["view"]
     out.mkdir(parents=True, exist_ok=True)
     write_exr(out / "fastpath.exr", fast, metadata={"scene_hash": storm.hash, "layer": "view"})
@@ -84,7 +85,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[st
         row = {"reference": ref.summary(),
                "metrics": all_metrics(m, fast, ref.variance), "ssim_tonemapped": ssim_tonemapped(m, fast, exp),
                "exposure": exp}
-        row["ms_approximation"] = {"octaves": vars(CLOUD_OCTAVES), "glow_octaves": vars(GLOW_OCTAVES),
+        row["ms_approximation"] = {"model": DEFAULT_MS_MODEL, **describe(ms_kw),
                                    "metrics": all_metrics(m, fast_ms, ref.variance),
                                    "frame_s": ms_frame.times["total"],
                                    "frame_ratio_over_single": ms_frame.times["total"] / frame.times["total"]}
@@ -99,7 +100,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[st
               f"FLIP {mm['flip_hdr']:.3f}, SSIM {row['ssim_tonemapped']:.3f}, brightness {np.round(mm['mean_ratio'], 3).tolist()}",
               file=sys.stderr)
         mm2 = row["ms_approximation"]["metrics"]
-        print(f"  with the octave approximation: rel MSE {mm2['rel_mse']:.4f}, mean rel. error "
+        print(f"  with the {DEFAULT_MS_MODEL} approximation of multiple scattering: rel MSE {mm2['rel_mse']:.4f}, mean rel. error "
               f"{mm2['mean_rel_error']:.3f}, brightness {np.round(mm2['mean_ratio'], 3).tolist()}", file=sys.stderr)
         if row["reference_noise_dominates"]:
             print(f"  warning: the reference's own noise (rel MSE {noise:.3g}) is not small against the error: "

@@ -82,12 +82,13 @@ def _scene_row(name: str, out: Path, width: int, spp: dict, render_reference: bo
     images = {"fastpath": frame.composite.astype(np.float64)}
     row = {"scene": name, "scene_hash": storm.hash, "resolution": [width, height],
            "fastpath": {"times_s": frame.times, "info": frame.info}, "references": {}}
-    # beyond the paper: the octave approximation of multiple scattering (cloud and glow), one more column
-    from fastpath.multiple_scattering import CLOUD_OCTAVES, GLOW_OCTAVES
-    renderer.render(storm, width, height, octaves=CLOUD_OCTAVES, glow_octaves=GLOW_OCTAVES)  # warm: its table
-    fms = renderer.render(storm, width, height, octaves=CLOUD_OCTAVES, glow_octaves=GLOW_OCTAVES)
+    # beyond the paper: the fast path's multiple-scattering approximation (cloud and glow), one more column
+    from fastpath.multiple_scattering import DEFAULT_MS_MODEL, describe, ms_model
+    ms_kw = ms_model(DEFAULT_MS_MODEL)
+    renderer.render(storm, width, height, **ms_kw)  # warm: its table
+    fms = renderer.render(storm, width, height, **ms_kw)
     images["fastpath_ms"] = fms.composite.astype(np.float64)
-    row["fastpath_ms"] = {"times_s": fms.times, "octaves": vars(CLOUD_OCTAVES), "glow_octaves": vars(GLOW_OCTAVES)}
+    row["fastpath_ms"] = {"times_s": fms.times, "model": DEFAULT_MS_MODEL, **describe(ms_kw)}
     if lod_off:
         f2 = renderer.render(storm, width, height, lod=False)
         images["fastpath_no_lod"] = f2.composite.astype(np.float64)
@@ -244,8 +245,8 @@ def _quote_table(fig: str, res: dict) -> list[dict]:
                 rows.append({"quantity": f"{row['scene']}: rel MSE vs Mitsuba {mode}", "paper": None,
                              "ours": r["metrics"]["rel_mse"]})
             if "metrics_ms_approximation" in r:
-                rows.append({"quantity": f"{row['scene']}: rel MSE vs Mitsuba {mode}, with the octave approximation "
-                                         "(beyond the paper)", "paper": None,
+                rows.append({"quantity": f"{row['scene']}: rel MSE vs Mitsuba {mode}, with the multiple-scattering "
+                                         "approximation (beyond the paper)", "paper": None,
                              "ours": r["metrics_ms_approximation"]["rel_mse"]})
     for k, why in res["not_reproduced"].items():
         rows.append({"quantity": k, "paper": "shown", "ours": f"not reproduced: {why}"})
@@ -261,7 +262,7 @@ def _plot(path: Path, out: Path, rows: list[dict]) -> None:
 
     cols = ["fastpath", "fastpath_no_lod", "fastpath_ms", "mitsuba_single", "mitsuba_multiple"]
     titles = {"fastpath": "fast path", "fastpath_no_lod": "fast path, no octree LOD",
-              "fastpath_ms": "fast path + octaves (multiple scattering)",
+              "fastpath_ms": "fast path + multiple-scattering approx.",
               "mitsuba_single": "Mitsuba single", "mitsuba_multiple": "Mitsuba multiple"}
     used = [c for c in cols if any((out / "images" / f"{r['scene']}.{c}.exr").exists() for r in rows)]
     fig, ax = plt.subplots(len(rows), len(used), figsize=(3.6 * len(used), 2.6 * len(rows)), squeeze=False)

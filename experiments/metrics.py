@@ -74,6 +74,17 @@ def mean_rel_error(reference, test, floor: float = 1e-3) -> float:
     return float(np.mean(np.abs(tl - rl) / np.maximum(rl, floor * rl.max())))
 
 
+def mean_rel_error_noise_floor(reference, half_a, half_b, floor: float = 1e-3) -> float:
+    """What :func:`mean_rel_error` against ``reference`` would be for a noise-free perfect test, estimated from
+    two independent halves of it: mean |a − b| / (2 max(r, floor · max r)). Per pixel a − b has twice the
+    full reference's noise (each half has √2 of it, and they are independent), so for symmetric noise the
+    mean of |a − b| / 2 is the mean |r − μ|. Same layout as :func:`mean_rel_error` (channels averaged first)."""
+    r, a = _pair(reference, half_a)
+    _, b = _pair(reference, half_b)
+    rl = r.mean(axis=-1)
+    return float(np.mean(np.abs(a.mean(axis=-1) - b.mean(axis=-1)) / (2.0 * np.maximum(rl, floor * rl.max()))))
+
+
 def mean_ratio(reference, test) -> list[float]:
     """Per-channel Σ t / Σ r (the overall brightness ratio)."""
     r, t = _pair(reference, test)

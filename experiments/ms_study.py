@@ -35,7 +35,8 @@ import numpy as np
 import scene
 from scene.atomic import write_json
 
-from .metrics import away_from_channel, mean_ratio, mean_rel_error, region, rel_mse, rel_mse_debiased
+from .metrics import (away_from_channel, mean_ratio, mean_rel_error, mean_rel_error_noise_floor, region, rel_mse,
+                      rel_mse_debiased)
 from .provenance import provenance
 
 GRID = {"n": (4, 8), "a": (0.05, 0.1, 0.2, 0.35, 0.5), "b": (0.5, 0.7, 0.85, 0.95), "c": (0.5,)}
@@ -55,12 +56,30 @@ def _metrics(ref, var, test) -> dict:
             "mean_ratio": mean_ratio(ref, test)}
 
 
+def _floor(ref, halves) -> dict:
+    """The mean relative error that the multiple-scattering reference's noise alone gives (split halves)."""
+    if halves is None:
+        return {}
+    a, b = halves
+    return {"multiple_mean_rel_error_floor": mean_rel_error_noise_floor(ref, a, b),
+            "multiple_mean_rel_error_floor_pooled4": mean_rel_error_noise_floor(pool(ref), pool(a), pool(b))}
+
+
+def _glow_ms(go) -> dict | None:
+    """A row's glow model: None (single scattering), the octaves' or the transport table's settings."""
+    from fastpath.multiple_scattering import OctaveSettings
+    if go is None:
+        return None
+    return {"model": "octaves" if isinstance(go, OctaveSettings) else "transport", **vars(go)}
+
+
 def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, spp_single: int, integrator: str,
         render_reference: bool, scene_ref: str, grid: bool, timing_width: int, repeats: int, force: bool,
         device: str = "auto", glow_grid: bool = False) -> dict:
-    from fastpath.multiple_scattering import OctaveSettings
+    from fastpath.glow_transport import TransportSettings
+    from fastpath.multiple_scattering import CLOUD_OCTAVES, OctaveSettings
     from fastpath.renderer import FastRenderer
-    from groundtruth.reference import ReferenceSettings, reference
+    from groundtruth.reference import ReferenceSettings, reference, split_halves
 
     path = out / "study.json"
     if path.exists() and not force:
@@ -87,10 +106,13 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
         glow = [OctaveSettings(n=n, a=a, b=b, c=c)
                 for n, a, b, c in itertools.product(GLOW_GRID["n"], GLOW_GRID["a"], GLOW_GRID["b"], GLOW_GRID["c"])]
     away = away_from_channel(s, storm, width, height)
+    transport = TransportSettings()
+    pairs = ([(o, None) for o in candidates] + [(None, g) for g in glow]
+             + [(None, transport), (CLOUD_OCTAVES, transport)])
     rows = []
-    for o, go in [(o, None) for o in candidates] + [(None, g) for g in glow]:
-        img = r.render(storm, width, height, octaves=o, glow_octaves=go).layers["view"].astype(np.float64)
-        rows.append({"octaves": vars(o).copy() if o else None, "glow_octaves": vars(go).copy() if go else None,
+    for o, go in pairs:
+        img = r.render(storm, width, height, octaves=o, glow_ms=go).layers["view"].astype(np.float64)
+        rows.append({"octaves": vars(o).copy() if o else None, "glow_ms": _glow_ms(go),
                      "vs_multiple": _metrics(m_ref, m_var, img), "vs_single": _metrics(s_ref, s_var, img),
                      "vs_multiple_away_from_channel": region(m_ref, m_var, img, away)})
     timing = {}
@@ -105,11 +127,12 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
         timing[name] = float(np.median(ts))
     timing["ratio_octaves_over_single"] = timing["octaves"] / timing["single"]
     best = min(rows[1:], key=lambda row: row["vs_multiple"]["rel_mse_debiased"]) if len(rows) > 1 else None
-    best_glow = (min((row for row in rows if row["glow_octaves"]), key=lambda row: row["vs_multiple"]["mean_rel_error"])
-                 if glow else None)
+    best_glow = (min((row for row in rows if row["glow_ms"] and row["glow_ms"]["model"] == "octaves"),
+                     key=lambda row: row["vs_multiple"]["mean_rel_error"]) if glow else None)
     res = {"scene": s.name, "physical_hash": storm.physical_hash, "resolution": [width, height],
            "references": {k: v.summary() for k, v in refs.items()},
-           "reference_noise": {"multiple_rel_mse": float(m_var.sum() / (m_ref ** 2).sum()),
+           "reference_noise": {**_floor(m_ref, split_halves(refs["multiple"])),
+                               "multiple_rel_mse": float(m_var.sum() / (m_ref ** 2).sum()),
                                "multiple_median_rel_std_error": float(np.median(np.sqrt(m_var.mean(-1)) /
                                                                                 np.maximum(m_ref.mean(-1), 1e-30))),
                                "single_rel_mse": float(s_var.sum() / (s_ref ** 2).sum())},
@@ -121,17 +144,24 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
     out.mkdir(parents=True, exist_ok=True)
     write_json(path, res)
     scene.save(s, out / "scene.toml")
-    for row in rows[:2]:
+    for row in rows[:2] + rows[-2:]:
         m = row["vs_multiple"]
-        print(f"{s.name} {'octaves ' + str(row['octaves']) if row['octaves'] else 'single (paper)'}: vs multiple "
+        parts = ([f"octaves {row['octaves']}"] if row["octaves"] else []) + \
+            ([f"glow {row['glow_ms']['model']}"] if row["glow_ms"] else [])
+        name = ", ".join(parts) or "single (paper)"
+        print(f"{s.name} {name}: vs multiple "
               f"rel MSE {m['rel_mse']:.3f} (less noise {m['rel_mse_debiased']:.3f}), mean rel. error "
               f"{m['mean_rel_error']:.3f} (4×4-pooled {m['mean_rel_error_pooled4']:.3f}), brightness "
               f"{np.round(m['mean_ratio'], 3).tolist()}", file=sys.stderr)
     if best_glow is not None:
         m = best_glow["vs_multiple"]
-        print(f"best glow octaves {best_glow['glow_octaves']}: mean rel. error {m['mean_rel_error']:.3f}, rel MSE away "
+        print(f"best glow octaves {best_glow['glow_ms']}: mean rel. error {m['mean_rel_error']:.3f}, rel MSE away "
               f"from the channel {best_glow['vs_multiple_away_from_channel']['rel_mse']:.3f}, brightness "
               f"{np.round(m['mean_ratio'], 3).tolist()}", file=sys.stderr)
+    if "multiple_mean_rel_error_floor" in res["reference_noise"]:
+        n = res["reference_noise"]
+        print(f"the reference's noise alone: mean rel. error {n['multiple_mean_rel_error_floor']:.3f} "
+              f"(4×4-pooled {n['multiple_mean_rel_error_floor_pooled4']:.3f})", file=sys.stderr)
     print(f"frame at {timing_width} px: {timing['single']:.3f} s single, {timing['octaves']:.3f} s octaves "
           f"(×{timing['ratio_octaves_over_single']:.2f})", file=sys.stderr)
     return res

@@ -80,6 +80,36 @@ CLOUD_OCTAVES = OctaveSettings()
 GLOW_OCTAVES = OctaveSettings(n=2, a=0.15, b=0.4, c=0.0)
 """The glow's octaves: the lowest mean relative error on tiny's air alone (results/ms-study/tiny-air-only)."""
 
+MS_MODELS = ("octaves", "transport")
+"""The named multiple-scattering approximations of the fast path (:func:`ms_model`)."""
+DEFAULT_MS_MODEL = "transport"
+"""The one ``compare``, ``figures`` and ``render --multiple-scattering`` use by default: chosen by
+measurement (results/ms-study)."""
+
+
+def ms_model(name: str) -> dict:
+    """Keyword arguments of :meth:`fastpath.renderer.FastRenderer.render` for a named approximation.
+
+    * ``octaves``: the octave sum in the cloud (:data:`CLOUD_OCTAVES`) and in the glow (:data:`GLOW_OCTAVES`);
+    * ``transport``: the octave sum in the cloud and, for the glow, the point source's radiative transfer in
+      the air (:mod:`fastpath.glow_transport`: no fitted parameter).
+    """
+    from .glow_transport import TransportSettings
+    if name == "octaves":
+        return {"octaves": CLOUD_OCTAVES, "glow_ms": GLOW_OCTAVES}
+    if name == "transport":
+        return {"octaves": CLOUD_OCTAVES, "glow_ms": TransportSettings()}
+    raise ValueError(f"multiple scattering = {name!r}: must be one of {MS_MODELS}")
+
+
+def describe(kwargs: dict) -> dict:
+    """The JSON record of :func:`ms_model`'s keyword arguments (written beside every result that uses them)."""
+    out = {}
+    for k, v in kwargs.items():
+        out[k] = None if v is None else {"model": "octaves" if isinstance(v, OctaveSettings) else "transport",
+                                         **vars(v)}
+    return out
+
 
 def hg32(g: float, cos: np.ndarray) -> np.ndarray:
     """Henyey–Greenstein phase, float32, sr⁻¹."""

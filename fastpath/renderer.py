@@ -42,6 +42,7 @@ from .gl_util import check, float_target, read_rgb
 from .glow import GlowSplat, render_glow, render_glow_sun
 from .glow_sun import build_sun_table
 from .glow_table import GlowTable, build_octave_table, build_table
+from .glow_transport import TransportSettings, build_transport_table
 from .ground import render_ground
 from .sky import has_sky_pass, render_sky
 from .sunlight import sun_sky_depths, sun_sky_source_term
@@ -125,18 +126,22 @@ class FastRenderer:
         """A cache of impostor textures for an animation at this image height (pass it to every frame)."""
         return ImpostorCache(self.ctx, settings, auto_texture_size(settings, cam, height))
 
-    def table(self, storm: Storm, spacing: str = "uniform", octaves: OctaveSettings | None = None
+    def table(self, storm: Storm, spacing: str = "uniform", ms: "OctaveSettings | TransportSettings | None" = None
               ) -> tuple[GlowTable, float]:
-        """The glow table for the storm's air and settings (cached), and its precompute time; ``octaves``: the
-        octave sum of the air's multiple scattering in one table (:func:`fastpath.glow_table.build_octave_table`)."""
+        """The glow table for the storm's air and settings (cached), and its precompute time. ``ms``, the air's
+        multiple scattering in the same table: :class:`OctaveSettings`, the octave sum
+        (:func:`fastpath.glow_table.build_octave_table`), or :class:`TransportSettings`, the point source's
+        radiative transfer (:func:`fastpath.glow_transport.build_transport_table`); None: single scattering."""
         r = storm.scene.render
         key = (tuple(storm.air.sigma_t), tuple(storm.air.sigma_s_rayleigh), tuple(storm.air.sigma_s_haze),
-               storm.air.haze_g, r.truncation, r.table_size, spacing, octaves.key() if octaves else None)
+               storm.air.haze_g, r.truncation, r.table_size, spacing, type(ms).__name__, ms.key() if ms else None)
         if key in self._tables:
             return self._tables[key], 0.0
         t0 = time.perf_counter()
-        if octaves is not None:
-            tab = build_octave_table(storm.air, r.truncation, octaves, r.table_size, r.table_size, spacing)
+        if isinstance(ms, TransportSettings):
+            tab = build_transport_table(storm.air, r.truncation, r.table_size, r.table_size, spacing, ms)
+        elif ms is not None:
+            tab = build_octave_table(storm.air, r.truncation, ms, r.table_size, r.table_size, spacing)
         else:
             tab = build_table(storm.air, r.truncation, r.table_size, r.table_size, spacing)
         dt = time.perf_counter() - t0
@@ -179,7 +184,8 @@ class FastRenderer:
                spacing: str = "uniform", glow_model: str = "table", transmittance: str | None = None,
                epsilon: float | None = None, lod: bool | None = None, extra_layers: bool = False,
                camera=None, reuse_lighting: bool = False, impostors: ImpostorCache | None = None,
-               octaves: OctaveSettings | None = None, glow_octaves: OctaveSettings | None = None) -> Frame:
+               octaves: OctaveSettings | None = None,
+               glow_ms: "OctaveSettings | TransportSettings | None" = None) -> Frame:
         """One frame. ``glow_model``: 'table' (the paper's, truncated at T) or 'sun2005' (density-independent,
         whole rays; :mod:`fastpath.glow_sun`). ``transmittance``, ``epsilon``, ``lod`` default to the
         scene's ``render`` block; ``lod=False`` is ε = 0 (every leaf for every source). ``camera`` replaces the
@@ -188,8 +194,9 @@ class FastRenderer:
         animation under fixed lightning computes them once). ``impostors`` draws the cloud with the
         hierarchical impostors of §4.3, reusing the textures the cache holds from earlier frames. ``octaves``
         adds the cloud's multiple scattering by the octave sum (:mod:`fastpath.multiple_scattering`; beyond
-        the paper); None is the paper's single scattering. ``glow_octaves`` does the same for the air's glow
-        (one table holds the octave sum: :func:`fastpath.glow_table.build_octave_table`)."""
+        the paper); None is the paper's single scattering. ``glow_ms`` adds the air's multiple scattering to the
+        glow's one table: the octave sum (:class:`OctaveSettings`) or the point source's radiative transfer
+        (:class:`TransportSettings`, :mod:`fastpath.glow_transport`); see :meth:`table`."""
         if glow_model not in GLOW_MODELS:
             raise ValueError(f"glow_model = {glow_model!r}: must be one of {GLOW_MODELS}")
         rs = storm.scene.render
@@ -206,7 +213,8 @@ class FastRenderer:
         info = {"gl": renderer_info(ctx), "glow_model": glow_model, "resolution": [w, h],
                 "point_sources": len(storm.sources),
                 "multiple_scattering": vars(octaves).copy() if octaves else None,
-                "glow_multiple_scattering": vars(glow_octaves).copy() if glow_octaves else None}
+                "glow_multiple_scattering": ({"model": "octaves" if isinstance(glow_ms, OctaveSettings) else "transport",
+                                              **vars(glow_ms)} if glow_ms else None)}
         t_all = time.perf_counter()
         t0 = time.perf_counter()
         if glow_model == "sun2005":
@@ -214,7 +222,7 @@ class FastRenderer:
             times["table"] = time.perf_counter() - t0
             info.update(sun_table=list(tab.G.shape), phase_degree=tab.K)
         else:
-            tab, times["table"] = self.table(storm, spacing, glow_octaves)
+            tab, times["table"] = self.table(storm, spacing, glow_ms)
             info.update(table_size=tab.n_u, truncation_km=tab.T, table_spacing=tab.spacing)
         layers: dict[str, np.ndarray] = {}
         src = storm.sources

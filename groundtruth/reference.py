@@ -126,6 +126,23 @@ def merge_passes(counts: list[int], m1s: list[np.ndarray], m2s: list[np.ndarray]
     return mean, var_sample / total
 
 
+def split_halves(ref: "Reference") -> tuple[np.ndarray, np.ndarray] | None:
+    """The means of the even and of the odd passes of a reference, two independent estimates of half its spp
+    each (None when its pass files are gone or there is one pass): how much of a measured error is the
+    reference's own noise (:func:`experiments.metrics.mean_rel_error_noise_floor`)."""
+    d = ref.path / "passes"
+    n = int(ref.sidecar.get("passes") or 0)
+    if n < 2 or not all((d / f"pass-{p:04d}.exr").is_file() for p in range(n)):
+        return None
+    halves = []
+    for parity in (0, 1):
+        ps = range(parity, n, 2)
+        counts = [json.loads((d / f"pass-{p:04d}.json").read_text())["spp"] for p in ps]
+        ms = [read_exr(d / f"pass-{p:04d}.exr")[0].astype(np.float64) for p in ps]
+        halves.append(sum(c * m for c, m in zip(counts, ms)) / sum(counts))
+    return halves[0], halves[1]
+
+
 def rel_std_error(mean: np.ndarray, var: np.ndarray) -> dict:
     """How converged a reference is: the per-pixel relative standard error σ / μ of the channel-summed
     radiance (median and 95th percentile over the pixels with light) and that of the image sum."""

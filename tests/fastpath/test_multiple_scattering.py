@@ -77,8 +77,18 @@ def test_octaves_in_the_frame(gl_ctx, tiny_storm):
     from fastpath.renderer import FastRenderer
     r = FastRenderer(ctx=gl_ctx)
     plain = r.render(tiny_storm, 32, 24)
-    ms = r.render(tiny_storm, 32, 24, octaves=CLOUD_OCTAVES, glow_octaves=GLOW_OCTAVES)
+    ms = r.render(tiny_storm, 32, 24, octaves=CLOUD_OCTAVES, glow_ms=GLOW_OCTAVES)
     assert ms.info["multiple_scattering"] == vars(CLOUD_OCTAVES)
     assert np.all(ms.layers["view"] >= plain.layers["view"] - 1e-6 * plain.layers["view"].max())
     assert ms.layers["view"].sum() > 1.2 * plain.layers["view"].sum()  # measured 1.50 (tiny, 32×24)
     assert np.array_equal(ms.layers["strokes"], plain.layers["strokes"])  # the channels themselves are unchanged
+
+
+def test_named_models():
+    from fastpath.glow_transport import TransportSettings
+    from fastpath.multiple_scattering import DEFAULT_MS_MODEL, MS_MODELS, describe, ms_model
+    assert DEFAULT_MS_MODEL in MS_MODELS
+    assert isinstance(ms_model("transport")["glow_ms"], TransportSettings)
+    assert describe(ms_model("octaves"))["glow_ms"]["model"] == "octaves"
+    with pytest.raises(ValueError, match="multiple scattering = 'diffusion'"):
+        ms_model("diffusion")

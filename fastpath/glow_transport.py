@@ -1,0 +1,274 @@
+"""The glow's multiple scattering from the radiative transfer of a point source in uniform air (beyond the paper).
+
+The paper's glow (Eqs. 1–7) integrates the *single-scattering* source along the
+viewing ray. Around an isotropic point source of intensity I (W sr⁻¹) in
+uniform, unbounded air the full in-scattering source J(x, ω) (W km⁻³ sr⁻¹,
+radiance scattered into ω per unit length) depends only on the distance
+r = |x − x_k| and on μ = ω · x̂ (x̂ the outward radial direction), and it scales
+with the extinction: in optical units τ = σ_t r,
+
+    J(r, μ) = I σ_t³ ĵ(σ_t r, μ; ω_a, p_air),                             (order ≥ 1)
+
+with ĵ_1 = ω_a p_air(μ) e^{−τ} / τ² the single-scattering term the paper's
+table already holds (Eq. 1's ρ_a F_λ e^{−σ_t r} / r²). The higher orders
+ĵ_{≥2} have no closed form; :func:`source_function` estimates them once per
+channel by an analog Monte Carlo in optical units (photons from the source,
+free flights e^{−τ}, the channel's albedo as a weight, the mixture phase of
+:mod:`scene.optics`; a collision estimator of the emission of every
+collision after the first). The direction enters only through ν = ω_in · x̂,
+the photon's direction at the collision against the radial one, so the tally
+is a histogram in (τ, ν) and
+
+    ĵ_{≥2}(τ, μ) = ω_a Σ_ν H(τ, ν) p̄(ν, μ) / V(τ),
+    p̄(ν, μ) = (1/2π) ∫ p_air(νμ + √((1−ν²)(1−μ²)) cos φ) dφ,
+
+V the shell's volume. :func:`build_transport_table` then integrates
+J_1 + J_{≥2} along the ray in the paper's frame (Eq. 5 with the source
+replaced): one table, the same lookup, so a frame costs exactly what the
+paper's does (the precompute is a few seconds, cached by the renderer).
+
+What it assumes, and what it cannot know: unbounded uniform air (a bounded
+atmosphere, fig6e/f, loses the photons that leave its box; the table keeps
+them); no cloud and no ground in the photons' way (the renderer scales each
+source's glow by the cloud's transmittance from the source to the eye, as
+for the single-scattering table); and the truncation T of the table (the
+scattered light beyond √2 T of the source is dropped; ``ms-study`` uses
+T = 15 km). Photons are followed to ``tau_max + kill_margin`` optical depths;
+light that comes back from farther is lost (measured: ``kill_margin`` 6 → 12
+changes ĵ inside τ_max by < 1 %, tests/fastpath/test_glow_transport.py).
+
+Checks: the tally of the *first* collisions against ĵ_1's closed form
+(normalisation, shell volumes and p̄); the total emitted power of the orders
+≥ 2 against 4π Σ_{n≥2} ω^n in an absorbing medium; the table's J_1 part
+against :func:`fastpath.glow_table.build_table`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from scene.optics import AirOptics, phase_hg, phase_rayleigh
+
+from .glow_table import GlowTable, build_table
+
+
+@dataclass(frozen=True)
+class TransportSettings:
+    """The Monte Carlo behind the multiple-scattering glow table."""
+
+    photons: int = 200_000
+    """Photons per channel, in [1000, 10⁸]; the table's relative noise goes as photons^−½."""
+    seed: int = 0
+    """Seed of the photons (the table is deterministic for a seed)."""
+    n_tau: int = 96
+    """Shells in τ over [0, τ_max], τ_max = σ_t √2 T (the table's farthest point), in [8, 1024]."""
+    n_nu: int = 64
+    """Bins of ν = ω_in · x̂ in the tally, in [8, 1024]."""
+    n_mu: int = 65
+    """Nodes of μ = ω · x̂ of ĵ, in [9, 1025]."""
+    kill_margin: float = 6.0
+    """Optical depths beyond τ_max at which a photon is dropped, in [1, 100]."""
+
+    def __post_init__(self):
+        for name, lo, hi in (("photons", 1000, 10 ** 8), ("n_tau", 8, 1024), ("n_nu", 8, 1024), ("n_mu", 9, 1025)):
+            v = getattr(self, name)
+            if not isinstance(v, int) or not lo <= v <= hi:
+                raise ValueError(f"transport.{name} = {v!r}: must be an integer in [{lo}, {hi}]")
+        if not 1.0 <= self.kill_margin <= 100.0:
+            raise ValueError(f"transport.kill_margin = {self.kill_margin!r}: must be in [1, 100]")
+
+    def key(self) -> tuple:
+        return (self.photons, self.seed, self.n_tau, self.n_nu, self.n_mu, self.kill_margin)
+
+
+@dataclass(frozen=True)
+class SourceFunction:
+    """ĵ(τ, μ) of one channel in optical units (σ_t = 1, I = 1 W sr⁻¹): sr⁻¹ per unit optical volume."""
+
+    tau_edges: np.ndarray
+    """(n_tau + 1,) shell edges in τ."""
+    mu: np.ndarray
+    """(n_mu,) nodes of μ in [−1, 1]."""
+    j: np.ndarray
+    """(n_tau, n_mu) ĵ at the shells' centres and the μ nodes."""
+    stderr: np.ndarray
+    """(n_tau, n_mu) its standard error (from 8 independent batches of photons)."""
+    emitted: float
+    """Power emitted by the tallied collisions, all directions, everywhere (τ ≤ τ_max), W per W sr⁻¹."""
+
+    def __call__(self, tau, mu) -> np.ndarray:
+        """ĵ at (τ, μ), bilinear between shell centres and μ nodes; 0 beyond τ_max (constant below the first centre)."""
+        tau = np.asarray(tau, dtype=np.float64)
+        mu = np.clip(np.asarray(mu, dtype=np.float64), -1.0, 1.0)
+        centres = 0.5 * (self.tau_edges[1:] + self.tau_edges[:-1])
+        ft = np.clip(np.interp(tau, centres, np.arange(len(centres), dtype=np.float64)), 0, len(centres) - 1)
+        fm = (mu + 1.0) * 0.5 * (len(self.mu) - 1)
+        it = np.minimum(np.floor(ft).astype(int), len(centres) - 2)
+        im = np.minimum(np.floor(fm).astype(int), len(self.mu) - 2)
+        at, am = ft - it, fm - im
+        j = self.j
+        val = ((1 - at) * ((1 - am) * j[it, im] + am * j[it, im + 1])
+               + at * ((1 - am) * j[it + 1, im] + am * j[it + 1, im + 1]))
+        return np.where(tau <= self.tau_edges[-1], val, 0.0)
+
+
+def _mixture_phase(cos, rayleigh_fraction: float, g: float) -> np.ndarray:
+    return rayleigh_fraction * phase_rayleigh(cos) + (1.0 - rayleigh_fraction) * phase_hg(cos, g)
+
+
+def azimuthal_phase(nu: np.ndarray, mu: np.ndarray, rayleigh_fraction: float, g: float, n_phi: int = 256) -> np.ndarray:
+    """p̄(ν, μ): the mixture phase averaged over the azimuth between ω_in and ω about x̂, (len(ν), len(μ)), sr⁻¹."""
+    phi = (np.arange(n_phi) + 0.5) * np.pi / n_phi                    # midpoints on (0, π): p̄ is even in φ
+    nu, mu = np.asarray(nu, dtype=np.float64), np.asarray(mu, dtype=np.float64)
+    sn = np.sqrt(np.maximum(1.0 - nu * nu, 0.0))
+    sm = np.sqrt(np.maximum(1.0 - mu * mu, 0.0))
+    cos = nu[:, None, None] * mu[None, :, None] + (sn[:, None] * sm[None, :])[..., None] * np.cos(phi)
+    return _mixture_phase(np.clip(cos, -1.0, 1.0), rayleigh_fraction, g).mean(axis=-1)
+
+
+def _sample_direction(rng, d: np.ndarray, rayleigh_fraction: float, g: float) -> np.ndarray:
+    """New unit directions scattered from ``d`` (M, 3) by the mixture phase."""
+    m = len(d)
+    u = rng.random(m)
+    ray = rng.random(m) < rayleigh_fraction
+    z = 2.0 * u - 1.0                                                  # Rayleigh: Cardano (groundtruth.equiangular)
+    a = np.cbrt(2.0 * z + np.sqrt(4.0 * z * z + 1.0))
+    c_r = np.clip(a - 1.0 / a, -1.0, 1.0)
+    if abs(g) < 1e-4:
+        c_h = 1.0 - 2.0 * u
+    else:
+        s = (1.0 - g * g) / (1.0 - g + 2.0 * g * u)
+        c_h = np.clip((1.0 + g * g - s * s) / (2.0 * g), -1.0, 1.0)
+    cos = np.where(ray, c_r, c_h)
+    sin = np.sqrt(np.maximum(1.0 - cos * cos, 0.0))
+    phi = 2.0 * np.pi * rng.random(m)
+    # an orthonormal frame around d (Duff et al. 2017)
+    sign = np.where(d[:, 2] >= 0.0, 1.0, -1.0)
+    aa = -1.0 / (sign + d[:, 2])
+    bb = d[:, 0] * d[:, 1] * aa
+    t1 = np.stack([1.0 + sign * d[:, 0] ** 2 * aa, sign * bb, -sign * d[:, 0]], axis=1)
+    t2 = np.stack([bb, sign + d[:, 1] ** 2 * aa, -d[:, 1]], axis=1)
+    out = (sin * np.cos(phi))[:, None] * t1 + (sin * np.sin(phi))[:, None] * t2 + cos[:, None] * d
+    return out / np.linalg.norm(out, axis=1, keepdims=True)
+
+
+def _isotropic(rng, m: int) -> np.ndarray:
+    z = 2.0 * rng.random(m) - 1.0
+    phi = 2.0 * np.pi * rng.random(m)
+    s = np.sqrt(1.0 - z * z)
+    return np.stack([s * np.cos(phi), s * np.sin(phi), z], axis=1)
+
+
+def source_function(albedo: float, rayleigh_fraction: float, g: float, tau_max: float,
+                    settings: TransportSettings = TransportSettings(), first_order: bool = False) -> SourceFunction:
+    """ĵ_{≥2}(τ, μ) of one channel by the photon Monte Carlo of the module docstring (``first_order``: ĵ_1
+    instead, the collisions of the photons straight from the source: the check against the closed form)."""
+    if not 0.0 <= albedo <= 1.0:
+        raise ValueError(f"albedo = {albedo!r}: must be in [0, 1]")
+    if not tau_max > 0.0:
+        raise ValueError(f"tau_max = {tau_max!r}: must be > 0")
+    st = settings
+    rng = np.random.default_rng(st.seed)
+    edges = np.linspace(0.0, tau_max, st.n_tau + 1)
+    kill = tau_max + st.kill_margin
+    batches = 8
+    per = max(1, st.photons // batches)
+    H = np.zeros((batches, st.n_tau, st.n_nu))                         # Σ w per (τ, ν) bin
+    Hn = np.zeros((batches, st.n_tau, st.n_nu))                        # Σ w ν: the bin's mean ν
+    for b in range(batches):
+        x = np.zeros((per, 3))
+        d = _isotropic(rng, per)
+        w = np.ones(per)
+        order = 0
+        while len(w):
+            x = x + (-np.log1p(-rng.random(len(w))))[:, None] * d      # free flight e^{−τ}
+            r = np.linalg.norm(x, axis=1)
+            alive = r < kill
+            x, d, w, r = x[alive], d[alive], w[alive], r[alive]
+            order += 1
+            if order >= 2 or first_order:
+                nu = np.einsum("ij,ij->i", d, x) / np.maximum(r, 1e-300)
+                inside = r < tau_max
+                it = np.minimum((r[inside] / tau_max * st.n_tau).astype(int), st.n_tau - 1)
+                inu = np.minimum(((nu[inside] + 1.0) * 0.5 * st.n_nu).astype(int), st.n_nu - 1)
+                flat = it * st.n_nu + inu
+                H[b] += np.bincount(flat, weights=w[inside], minlength=st.n_tau * st.n_nu).reshape(st.n_tau, st.n_nu)
+                Hn[b] += np.bincount(flat, weights=w[inside] * nu[inside],
+                                     minlength=st.n_tau * st.n_nu).reshape(st.n_tau, st.n_nu)
+            if first_order:
+                break
+            w = w * albedo                                             # the scattered power
+            d = _sample_direction(rng, d, rayleigh_fraction, g)
+            # Russian roulette below 1 % of the emitted power: unbiased, keeps the photon count bounded
+            low = w < 0.01
+            if low.any():
+                survive = rng.random(int(low.sum())) < w[low] / 0.01
+                keep = ~low
+                keep[np.flatnonzero(low)[survive]] = True
+                w = np.where(low, 0.01, w)[keep]
+                x, d = x[keep], d[keep]
+    mu = np.linspace(-1.0, 1.0, st.n_mu)
+    Htot, Hntot = H.sum(axis=0), Hn.sum(axis=0)
+    nu_mean = np.where(Htot > 0, Hntot / np.maximum(Htot, 1e-300),
+                       (np.arange(st.n_nu) + 0.5) / st.n_nu * 2.0 - 1.0)
+    # p̄ at each bin's weighted mean ν, by interpolation on a fine ν grid (exact for ν = ±1)
+    fine = np.linspace(-1.0, 1.0, 1025)
+    pf = azimuthal_phase(fine, mu, rayleigh_fraction, g)
+    idx = np.clip((nu_mean + 1.0) * 512.0, 0.0, 1024.0)
+    i0 = np.minimum(np.floor(idx).astype(int), 1023)
+    f = (idx - i0)[..., None]
+    pbar = (1 - f) * pf[i0] + f * pf[i0 + 1]                            # (n_tau, n_nu, n_mu)
+    vol = 4.0 * np.pi / 3.0 * (edges[1:] ** 3 - edges[:-1] ** 3)
+    scale = albedo * 4.0 * np.pi / (per * batches) / vol               # each photon carries 4π / N W per W sr⁻¹
+    jb = np.einsum("btn,tnm->btm", H, pbar) * scale[None, :, None] * batches
+    j = jb.mean(axis=0)
+    stderr = jb.std(axis=0, ddof=1) / np.sqrt(batches)
+    emitted = float(albedo * 4.0 * np.pi * Htot.sum() / (per * batches))
+    return SourceFunction(edges, mu, j, stderr, emitted)
+
+
+def air_source_functions(air: AirOptics, T: float, settings: TransportSettings = TransportSettings()
+                         ) -> list[SourceFunction]:
+    """ĵ_{≥2} of each of the three channels of the air, out to τ_max = σ_t √2 T (the table's farthest point)."""
+    out = []
+    for c in range(3):
+        st, ss = float(air.sigma_t[c]), float(air.sigma_s[c])
+        if st <= 0.0:
+            out.append(None)
+            continue
+        out.append(source_function(ss / st, float(air.rayleigh_fraction[c]), float(air.haze_g),
+                                   st * np.sqrt(2.0) * T * 1.001, settings))
+    return out
+
+
+def build_transport_table(air: AirOptics, T: float, n_u: int = 128, n_v: int = 128, spacing: str = "uniform",
+                          settings: TransportSettings = TransportSettings(), n_theta: int = 96,
+                          functions: list[SourceFunction] | None = None) -> GlowTable:
+    """The glow table of every order: the paper's J = v·I_l (Eq. 5, single scattering) plus
+
+        v ∫_{u_eye}^{T} I σ_t³ ĵ_{≥2}(σ_t s, −u/s) e^{−σ_t (u − u_eye)} du,   s = √(u² + v²),
+
+    by the same Gauss–Legendre rule in θ (u = v tan θ). The multiple-scattering part vanishes at v = 0
+    (its integrand is finite), so the lookup's division by v stays exact there."""
+    base = build_table(air, T, n_u, n_v, spacing, n_theta)
+    fns = functions if functions is not None else air_source_functions(air, T, settings)
+    u = base.u_nodes()
+    v = base.v_nodes()[1:, None]
+    x, w = np.polynomial.legendre.leggauss(n_theta)
+    th_a = np.arctan2(u[None, :], v)
+    th_b = np.arctan2(T, v) * np.ones_like(th_a)
+    mid, hw = 0.5 * (th_a + th_b), 0.5 * (th_b - th_a)
+    th = mid[..., None] + hw[..., None] * x                            # (n_v − 1, n_u, n_theta)
+    sec = 1.0 / np.cos(th)
+    s = v[..., None] * sec
+    mu = -np.sin(th)
+    J = base.J.copy()
+    for c, fn in enumerate(fns):
+        if fn is None:
+            continue
+        sig = float(air.sigma_t[c])
+        f = (v[..., None] * sec) ** 2 * sig ** 3 * fn(sig * s, mu) * np.exp(-sig * (v[..., None] * np.tan(th) - u[None, :, None]))
+        J[1:, :, c] += np.einsum("abn,n->ab", f, w) * hw
+    return GlowTable(J, T, spacing, base.sigma_t)

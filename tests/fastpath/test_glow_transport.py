@@ -1,0 +1,106 @@
+"""The multiple-scattering glow table from a point source's radiative transfer (fastpath.glow_transport)."""
+
+import numpy as np
+import pytest
+
+from fastpath.glow_table import build_table, glow_lookup
+from fastpath.glow_transport import (TransportSettings, air_source_functions, azimuthal_phase,
+                                     build_transport_table, source_function)
+from fastpath.renderer import FastRenderer
+from scene.optics import phase_hg, phase_rayleigh
+
+FAST = TransportSettings(photons=40_000, n_tau=48)
+
+
+def _mixture(cos, w_r, g):
+    return w_r * phase_rayleigh(cos) + (1 - w_r) * phase_hg(cos, g)
+
+
+def test_first_collisions_match_the_single_scattering_closed_form():
+    """The tally of the photons' first collisions is ĵ_1 = ω p(μ) e^{−τ} / τ² (shell-averaged): the
+    normalisation (4π / N per photon), the shell volumes and p̄ at ν = 1 in one check."""
+    w_r, g, om = 0.05, 0.7, 0.9
+    fn = source_function(om, w_r, g, 6.0, TransportSettings(photons=100_000, n_tau=24), first_order=True)
+    e = fn.tau_edges
+    shell = 4 * np.pi * (np.exp(-e[:-1]) - np.exp(-e[1:])) / (4 * np.pi / 3 * (e[1:] ** 3 - e[:-1] ** 3))
+    want = om * shell[:, None] * _mixture(fn.mu, w_r, g)[None, :]
+    z = (fn.j - want) / np.maximum(fn.stderr, 1e-300)
+    near = slice(0, 12)  # τ < 3: enough photons per shell for the batch error to be meaningful
+    assert np.all(np.abs(z[near]) < 5.0), np.abs(z[near]).max()
+    np.testing.assert_allclose(fn.j[:6], want[:6], rtol=0.03)    # τ < 1.5, per-shell noise ≲ 1 %
+
+
+def test_emitted_power_of_the_higher_orders_is_conserved():
+    """In an absorbing medium every order n ≥ 2 emits 4π ωⁿ W per W sr⁻¹: in all 4π ω²/(1 − ω)
+    (photons followed far enough that none leaves; measured 0.99988 of it)."""
+    fn = source_function(0.5, 0.0, 0.0, 40.0, TransportSettings(photons=50_000, kill_margin=10.0))
+    assert fn.emitted == pytest.approx(4 * np.pi * 0.25 / 0.5, rel=0.01)
+
+
+def test_photons_beyond_the_kill_radius_carry_little():
+    """Dropping photons 6 rather than 12 optical depths past τ_max changes ĵ inside by < 1 % (measured 0.3 %)."""
+    a = source_function(0.904, 0.048, 0.7, 7.0, TransportSettings(photons=60_000, kill_margin=6.0, seed=1))
+    b = source_function(0.904, 0.048, 0.7, 7.0, TransportSettings(photons=60_000, kill_margin=12.0, seed=1))
+    r2 = (0.5 * (a.tau_edges[1:] + a.tau_edges[:-1])) ** 2
+    ratio = (b.j * r2[:, None]).sum() / (a.j * r2[:, None]).sum()
+    assert ratio == pytest.approx(1.0, abs=0.01)
+
+
+def test_azimuthal_phase_is_the_phase_where_one_direction_is_radial():
+    mu = np.linspace(-1, 1, 9)
+    got = azimuthal_phase(np.array([1.0, -1.0]), mu, 0.3, 0.6)
+    np.testing.assert_allclose(got[0], _mixture(mu, 0.3, 0.6), rtol=1e-12)
+    np.testing.assert_allclose(got[1], _mixture(-mu, 0.3, 0.6), rtol=1e-12)
+    # normalised over the sphere of ω for any ν: 2π ∫ p̄ dμ = 1
+    fine = np.linspace(-1, 1, 4001)
+    p = azimuthal_phase(np.array([0.3]), fine, 0.3, 0.6)[0]
+    assert 2 * np.pi * np.trapezoid(p, fine) == pytest.approx(1.0, rel=2e-3)
+
+
+def test_table_adds_the_ray_integral_of_the_higher_orders(tiny_storm):
+    """The table less the paper's (Eq. 5) against a direct quadrature in u of v ∫ σ_t³ ĵ(σ_t s, −u/s)
+    e^{−σ_t (u − u_eye)} du at interior nodes, from the same ĵ."""
+    air, T = tiny_storm.air, 4.0
+    fns = air_source_functions(air, T, FAST)
+    tab = build_transport_table(air, T, 33, 33, settings=FAST, functions=fns)
+    base = build_table(air, T, 33, 33)
+    ms = tab.J - base.J
+    assert np.all(ms[0] == 0.0)                          # v = 0: the higher orders' integrand is finite
+    assert np.all(ms >= 0.0) and ms.max() > 0.0
+    u_nodes, v_nodes = tab.u_nodes(), tab.v_nodes()
+    for iv, iu in ((1, 5), (4, 16), (10, 20), (20, 2), (32, 31)):
+        v, u_eye = v_nodes[iv], u_nodes[iu]
+        u = np.linspace(u_eye, T, 20001)
+        s = np.sqrt(u * u + v * v)
+        for c in range(3):
+            sig = air.sigma_t[c]
+            f = sig ** 3 * fns[c](sig * s, -u / s) * np.exp(-sig * (u - u_eye))
+            want = v * np.trapezoid(f, u)
+            assert ms[iv, iu, c] == pytest.approx(want, rel=0.02, abs=1e-9), (iv, iu, c)
+
+
+def test_higher_orders_brighten_the_glow_more_in_blue(tiny_storm):
+    """Rayleigh's λ⁻⁴ makes the blue air optically thicker: its higher orders add more (the reference's
+    multiple/single ratio on tiny's air is 2.5 / 3.5 / 4.4, results/ms-study/tiny-air-only)."""
+    air = tiny_storm.air
+    tab = build_transport_table(air, 15.0, 33, 33, settings=FAST)
+    base = build_table(air, 15.0, 33, 33)
+    eye, dirs = np.zeros(3), np.array([[1.0, 0.0, 0.0], [0.6, 0.8, 0.0]])
+    light, inten = np.array([[3.0, 0.5, 0.0]]), np.ones((1, 3))
+    ratio = glow_lookup(tab, eye, dirs, light, inten) / glow_lookup(base, eye, dirs, light, inten)
+    assert np.all(ratio > 1.0)
+    assert np.all(np.diff(ratio, axis=1) > 0)            # R < G < B
+
+
+@pytest.mark.parametrize("bad", [{"photons": 10}, {"n_tau": 4}, {"n_nu": 2000}, {"n_mu": 3}, {"kill_margin": 0.5}])
+def test_bad_transport_settings(bad):
+    with pytest.raises(ValueError, match="transport"):
+        TransportSettings(**bad)
+
+
+def test_renderer_uses_the_transport_table(gl_ctx, tiny_storm):
+    r = FastRenderer(ctx=gl_ctx)
+    single = r.render(tiny_storm, 32, 24).layers["view"]
+    multi = r.render(tiny_storm, 32, 24, glow_ms=FAST)
+    assert multi.info["glow_multiple_scattering"]["model"] == "transport"
+    assert multi.layers["view"].sum() > 1.2 * single.sum()
