@@ -94,6 +94,9 @@ def render_fastpath(args, s: scene.Scene) -> int:
     from scene.exr import write_exr
 
     w, h = _resolution(args, s)
+    if args.multiple_scattering != "none":  # the air's higher orders reach past the paper's T
+        from fastpath.multiple_scattering import ms_truncation
+        s = scene.with_overrides(s, {"render.truncation": ms_truncation(s.render.truncation)})
     storm = scene.build_storm(s)
     try:
         renderer = FastRenderer(device=args.gl_device)
@@ -458,7 +461,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="fastpath: the paper's single scattering, or an approximation of multiple scattering "
                          "(beyond the paper; fastpath.multiple_scattering.ms_model): 'octaves' in the cloud and "
                          "the glow, or 'transport', octaves in the cloud and the point source's radiative "
-                         "transfer in the air")
+                         "transfer in the air; either raises the glow table's T to at least 15 km)")
     executor_args(sp)
     sp.set_defaults(func=cmd_render)
 

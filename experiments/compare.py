@@ -66,10 +66,12 @@ def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[st
     frame = r.render(storm, width, height)
     fast = frame.layers["view"]
     # beyond the paper: the fast path's multiple-scattering approximation (cloud and glow)
-    from fastpath.multiple_scattering import DEFAULT_MS_MODEL, describe, ms_model
+    from fastpath.multiple_scattering import DEFAULT_MS_MODEL, describe, ms_model, ms_truncation
     ms_kw = ms_model(DEFAULT_MS_MODEL)
-    r.render(storm, width, height, **ms_kw)  # warm: its table
-    ms_frame = r.render(storm, width, height, **ms_kw)
+    ms_T = ms_truncation(s.render.truncation)
+    ms_storm = scene.build_storm(scene.with_overrides(s, {"render.truncation": ms_T}))  # same physics, same reference
+    r.render(ms_storm, width, height, **ms_kw)  # warm: its table
+    ms_frame = r.render(ms_storm, width, height, **ms_kw)
     fast_ms = ms_frame.layers["view"]
     out.mkdir(parents=True, exist_ok=True)
     write_exr(out / "fastpath.exr", fast, metadata={"scene_hash": storm.hash, "layer": "view"})
@@ -85,7 +87,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[st
         row = {"reference": ref.summary(),
                "metrics": all_metrics(m, fast, ref.variance), "ssim_tonemapped": ssim_tonemapped(m, fast, exp),
                "exposure": exp}
-        row["ms_approximation"] = {"model": DEFAULT_MS_MODEL, **describe(ms_kw),
+        row["ms_approximation"] = {"model": DEFAULT_MS_MODEL, **describe(ms_kw), "truncation_km": ms_T,
                                    "metrics": all_metrics(m, fast_ms, ref.variance),
                                    "frame_s": ms_frame.times["total"],
                                    "frame_ratio_over_single": ms_frame.times["total"] / frame.times["total"]}

@@ -83,12 +83,14 @@ def _scene_row(name: str, out: Path, width: int, spp: dict, render_reference: bo
     row = {"scene": name, "scene_hash": storm.hash, "resolution": [width, height],
            "fastpath": {"times_s": frame.times, "info": frame.info}, "references": {}}
     # beyond the paper: the fast path's multiple-scattering approximation (cloud and glow), one more column
-    from fastpath.multiple_scattering import DEFAULT_MS_MODEL, describe, ms_model
+    from fastpath.multiple_scattering import DEFAULT_MS_MODEL, describe, ms_model, ms_truncation
     ms_kw = ms_model(DEFAULT_MS_MODEL)
-    renderer.render(storm, width, height, **ms_kw)  # warm: its table
-    fms = renderer.render(storm, width, height, **ms_kw)
+    ms_T = ms_truncation(s.render.truncation)
+    ms_storm = scene.build_storm(scene.with_overrides(s, {"render.truncation": ms_T}))  # same physics, same reference
+    renderer.render(ms_storm, width, height, **ms_kw)  # warm: its table
+    fms = renderer.render(ms_storm, width, height, **ms_kw)
     images["fastpath_ms"] = fms.composite.astype(np.float64)
-    row["fastpath_ms"] = {"times_s": fms.times, "model": DEFAULT_MS_MODEL, **describe(ms_kw)}
+    row["fastpath_ms"] = {"times_s": fms.times, "model": DEFAULT_MS_MODEL, **describe(ms_kw), "truncation_km": ms_T}
     if lod_off:
         f2 = renderer.render(storm, width, height, lod=False)
         images["fastpath_no_lod"] = f2.composite.astype(np.float64)

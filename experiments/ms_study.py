@@ -3,12 +3,15 @@
 For one scene: the Mitsuba multiple-scattering reference (``--integrator``:
 stock ``volpath`` or the equiangular integrator at all orders) and the
 single-scattering one, at a reduced resolution; the fast path without the
-approximation (the paper's single scattering) and with the octave sum
-(:mod:`fastpath.multiple_scattering`) at the default parameters and, with
-``--grid``, over a grid of (N, a, b, c); with ``--glow-grid`` the octave sum
-applied to the air's glow instead (:func:`fastpath.glow_table.build_octave_table`:
-one table, no per-frame cost; give the table a truncation T that covers the
-scene, e.g. ``--set render.truncation=15``). Per row (metrics of
+approximation (the paper's single scattering); with the cloud's octave sum
+(:mod:`fastpath.multiple_scattering`) at the default parameters; with the
+glow's radiative-transfer table (:mod:`fastpath.glow_transport`), alone and
+with the cloud's octaves (the ``transport`` model); with ``--grid`` the
+cloud's octaves over a grid of (N, a, b, c), each with the transport glow;
+with ``--glow-grid`` the octave sum applied to the air's glow instead
+(:func:`fastpath.glow_table.build_octave_table`). Both glow models are one
+table, no per-frame cost; give the table a truncation T that covers the
+scene, e.g. ``--set render.truncation=15``. Per row (metrics of
 :mod:`experiments.metrics`, ``(reference, test)``, radiance at the three
 wavelength samples): relative MSE (raw and less the reference's noise),
 mean relative error, the same on 4×4-pooled images (which divides the
@@ -97,10 +100,10 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
     r.render(storm, width, height)  # warm
     default = OctaveSettings()
     candidates: list[OctaveSettings | None] = [None, default]
-    if grid:
-        candidates += [OctaveSettings(n=n, a=a, b=b, c=c)
-                       for n, a, b, c in itertools.product(GRID["n"], GRID["a"], GRID["b"], GRID["c"])
-                       if (n, a, b, c) != default.key()]
+    cloud_grid = []
+    if grid:  # the cloud's octaves over the grid, each with the transport glow (the chosen glow model)
+        cloud_grid = [OctaveSettings(n=n, a=a, b=b, c=c)
+                      for n, a, b, c in itertools.product(GRID["n"], GRID["a"], GRID["b"], GRID["c"])]
     glow = []
     if glow_grid:
         glow = [OctaveSettings(n=n, a=a, b=b, c=c)
@@ -108,6 +111,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
     away = away_from_channel(s, storm, width, height)
     transport = TransportSettings()
     pairs = ([(o, None) for o in candidates] + [(None, g) for g in glow]
+             + [(o, transport) for o in cloud_grid if o.key() != CLOUD_OCTAVES.key()]
              + [(None, transport), (CLOUD_OCTAVES, transport)])
     rows = []
     for o, go in pairs:
@@ -117,14 +121,21 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
                      "vs_multiple_away_from_channel": region(m_ref, m_var, img, away)})
     timing = {}
     th = max(1, round(timing_width * s.camera.height / s.camera.width))
-    for name, o in (("single", None), ("octaves", default)):
-        r.render(storm, timing_width, th, octaves=o)
+    from fastpath.multiple_scattering import ms_model
+    for name, kw in (("single", {}), ("octaves", {"octaves": default}), ("transport", ms_model("transport"))):
+        r.render(storm, timing_width, th, **kw)  # warm (the tables are cached per storm)
         ts = []
         for _ in range(repeats):
             t0 = time.perf_counter()
-            r.render(storm, timing_width, th, octaves=o)
+            r.render(storm, timing_width, th, **kw)
             ts.append(time.perf_counter() - t0)
         timing[name] = float(np.median(ts))
+    # the transport table's one-off precompute (the photon Monte Carlo and the θ quadrature; cached per storm)
+    from fastpath.glow_transport import build_transport_table
+    t0 = time.perf_counter()
+    build_transport_table(storm.air, s.render.truncation, s.render.table_size, s.render.table_size, "uniform", transport)
+    timing["transport_table_precompute_s"] = time.perf_counter() - t0
+    timing["ratio_transport_over_single"] = timing["transport"] / timing["single"]
     timing["ratio_octaves_over_single"] = timing["octaves"] / timing["single"]
     best = min(rows[1:], key=lambda row: row["vs_multiple"]["rel_mse_debiased"]) if len(rows) > 1 else None
     best_glow = (min((row for row in rows if row["glow_ms"] and row["glow_ms"]["model"] == "octaves"),
@@ -138,6 +149,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
                                "single_rel_mse": float(s_var.sum() / (s_ref ** 2).sum())},
            "multiple_over_single_brightness": (m_ref.sum(axis=(0, 1)) / s_ref.sum(axis=(0, 1))).tolist(),
            "default": vars(default).copy(), "rows": rows, "best_by_rel_mse_debiased": best,
+           "best_by_mean_rel_error": min(rows, key=lambda row: row["vs_multiple"]["mean_rel_error"]),
            "best_glow_by_mean_rel_error": best_glow, "truncation_km": s.render.truncation,
            "timing": {"width": timing_width, "repeats": repeats, **timing},
            "command": "python -m " + " ".join(["experiments"] + sys.argv[1:]), "provenance": provenance()}
@@ -163,5 +175,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
         print(f"the reference's noise alone: mean rel. error {n['multiple_mean_rel_error_floor']:.3f} "
               f"(4×4-pooled {n['multiple_mean_rel_error_floor_pooled4']:.3f})", file=sys.stderr)
     print(f"frame at {timing_width} px: {timing['single']:.3f} s single, {timing['octaves']:.3f} s octaves "
-          f"(×{timing['ratio_octaves_over_single']:.2f})", file=sys.stderr)
+          f"(×{timing['ratio_octaves_over_single']:.2f}), {timing['transport']:.3f} s transport "
+          f"(×{timing['ratio_transport_over_single']:.2f}; its table once: "
+          f"{timing['transport_table_precompute_s']:.1f} s)", file=sys.stderr)
     return res

@@ -34,8 +34,18 @@ source's glow by the cloud's transmittance from the source to the eye, as
 for the single-scattering table); and the truncation T of the table (the
 scattered light beyond √2 T of the source is dropped; ``ms-study`` uses
 T = 15 km). Photons are followed to ``tau_max + kill_margin`` optical depths;
-light that comes back from farther is lost (measured: ``kill_margin`` 6 → 12
-changes ĵ inside τ_max by < 1 %, tests/fastpath/test_glow_transport.py).
+light that comes back from farther is lost (measured on tiny's air: a
+``kill_margin`` of 12 rather than 6 adds 0.0–0.3 % to ĵ inside τ_max,
+tests/fastpath/test_glow_transport.py). With the default 200 000 photons per
+channel the table takes 6–12 s on this 2-core machine (``ms-study`` reports
+it as ``transport_table_precompute_s``).
+
+Measured (``python -m experiments ms-study``, results/ms-study/): on tiny's
+air alone at T = 15 km, against the equiangular multiple-scattering
+reference, the mean relative error is 0.100 (4×4-pooled 0.031) and the
+brightness 1.01 / 1.01 / 1.01, where the reference's own noise alone gives
+0.093 (0.028): the table cannot be told from the reference. The best octave
+sum on the glow (fitted on that very scene) reaches 0.141 (0.115).
 
 Checks: the tally of the *first* collisions against ĵ_1's closed form
 (normalisation, shell volumes and p̄); the total emitted power of the orders

@@ -87,12 +87,26 @@ DEFAULT_MS_MODEL = "transport"
 measurement (results/ms-study)."""
 
 
+MS_TRUNCATION_KM = 15.0
+"""The glow table's truncation T under a multiple-scattering approximation: at least this (km). The air's
+higher orders spread over many mean free paths (1/σ_t ≈ 3–4 km in fig5's air), which the paper's T = 1.5 km
+cuts off; results/ms-study measures with T = 15 km."""
+
+
+def ms_truncation(truncation: float) -> float:
+    """T for a frame with a multiple-scattering approximation: the scene's, raised to :data:`MS_TRUNCATION_KM`."""
+    return max(float(truncation), MS_TRUNCATION_KM)
+
+
 def ms_model(name: str) -> dict:
     """Keyword arguments of :meth:`fastpath.renderer.FastRenderer.render` for a named approximation.
 
     * ``octaves``: the octave sum in the cloud (:data:`CLOUD_OCTAVES`) and in the glow (:data:`GLOW_OCTAVES`);
     * ``transport``: the octave sum in the cloud and, for the glow, the point source's radiative transfer in
       the air (:mod:`fastpath.glow_transport`: no fitted parameter).
+
+    Render such a frame with the table's T raised by :func:`ms_truncation` (``compare``, ``figures`` and
+    ``render --multiple-scattering`` do).
     """
     from .glow_transport import TransportSettings
     if name == "octaves":

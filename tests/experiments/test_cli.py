@@ -84,6 +84,25 @@ def test_compare_writes_metrics_and_panels_against_a_stored_reference(tmp_path):
     assert (tmp_path / "compare.png").is_file() and (tmp_path / "scene.toml").is_file()
 
 
+def test_ms_study_measures_the_models_against_its_reference(tmp_path):
+    """ms-study on a tiny reference it renders itself (a private cache): every model's row, the reference's
+    noise floor from its halves, the frame times and the table's precompute."""
+    import os
+    env_cache = tmp_path / "cache"
+    r = subprocess.run([sys.executable, "-m", "experiments", "ms-study", "tiny", "--set", "render.truncation=6",
+                        "--width", "16", "--spp-multiple", "16", "--spp-single", "16", "--integrator", "equiangular",
+                        "--render-reference", "--timing-width", "32", "--repeats", "1", "--out", str(tmp_path / "s")],
+                       capture_output=True, text=True, cwd=REPO, timeout=300,
+                       env={**os.environ, "TESTBED_CACHE": str(env_cache)})
+    assert r.returncode == 0, r.stderr
+    res = json.loads((tmp_path / "s" / "study.json").read_text())
+    models = [(row["octaves"] is not None, (row["glow_ms"] or {}).get("model")) for row in res["rows"]]
+    assert models == [(False, None), (True, None), (False, "transport"), (True, "transport")]
+    assert 0.0 < res["reference_noise"]["multiple_mean_rel_error_floor"] < 1.0
+    assert res["timing"]["transport_table_precompute_s"] > 0 and res["timing"]["ratio_transport_over_single"] > 0
+    assert res["truncation_km"] == 6.0 and (tmp_path / "s" / "scene.toml").is_file()
+
+
 def test_animate_renders_the_camera_path_and_resumes(tmp_path):
     keys = "[{position=[0.0,-8.0,0.8],look_at=[0.0,0.0,2.4]},{position=[6.0,-5.0,0.8],look_at=[0.0,0.0,2.4]}]"
     args = ("animate", "tiny", "--set", f"animation.keyframes={keys}", "--frames", "3", "--width", "32",

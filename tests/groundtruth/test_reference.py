@@ -5,7 +5,7 @@ import pytest
 
 import scene
 from groundtruth.backend import BackendError, has_cuda, resolve_variant
-from groundtruth.reference import MissingReference, ReferenceSettings, merge_passes, reference
+from groundtruth.reference import MissingReference, ReferenceSettings, merge_passes, reference, split_halves
 
 
 def test_merge_of_pass_moments_equals_pooled_statistics():
@@ -41,6 +41,10 @@ def test_render_is_cached_and_resumes_after_a_kill(mitsuba_variant, small):
     resumed = reference(storm, settings, progress=False)
     np.testing.assert_allclose(resumed.mean, first.mean, rtol=1e-6)
     assert not list(root.rglob("*.tmp*"))
+    # the two halves (even and odd passes) average to the whole, and differ (independent seeds)
+    a, b = split_halves(resumed)
+    np.testing.assert_allclose(0.5 * (a + b), resumed.mean, rtol=1e-5, atol=1e-7 * resumed.mean.max())
+    assert not np.allclose(a, b)
 
 
 def test_missing_reference_names_the_command(small):
@@ -86,3 +90,18 @@ def test_rel_std_error_of_a_reference():
     assert r["pixels"] == 19
     assert r["median"] == pytest.approx(np.sqrt(0.03) / 3.0)
     assert r["image"] == pytest.approx(np.sqrt(0.01 * 60) / 57.0)
+
+
+def test_noise_floor_of_the_mean_relative_error():
+    """Two independent halves of a noisy reference give the mean |r − μ| / r of the whole: for Gaussian noise
+    of σ per half (σ/√2 for the whole) it is σ/√2 · √(2/π) / μ."""
+    from experiments.metrics import mean_rel_error, mean_rel_error_noise_floor
+    rng = np.random.default_rng(5)
+    mu, sigma = 2.0, 0.2
+    a = mu + sigma * rng.standard_normal((200, 300, 3))
+    b = mu + sigma * rng.standard_normal((200, 300, 3))
+    r = 0.5 * (a + b)
+    floor = mean_rel_error_noise_floor(r, a, b)
+    want = sigma / np.sqrt(3) / np.sqrt(2) * np.sqrt(2 / np.pi) / mu   # channels averaged first: σ/√3
+    assert floor == pytest.approx(want, rel=0.02)
+    assert mean_rel_error(r, np.full_like(r, mu)) == pytest.approx(floor, rel=0.03)  # a perfect test scores it
