@@ -110,13 +110,15 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
                 for n, a, b, c in itertools.product(GLOW_GRID["n"], GLOW_GRID["a"], GLOW_GRID["b"], GLOW_GRID["c"])]
     away = away_from_channel(s, storm, width, height)
     transport = TransportSettings()
-    pairs = ([(o, None) for o in candidates] + [(None, g) for g in glow]
-             + [(o, transport) for o in cloud_grid if o.key() != CLOUD_OCTAVES.key()]
-             + [(None, transport), (CLOUD_OCTAVES, transport)])
+    sky = bool(s.sun.enabled and s.atmosphere.bounded)  # the sunlight's higher orders: only under a sun
+    pairs = ([(o, None, False) for o in candidates] + [(None, g, False) for g in glow]
+             + [(o, transport, sky) for o in cloud_grid if o.key() != CLOUD_OCTAVES.key()]
+             + [(None, transport, False), (CLOUD_OCTAVES, transport, False)]
+             + ([(CLOUD_OCTAVES, transport, True)] if sky else []))
     rows = []
-    for o, go in pairs:
-        img = r.render(storm, width, height, octaves=o, glow_ms=go).layers["view"].astype(np.float64)
-        rows.append({"octaves": vars(o).copy() if o else None, "glow_ms": _glow_ms(go),
+    for o, go, sk in pairs:
+        img = r.render(storm, width, height, octaves=o, glow_ms=go, sky_ms=sk).layers["view"].astype(np.float64)
+        rows.append({"octaves": vars(o).copy() if o else None, "glow_ms": _glow_ms(go), "sky_ms": sk,
                      "vs_multiple": _metrics(m_ref, m_var, img), "vs_single": _metrics(s_ref, s_var, img),
                      "vs_multiple_away_from_channel": region(m_ref, m_var, img, away)})
     timing = {}
@@ -156,10 +158,10 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
     out.mkdir(parents=True, exist_ok=True)
     write_json(path, res)
     scene.save(s, out / "scene.toml")
-    for row in rows[:2] + rows[-2:]:
+    for row in rows[:2] + rows[-(3 if sky else 2):]:
         m = row["vs_multiple"]
         parts = ([f"octaves {row['octaves']}"] if row["octaves"] else []) + \
-            ([f"glow {row['glow_ms']['model']}"] if row["glow_ms"] else [])
+            ([f"glow {row['glow_ms']['model']}"] if row["glow_ms"] else []) + (["sky transport"] if row["sky_ms"] else [])
         name = ", ".join(parts) or "single (paper)"
         print(f"{s.name} {name}: vs multiple "
               f"rel MSE {m['rel_mse']:.3f} (less noise {m['rel_mse_debiased']:.3f}), mean rel. error "

@@ -138,7 +138,7 @@ def azimuthal_phase(nu: np.ndarray, mu: np.ndarray, rayleigh_fraction: float, g:
     return _mixture_phase(np.clip(cos, -1.0, 1.0), rayleigh_fraction, g).mean(axis=-1)
 
 
-def _sample_direction(rng, d: np.ndarray, rayleigh_fraction: float, g: float) -> np.ndarray:
+def sample_phase_direction(rng, d: np.ndarray, rayleigh_fraction: float, g: float) -> np.ndarray:
     """New unit directions scattered from ``d`` (M, 3) by the mixture phase."""
     m = len(d)
     u = rng.random(m)
@@ -210,7 +210,7 @@ def source_function(albedo: float, rayleigh_fraction: float, g: float, tau_max: 
             if first_order:
                 break
             w = w * albedo                                             # the scattered power
-            d = _sample_direction(rng, d, rayleigh_fraction, g)
+            d = sample_phase_direction(rng, d, rayleigh_fraction, g)
             # Russian roulette below 1 % of the emitted power: unbiased, keeps the photon count bounded
             low = w < 0.01
             if low.any():

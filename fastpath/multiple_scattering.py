@@ -102,8 +102,9 @@ def ms_model(name: str) -> dict:
     """Keyword arguments of :meth:`fastpath.renderer.FastRenderer.render` for a named approximation.
 
     * ``octaves``: the octave sum in the cloud (:data:`CLOUD_OCTAVES`) and in the glow (:data:`GLOW_OCTAVES`);
-    * ``transport``: the octave sum in the cloud and, for the glow, the point source's radiative transfer in
-      the air (:mod:`fastpath.glow_transport`: no fitted parameter).
+    * ``transport``: the octave sum in the cloud; for the glow, the point source's radiative transfer in
+      the air (:mod:`fastpath.glow_transport`: no fitted parameter); under a sun, its light's higher orders
+      in the air (:mod:`fastpath.sky_transport`).
 
     Render such a frame with the table's T raised by :func:`ms_truncation` (``compare``, ``figures`` and
     ``render --multiple-scattering`` do).
@@ -112,7 +113,7 @@ def ms_model(name: str) -> dict:
     if name == "octaves":
         return {"octaves": CLOUD_OCTAVES, "glow_ms": GLOW_OCTAVES}
     if name == "transport":
-        return {"octaves": CLOUD_OCTAVES, "glow_ms": TransportSettings()}
+        return {"octaves": CLOUD_OCTAVES, "glow_ms": TransportSettings(), "sky_ms": True}
     raise ValueError(f"multiple scattering = {name!r}: must be one of {MS_MODELS}")
 
 
@@ -120,8 +121,10 @@ def describe(kwargs: dict) -> dict:
     """The JSON record of :func:`ms_model`'s keyword arguments (written beside every result that uses them)."""
     out = {}
     for k, v in kwargs.items():
-        out[k] = None if v is None else {"model": "octaves" if isinstance(v, OctaveSettings) else "transport",
-                                         **vars(v)}
+        if v is None or isinstance(v, bool):
+            out[k] = v
+        else:
+            out[k] = {"model": "octaves" if isinstance(v, OctaveSettings) else "transport", **vars(v)}
     return out
 
 

@@ -120,6 +120,7 @@ class FastRenderer:
         self._volumes: dict[tuple, RaymarchKernel] = {}
         self._transport: dict[tuple, LightTransport] = {}
         self._sun_tau: dict[tuple, np.ndarray] = {}
+        self._sun_ms: dict[str, object] = {}
         self._chord = None
 
     def impostor_cache(self, settings: ImpostorSettings, cam, height: int) -> ImpostorCache:
@@ -185,7 +186,7 @@ class FastRenderer:
                epsilon: float | None = None, lod: bool | None = None, extra_layers: bool = False,
                camera=None, reuse_lighting: bool = False, impostors: ImpostorCache | None = None,
                octaves: OctaveSettings | None = None,
-               glow_ms: "OctaveSettings | TransportSettings | None" = None) -> Frame:
+               glow_ms: "OctaveSettings | TransportSettings | None" = None, sky_ms: bool = False) -> Frame:
         """One frame. ``glow_model``: 'table' (the paper's, truncated at T) or 'sun2005' (density-independent,
         whole rays; :mod:`fastpath.glow_sun`). ``transmittance``, ``epsilon``, ``lod`` default to the
         scene's ``render`` block; ``lod=False`` is ε = 0 (every leaf for every source). ``camera`` replaces the
@@ -196,7 +197,9 @@ class FastRenderer:
         adds the cloud's multiple scattering by the octave sum (:mod:`fastpath.multiple_scattering`; beyond
         the paper); None is the paper's single scattering. ``glow_ms`` adds the air's multiple scattering to the
         glow's one table: the octave sum (:class:`OctaveSettings`) or the point source's radiative transfer
-        (:class:`TransportSettings`, :mod:`fastpath.glow_transport`); see :meth:`table`."""
+        (:class:`TransportSettings`, :mod:`fastpath.glow_transport`); see :meth:`table`. ``sky_ms`` adds the
+        sunlight's higher orders in the air to the sky pass (:mod:`fastpath.sky_transport`; a scene with a
+        sun only)."""
         if glow_model not in GLOW_MODELS:
             raise ValueError(f"glow_model = {glow_model!r}: must be one of {GLOW_MODELS}")
         rs = storm.scene.render
@@ -214,7 +217,8 @@ class FastRenderer:
                 "point_sources": len(storm.sources),
                 "multiple_scattering": vars(octaves).copy() if octaves else None,
                 "glow_multiple_scattering": ({"model": "octaves" if isinstance(glow_ms, OctaveSettings) else "transport",
-                                              **vars(glow_ms)} if glow_ms else None)}
+                                              **vars(glow_ms)} if glow_ms else None),
+                "sky_multiple_scattering": bool(sky_ms)}
         t_all = time.perf_counter()
         t0 = time.perf_counter()
         if glow_model == "sun2005":
@@ -330,7 +334,10 @@ class FastRenderer:
             info["ground_source_visibility_mean"] = float(vis.mean()) if len(vis) else 1.0
         if has_sky_pass(storm):
             t0 = time.perf_counter()
-            layers["sky"] = render_sky(ctx, storm, cam, w, h) * trans[..., None]  # all the air behind the cloud
+            sun_ms = None
+            if sky_ms and storm.scene.sun.enabled:
+                sun_ms, times["sky_ms_table"] = self.sun_ms(storm)
+            layers["sky"] = render_sky(ctx, storm, cam, w, h, sun_ms=sun_ms) * trans[..., None]  # air behind the cloud
             layers["view"] = layers["view"] + layers["sky"]
             ctx.finish()
             times["sky"] = time.perf_counter() - t0
@@ -338,6 +345,17 @@ class FastRenderer:
         times["total"] = time.perf_counter() - t_all
         return Frame(layers=layers, composite=layers["view"] + layers["strokes"], times=times, info=info,
                      cloud=cloud_only.get("cloud") if storm.n_metaballs else None)
+
+    def sun_ms(self, storm: Storm):
+        """The sunlight's higher orders in the air (:func:`fastpath.sky_transport.sun_source`, cached per
+        storm's physics) and its precompute time."""
+        from .sky_transport import sun_source
+        key = storm.physical_hash
+        if key in self._sun_ms:
+            return self._sun_ms[key], 0.0
+        t0 = time.perf_counter()
+        self._sun_ms[key] = sun_source(storm)
+        return self._sun_ms[key], time.perf_counter() - t0
 
     def _sun_sky_term(self, storm: Storm, tree: Octree, eye: np.ndarray, octaves=None) -> np.ndarray:
         """S_j of the sun and the sky per leaf (:mod:`fastpath.sunlight`); the optical depths are cached per

@@ -50,8 +50,10 @@ def _segment_ends(storm: Storm, eye: np.ndarray, d: np.ndarray) -> tuple[np.ndar
     return exit_distance(lo, hi, np.broadcast_to(eye, d.shape), d), ground_distance(storm.scene.ground, eye, d)
 
 
-def sky_oracle(storm: Storm, cam: CameraSpec, width: int, height: int, n_steps: int = N_STEPS) -> np.ndarray:
-    """(H, W, 3) radiance of the formula above, W km⁻² sr⁻¹, float32."""
+def sky_oracle(storm: Storm, cam: CameraSpec, width: int, height: int, n_steps: int = N_STEPS,
+               sun_ms=None) -> np.ndarray:
+    """(H, W, 3) radiance of the formula above, W km⁻² sr⁻¹, float32; ``sun_ms`` (a
+    :class:`fastpath.sky_transport.SunSource`) adds the sunlight's higher orders to the in-scattering."""
     sc = storm.scene
     air = storm.air
     d = pixel_directions(replace(cam, width=width, height=height))
@@ -73,17 +75,21 @@ def sky_oracle(storm: Storm, cam: CameraSpec, width: int, height: int, n_steps: 
         x = eye + t[..., None] * d
         E = sun_E * np.exp(-sig * exit_distance(lo, hi, x, sun_dir)[..., None])
         a = sum(np.exp(-sig * exit_distance(lo, hi, x, w)[..., None]) for w in axes) / 6.0
-        acc += np.exp(-sig * t[..., None]) * (sp * E + air.sigma_s * sky * a)
+        ms = sun_ms(x[..., 2]) if sun_ms is not None else 0.0
+        acc += np.exp(-sig * t[..., None]) * (sp * E + air.sigma_s * sky * a + ms)
     bg = np.where((tg >= te)[..., None], sky * np.exp(-sig * te[..., None]), 0.0)
     return (acc * dt[..., None] + bg).astype(np.float32)
 
 
 def render_sky(ctx: moderngl.Context, storm: Storm, cam: CameraSpec, width: int, height: int,
-               n_steps: int = N_STEPS) -> np.ndarray:
-    """The GL pass of :func:`sky_oracle`: (H, W, 3) float32."""
+               n_steps: int = N_STEPS, sun_ms=None) -> np.ndarray:
+    """The GL pass of :func:`sky_oracle`: (H, W, 3) float32 (``sun_ms``: its 64 shells go to the shader)."""
     sc = storm.scene
     air = storm.air
-    prog = program(ctx, vertex="fullscreen.vert", fragment="sky.frag", defines={"N_STEPS": int(n_steps)})
+    if sun_ms is not None and len(sun_ms.J) != 64:
+        raise ValueError(f"sun_ms has {len(sun_ms.J)} shells: the sky pass takes 64")
+    prog = program(ctx, vertex="fullscreen.vert", fragment="sky.frag",
+                   defines={"N_STEPS": int(n_steps), "SUN_MS": int(sun_ms is not None)})
     lo, hi = air_box(sc)
     g = sc.ground
     values = {"box_lo": lo, "box_hi": hi, "sigma_t": air.sigma_t, "sigma_s_r": air.sigma_s_rayleigh,
@@ -100,6 +106,9 @@ def render_sky(ctx: moderngl.Context, storm: Storm, cam: CameraSpec, width: int,
         prog["has_ground"].value = int(g.enabled)
         prog["ground_h"].value = float(g.height)
         prog["ground_extent"].value = float(g.extent)
+        if sun_ms is not None:
+            prog["ms_sun"].write(np.ascontiguousarray(sun_ms.J, dtype=np.float32).tobytes())
+            prog["ms_z"].value = (float(sun_ms.z_edges[0]), float(sun_ms.z_edges[-1]))
         fbo.use()
         fbo.clear(0.0, 0.0, 0.0, 0.0)
         ctx.disable(moderngl.BLEND)

@@ -16,6 +16,20 @@ uniform vec3 sky;     // L_sky
 uniform int has_ground;
 uniform float ground_h;
 uniform float ground_extent;
+#ifndef SUN_MS
+#define SUN_MS 0
+#endif
+#if SUN_MS
+// the sunlight's orders >= 2, direction-averaged, on N_Z altitude shells (fastpath.sky_transport)
+#define N_Z 64
+uniform vec3 ms_sun[N_Z];
+uniform vec2 ms_z;    // the shells' bottom and top, km
+vec3 sun_ms(float z) {
+    float f = clamp((z - ms_z.x) / (ms_z.y - ms_z.x) * float(N_Z) - 0.5, 0.0, float(N_Z - 1));
+    int i = min(int(f), N_Z - 2);
+    return mix(ms_sun[i], ms_sun[i + 1], f - float(i));
+}
+#endif
 out vec4 frag;
 
 // a(x): the mean over the six axis directions of the air's transmittance to the sky (0 toward a ground)
@@ -53,6 +67,9 @@ void main() {
         float t = (float(i) + 0.5) * dt;
         vec3 x = cam_eye + t * e;
         vec3 inscatter = sp * sun_E * exp(-sigma_t * exit_dist(x, sun_dir)) + sig_s * sky * sky_share(x);
+#if SUN_MS
+        inscatter += sun_ms(x.z);
+#endif
         acc += exp(-sigma_t * t) * inscatter;
     }
     vec3 bg = tg >= te ? sky * exp(-sigma_t * te) : vec3(0.0);

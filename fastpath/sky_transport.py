@@ -1,0 +1,149 @@
+"""The sun's multiple scattering in a bounded atmosphere (beyond the paper; the sunset of Fig. 6e,f).
+
+The sky pass (:mod:`fastpath.sky`) integrates the sun's *single* scattering
+σ_s p_air E_s(x) along each pixel. The air also scatters that light again:
+in the box of :mod:`scene.atmosphere`, whose horizontal extent (hundreds of
+km) dwarfs its height, the sunlight's higher orders depend to first order on
+the altitude z alone. :func:`sun_source` estimates their emission once per
+channel by a photon Monte Carlo of the slab bottom ≤ z ≤ top: photons enter
+through the top along −ω_s carrying E_s,0 sin(elevation) per unit horizontal
+area, fly e^{−σ_t s}, scatter by the mixture phase with the channel's albedo
+as a weight, and leave through the top or the bottom (a Lambertian ground of
+albedo ρ reflects them instead); a collision estimator tallies, per altitude
+shell, every emission after a photon's first collision (the first is the
+pass's single scattering already):
+
+    J̄_{≥2}(z) = (1/4π) ω_a Σ w E_s,0 sin(el) / (N Δz),          W km⁻³ sr⁻¹,
+
+the direction-averaged source (isotropic: the higher orders are close to
+it; measured against the reference instead). The pass adds
+∫ e^{−σ_t t} J̄_{≥2}(z(t)) dt along each pixel, with the same midpoint steps.
+
+Not modelled: the cloud in the photons' way (its shadow, and the sunlight
+it reflects into the air), the sky's own light scattered more than once, and
+the box's walls (a photon is never lost sideways).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from scene import Storm
+
+from .glow_transport import sample_phase_direction
+
+
+@dataclass(frozen=True)
+class SunSource:
+    """J̄_{≥2}(z) per channel on altitude shells."""
+
+    z_edges: np.ndarray
+    """(n_z + 1,) shell edges, km (the air box's bottom to its top)."""
+    J: np.ndarray
+    """(n_z, 3) the direction-averaged emission of the sunlight's orders ≥ 2, W km⁻³ sr⁻¹."""
+    stderr: np.ndarray
+    """(n_z, 3) its standard error (8 batches of photons)."""
+
+    def __call__(self, z) -> np.ndarray:
+        """J̄ at altitudes z (...,), linear between shell centres, (..., 3)."""
+        c = 0.5 * (self.z_edges[1:] + self.z_edges[:-1])
+        z = np.clip(np.asarray(z, dtype=np.float64), c[0], c[-1])
+        return np.stack([np.interp(z, c, self.J[:, k]) for k in range(3)], axis=-1)
+
+
+def _slab_channel(sigma_t: float, albedo: float, rayleigh_fraction: float, g: float, sun_dir: np.ndarray,
+                  bottom: float, top: float, ground_albedo: float | None, n_z: int, photons: int, seed: int,
+                  first_order: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Σ w per shell, per unit (E_s,0 sin el / N): (mean, standard error) over 8 batches, (n_z,) each."""
+    rng = np.random.default_rng(seed)
+    batches = 8
+    per = max(1, photons // batches)
+    tallies = np.zeros((batches, n_z))
+    dz = (top - bottom) / n_z
+    for b in range(batches):
+        z = np.full(per, float(top))
+        d = np.tile(-np.asarray(sun_dir, dtype=np.float64), (per, 1))
+        w = np.ones(per)
+        fresh = np.ones(per, dtype=bool)             # not yet scattered (nor reflected)
+        while len(w):
+            s = -np.log1p(-rng.random(len(w))) / sigma_t
+            zn = z + s * d[:, 2]
+            below = zn < bottom
+            if ground_albedo is not None and below.any():
+                # a Lambertian ground at the bottom: reflect (the weight × ρ, a cosine direction up)
+                k = np.flatnonzero(below)
+                u1, u2 = rng.random(len(k)), rng.random(len(k))
+                r, phi = np.sqrt(u1), 2.0 * np.pi * u2
+                d[k] = np.stack([r * np.cos(phi), r * np.sin(phi), np.sqrt(1.0 - u1)], axis=1)
+                z[k] = bottom
+                w[k] *= ground_albedo
+                fresh[k] = False
+                stay = ~below
+                # the reflected photons fly again next round; the others collide now
+                zc, dc, wc, fc = zn[stay], d[stay], w[stay], fresh[stay]
+                keep_r = (z[k], d[k], w[k], fresh[k])
+            else:
+                stay = (zn >= bottom) & (zn <= top)
+                zc, dc, wc, fc = zn[stay], d[stay], w[stay], fresh[stay]
+                keep_r = None
+            if ground_albedo is not None:
+                inside = zc <= top
+                zc, dc, wc, fc = zc[inside], dc[inside], wc[inside], fc[inside]
+            tally = fc if first_order else ~fc
+            idx = np.minimum(((zc[tally] - bottom) / dz).astype(int), n_z - 1)
+            tallies[b] += np.bincount(idx, weights=wc[tally], minlength=n_z)
+            if first_order:
+                break  # every photon has had its first collision (or left): the single scattering is tallied
+            wc = wc * albedo
+            dc = sample_phase_direction(rng, dc, rayleigh_fraction, g)
+            fc = np.zeros(len(wc), dtype=bool)
+            low = wc < 0.01
+            if low.any():
+                survive = rng.random(int(low.sum())) < wc[low] / 0.01
+                keep = ~low
+                keep[np.flatnonzero(low)[survive]] = True
+                wc = np.where(low, 0.01, wc)[keep]
+                zc, dc, fc = zc[keep], dc[keep], fc[keep]
+            if keep_r is not None:
+                zc = np.concatenate([zc, keep_r[0]])
+                dc = np.concatenate([dc, keep_r[1]])
+                wc = np.concatenate([wc, keep_r[2]])
+                fc = np.concatenate([fc, keep_r[3]])
+            z, d, w, fresh = zc, dc, wc, fc
+    scale = batches / (per * batches)
+    per_batch = tallies * scale
+    return per_batch.mean(axis=0), per_batch.std(axis=0, ddof=1) / np.sqrt(batches)
+
+
+def sun_source(storm: Storm, n_z: int = 64, photons: int = 100_000, seed: int = 0,
+               first_order: bool = False) -> SunSource:
+    """J̄_{≥2}(z) of the storm's sun in its bounded air (``first_order``: the first collisions instead, the
+    single scattering's direction average σ_s E_s(z) / 4π: the check of the normalisation)."""
+    sc = storm.scene
+    if not (sc.atmosphere.bounded and sc.sun.enabled):
+        raise ValueError("sun_source needs atmosphere.bounded = true and sun.enabled = true")
+    if not 8 <= n_z <= 1024:
+        raise ValueError(f"n_z = {n_z!r}: must be in [8, 1024]")
+    air = storm.air
+    lo, hi = sc.atmosphere.box()
+    bottom, top = float(lo[2]), float(hi[2])
+    ground = sc.ground.albedo if sc.ground.enabled else None
+    if sc.ground.enabled:
+        bottom = float(sc.ground.height)
+    sun_dir = np.asarray(sc.sun.direction(), dtype=np.float64)
+    edges = np.linspace(bottom, top, n_z + 1)
+    dz = (top - bottom) / n_z
+    J = np.zeros((n_z, 3))
+    err = np.zeros((n_z, 3))
+    for c in range(3):
+        st, ss = float(air.sigma_t[c]), float(air.sigma_s[c])
+        if st <= 0.0:
+            continue
+        ga = None if ground is None else float(ground[c])
+        m, e = _slab_channel(st, ss / st, float(air.rayleigh_fraction[c]), float(air.haze_g), sun_dir,
+                             bottom, top, ga, n_z, photons, seed + 7919 * c, first_order)
+        k = (ss / st) * sc.sun.irradiance[c] * sun_dir[2] / (4.0 * np.pi * dz)
+        J[:, c], err[:, c] = m * k, e * k
+    return SunSource(edges, J, err)

@@ -1,0 +1,81 @@
+"""The sunlight's higher orders in a bounded atmosphere (fastpath.sky_transport) and the sky pass that adds them."""
+
+import numpy as np
+import pytest
+
+import scene
+
+from .test_sky import SUNSET
+
+
+def _first_order_exact(storm, src):
+    """σ_s E_s(z) / 4π averaged over each shell, E_s(z) = E_s,0 e^{−σ_t (top − z) / sin el} (the slab)."""
+    e = src.z_edges
+    top = e[-1]
+    sun = storm.scene.sun
+    k = storm.air.sigma_t / np.asarray(sun.direction())[2]
+    E0 = np.asarray(sun.irradiance)
+    return (storm.air.sigma_s * E0 / (4 * np.pi) * (np.exp(-k * (top - e[1:, None])) - np.exp(-k * (top - e[:-1, None])))
+            / (k * (e[1:, None] - e[:-1, None])))
+
+
+def test_first_collisions_are_the_single_scattering_of_the_slab(tiny_scene):
+    from fastpath.sky_transport import sun_source
+    st = scene.build_storm(scene.with_overrides(tiny_scene, {**SUNSET, "sun.elevation_deg": 30.0}))
+    src = sun_source(st, n_z=16, photons=200_000, first_order=True)
+    want = _first_order_exact(st, src)
+    z = (src.J - want) / src.stderr
+    assert np.all(np.abs(z) < 5.0), np.abs(z).max()
+    np.testing.assert_allclose(src.J, want, rtol=0.05)
+
+
+def test_higher_orders_are_positive_and_largest_where_the_direct_sun_is_weakest(tiny_scene):
+    """At a 4° sun the direct light low in the air has crossed the most air; the diffuse light has not."""
+    from fastpath.sky_transport import sun_source
+    st = scene.build_storm(scene.with_overrides(tiny_scene, SUNSET))
+    ms = sun_source(st, photons=100_000)
+    single = _first_order_exact(st, ms)
+    assert np.all(ms.J >= 0) and ms.J.max() > 0
+    ratio = ms.J / single
+    assert ratio[:8, 2].mean() > ratio[-8:, 2].mean()          # blue: bottom over top
+    assert np.all(ratio[:8].mean(axis=0)[1:] > ratio[:8].mean(axis=0)[:-1])  # and R < G < B
+
+
+def test_a_ground_adds_the_light_it_reflects(tiny_scene):
+    from fastpath.sky_transport import sun_source
+    dark = scene.build_storm(scene.with_overrides(tiny_scene, {**SUNSET, "ground.enabled": True,
+                                                              "ground.albedo": [0.0, 0.0, 0.0]}))
+    bright = scene.build_storm(scene.with_overrides(tiny_scene, {**SUNSET, "ground.enabled": True,
+                                                                "ground.albedo": [0.8, 0.8, 0.8]}))
+    a, b = sun_source(dark, photons=50_000), sun_source(bright, photons=50_000)
+    assert b.J[:8].sum() > 1.2 * a.J[:8].sum()
+
+
+def test_sky_pass_with_the_higher_orders_matches_its_oracle(gl_ctx, tiny_scene):
+    from fastpath.sky import render_sky, sky_oracle
+    from fastpath.sky_transport import sun_source
+    st = scene.build_storm(scene.with_overrides(tiny_scene, {**SUNSET, "camera.look_at": [0.0, 0.0, 0.8]}))
+    src = sun_source(st, photons=50_000)
+    cam = st.scene.camera
+    gl = render_sky(gl_ctx, st, cam, 40, 30, sun_ms=src)
+    ref = sky_oracle(st, cam, 40, 30, sun_ms=src)
+    plain = sky_oracle(st, cam, 40, 30)
+    assert np.all(ref > plain)
+    assert np.max(np.abs(gl - ref) / ref) < 1e-5
+
+
+def test_sun_source_needs_a_sun(tiny_storm):
+    from fastpath.sky_transport import sun_source
+    with pytest.raises(ValueError, match="sun.enabled"):
+        sun_source(tiny_storm)
+
+
+def test_renderer_adds_the_sunlight_higher_orders_to_the_sky_layer(gl_ctx, tiny_scene):
+    from fastpath.renderer import FastRenderer
+    st = scene.build_storm(scene.with_overrides(tiny_scene, SUNSET))
+    r = FastRenderer(ctx=gl_ctx)
+    plain = r.render(st, 32, 24)
+    ms = r.render(st, 32, 24, sky_ms=True)
+    assert ms.info["sky_multiple_scattering"] and not plain.info["sky_multiple_scattering"]
+    assert np.all(ms.layers["sky"] >= plain.layers["sky"]) and ms.layers["sky"].sum() > 1.05 * plain.layers["sky"].sum()
+    assert np.array_equal(ms.layers["strokes"], plain.layers["strokes"])
