@@ -20,27 +20,45 @@ sky's terms (:mod:`fastpath.sunlight`).
 
 The same sum applies to the air's glow (:func:`fastpath.glow_table.build_octave_table`):
 the table is linear in its entries, so one table holds all the octaves and a
-frame costs exactly what the paper's does. Measured with ``python -m
-experiments ms-study`` (results/ms-study/; the equiangular multiple-scattering
-reference, 1024 spp at 64×48):
+frame costs exactly what the paper's does. The octaves are a fit, though;
+the ``transport`` model (:func:`ms_model`) replaces them in the air by the
+point source's radiative transfer (:mod:`fastpath.glow_transport`) and, under
+a sun, the sunlight's (:mod:`fastpath.sky_transport`): no fitted parameter,
+the same one table. Measured with ``python -m experiments ms-study``
+(results/ms-study/, the equiangular multiple-scattering reference; T = 15 km;
+"floor": the mean relative error the reference's own noise gives a perfect
+image, from its even and odd passes):
 
-* Air alone (tiny without its cloud, T = 15 km): multiple scattering is 2.5 /
-  3.5 / 4.4 times single scattering (R/G/B) — the glow's higher orders matter
-  at this air density. The single-scattering glow has a mean relative error
-  of 0.79 against it; :data:`GLOW_OCTAVES` (chosen on this scene over the
-  ``--glow-grid``) 0.14, brightness 1.10 / 1.15 / 1.21.
-* The whole tiny storm, same settings, against a 4096-spp reference (per-pixel
-  relative standard error 10 %, about 0.08 of any mean relative error):
-  0.82 → 0.17, brightness 0.88 / 0.95 / 1.01; away from the channel the
-  relative MSE (less the reference's noise) 0.26 → 0.025. Frame time ×1.00.
-* fig5 (256 spp, per-pixel noise 34 %): multiple scattering is 6 / 12 / 18×
-  single, most of it the cloud's; these octaves overshoot (brightness
-  1.23 / 1.54 / 1.80) — they were chosen on a scene whose light is the air's.
+* Air alone (tiny without its cloud): multiple scattering is 2.5 / 3.5 / 4.4
+  times single. Mean relative error: single 0.79; the best glow octaves
+  (fitted here, :data:`GLOW_OCTAVES`) 0.141; transport 0.100 (4×4-pooled
+  0.031) against a floor of 0.093 (0.028), brightness 1.01 / 1.01 / 1.01.
+* fig5 (90×60, 256 spp; floor 0.275, pooled 0.125): multiple scattering is
+  6 / 12 / 18× single, almost all of it the air's. Relative MSE less the
+  reference's noise: single 0.289, the best glow octaves 0.112, transport
+  0.004; brightness 0.96 / 0.95 / 0.95. Its mean relative error, 0.465
+  (pooled 0.163), is the reference's noise; a darker image scores lower on
+  it against a noisy reference (the glow octaves: 0.356 at brightness 0.85).
+* The whole tiny storm (4096 spp; floor 0.108, pooled 0.077): 0.816 → 0.125
+  (pooled 0.142), brightness 0.81 / 0.83 / 0.84; away from the channel the
+  relative MSE less noise 0.255 → 0.019. The missing sixth is the cloud's.
+* fig6e, the sunset (256 spp; floor 0.095): 0.476 → 0.301 with the glow's
+  transport, → 0.185 (pooled 0.187) with the sunlight's higher orders in the
+  air; brightness 0.59 / 0.66 / 0.71: the sunlit cloud, whose light is mostly
+  multiple scattering, stays too dark.
 * The cloud alone (tiny without air): multiple scattering is 7.5 times single
   scattering, and the fast path's single-scattering cloud holds 4 % of the
-  latter (light taken at the centres of optically thick metaballs);
-  :data:`CLOUD_OCTAVES` (Wrenninge's a = b = c = ½, N = 4) raises the cloud's
-  light 37×, to a fifth of the reference's.
+  latter (light taken at the centres of metaballs 3.75 mean free paths in
+  radius, the paper's approximation); :data:`CLOUD_OCTAVES` (Wrenninge's
+  a = b = c = ½, N = 4) raises the cloud's light 37×, to a fifth of the
+  reference's. The grid's setting that gives tiny's cloud its brightness
+  (N = 8, a = 0.05, b = 0.5: 1.19×, the lowest relative MSE) gives fig6e its
+  brightness too (1.15 / 1.05 / 1.01) but in the wrong places: mean relative
+  error 0.372 against the default's 0.185 (the light goes deep into the
+  cloud, where the reference has little). No octave setting fits both.
+
+Frame time (720 px, median of 3, one run): octaves and transport ×0.97–1.07
+of single scattering; the transport tables cost 6–12 s once per storm.
 """
 
 from __future__ import annotations
