@@ -306,6 +306,16 @@ def cmd_ms_study(args) -> int:
     return 0
 
 
+def cmd_ms_summary(args) -> int:
+    from .ms_summary import run
+    root = RESULTS / "ms-study"
+    out = Path(args.out) if args.out else root / "summary.json"
+    with user_errors(ValueError, FileNotFoundError):
+        res = run(root, args.studies, out)
+    print(f"chosen cloud octaves {res['chosen']['octaves']}; wrote {out}")
+    return 0
+
+
 def cmd_animate(args) -> int:
     from .animate import run
     s = resolve(args)
@@ -565,6 +575,13 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
     sp.add_argument("--out", help="output directory (default results/ms-study/NAME)")
     sp.set_defaults(func=cmd_ms_study)
+
+    sp = sub.add_parser("ms-summary", help="the cloud's octave setting with the lowest mean relative error over "
+                                          "finished ms-study grids (results/ms-study/summary.json)")
+    from .ms_summary import STUDIES
+    sp.add_argument("--studies", nargs="+", default=list(STUDIES), help="ms-study folders under results/ms-study")
+    sp.add_argument("--out", help="output JSON (default results/ms-study/summary.json)")
+    sp.set_defaults(func=cmd_ms_summary)
 
     sp = sub.add_parser("animate", help="fast-path frames along the scene's camera path ([animation] key frames)")
     scene_arg(sp)

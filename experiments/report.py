@@ -257,9 +257,49 @@ def _equal_error(results: Path) -> str:
     return "".join(parts)
 
 
+def _ms_study(results: Path) -> str:
+    """Per study: the reference's floor, and the mean relative error and brightness of the paper's single
+    scattering and of the multiple-scattering models (the rows ``ms-study`` writes for every study)."""
+    parts = []
+    studies = sorted(results.glob("ms-study/*/study.json"))
+    rows = []
+    for f in studies:
+        d = _load(f)
+        if not d:
+            continue
+        found = {}
+        for r in d["rows"]:
+            glow = (r.get("glow_ms") or {}).get("model")
+            if r["octaves"] is None and glow is None:
+                found.setdefault("single (paper)", r)
+            elif glow == "transport" and r["octaves"] is not None:
+                found["transport"] = r  # the last such row is the full model (CLOUD_OCTAVES, and the sky's)
+        n = d.get("reference_noise", {})
+        ref = d["references"]["multiple"]
+        for name in ("single (paper)", "transport"):
+            if name in found:
+                v = found[name]["vs_multiple"]
+                rows.append([f.parent.name, f"{ref['spp']} spp {_fmt(d['resolution'])}", name, v["mean_rel_error"],
+                             v["mean_rel_error_pooled4"], n.get("multiple_mean_rel_error_floor"), v["rel_mse_debiased"],
+                             v["mean_ratio"]])
+    if rows:
+        parts.append(_table(["study", "reference", "fast path", "mean rel err", "4×4-pooled", "floor (ref noise)",
+                             "rel MSE less noise", "Σt/Σr"], rows))
+        parts.append("<p>Each row's command is in its <code>study.json</code> (<code>command</code>); the README "
+                     "lists them.</p>")
+    summary = _load(results / "ms-study" / "summary.json")
+    if summary:
+        c = summary["chosen"]
+        parts.append(f"<p>The cloud's octaves chosen across {', '.join(map(html.escape, summary['studies']))}: "
+                     f"{_fmt(c['octaves'])}, mean relative error {_fmt(c['mean_over_scenes'])}.</p>" + _cmd(summary))
+    return "".join(parts)
+
+
 SECTIONS = [("figures", "The paper's figures", _figures), ("compare", "Fast path against Mitsuba", _compare),
             ("impostors", "Hierarchical impostors (§4.3)", _impostors), ("sweep", "Parameter sweeps", _sweeps),
-            ("cloud-study", "Cloud studies", _cloud_study), ("bench", "Benchmarks", _bench),
+            ("cloud-study", "Cloud studies", _cloud_study),
+            ("ms-study", "Multiple scattering in the fast path (beyond the paper)", _ms_study),
+            ("bench", "Benchmarks", _bench),
             ("equal-error", "Equal-error time against Mitsuba", _equal_error),
             ("renders", "Scenes and renders", _scenes_and_renders)]
 

@@ -37,8 +37,9 @@ T = 15 km). Photons are followed to ``tau_max + kill_margin`` optical depths;
 light that comes back from farther is lost (measured on tiny's air: a
 ``kill_margin`` of 12 rather than 6 adds 0.0–0.3 % to ĵ inside τ_max,
 tests/fastpath/test_glow_transport.py). With the default 200 000 photons per
-channel the table takes 6–12 s on this 2-core machine (``ms-study`` reports
-it as ``transport_table_precompute_s``).
+channel the table takes 8–17 s on this 2-core machine (``ms-study`` reports
+it as ``transport_table_precompute_s``); :func:`cached_transport_table` keeps
+it in ``cache/tables/``.
 
 Measured (``python -m experiments ms-study``, results/ms-study/): on tiny's
 air alone at T = 15 km, against the equiangular multiple-scattering
@@ -55,10 +56,14 @@ against :func:`fastpath.glow_table.build_table`.
 
 from __future__ import annotations
 
+import hashlib
+import json
 from dataclasses import dataclass
 
 import numpy as np
 
+from scene.atomic import write_via
+from scene.cache import cache_dir
 from scene.optics import AirOptics, phase_hg, phase_rayleigh
 
 from .glow_table import GlowTable, build_table
@@ -282,3 +287,29 @@ def build_transport_table(air: AirOptics, T: float, n_u: int = 128, n_v: int = 1
         f = (v[..., None] * sec) ** 2 * sig ** 3 * fn(sig * s, mu) * np.exp(-sig * (v[..., None] * np.tan(th) - u[None, :, None]))
         J[1:, :, c] += np.einsum("abn,n->ab", f, w) * hw
     return GlowTable(J, T, spacing, base.sigma_t)
+
+
+CACHE_VERSION = 1
+"""Part of the table cache's key: raise it when the Monte Carlo or the quadrature changes."""
+
+
+def cached_transport_table(air: AirOptics, T: float, n_u: int = 128, n_v: int = 128, spacing: str = "uniform",
+                           settings: TransportSettings = TransportSettings()) -> tuple[GlowTable, bool]:
+    """:func:`build_transport_table`, kept in ``cache/tables/`` (``$TESTBED_CACHE``) under a hash of the air's
+    optics, the table's shape and the settings (the table is deterministic for them): (table, from the cache)."""
+    spec = {"v": CACHE_VERSION, "sigma_t": list(map(float, air.sigma_t)),
+            "sigma_s_rayleigh": list(map(float, air.sigma_s_rayleigh)), "sigma_s_haze": list(map(float, air.sigma_s_haze)),
+            "haze_g": float(air.haze_g), "T": float(T), "n_u": n_u, "n_v": n_v, "spacing": spacing,
+            "settings": list(settings.key())}
+    key = hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()[:20]
+    path = cache_dir("tables") / f"glow-transport-{key}.npz"
+    if path.is_file():
+        with np.load(path) as f:
+            return GlowTable(f["J"], float(f["T"]), str(f["spacing"]), f["sigma_t"]), True
+    tab = build_transport_table(air, T, n_u, n_v, spacing, settings)
+
+    def write(p):
+        with open(p, "wb") as fh:
+            np.savez(fh, J=tab.J, T=tab.T, spacing=tab.spacing, sigma_t=tab.sigma_t)
+    write_via(path, write)
+    return tab, False

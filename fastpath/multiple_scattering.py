@@ -21,44 +21,46 @@ sky's terms (:mod:`fastpath.sunlight`).
 The same sum applies to the air's glow (:func:`fastpath.glow_table.build_octave_table`):
 the table is linear in its entries, so one table holds all the octaves and a
 frame costs exactly what the paper's does. The octaves are a fit, though;
-the ``transport`` model (:func:`ms_model`) replaces them in the air by the
-point source's radiative transfer (:mod:`fastpath.glow_transport`) and, under
-a sun, the sunlight's (:mod:`fastpath.sky_transport`): no fitted parameter,
-the same one table. Measured with ``python -m experiments ms-study``
-(results/ms-study/, the equiangular multiple-scattering reference; T = 15 km;
-"floor": the mean relative error the reference's own noise gives a perfect
-image, from its even and odd passes):
+the ``transport`` model (:func:`ms_model`, the default) keeps them in the
+cloud only and replaces them in the air by the point source's radiative
+transfer (:mod:`fastpath.glow_transport`) and, under a sun, the sunlight's
+(:mod:`fastpath.sky_transport`): no fitted parameter, the same one table.
 
-* Air alone (tiny without its cloud): multiple scattering is 2.5 / 3.5 / 4.4
-  times single. Mean relative error: single 0.79; the best glow octaves
-  (fitted here, :data:`GLOW_OCTAVES`) 0.141; transport 0.100 (4×4-pooled
-  0.031) against a floor of 0.093 (0.028), brightness 1.01 / 1.01 / 1.01.
-* fig5 (90×60, 256 spp; floor 0.275, pooled 0.125): multiple scattering is
-  6 / 12 / 18× single, almost all of it the air's. Relative MSE less the
-  reference's noise: single 0.289, the best glow octaves 0.112, transport
-  0.004; brightness 0.96 / 0.95 / 0.95. Its mean relative error, 0.465
-  (pooled 0.163), is the reference's noise; a darker image scores lower on
-  it against a noisy reference (the glow octaves: 0.356 at brightness 0.85).
-* The whole tiny storm (4096 spp; floor 0.108, pooled 0.077): 0.816 → 0.125
-  (pooled 0.142), brightness 0.81 / 0.83 / 0.84; away from the channel the
-  relative MSE less noise 0.255 → 0.019. The missing sixth is the cloud's.
-* fig6e, the sunset (256 spp; floor 0.095): 0.476 → 0.301 with the glow's
-  transport, → 0.185 (pooled 0.187) with the sunlight's higher orders in the
-  air; brightness 0.59 / 0.66 / 0.71: the sunlit cloud, whose light is mostly
-  multiple scattering, stays too dark.
-* The cloud alone (tiny without air): multiple scattering is 7.5 times single
+Measured with ``python -m experiments ms-study`` (results/ms-study/; the
+equiangular multiple-scattering reference; T = 15 km). The *floor* is the
+mean relative error that the reference's own noise gives a perfect image
+(from its even and odd passes): no error below it can be told from zero.
+Mean relative error of the ``transport`` model (floor; the paper's single
+scattering):
+
+* tiny's air alone, 1024 spp: 0.100 (0.093; 0.79), 4×4-pooled 0.031 (0.028),
+  brightness 1.01 / 1.01 / 1.01: multiple scattering is 2.5 / 3.5 / 4.4 times
+  single, and the table cannot be told from the reference. The best glow
+  octaves (fitted on this scene, :data:`GLOW_OCTAVES`) reach 0.141.
+* fig5 at 45×30, 4096 spp: 0.169 (0.129; 0.93), pooled 0.091 (0.063),
+  brightness 0.96 / 0.96 / 0.97, relative MSE less the reference's noise
+  0.010: multiple scattering is 6 / 12 / 18× single, almost all of it the
+  air's. The best glow octaves: 0.254.
+* tiny at 32×24, 16384 spp: 0.130 (0.085; 0.83), pooled 0.154 (0.051),
+  brightness 0.89 / 0.90 / 0.89; at 64×48, 4096 spp 0.122 (0.108). What is
+  missing is the cloud's.
+* the sunset fig6e at 45×30, 1024 spp: 0.147 (0.073; 0.49), brightness
+  0.96 / 0.91 / 0.92; without the sunlight's higher orders in the air 0.286.
+* the cloud alone (tiny without air): multiple scattering is 7.5 times single
   scattering, and the fast path's single-scattering cloud holds 4 % of the
   latter (light taken at the centres of metaballs 3.75 mean free paths in
-  radius, the paper's approximation); :data:`CLOUD_OCTAVES` (Wrenninge's
-  a = b = c = ½, N = 4) raises the cloud's light 37×, to a fifth of the
-  reference's. The grid's setting that gives tiny's cloud its brightness
-  (N = 8, a = 0.05, b = 0.5: 1.19×, the lowest relative MSE) gives fig6e its
-  brightness too (1.15 / 1.05 / 1.01) but in the wrong places: mean relative
-  error 0.372 against the default's 0.185 (the light goes deep into the
-  cloud, where the reference has little). No octave setting fits both.
+  radius, the paper's approximation); Wrenninge et al.'s a = b = c = ½, N = 4
+  (:class:`OctaveSettings`' defaults) raise its light 37×, to a fifth of the
+  reference's, :data:`CLOUD_OCTAVES` to 0.85 of it. The grid's setting with
+  the lowest relative MSE there (N = 8, a = 0.05, b = 0.5) gives fig6e a
+  brightness of 1.27 / 1.14 / 1.11 in the wrong places (0.330 against 0.147
+  at 45×30: the light goes deep into the cloud, where the reference has
+  little). No octave setting fits every scene: the target of 10 % is not met
+  on any scene with a cloud.
 
-Frame time (720 px, median of 3, one run): octaves and transport ×0.97–1.07
-of single scattering; the transport tables cost 6–12 s once per storm.
+Frame time at 720 px (median of 3 warm frames, one run): ×1.00–1.06 of the
+paper's single scattering; the tables cost 8–17 s once per storm on this
+2-core machine and are kept on disk (:func:`fastpath.glow_transport.cached_transport_table`).
 """
 
 from __future__ import annotations
@@ -93,8 +95,12 @@ class OctaveSettings:
         return (self.n, self.a, self.b, self.c)
 
 
-CLOUD_OCTAVES = OctaveSettings()
-"""The cloud's octaves: Wrenninge et al.'s a = b = c = ½, N = 4."""
+CLOUD_OCTAVES = OctaveSettings(n=4, a=0.5, b=0.95, c=0.5)
+"""The cloud's octaves, chosen by measurement (``python -m experiments ms-summary``,
+results/ms-study/summary.json): over the ``--grid`` of ``ms-study``, each with the transport glow, the lowest
+mean over tiny, fig5 and the sunset fig6e of the mean relative error against their lowest-noise
+multiple-scattering references. Wrenninge et al.'s a = b = c = ½ (:class:`OctaveSettings`' defaults) is
+the grid's default row."""
 GLOW_OCTAVES = OctaveSettings(n=2, a=0.15, b=0.4, c=0.0)
 """The glow's octaves: the lowest mean relative error on tiny's air alone (results/ms-study/tiny-air-only)."""
 

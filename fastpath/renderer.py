@@ -42,7 +42,7 @@ from .gl_util import check, float_target, read_rgb
 from .glow import GlowSplat, render_glow, render_glow_sun
 from .glow_sun import build_sun_table
 from .glow_table import GlowTable, build_octave_table, build_table
-from .glow_transport import TransportSettings, build_transport_table
+from .glow_transport import TransportSettings, cached_transport_table
 from .ground import render_ground
 from .sky import has_sky_pass, render_sky
 from .sunlight import sun_sky_depths, sun_sky_source_term
@@ -140,7 +140,7 @@ class FastRenderer:
             return self._tables[key], 0.0
         t0 = time.perf_counter()
         if isinstance(ms, TransportSettings):
-            tab = build_transport_table(storm.air, r.truncation, r.table_size, r.table_size, spacing, ms)
+            tab, _ = cached_transport_table(storm.air, r.truncation, r.table_size, r.table_size, spacing, ms)
         elif ms is not None:
             tab = build_octave_table(storm.air, r.truncation, ms, r.table_size, r.table_size, spacing)
         else:

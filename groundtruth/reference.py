@@ -32,6 +32,7 @@ import numpy as np
 
 from scene import Storm
 from scene.atomic import write_json
+from scene.cache import cache_dir
 from scene.exr import read_exr, write_exr
 
 REPO = Path(__file__).resolve().parent.parent
@@ -104,7 +105,7 @@ class ReferenceSettings:
 
 
 def cache_root() -> Path:
-    return Path(os.environ.get("TESTBED_CACHE", REPO / "cache")) / "references"
+    return cache_dir("references")
 
 
 def make_command(scene_ref: str, s: ReferenceSettings) -> str:

@@ -16,8 +16,10 @@ nvidia-smi -L | tee "$out/gpu.txt"
 # fast path: glow and whole frames on the NVIDIA EGL device (context.py refuses to fall back with gpu)
 "$py" -m experiments bench fig5 --gl-device gpu --sources 50 500 5000 --frame-kernels raymarch splat \
     --out "$out/fastpath"
-# the sunset (Fig. 6e) and the octave approximation of multiple scattering, one frame each on the same device
+# the sunset (Fig. 6e) and the multiple-scattering approximations, one frame each on the same device
 "$py" -m experiments render fig6e --renderer fastpath --gl-device gpu --out "$out/fastpath/fig6e.exr"
+"$py" -m experiments render fig6e --renderer fastpath --gl-device gpu --multiple-scattering transport \
+    --out "$out/fastpath/fig6e-transport.exr"
 "$py" -m experiments render fig5 --renderer fastpath --gl-device gpu --multiple-scattering octaves \
     --out "$out/fastpath/fig5-octaves.exr"
 # the §4.3 fly-through with and without impostors (the paper's tolerances and a looser C_ang), same device

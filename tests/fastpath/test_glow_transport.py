@@ -104,3 +104,16 @@ def test_renderer_uses_the_transport_table(gl_ctx, tiny_storm):
     multi = r.render(tiny_storm, 32, 24, glow_ms=FAST)
     assert multi.info["glow_multiple_scattering"]["model"] == "transport"
     assert multi.layers["view"].sum() > 1.2 * single.sum()
+
+
+def test_the_table_is_cached_on_disk(tiny_storm, tmp_path, monkeypatch):
+    from fastpath.glow_transport import cached_transport_table
+    monkeypatch.setenv("TESTBED_CACHE", str(tmp_path))
+    a, hit_a = cached_transport_table(tiny_storm.air, 3.0, 17, 17, settings=FAST)
+    b, hit_b = cached_transport_table(tiny_storm.air, 3.0, 17, 17, settings=FAST)
+    c, hit_c = cached_transport_table(tiny_storm.air, 3.0, 17, 17, settings=TransportSettings(photons=40_000, n_tau=48,
+                                                                                             seed=1))
+    assert (hit_a, hit_b, hit_c) == (False, True, False)
+    np.testing.assert_array_equal(a.J, b.J)
+    assert b.T == 3.0 and b.spacing == "uniform" and not np.array_equal(a.J, c.J)
+    assert len(list((tmp_path / "tables").glob("*.npz"))) == 2 and not list(tmp_path.rglob("*.tmp*"))

@@ -1,0 +1,66 @@
+"""``ms-summary``: the cloud's octave setting chosen across scenes, from finished ``ms-study`` results.
+
+Each ``--grid`` study holds, per cloud octave setting (N, a, b, c), the frame
+with the air's radiative-transfer glow (and, under a sun, the sunlight's
+higher orders) against that scene's multiple-scattering reference. This
+verb lines the studies up, setting by setting, and picks the one with the
+lowest mean over the scenes of the mean relative error: the rule behind
+:data:`fastpath.multiple_scattering.CLOUD_OCTAVES`. Each scene's floor (the
+mean relative error of the reference's own noise) is listed beside it.
+
+Writes ``results/ms-study/summary.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from scene.atomic import write_json
+
+from .provenance import provenance
+
+STUDIES = ("tiny-T15-32x24-16384spp", "fig5-45x30-4096spp", "fig6e-45x30-1024spp")
+"""The default studies: the lowest-noise reference of each of tiny, fig5 and the sunset."""
+
+
+def _transport_rows(study: dict) -> dict[tuple, dict]:
+    """Cloud setting → row, for the rows with the transport glow (and the sun's higher orders where the scene
+    has them: the rows of the full model)."""
+    has_sky = any(r.get("sky_ms") for r in study["rows"])
+    out = {}
+    for r in study["rows"]:
+        if r["octaves"] and r["glow_ms"] and r["glow_ms"]["model"] == "transport" and bool(r.get("sky_ms")) == has_sky:
+            out[tuple(r["octaves"][k] for k in ("n", "a", "b", "c"))] = r
+    return out
+
+
+def run(root: Path, studies: list[str], out: Path) -> dict:
+    data = {}
+    for name in studies:
+        path = root / name / "study.json"
+        if not path.is_file():
+            raise FileNotFoundError(f"{path} is missing: run the ms-study of its README row with --grid first")
+        data[name] = json.loads(path.read_text())
+    rows = {name: _transport_rows(d) for name, d in data.items()}
+    common = set.intersection(*(set(r) for r in rows.values()))
+    if not common:
+        raise ValueError(f"the studies {studies} share no cloud octave setting: run them with --grid")
+    table = []
+    for key in sorted(common):
+        mre = {name: rows[name][key]["vs_multiple"]["mean_rel_error"] for name in studies}
+        table.append({"octaves": dict(zip(("n", "a", "b", "c"), key)), "mean_rel_error": mre,
+                      "mean_over_scenes": sum(mre.values()) / len(mre)})
+    table.sort(key=lambda t: t["mean_over_scenes"])
+    res = {"studies": list(studies),
+           "floors": {n: d["reference_noise"].get("multiple_mean_rel_error_floor") for n, d in data.items()},
+           "references": {n: d["references"]["multiple"]["key"] for n, d in data.items()},
+           "chosen": table[0], "rows": table,
+           "command": "python -m " + " ".join(["experiments"] + sys.argv[1:]), "provenance": provenance()}
+    write_json(out, res)
+    for t in table[:5]:
+        print(f"{t['octaves']}: " + ", ".join(f"{n} {v:.3f}" for n, v in t["mean_rel_error"].items())
+              + f"; mean {t['mean_over_scenes']:.3f}", file=sys.stderr)
+    print("floors: " + ", ".join(f"{n} {v:.3f}" for n, v in res["floors"].items() if v is not None), file=sys.stderr)
+    return res

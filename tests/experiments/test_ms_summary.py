@@ -1,0 +1,35 @@
+"""ms-summary: the cloud's octave setting chosen across finished ms-study grids."""
+
+import json
+
+import pytest
+
+from experiments.ms_summary import run
+
+
+def _study(path, mre_by_setting, sky=False):
+    rows = [{"octaves": None, "glow_ms": None, "sky_ms": False, "vs_multiple": {"mean_rel_error": 0.9}}]
+    for (n, a, b, c), mre in mre_by_setting.items():
+        rows.append({"octaves": {"n": n, "a": a, "b": b, "c": c}, "glow_ms": {"model": "transport"}, "sky_ms": sky,
+                     "vs_multiple": {"mean_rel_error": mre}})
+        if sky:  # the same setting without the sun's higher orders: not the full model, ignored
+            rows.append({"octaves": {"n": n, "a": a, "b": b, "c": c}, "glow_ms": {"model": "transport"},
+                         "sky_ms": False, "vs_multiple": {"mean_rel_error": 0.0}})
+    path.mkdir(parents=True)
+    (path / "study.json").write_text(json.dumps({"rows": rows, "reference_noise": {"multiple_mean_rel_error_floor": 0.1},
+                                                 "references": {"multiple": {"key": path.name}}}))
+
+
+def test_the_lowest_mean_over_the_scenes_is_chosen(tmp_path):
+    A, B = (4, 0.5, 0.5, 0.5), (4, 0.5, 0.95, 0.5)
+    _study(tmp_path / "one", {A: 0.10, B: 0.12})
+    _study(tmp_path / "two", {A: 0.30, B: 0.20}, sky=True)
+    res = run(tmp_path, ["one", "two"], tmp_path / "summary.json")
+    assert res["chosen"]["octaves"] == {"n": 4, "a": 0.5, "b": 0.95, "c": 0.5}
+    assert res["chosen"]["mean_over_scenes"] == pytest.approx(0.16)
+    assert json.loads((tmp_path / "summary.json").read_text())["floors"] == {"one": 0.1, "two": 0.1}
+
+
+def test_a_missing_study_names_what_to_run(tmp_path):
+    with pytest.raises(FileNotFoundError, match="run the ms-study"):
+        run(tmp_path, ["absent"], tmp_path / "summary.json")
