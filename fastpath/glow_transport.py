@@ -67,6 +67,7 @@ from scene.cache import cache_dir
 from scene.optics import AirOptics, phase_hg, phase_rayleigh
 
 from .glow_table import GlowTable, build_table
+from .photons import isotropic, russian_roulette, sample_phase_direction
 
 
 @dataclass(frozen=True)
@@ -143,39 +144,6 @@ def azimuthal_phase(nu: np.ndarray, mu: np.ndarray, rayleigh_fraction: float, g:
     return _mixture_phase(np.clip(cos, -1.0, 1.0), rayleigh_fraction, g).mean(axis=-1)
 
 
-def sample_phase_direction(rng, d: np.ndarray, rayleigh_fraction: float, g: float) -> np.ndarray:
-    """New unit directions scattered from ``d`` (M, 3) by the mixture phase."""
-    m = len(d)
-    u = rng.random(m)
-    ray = rng.random(m) < rayleigh_fraction
-    z = 2.0 * u - 1.0                                                  # Rayleigh: Cardano (groundtruth.equiangular)
-    a = np.cbrt(2.0 * z + np.sqrt(4.0 * z * z + 1.0))
-    c_r = np.clip(a - 1.0 / a, -1.0, 1.0)
-    if abs(g) < 1e-4:
-        c_h = 1.0 - 2.0 * u
-    else:
-        s = (1.0 - g * g) / (1.0 - g + 2.0 * g * u)
-        c_h = np.clip((1.0 + g * g - s * s) / (2.0 * g), -1.0, 1.0)
-    cos = np.where(ray, c_r, c_h)
-    sin = np.sqrt(np.maximum(1.0 - cos * cos, 0.0))
-    phi = 2.0 * np.pi * rng.random(m)
-    # an orthonormal frame around d (Duff et al. 2017)
-    sign = np.where(d[:, 2] >= 0.0, 1.0, -1.0)
-    aa = -1.0 / (sign + d[:, 2])
-    bb = d[:, 0] * d[:, 1] * aa
-    t1 = np.stack([1.0 + sign * d[:, 0] ** 2 * aa, sign * bb, -sign * d[:, 0]], axis=1)
-    t2 = np.stack([bb, sign + d[:, 1] ** 2 * aa, -d[:, 1]], axis=1)
-    out = (sin * np.cos(phi))[:, None] * t1 + (sin * np.sin(phi))[:, None] * t2 + cos[:, None] * d
-    return out / np.linalg.norm(out, axis=1, keepdims=True)
-
-
-def _isotropic(rng, m: int) -> np.ndarray:
-    z = 2.0 * rng.random(m) - 1.0
-    phi = 2.0 * np.pi * rng.random(m)
-    s = np.sqrt(1.0 - z * z)
-    return np.stack([s * np.cos(phi), s * np.sin(phi), z], axis=1)
-
-
 def source_function(albedo: float, rayleigh_fraction: float, g: float, tau_max: float,
                     settings: TransportSettings = TransportSettings(), first_order: bool = False) -> SourceFunction:
     """ĵ_{≥2}(τ, μ) of one channel by the photon Monte Carlo of the module docstring (``first_order``: ĵ_1
@@ -194,7 +162,7 @@ def source_function(albedo: float, rayleigh_fraction: float, g: float, tau_max: 
     Hn = np.zeros((batches, st.n_tau, st.n_nu))                        # Σ w ν: the bin's mean ν
     for b in range(batches):
         x = np.zeros((per, 3))
-        d = _isotropic(rng, per)
+        d = isotropic(rng, per)
         w = np.ones(per)
         order = 0
         while len(w):
@@ -216,14 +184,7 @@ def source_function(albedo: float, rayleigh_fraction: float, g: float, tau_max: 
                 break
             w = w * albedo                                             # the scattered power
             d = sample_phase_direction(rng, d, rayleigh_fraction, g)
-            # Russian roulette below 1 % of the emitted power: unbiased, keeps the photon count bounded
-            low = w < 0.01
-            if low.any():
-                survive = rng.random(int(low.sum())) < w[low] / 0.01
-                keep = ~low
-                keep[np.flatnonzero(low)[survive]] = True
-                w = np.where(low, 0.01, w)[keep]
-                x, d = x[keep], d[keep]
+            w, (x, d) = russian_roulette(rng, w, x, d)
     mu = np.linspace(-1.0, 1.0, st.n_mu)
     Htot, Hntot = H.sum(axis=0), Hn.sum(axis=0)
     nu_mean = np.where(Htot > 0, Hntot / np.maximum(Htot, 1e-300),

@@ -32,7 +32,7 @@ import numpy as np
 
 from scene import Storm
 
-from .glow_transport import sample_phase_direction
+from .photons import russian_roulette, sample_phase_direction
 
 
 @dataclass(frozen=True)
@@ -99,13 +99,7 @@ def _slab_channel(sigma_t: float, albedo: float, rayleigh_fraction: float, g: fl
             wc = wc * albedo
             dc = sample_phase_direction(rng, dc, rayleigh_fraction, g)
             fc = np.zeros(len(wc), dtype=bool)
-            low = wc < 0.01
-            if low.any():
-                survive = rng.random(int(low.sum())) < wc[low] / 0.01
-                keep = ~low
-                keep[np.flatnonzero(low)[survive]] = True
-                wc = np.where(low, 0.01, wc)[keep]
-                zc, dc, fc = zc[keep], dc[keep], fc[keep]
+            wc, (zc, dc, fc) = russian_roulette(rng, wc, zc, dc, fc)
             if keep_r is not None:
                 zc = np.concatenate([zc, keep_r[0]])
                 dc = np.concatenate([dc, keep_r[1]])
