@@ -68,19 +68,11 @@ def _floor(ref, halves) -> dict:
             "multiple_mean_rel_error_floor_pooled4": mean_rel_error_noise_floor(pool(ref), pool(a), pool(b))}
 
 
-def _glow_ms(go) -> dict | None:
-    """A row's glow model: None (single scattering), the octaves' or the transport table's settings."""
-    from fastpath.multiple_scattering import OctaveSettings
-    if go is None:
-        return None
-    return {"model": "octaves" if isinstance(go, OctaveSettings) else "transport", **vars(go)}
-
-
 def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, spp_single: int, integrator: str,
         render_reference: bool, scene_ref: str, grid: bool, timing_width: int, repeats: int, force: bool,
         device: str = "auto", glow_grid: bool = False) -> dict:
     from fastpath.glow_transport import TransportSettings
-    from fastpath.multiple_scattering import CLOUD_OCTAVES, OctaveSettings
+    from fastpath.multiple_scattering import CLOUD_OCTAVES, OctaveSettings, describe_one, ms_model
     from fastpath.renderer import FastRenderer
     from groundtruth.reference import ReferenceSettings, reference, split_halves
 
@@ -118,12 +110,11 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
     rows = []
     for o, go, sk in pairs:
         img = r.render(storm, width, height, octaves=o, glow_ms=go, sky_ms=sk).layers["view"].astype(np.float64)
-        rows.append({"octaves": vars(o).copy() if o else None, "glow_ms": _glow_ms(go), "sky_ms": sk,
+        rows.append({"octaves": vars(o).copy() if o else None, "glow_ms": describe_one(go), "sky_ms": sk,
                      "vs_multiple": _metrics(m_ref, m_var, img), "vs_single": _metrics(s_ref, s_var, img),
                      "vs_multiple_away_from_channel": region(m_ref, m_var, img, away)})
     timing = {}
     th = max(1, round(timing_width * s.camera.height / s.camera.width))
-    from fastpath.multiple_scattering import ms_model
     for name, kw in (("single", {}), ("octaves", {"octaves": default}), ("transport", ms_model("transport"))):
         r.render(storm, timing_width, th, **kw)  # warm (the tables are cached per storm)
         ts = []

@@ -141,15 +141,17 @@ def ms_model(name: str) -> dict:
     raise ValueError(f"multiple scattering = {name!r}: must be one of {MS_MODELS}")
 
 
+def describe_one(v):
+    """The JSON record of one setting: None or a bool as is; the octaves' or the transport table's settings
+    with their ``model``."""
+    if v is None or isinstance(v, bool):
+        return v
+    return {"model": "octaves" if isinstance(v, OctaveSettings) else "transport", **vars(v)}
+
+
 def describe(kwargs: dict) -> dict:
     """The JSON record of :func:`ms_model`'s keyword arguments (written beside every result that uses them)."""
-    out = {}
-    for k, v in kwargs.items():
-        if v is None or isinstance(v, bool):
-            out[k] = v
-        else:
-            out[k] = {"model": "octaves" if isinstance(v, OctaveSettings) else "transport", **vars(v)}
-    return out
+    return {k: describe_one(v) for k, v in kwargs.items()}
 
 
 def hg32(g: float, cos: np.ndarray) -> np.ndarray:

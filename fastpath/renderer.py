@@ -47,7 +47,7 @@ from .ground import render_ground
 from .sky import has_sky_pass, render_sky
 from .sunlight import sun_sky_depths, sun_sky_source_term
 from .impostors import ImpostorCache, ImpostorSettings, auto_texture_size
-from .multiple_scattering import OctaveSettings
+from .multiple_scattering import OctaveSettings, describe_one
 from .octree import Octree, build_octree
 from .strokes import render_strokes
 from .transmittance import KERNELS, RaymarchKernel, SplatKernel, SplatSettings
@@ -216,8 +216,7 @@ class FastRenderer:
         info = {"gl": renderer_info(ctx), "glow_model": glow_model, "resolution": [w, h],
                 "point_sources": len(storm.sources),
                 "multiple_scattering": vars(octaves).copy() if octaves else None,
-                "glow_multiple_scattering": ({"model": "octaves" if isinstance(glow_ms, OctaveSettings) else "transport",
-                                              **vars(glow_ms)} if glow_ms else None),
+                "glow_multiple_scattering": describe_one(glow_ms),
                 "sky_multiple_scattering": bool(sky_ms)}
         t_all = time.perf_counter()
         t0 = time.perf_counter()

@@ -26,8 +26,8 @@ def test_first_collisions_match_the_single_scattering_closed_form():
     want = om * shell[:, None] * _mixture(fn.mu, w_r, g)[None, :]
     z = (fn.j - want) / np.maximum(fn.stderr, 1e-300)
     near = slice(0, 12)  # τ < 3: enough photons per shell for the batch error to be meaningful
-    assert np.all(np.abs(z[near]) < 5.0), np.abs(z[near]).max()
-    np.testing.assert_allclose(fn.j[:6], want[:6], rtol=0.03)    # τ < 1.5, per-shell noise ≲ 1 %
+    assert np.all(np.abs(z[near]) < 5.0), np.abs(z[near]).max()  # measured 2.8
+    np.testing.assert_allclose(fn.j[:6], want[:6], rtol=0.03)    # τ < 1.5; measured 1.8 %
 
 
 def test_emitted_power_of_the_higher_orders_is_conserved():
@@ -76,7 +76,7 @@ def test_table_adds_the_ray_integral_of_the_higher_orders(tiny_storm):
             sig = air.sigma_t[c]
             f = sig ** 3 * fns[c](sig * s, -u / s) * np.exp(-sig * (u - u_eye))
             want = v * np.trapezoid(f, u)
-            assert ms[iv, iu, c] == pytest.approx(want, rel=0.02, abs=1e-9), (iv, iu, c)
+            assert ms[iv, iu, c] == pytest.approx(want, rel=5e-3, abs=1e-9), (iv, iu, c)  # measured 0.09 %
 
 
 def test_higher_orders_brighten_the_glow_more_in_blue(tiny_storm):

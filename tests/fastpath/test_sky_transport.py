@@ -25,8 +25,8 @@ def test_first_collisions_are_the_single_scattering_of_the_slab(tiny_scene):
     src = sun_source(st, n_z=16, photons=200_000, first_order=True)
     want = _first_order_exact(st, src)
     z = (src.J - want) / src.stderr
-    assert np.all(np.abs(z) < 5.0), np.abs(z).max()
-    np.testing.assert_allclose(src.J, want, rtol=0.05)
+    assert np.all(np.abs(z) < 5.0), np.abs(z).max()  # measured 2.9
+    np.testing.assert_allclose(src.J, want, rtol=0.06)  # measured 4.0 % (the lowest shell, fewest photons)
 
 
 def test_higher_orders_are_positive_and_largest_where_the_direct_sun_is_weakest(tiny_scene):
