@@ -69,7 +69,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[st
     from fastpath.multiple_scattering import DEFAULT_MS_MODEL, describe, ms_model, ms_truncation
     ms_kw = ms_model(DEFAULT_MS_MODEL)
     ms_T = ms_truncation(s.render.truncation)
-    ms_storm = scene.build_storm(scene.with_overrides(s, {"render.truncation": ms_T}))  # same physics, same reference
+    ms_storm = scene.with_render(storm, {"render.truncation": ms_T})  # same physics, same reference
     r.render(ms_storm, width, height, **ms_kw)  # warm: its table
     ms_frame = r.render(ms_storm, width, height, **ms_kw)
     fast_ms = ms_frame.layers["view"]

@@ -86,7 +86,7 @@ def _scene_row(name: str, out: Path, width: int, spp: dict, render_reference: bo
     from fastpath.multiple_scattering import DEFAULT_MS_MODEL, describe, ms_model, ms_truncation
     ms_kw = ms_model(DEFAULT_MS_MODEL)
     ms_T = ms_truncation(s.render.truncation)
-    ms_storm = scene.build_storm(scene.with_overrides(s, {"render.truncation": ms_T}))  # same physics, same reference
+    ms_storm = scene.with_render(storm, {"render.truncation": ms_T})  # same physics, same reference
     renderer.render(ms_storm, width, height, **ms_kw)  # warm: its table
     fms = renderer.render(ms_storm, width, height, **ms_kw)
     images["fastpath_ms"] = fms.composite.astype(np.float64)

@@ -83,13 +83,14 @@ def sky_oracle(storm: Storm, cam: CameraSpec, width: int, height: int, n_steps: 
 
 def render_sky(ctx: moderngl.Context, storm: Storm, cam: CameraSpec, width: int, height: int,
                n_steps: int = N_STEPS, sun_ms=None) -> np.ndarray:
-    """The GL pass of :func:`sky_oracle`: (H, W, 3) float32 (``sun_ms``: its 64 shells go to the shader)."""
+    """The GL pass of :func:`sky_oracle`: (H, W, 3) float32 (``sun_ms``: its shells go to the shader as a uniform
+    array, ``N_Z`` of them)."""
     sc = storm.scene
     air = storm.air
-    if sun_ms is not None and len(sun_ms.J) != 64:
-        raise ValueError(f"sun_ms has {len(sun_ms.J)} shells: the sky pass takes 64")
-    prog = program(ctx, vertex="fullscreen.vert", fragment="sky.frag",
-                   defines={"N_STEPS": int(n_steps), "SUN_MS": int(sun_ms is not None)})
+    defines = {"N_STEPS": int(n_steps), "SUN_MS": int(sun_ms is not None)}
+    if sun_ms is not None:
+        defines["N_Z"] = len(sun_ms.J)
+    prog = program(ctx, vertex="fullscreen.vert", fragment="sky.frag", defines=defines)
     lo, hi = air_box(sc)
     g = sc.ground
     values = {"box_lo": lo, "box_hi": hi, "sigma_t": air.sigma_t, "sigma_s_r": air.sigma_s_rayleigh,

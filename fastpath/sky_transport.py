@@ -68,46 +68,30 @@ def _slab_channel(sigma_t: float, albedo: float, rayleigh_fraction: float, g: fl
         w = np.ones(per)
         fresh = np.ones(per, dtype=bool)             # not yet scattered (nor reflected)
         while len(w):
-            s = -np.log1p(-rng.random(len(w))) / sigma_t
-            zn = z + s * d[:, 2]
+            zn = z + (-np.log1p(-rng.random(len(w))) / sigma_t) * d[:, 2]
             below = zn < bottom
-            if ground_albedo is not None and below.any():
-                # a Lambertian ground at the bottom: reflect (the weight × ρ, a cosine direction up)
-                k = np.flatnonzero(below)
-                u1, u2 = rng.random(len(k)), rng.random(len(k))
-                r, phi = np.sqrt(u1), 2.0 * np.pi * u2
-                d[k] = np.stack([r * np.cos(phi), r * np.sin(phi), np.sqrt(1.0 - u1)], axis=1)
-                z[k] = bottom
-                w[k] *= ground_albedo
-                fresh[k] = False
-                stay = ~below
-                # the reflected photons fly again next round; the others collide now
-                zc, dc, wc, fc = zn[stay], d[stay], w[stay], fresh[stay]
-                keep_r = (z[k], d[k], w[k], fresh[k])
-            else:
-                stay = (zn >= bottom) & (zn <= top)
-                zc, dc, wc, fc = zn[stay], d[stay], w[stay], fresh[stay]
-                keep_r = None
-            if ground_albedo is not None:
-                inside = zc <= top
-                zc, dc, wc, fc = zc[inside], dc[inside], wc[inside], fc[inside]
+            ground = below if ground_albedo is not None else np.zeros_like(below)
+            # a Lambertian ground at the bottom reflects (weight × ρ, a cosine direction up): those photons fly
+            # again next round, without a collision now; through the top (or an open bottom) they leave
+            k = np.flatnonzero(ground)
+            u1, u2 = rng.random(len(k)), rng.random(len(k))
+            r, phi = np.sqrt(u1), 2.0 * np.pi * u2
+            bounced = (np.full(len(k), bottom),
+                       np.stack([r * np.cos(phi), r * np.sin(phi), np.sqrt(1.0 - u1)], axis=1),
+                       w[k] * (ground_albedo if ground_albedo is not None else 0.0), np.zeros(len(k), dtype=bool))
+            hit = ~below & (zn <= top)
+            zc, dc, wc, fc = zn[hit], d[hit], w[hit], fresh[hit]
             tally = fc if first_order else ~fc
             idx = np.minimum(((zc[tally] - bottom) / dz).astype(int), n_z - 1)
             tallies[b] += np.bincount(idx, weights=wc[tally], minlength=n_z)
             if first_order:
                 break  # every photon has had its first collision (or left): the single scattering is tallied
-            wc = wc * albedo
             dc = sample_phase_direction(rng, dc, rayleigh_fraction, g)
-            fc = np.zeros(len(wc), dtype=bool)
-            wc, (zc, dc, fc) = russian_roulette(rng, wc, zc, dc, fc)
-            if keep_r is not None:
-                zc = np.concatenate([zc, keep_r[0]])
-                dc = np.concatenate([dc, keep_r[1]])
-                wc = np.concatenate([wc, keep_r[2]])
-                fc = np.concatenate([fc, keep_r[3]])
-            z, d, w, fresh = zc, dc, wc, fc
-    scale = batches / (per * batches)
-    per_batch = tallies * scale
+            wc, (zc, dc) = russian_roulette(rng, wc * albedo, zc, dc)
+            z, d, w = (np.concatenate([zc, bounced[0]]), np.concatenate([dc, bounced[1]]),
+                       np.concatenate([wc, bounced[2]]))
+            fresh = np.zeros(len(w), dtype=bool)
+    per_batch = tallies / per
     return per_batch.mean(axis=0), per_batch.std(axis=0, ddof=1) / np.sqrt(batches)
 
 
@@ -118,8 +102,8 @@ def sun_source(storm: Storm, n_z: int = 64, photons: int = 100_000, seed: int = 
     sc = storm.scene
     if not (sc.atmosphere.bounded and sc.sun.enabled):
         raise ValueError("sun_source needs atmosphere.bounded = true and sun.enabled = true")
-    if not 8 <= n_z <= 1024:
-        raise ValueError(f"n_z = {n_z!r}: must be in [8, 1024]")
+    if not 8 <= n_z <= 256:  # the sky pass holds them in a uniform array (GL guarantees 1024 components)
+        raise ValueError(f"n_z = {n_z!r}: must be in [8, 256]")
     air = storm.air
     lo, hi = sc.atmosphere.box()
     bottom, top = float(lo[2]), float(hi[2])

@@ -20,10 +20,10 @@ Imports no renderer, no Mitsuba, no OpenGL. Both ``fastpath`` and
 from .errors import SceneError
 from .hashing import scene_hash
 from .spec import AirSpec, AnimationSpec, AtmosphereSpec, SunSpec, CameraSpec, CloudSpec, GroundSpec, KeyframeSpec, RenderSpec, Scene, SourcesSpec, StrokeSpec
-from .storm import Storm, build_storm
+from .storm import Storm, build_storm, with_render
 from .tomlio import dumps, load, loads, save, with_overrides
 
 __all__ = [
     "AirSpec", "AnimationSpec", "AtmosphereSpec", "SunSpec", "CameraSpec", "KeyframeSpec", "CloudSpec", "GroundSpec", "RenderSpec", "Scene", "SceneError", "SourcesSpec", "Storm",
-    "StrokeSpec", "build_storm", "dumps", "load", "loads", "save", "scene_hash", "with_overrides",
+    "StrokeSpec", "build_storm", "with_render", "dumps", "load", "loads", "save", "scene_hash", "with_overrides",
 ]

@@ -104,3 +104,16 @@ def _check_inside_air(scene: Scene, segments: Segments) -> None:
 def build_storm(scene: Scene) -> Storm:
     """Resolve ``scene`` (cached by content hash; arrays must be treated as read-only)."""
     return _build(scene_hash(scene), scene)
+
+
+def with_render(storm: Storm, overrides: dict) -> Storm:
+    """``storm`` with its scene's ``render.*`` settings overridden (validated as from a file): the physics,
+    its arrays and ``physical_hash`` are shared, only the scene and its hash change (no rebuild)."""
+    from dataclasses import replace
+
+    from .tomlio import with_overrides
+    bad = [k for k in overrides if not k.startswith("render.")]
+    if bad:
+        raise ValueError(f"with_render overrides only render.* settings, not {bad}")
+    s = with_overrides(storm.scene, overrides)
+    return replace(storm, scene=s, hash=scene_hash(s))

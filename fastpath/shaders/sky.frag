@@ -21,7 +21,9 @@ uniform float ground_extent;
 #endif
 #if SUN_MS
 // the sunlight's orders >= 2, direction-averaged, on N_Z altitude shells (fastpath.sky_transport)
+#ifndef N_Z
 #define N_Z 64
+#endif
 uniform vec3 ms_sun[N_Z];
 uniform vec2 ms_z;    // the shells' bottom and top, km
 vec3 sun_ms(float z) {

@@ -51,11 +51,12 @@ def test_a_ground_adds_the_light_it_reflects(tiny_scene):
     assert b.J[:8].sum() > 1.2 * a.J[:8].sum()
 
 
-def test_sky_pass_with_the_higher_orders_matches_its_oracle(gl_ctx, tiny_scene):
+@pytest.mark.parametrize("n_z", [64, 16])
+def test_sky_pass_with_the_higher_orders_matches_its_oracle(gl_ctx, tiny_scene, n_z):
     from fastpath.sky import render_sky, sky_oracle
     from fastpath.sky_transport import sun_source
     st = scene.build_storm(scene.with_overrides(tiny_scene, {**SUNSET, "camera.look_at": [0.0, 0.0, 0.8]}))
-    src = sun_source(st, photons=50_000)
+    src = sun_source(st, n_z=n_z, photons=50_000)
     cam = st.scene.camera
     gl = render_sky(gl_ctx, st, cam, 40, 30, sun_ms=src)
     ref = sky_oracle(st, cam, 40, 30, sun_ms=src)
@@ -64,10 +65,12 @@ def test_sky_pass_with_the_higher_orders_matches_its_oracle(gl_ctx, tiny_scene):
     assert np.max(np.abs(gl - ref) / ref) < 1e-5
 
 
-def test_sun_source_needs_a_sun(tiny_storm):
+def test_sun_source_needs_a_sun(tiny_storm, tiny_scene):
     from fastpath.sky_transport import sun_source
     with pytest.raises(ValueError, match="sun.enabled"):
         sun_source(tiny_storm)
+    with pytest.raises(ValueError, match=r"n_z = 512: must be in \[8, 256\]"):
+        sun_source(scene.build_storm(scene.with_overrides(tiny_scene, SUNSET)), n_z=512)
 
 
 def test_renderer_adds_the_sunlight_higher_orders_to_the_sky_layer(gl_ctx, tiny_scene):
