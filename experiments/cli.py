@@ -467,11 +467,14 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--extra-layers", action="store_true", help="fastpath: also write the glow and cloud layers alone")
     sp.add_argument("--glow", default="table", choices=("table", "sun2005"),
                     help="fastpath: the paper's truncated table, or the density-independent whole-ray table")
-    sp.add_argument("--multiple-scattering", default="none", choices=("none", "octaves", "transport"),
+    from fastpath.multiple_scattering import MS_MODELS
+    sp.add_argument("--multiple-scattering", default="none", choices=("none",) + MS_MODELS,
                     help="fastpath: the paper's single scattering, or an approximation of multiple scattering "
                          "(beyond the paper; fastpath.multiple_scattering.ms_model): 'octaves' in the cloud and "
-                         "the glow, or 'transport', octaves in the cloud and the point source's radiative "
-                         "transfer in the air; either raises the glow table's T to at least 15 km)")
+                         "the glow; 'transport', octaves in the cloud and the point source's radiative "
+                         "transfer in the air; 'diffusion', transport and the light the cloud sends into the air "
+                         "(the cloud's diffusion); 'diffusion-cloud', that and the cloud's look from the diffusion; "
+                         "each raises the glow table's T to at least 15 km)")
     executor_args(sp)
     sp.set_defaults(func=cmd_render)
 
@@ -557,8 +560,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", help="output directory (default results/executors/NAME)")
     sp.set_defaults(func=cmd_executor_bench)
 
-    sp = sub.add_parser("ms-study", help="the fast path's multiple-scattering approximation (octaves) against "
-                                        "the multiple-scattering reference")
+    sp = sub.add_parser("ms-study", help="the fast path's multiple-scattering models (octaves, transport, "
+                                        "diffusion) against the multiple-scattering reference")
     scene_arg(sp)
     sp.add_argument("--width", type=int, default=64)
     sp.add_argument("--height", type=int)

@@ -9,7 +9,9 @@ glow's radiative-transfer table (:mod:`fastpath.glow_transport`), alone and
 with the cloud's octaves (the ``transport`` model); with ``--grid`` the
 cloud's octaves over a grid of (N, a, b, c), each with the transport glow;
 with ``--glow-grid`` the octave sum applied to the air's glow instead
-(:func:`fastpath.glow_table.build_octave_table`). Both glow models are one
+(:func:`fastpath.glow_table.build_octave_table`); and the named models with
+the cloud's diffusion (``diffusion``, ``diffusion-cloud``; rows with ``model``
+and the solve's record, :mod:`fastpath.cloud_diffusion`). Both glow models are one
 table, no per-frame cost; give the table a truncation T that covers the
 scene, e.g. ``--set render.truncation=15``. Per row (metrics of
 :mod:`experiments.metrics`, ``(reference, test)``, radiance at the three
@@ -18,7 +20,8 @@ mean relative error, the same on 4×4-pooled images (which divides the
 reference's per-pixel noise by 4), the brightness ratio, and against the
 single-scattering reference as well. The frame time with and without the
 approximation is the median of ``--repeats`` warm frames at ``--timing-width``
-(the paper's 720), measured in one run: the issue's budget is 1.5×.
+(the paper's 720), measured in one run: the issue's budget is 1.5×; the
+diffusion's solve, once per lighting, is timed apart.
 
 Writes ``results/ms-study/SCENE/study.json`` (the resolved scene beside it);
 ``--grid`` rows are kept in the same file; a finished run is redone only
@@ -107,16 +110,27 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
              + [(o, transport, sky) for o in cloud_grid if o.key() != CLOUD_OCTAVES.key()]
              + [(None, transport, False), (CLOUD_OCTAVES, transport, False)]
              + ([(CLOUD_OCTAVES, transport, True)] if sky else []))
+    settings = [({"octaves": o, "glow_ms": go, "sky_ms": sk}, None) for o, go, sk in pairs]
+    # the models with the cloud's diffusion (fastpath.cloud_diffusion), by name
+    settings += [(ms_model(name), name) for name in ("diffusion", "diffusion-cloud")]
     rows = []
-    for o, go, sk in pairs:
-        img = r.render(storm, width, height, octaves=o, glow_ms=go, sky_ms=sk).layers["view"].astype(np.float64)
-        rows.append({"octaves": vars(o).copy() if o else None, "glow_ms": describe_one(go), "sky_ms": sk,
-                     "vs_multiple": _metrics(m_ref, m_var, img), "vs_single": _metrics(s_ref, s_var, img),
-                     "vs_multiple_away_from_channel": region(m_ref, m_var, img, away)})
+    for kw, name in settings:
+        kw = {k: v for k, v in kw.items() if k != "sky_ms" or sky}
+        frame = r.render(storm, width, height, **kw)
+        img = frame.layers["view"].astype(np.float64)
+        row = {"octaves": vars(kw["octaves"]).copy() if kw.get("octaves") else None,
+               "glow_ms": describe_one(kw.get("glow_ms")), "sky_ms": bool(kw.get("sky_ms")),
+               "vs_multiple": _metrics(m_ref, m_var, img), "vs_single": _metrics(s_ref, s_var, img),
+               "vs_multiple_away_from_channel": region(m_ref, m_var, img, away)}
+        if name:
+            row.update(model=name, diffusion=describe_one(kw["diffusion"]),
+                       diffusion_solve=frame.info.get("cloud_diffusion_solve"))
+        rows.append(row)
     timing = {}
     th = max(1, round(timing_width * s.camera.height / s.camera.width))
-    for name, kw in (("single", {}), ("octaves", {"octaves": default}), ("transport", ms_model("transport"))):
-        r.render(storm, timing_width, th, **kw)  # warm (the tables are cached per storm)
+    for name, kw in (("single", {}), ("octaves", {"octaves": default}), ("transport", ms_model("transport")),
+                     ("diffusion", ms_model("diffusion"))):
+        r.render(storm, timing_width, th, **kw)  # warm (the tables and the diffusion's solve are cached per storm)
         ts = []
         for _ in range(repeats):
             t0 = time.perf_counter()
@@ -130,6 +144,14 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
     timing["transport_table_precompute_s"] = time.perf_counter() - t0
     timing["ratio_transport_over_single"] = timing["transport"] / timing["single"]
     timing["ratio_octaves_over_single"] = timing["octaves"] / timing["single"]
+    timing["ratio_diffusion_over_single"] = timing["diffusion"] / timing["single"]
+    # the diffusion's solve (once per lighting: the cuts' reduced light, the captured power, the solve)
+    r2 = FastRenderer(r.ctx)
+    r2.render(storm, timing_width, th, **ms_model("transport"))  # the tables and the cuts, not timed here
+    t0 = time.perf_counter()
+    f = r2.render(storm, timing_width, th, **ms_model("diffusion"))
+    timing["diffusion_first_frame_s"] = time.perf_counter() - t0
+    timing["diffusion_solve_s"] = f.info["cloud_diffusion_solve"]["solve_s"]
     best = min(rows[1:], key=lambda row: row["vs_multiple"]["rel_mse_debiased"]) if len(rows) > 1 else None
     best_glow = (min((row for row in rows if row["glow_ms"] and row["glow_ms"]["model"] == "octaves"),
                      key=lambda row: row["vs_multiple"]["mean_rel_error"]) if glow else None)
@@ -149,11 +171,11 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
     out.mkdir(parents=True, exist_ok=True)
     write_json(path, res)
     scene.save(s, out / "scene.toml")
-    for row in rows[:2] + rows[-(3 if sky else 2):]:
+    for row in rows[:2] + rows[-(5 if sky else 4):]:
         m = row["vs_multiple"]
         parts = ([f"octaves {row['octaves']}"] if row["octaves"] else []) + \
             ([f"glow {row['glow_ms']['model']}"] if row["glow_ms"] else []) + (["sky transport"] if row["sky_ms"] else [])
-        name = ", ".join(parts) or "single (paper)"
+        name = row.get("model") or ", ".join(parts) or "single (paper)"
         print(f"{s.name} {name}: vs multiple "
               f"rel MSE {m['rel_mse']:.3f} (less noise {m['rel_mse_debiased']:.3f}), mean rel. error "
               f"{m['mean_rel_error']:.3f} (4×4-pooled {m['mean_rel_error_pooled4']:.3f}), brightness "
@@ -170,5 +192,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
     print(f"frame at {timing_width} px: {timing['single']:.3f} s single, {timing['octaves']:.3f} s octaves "
           f"(×{timing['ratio_octaves_over_single']:.2f}), {timing['transport']:.3f} s transport "
           f"(×{timing['ratio_transport_over_single']:.2f}; its table once: "
-          f"{timing['transport_table_precompute_s']:.1f} s)", file=sys.stderr)
+          f"{timing['transport_table_precompute_s']:.1f} s), {timing['diffusion']:.3f} s diffusion "
+          f"(×{timing['ratio_diffusion_over_single']:.2f}; its solve once per lighting: "
+          f"{timing['diffusion_solve_s']:.2f} s)", file=sys.stderr)
     return res

@@ -8,6 +8,10 @@ lowest mean over the scenes of the mean relative error: the rule behind
 :data:`fastpath.multiple_scattering.CLOUD_OCTAVES`. Each scene's floor (the
 mean relative error of the reference's own noise) is listed beside it.
 
+It also lines up the named models (single scattering, ``transport``, ``diffusion``, ``diffusion-cloud``),
+mean and 4×4-pooled mean relative error per scene: the measurement behind
+:data:`fastpath.multiple_scattering.DEFAULT_MS_MODEL`.
+
 Writes ``results/ms-study/summary.json``.
 """
 
@@ -31,8 +35,26 @@ def _transport_rows(study: dict) -> dict[tuple, dict]:
     has_sky = any(r.get("sky_ms") for r in study["rows"])
     out = {}
     for r in study["rows"]:
+        if r.get("model"):  # a named model with more than the octaves (the cloud's diffusion)
+            continue
         if r["octaves"] and r["glow_ms"] and r["glow_ms"]["model"] == "transport" and bool(r.get("sky_ms")) == has_sky:
             out[tuple(r["octaves"][k] for k in ("n", "a", "b", "c"))] = r
+    return out
+
+
+def model_rows(study: dict) -> dict[str, dict]:
+    """The named models' rows of a study: 'single' (the paper), 'transport' (the full model's row of the
+    grid), and the rows ``ms-study`` names ('diffusion', 'diffusion-cloud')."""
+    out = {}
+    for r in study["rows"]:
+        if r.get("model"):
+            out[r["model"]] = r
+        elif r["octaves"] is None and r["glow_ms"] is None:
+            out.setdefault("single", r)
+    t = _transport_rows(study)
+    from fastpath.multiple_scattering import CLOUD_OCTAVES
+    if CLOUD_OCTAVES.key() in t:
+        out["transport"] = t[CLOUD_OCTAVES.key()]
     return out
 
 
@@ -53,14 +75,33 @@ def run(root: Path, studies: list[str], out: Path) -> dict:
         table.append({"octaves": dict(zip(("n", "a", "b", "c"), key)), "mean_rel_error": mre,
                       "mean_over_scenes": sum(mre.values()) / len(mre)})
     table.sort(key=lambda t: t["mean_over_scenes"])
+    models = {}
+    per = {name: model_rows(d) for name, d in data.items()}
+    for m in ("single", "transport", "diffusion", "diffusion-cloud"):
+        if all(m in per[n] for n in studies):
+            v = {n: per[n][m]["vs_multiple"] for n in studies}
+            pooled = {n: x.get("mean_rel_error_pooled4") for n, x in v.items()}
+            models[m] = {"mean_rel_error": {n: x["mean_rel_error"] for n, x in v.items()},
+                         "mean_rel_error_pooled4": pooled,
+                         "brightness": {n: x.get("mean_ratio") for n, x in v.items()},
+                         "mean_over_scenes": sum(x["mean_rel_error"] for x in v.values()) / len(v),
+                         "pooled4_mean_over_scenes": (sum(pooled.values()) / len(v)
+                                                      if None not in pooled.values() else None)}
     res = {"studies": list(studies),
            "floors": {n: d["reference_noise"].get("multiple_mean_rel_error_floor") for n, d in data.items()},
            "references": {n: d["references"]["multiple"]["key"] for n, d in data.items()},
-           "chosen": table[0], "rows": table,
+           "floors_pooled4": {n: d["reference_noise"].get("multiple_mean_rel_error_floor_pooled4")
+                              for n, d in data.items()},
+           "chosen": table[0], "rows": table, "models": models,
+           "best_model": min(models, key=lambda m: models[m]["mean_over_scenes"]) if models else None,
            "command": "python -m " + " ".join(["experiments"] + sys.argv[1:]), "provenance": provenance()}
     write_json(out, res)
     for t in table[:5]:
         print(f"{t['octaves']}: " + ", ".join(f"{n} {v:.3f}" for n, v in t["mean_rel_error"].items())
               + f"; mean {t['mean_over_scenes']:.3f}", file=sys.stderr)
+    for m, v in models.items():
+        print(f"model {m}: " + ", ".join(f"{n} {x:.3f}" for n, x in v["mean_rel_error"].items())
+              + f"; mean {v['mean_over_scenes']:.3f} (4×4-pooled {v['pooled4_mean_over_scenes']})", file=sys.stderr)
+    print(f"best model: {res['best_model']}", file=sys.stderr)
     print("floors: " + ", ".join(f"{n} {v:.3f}" for n, v in res["floors"].items() if v is not None), file=sys.stderr)
     return res

@@ -270,13 +270,15 @@ def _ms_study(results: Path) -> str:
         found = {}
         for r in d["rows"]:
             glow = (r.get("glow_ms") or {}).get("model")
-            if r["octaves"] is None and glow is None:
+            if r.get("model"):
+                found[r["model"]] = r  # a named model (the cloud's diffusion)
+            elif r["octaves"] is None and glow is None:
                 found.setdefault("single (paper)", r)
             elif glow == "transport" and r["octaves"] is not None:
                 found["transport"] = r  # the last such row is the full model (CLOUD_OCTAVES, and the sky's)
         n = d.get("reference_noise", {})
         ref = d["references"]["multiple"]
-        for name in ("single (paper)", "transport"):
+        for name in ("single (paper)", "transport", "diffusion", "diffusion-cloud"):
             if name in found:
                 v = found[name]["vs_multiple"]
                 rows.append([f.parent.name, f"{ref['spp']} spp {_fmt(d['resolution'])}", name, v["mean_rel_error"],

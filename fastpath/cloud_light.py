@@ -81,21 +81,26 @@ class IncidentLight:
     """(N, 3) float32 I_k exp(−σ_air r) / r², W km⁻², before the cloud (Eq. 9; r² floored at R²/3)."""
     tau: np.ndarray
     """(N,) float32 τ_kj, the cloud's optical depth from the source to the node (Eq. 10)."""
+    source: np.ndarray
+    """(N,) index of the pair's point source."""
+    floored: np.ndarray
+    """(N,) float32 r² / max(r², R²/3): how much the floor on r² lowered ``irradiance`` (1 for a source
+    outside the node's metaball; for the power the node takes from the beam, :mod:`fastpath.cloud_diffusion`)."""
 
 
 def incident_light(storm: Storm, cuts: list[lod.Cut], taus: list[np.ndarray]) -> IncidentLight:
     """The camera-independent factors of the gather (Eq. 9) for every source's cut."""
     sig = storm.air.sigma_t.astype(np.float32)
     parts = []
-    for s, I, cut, tau in zip(storm.sources.position, storm.sources.intensity, cuts, taus):
+    for k, (s, I, cut, tau) in enumerate(zip(storm.sources.position, storm.sources.intensity, cuts, taus)):
         d = (cut.centres - s).astype(np.float32)                          # source → node
         r2 = np.einsum("ij,ij->i", d, d)
         u = d / np.sqrt(r2 + np.float32(1e-30))[:, None]
-        r2 = np.maximum(r2, (cut.radius ** 2 / 3.0).astype(np.float32))  # see the module docstring
-        E = I.astype(np.float32)[None, :] * np.exp(-np.sqrt(r2)[:, None] * sig[None, :]) / r2[:, None]
+        r2f = np.maximum(r2, (cut.radius ** 2 / 3.0).astype(np.float32))  # see the module docstring
+        E = I.astype(np.float32)[None, :] * np.exp(-np.sqrt(r2f)[:, None] * sig[None, :]) / r2f[:, None]
         parts.append((cut.level, cut.node, cut.start, cut.count, cut.centres.astype(np.float32), u, E,
-                      tau.astype(np.float32)))
-    cat = [np.concatenate([p[k] for p in parts]) if parts else np.zeros(0) for k in range(8)]
+                      tau.astype(np.float32), np.full(len(tau), k, dtype=np.int32), (r2 / r2f).astype(np.float32)))
+    cat = [np.concatenate([p[i] for p in parts]) if parts else np.zeros(0) for i in range(10)]
     order = np.argsort(cat[0], kind="stable")
     return IncidentLight(*(c[order] for c in cat))
 

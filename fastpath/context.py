@@ -80,3 +80,14 @@ def create_context(device: str = "auto") -> moderngl.Context:
 def renderer_info(ctx: moderngl.Context) -> dict[str, str]:
     """What rendered: for sidecars."""
     return {k: ctx.info[k] for k in ("GL_RENDERER", "GL_VENDOR", "GL_VERSION")}
+
+
+def make_current(ctx: moderngl.Context) -> None:
+    """Make ``ctx`` the thread's current context (several may live in one process: figures runs the flight's
+    renderer between frames of its own, and GL calls go to whichever context is current).
+
+    moderngl has no make-current call: entering a context makes it current, and glcontext keeps the one it
+    replaced in a single slot per context for ``__exit__`` to restore. That slot is why this never exits:
+    nested ``with`` blocks on one context would restore a stale, possibly released, context.
+    """
+    ctx.__enter__()

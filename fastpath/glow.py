@@ -57,13 +57,16 @@ class GlowSplat:
     With ``cloud`` = (colour texture, depth texture) of the cloud's view pass
     (:mod:`fastpath.cloud_view`), each pixel's glow is split at the cloud's
     mean extinction depth and the part behind it is attenuated by the cloud.
+    ``cloud_scale`` = s draws a coarse pass: the target (``width`` × ``height``)
+    has 1/s of the cloud textures' resolution, and pixel (x, y) reads the
+    cloud's texel (s x + s/2, s y + s/2) (:func:`upsample` brings it back).
     """
 
     def __init__(self, ctx: moderngl.Context, table: GlowTable, cam: CameraSpec, lights: np.ndarray,
-                 intensity: np.ndarray, width: int, height: int, cloud: tuple | None = None):
+                 intensity: np.ndarray, width: int, height: int, cloud: tuple | None = None, cloud_scale: int = 1):
         self.ctx = ctx
         self.cloud = cloud
-        defines = {**_table_defines(table), "CLOUD_SPLIT": int(cloud is not None)}
+        defines = {**_table_defines(table), "CLOUD_SPLIT": int(cloud is not None), "CLOUD_SCALE": int(cloud_scale)}
         self.tex = _table_texture(ctx, table)
         self.prog = program(ctx, vertex="glow_splat.vert", geometry="glow_splat.geom", fragment="glow_splat.frag",
                             defines=defines)
@@ -149,3 +152,39 @@ def render_glow_sun(ctx: moderngl.Context, table, cam: CameraSpec, lights: np.nd
                                       "glow", uniforms)
     finally:
         tex.release()
+
+
+def render_split_glow(ctx: moderngl.Context, table: GlowTable, cam: CameraSpec, lights: np.ndarray,
+                      intensity: np.ndarray, width: int, height: int, cloud: tuple, cloud_scale: int = 1,
+                      name: str = "glow") -> np.ndarray:
+    """(height, width, 3) glow radiance split at the cloud (:class:`GlowSplat` with ``cloud`` and
+    ``cloud_scale``), W km⁻² sr⁻¹, into the pooled target ``name``."""
+    splat = GlowSplat(ctx, table, cam, lights, intensity, width, height, cloud=cloud, cloud_scale=cloud_scale)
+    _, fbo = float_target(ctx, width, height, name)
+    try:
+        fbo.use()
+        fbo.clear(0.0, 0.0, 0.0, 0.0)
+        splat.draw()
+        out = read_rgb(fbo, width, height)
+        check(ctx, "glow pass (split at the cloud)")
+        return out
+    finally:
+        splat.release()
+
+
+def coarse_size(width: int, height: int, scale: int) -> tuple[int, int]:
+    """The size of a coarse pass 1/``scale`` of (width, height), rounded up."""
+    return -(-width // scale), -(-height // scale)
+
+
+def upsample(img: np.ndarray, width: int, height: int, scale: int) -> np.ndarray:
+    """(height, width, 3) from a coarse (⌈height/s⌉, ⌈width/s⌉, 3) pass by bilinear interpolation at the
+    fine pixels' centres (edges clamped)."""
+    if scale == 1:
+        return img
+    from scipy.ndimage import map_coordinates
+    y = (np.arange(height) + 0.5) / scale - 0.5
+    x = (np.arange(width) + 0.5) / scale - 0.5
+    yy, xx = np.meshgrid(y, x, indexing="ij")
+    return np.stack([map_coordinates(img[..., c], [yy, xx], order=1, mode="nearest") for c in range(img.shape[-1])],
+                    axis=-1).astype(img.dtype)

@@ -21,10 +21,15 @@ sky's terms (:mod:`fastpath.sunlight`).
 The same sum applies to the air's glow (:func:`fastpath.glow_table.build_octave_table`):
 the table is linear in its entries, so one table holds all the octaves and a
 frame costs exactly what the paper's does. The octaves are a fit, though;
-the ``transport`` model (:func:`ms_model`, the default) keeps them in the
-cloud only and replaces them in the air by the point source's radiative
-transfer (:mod:`fastpath.glow_transport`) and, under a sun, the sunlight's
+the ``transport`` model (:func:`ms_model`) keeps them in the cloud only and
+replaces them in the air by the point source's radiative transfer
+(:mod:`fastpath.glow_transport`) and, under a sun, the sunlight's
 (:mod:`fastpath.sky_transport`): no fitted parameter, the same one table.
+The ``diffusion`` model (the default) adds what the paper's glow leaves out
+between cloud and air: the diffusion equation in the cloud
+(:mod:`fastpath.cloud_diffusion`) gives the light the cloud sends out, which
+lights the air from virtual sources at its surface, and each channel
+source's glow keeps only the light the cloud does not capture.
 
 Measured with ``python -m experiments ms-study`` (results/ms-study/; the
 equiangular multiple-scattering reference; T = 15 km). The *floor* is the
@@ -61,6 +66,25 @@ scattering):
 Frame time at 720 px (median of 3 warm frames, one run): ×1.00–1.06 of the
 paper's single scattering; the tables cost 8–17 s once per storm on this
 2-core machine and are kept on disk (:func:`fastpath.glow_transport.cached_transport_table`).
+
+The models side by side (``python -m experiments ms-summary``,
+results/ms-study/summary.json; mean relative error, 4×4-pooled in brackets,
+on tiny 32×24 / fig5 45×30 / fig6e 45×30):
+
+* ``transport``: 0.130 (0.154) / 0.169 (0.091) / 0.147 (0.137), mean 0.149 (0.128);
+* ``diffusion``: 0.123 (0.100) / 0.157 (0.086) / 0.160 (0.141), mean 0.147 (0.109):
+  tiny's brightness 0.89 → 0.93, fig5's 0.96 → 0.92 (its relative MSE less
+  noise 0.010 → 0.020), fig6e worse by 0.013;
+* ``diffusion-cloud``: 0.126 / 0.157 / 0.178, mean 0.154 (0.110): the
+  diffusion's look of the cloud is no better than the octaves' (fig6e's
+  brightness 1.13 / 1.00 / 0.98, its sunlit cloud too red).
+
+``diffusion`` has the lowest mean and is the default, by a margin (0.002) below
+what the references' noise can resolve unpooled, and 0.019 pooled. Its frame
+costs ×1.40 on tiny at 720 px (ten channel sources and up to 64 virtual ones,
+whose glow is drawn at a quarter of the resolution), ×1.05–1.07 on fig5 and
+fig6e at 180 px; its solve, once per lighting, 0.03 s (tiny) to 2.1 s (fig5,
+100 000 cells).
 """
 
 from __future__ import annotations
@@ -104,11 +128,12 @@ the grid's default row."""
 GLOW_OCTAVES = OctaveSettings(n=2, a=0.15, b=0.4, c=0.0)
 """The glow's octaves: the lowest mean relative error on tiny's air alone (results/ms-study/tiny-air-only)."""
 
-MS_MODELS = ("octaves", "transport")
+MS_MODELS = ("octaves", "transport", "diffusion", "diffusion-cloud")
 """The named multiple-scattering approximations of the fast path (:func:`ms_model`)."""
-DEFAULT_MS_MODEL = "transport"
-"""The one ``compare``, ``figures`` and ``render --multiple-scattering`` use by default: chosen by
-measurement (results/ms-study)."""
+DEFAULT_MS_MODEL = "diffusion"
+"""The one ``compare`` and ``figures`` use: the named model with the lowest mean over tiny, fig5 and fig6e of
+the mean relative error against their lowest-noise multiple-scattering references (``python -m experiments
+ms-summary``, results/ms-study/summary.json: ``best_model``)."""
 
 
 MS_TRUNCATION_KM = 15.0
@@ -129,6 +154,12 @@ def ms_model(name: str) -> dict:
     * ``transport``: the octave sum in the cloud; for the glow, the point source's radiative transfer in
       the air (:mod:`fastpath.glow_transport`: no fitted parameter); under a sun, its light's higher orders
       in the air (:mod:`fastpath.sky_transport`).
+    * ``diffusion``: ``transport``, and the cloud lights the air: the diffusion equation in the cloud
+      (:mod:`fastpath.cloud_diffusion`) gives the light the cloud sends out, which the glow takes from
+      virtual point sources at its surface, while each source's glow keeps only the light the cloud does
+      not capture. The cloud's look stays the octave sum.
+    * ``diffusion-cloud``: ``diffusion`` with the cloud's look from the diffusion as well (its orders ≥ 2
+      toward the eye, in place of the octaves).
 
     Render such a frame with the table's T raised by :func:`ms_truncation` (``compare``, ``figures`` and
     ``render --multiple-scattering`` do).
@@ -138,14 +169,23 @@ def ms_model(name: str) -> dict:
         return {"octaves": CLOUD_OCTAVES, "glow_ms": GLOW_OCTAVES}
     if name == "transport":
         return {"octaves": CLOUD_OCTAVES, "glow_ms": TransportSettings(), "sky_ms": True}
+    from .cloud_diffusion import DiffusionSettings
+    if name == "diffusion":
+        return {"octaves": CLOUD_OCTAVES, "glow_ms": TransportSettings(), "sky_ms": True,
+                "diffusion": DiffusionSettings(eye_emission=False)}
+    if name == "diffusion-cloud":
+        return {"glow_ms": TransportSettings(), "sky_ms": True, "diffusion": DiffusionSettings()}
     raise ValueError(f"multiple scattering = {name!r}: must be one of {MS_MODELS}")
 
 
 def describe_one(v):
-    """The JSON record of one setting: None or a bool as is; the octaves' or the transport table's settings
-    with their ``model``."""
+    """The JSON record of one setting: None or a bool as is; the octaves', the transport table's or the
+    cloud diffusion's settings with their ``model``."""
+    from .cloud_diffusion import DiffusionSettings
     if v is None or isinstance(v, bool):
         return v
+    if isinstance(v, DiffusionSettings):
+        return {"model": "diffusion", **vars(v)}
     return {"model": "octaves" if isinstance(v, OctaveSettings) else "transport", **vars(v)}
 
 

@@ -37,9 +37,9 @@ from scene import Storm
 from .cloud_light import LightTransport, light_cloud
 from .cloud_textures import chord_texture, density_volume
 from .cloud_view import render_view
-from .context import create_context, renderer_info
+from .context import create_context, make_current, renderer_info
 from .gl_util import check, float_target, read_rgb
-from .glow import GlowSplat, render_glow, render_glow_sun
+from .glow import coarse_size, render_glow, render_glow_sun, render_split_glow, upsample
 from .glow_sun import build_sun_table
 from .glow_table import GlowTable, build_octave_table, build_table
 from .glow_transport import TransportSettings, cached_transport_table
@@ -121,6 +121,9 @@ class FastRenderer:
         self._transport: dict[tuple, LightTransport] = {}
         self._sun_tau: dict[tuple, np.ndarray] = {}
         self._sun_ms: dict[str, object] = {}
+        self._diffusion_grids: dict[tuple, object] = {}
+        self._leaf_sigma: dict[str, tuple] = {}
+        self._diffusion: dict[tuple, tuple] = {}
         self._chord = None
 
     def impostor_cache(self, settings: ImpostorSettings, cam, height: int) -> ImpostorCache:
@@ -186,7 +189,8 @@ class FastRenderer:
                epsilon: float | None = None, lod: bool | None = None, extra_layers: bool = False,
                camera=None, reuse_lighting: bool = False, impostors: ImpostorCache | None = None,
                octaves: OctaveSettings | None = None,
-               glow_ms: "OctaveSettings | TransportSettings | None" = None, sky_ms: bool = False) -> Frame:
+               glow_ms: "OctaveSettings | TransportSettings | None" = None, sky_ms: bool = False,
+               diffusion: "DiffusionSettings | None" = None) -> Frame:
         """One frame. ``glow_model``: 'table' (the paper's, truncated at T) or 'sun2005' (density-independent,
         whole rays; :mod:`fastpath.glow_sun`). ``transmittance``, ``epsilon``, ``lod`` default to the
         scene's ``render`` block; ``lod=False`` is ε = 0 (every leaf for every source). ``camera`` replaces the
@@ -199,9 +203,21 @@ class FastRenderer:
         glow's one table: the octave sum (:class:`OctaveSettings`) or the point source's radiative transfer
         (:class:`TransportSettings`, :mod:`fastpath.glow_transport`); see :meth:`table`. ``sky_ms`` adds the
         sunlight's higher orders in the air to the sky pass (:mod:`fastpath.sky_transport`; a scene with a
-        sun only)."""
+        sun only). ``diffusion`` adds the cloud's orders ≥ 2 by the diffusion equation on a coarse grid
+        (:mod:`fastpath.cloud_diffusion`), in place of ``octaves``."""
+        # several renderers may live in one process (figures runs the flight's own): this one's context is
+        # made current for the frame, or GL calls reach another context's objects
+        make_current(self.ctx)
+        return self._render(storm, width, height, spacing, glow_model, transmittance, epsilon, lod, extra_layers,
+                            camera, reuse_lighting, impostors, octaves, glow_ms, sky_ms, diffusion)
+
+    def _render(self, storm, width, height, spacing, glow_model, transmittance, epsilon, lod, extra_layers, camera,
+                reuse_lighting, impostors, octaves, glow_ms, sky_ms, diffusion) -> Frame:
         if glow_model not in GLOW_MODELS:
             raise ValueError(f"glow_model = {glow_model!r}: must be one of {GLOW_MODELS}")
+        if diffusion is not None and octaves is not None and diffusion.eye_emission:
+            raise ValueError("octaves and diffusion's eye_emission are two models of the cloud's look: give one "
+                             "(diffusion with eye_emission=False lights only the air)")
         rs = storm.scene.render
         transmittance = rs.transmittance if transmittance is None else transmittance
         epsilon = rs.epsilon if epsilon is None else epsilon
@@ -217,7 +233,8 @@ class FastRenderer:
                 "point_sources": len(storm.sources),
                 "multiple_scattering": vars(octaves).copy() if octaves else None,
                 "glow_multiple_scattering": describe_one(glow_ms),
-                "sky_multiple_scattering": bool(sky_ms)}
+                "sky_multiple_scattering": bool(sky_ms),
+                "cloud_diffusion": describe_one(diffusion)}
         t_all = time.perf_counter()
         t0 = time.perf_counter()
         if glow_model == "sun2005":
@@ -258,6 +275,13 @@ class FastRenderer:
                 t0 = time.perf_counter()
                 source_term = source_term + self._sun_sky_term(storm, tree, eye, octaves)
                 times["cloud_sun_sky"] = time.perf_counter() - t0
+            if diffusion is not None:
+                t0 = time.perf_counter()
+                s_ms, sol = self._diffusion_term(storm, tree, light.transport, diffusion, eye, lkey)
+                if diffusion.eye_emission:
+                    source_term = source_term + s_ms
+                times["cloud_diffusion"] = time.perf_counter() - t0
+                info["cloud_diffusion_solve"] = sol
             info.update(transmittance=transmittance, epsilon=epsilon if lod else 0.0, lod=bool(lod and epsilon > 0),
                         metaballs=len(tree.leaves), octree_levels=tree.depth + 1,
                         cut_total=int(sum(light.cut_sizes)), cut_mean=float(np.mean(light.cut_sizes)) if light.cut_sizes else 0.0,
@@ -269,20 +293,26 @@ class FastRenderer:
             # the eye sees near the source's image: each source's glow is scaled by that transmittance
             src_vis = np.exp(-self._eye_tau(storm, kernel, eye, src.position))
             info["source_visibility_mean"] = float(src_vis.mean()) if len(src_vis) else 1.0
-            if glow_model == "table" and len(src):
+            g_pos, g_int = src.position, src.intensity * src_vis[:, None]
+            v_pos, v_int, v_scale = np.zeros((0, 3)), np.zeros((0, 3)), 1
+            if diffusion is not None and diffusion.air_sources:
+                # the air takes each source's light that the cloud does not, and the light the cloud sends out
+                dsol = self._diffusion[(lkey, diffusion.key())][0]
+                g_int = g_int * (1.0 - dsol.captured / (4 * np.pi))[:, None]
+                v_pos, v_int = dsol.virtual
+                if len(v_pos):
+                    v_int = v_int * np.exp(-self._eye_tau(storm, kernel, eye, v_pos))[:, None]
+                v_scale = diffusion.air_glow_scale
+                info["air_sources"] = len(v_pos)
+            if glow_model == "table" and len(g_pos) + len(v_pos):
                 def glow(cloud_tex):
-                    splat = GlowSplat(ctx, tab, cam, src.position, src.intensity * src_vis[:, None], w, h,
-                                      cloud=cloud_tex)
-                    _, gfbo = float_target(ctx, w, h, "glow")
-                    try:
-                        gfbo.use()
-                        gfbo.clear(0.0, 0.0, 0.0, 0.0)
-                        splat.draw()
-                        out = read_rgb(gfbo, w, h)
-                        check(ctx, "glow pass (split at the cloud)")
-                        return out
-                    finally:
-                        splat.release()
+                    out = render_split_glow(ctx, tab, cam, g_pos, g_int, w, h, cloud_tex)
+                    if len(v_pos):  # smooth light: a coarse pass
+                        cw, ch = coarse_size(w, h, v_scale)
+                        coarse = render_split_glow(ctx, tab, cam, v_pos, v_int, cw, ch, cloud_tex, v_scale,
+                                                   "glow_coarse")
+                        out = out + upsample(coarse, w, h, v_scale)
+                    return out
             cloud_only: dict = {}
             if plan is None:
                 view, trans = render_view(ctx, cam, w, h, leaves.centres, leaves.q, leaves.radius, source_term,
@@ -356,15 +386,86 @@ class FastRenderer:
         self._sun_ms[key] = sun_source(storm)
         return self._sun_ms[key], time.perf_counter() - t0
 
-    def _sun_sky_term(self, storm: Storm, tree: Octree, eye: np.ndarray, octaves=None) -> np.ndarray:
-        """S_j of the sun and the sky per leaf (:mod:`fastpath.sunlight`); the optical depths are cached per
-        physical scene (they do not depend on the eye)."""
+    def diffusion_grid(self, storm: Storm, settings: "DiffusionSettings"):
+        """The cloud's diffusion grid and its matrices (:func:`fastpath.cloud_diffusion.build_grid`), cached per
+        physical scene and grid."""
+        from .cloud_diffusion import build_grid
+        key = (storm.physical_hash, settings.coarsen, settings.density, settings.min_optical_size)
+        if key not in self._diffusion_grids:
+            c = storm.cloud
+            self._diffusion_grids = {key: build_grid(storm.field, c.kappa, c.albedo, c.g, settings)}
+        return self._diffusion_grids[key]
+
+    def leaf_optics(self, storm: Storm, tree: Octree) -> tuple[np.ndarray, np.ndarray]:
+        """σ_t(c_j) = κ ρ_c(c_j) at every leaf's centre (km⁻¹) and its chord's reach
+        per face (:func:`fastpath.cloud_diffusion.leaf_reach`), cached per physical scene."""
+        from .cloud_diffusion import leaf_reach
+        key = storm.physical_hash
+        if key not in self._leaf_sigma:
+            lv = tree.leaves
+            sigma = storm.cloud.kappa * storm.field.density(lv.centres)
+            self._leaf_sigma = {key: (sigma, leaf_reach(storm.field, storm.cloud.kappa, lv.centres, lv.index))}
+        return self._leaf_sigma[key]
+
+    def _diffusion_term(self, storm: Storm, tree: Octree, transport: LightTransport, settings: "DiffusionSettings",
+                        eye: np.ndarray, lkey: tuple):
+        """S_j^ms of :mod:`fastpath.cloud_diffusion` per leaf and a record of the solve (unknowns, iterations,
+        residual, seconds). The reduced light is the point sources' cut (Eq. 9 without the phase) and, under a
+        sun, the sun's and the sky's. The solve does not depend on the eye: it is kept per lighting (``lkey``)
+        and settings, and a later frame only takes φ_d at its emission points."""
+        from . import cloud_diffusion as cd
+        from .sunlight import sun_sky_reduced_light
+        grid = self.diffusion_grid(storm, settings)
+        sigma, reach = self.leaf_optics(storm, tree)
+        key = (lkey, settings.key())
+        if key not in self._diffusion:
+            t0 = time.perf_counter()
+            chords = cd.node_means(tree, sigma * float(np.min(tree.spacing)))
+            reaches = cd.node_means(tree, reach)
+            sums = [m * lv.count for m, lv in zip(cd.node_means(tree, sigma), tree.levels)]
+            captured = None
+            if settings.captured_directions:
+                kernel, _ = self.kernel(storm, "raymarch")
+                captured = cd.captured_solid_angle(storm.sources.position, storm.field.bounds(),
+                                                   kernel.optical_depth_pairs, storm.cloud.kappa,
+                                                   settings.captured_directions)
+            phi, flux = cd.reduced_light(tree, transport.incident, chords, reaches, sums, captured, storm.sources,
+                                         storm.air.sigma_t)
+            if has_sky_pass(storm):
+                p2, f2 = sun_sky_reduced_light(storm, tree.leaves.centres, self._sun_sky_tau(storm, tree),
+                                               chords[0], reach)
+                phi, flux = phi + p2, flux + f2
+            sol = cd.solve_cloud(grid, tree, storm, settings, sigma, phi, flux)
+            record = {"unknowns": int(grid.inside.sum()), "cell_km": grid.h.tolist(), "iterations": sol.iterations,
+                      "residual": sol.residual}
+            if settings.air_sources:
+                fp, fs, fw = cd.escaping_faces(grid, sol)
+                vp, vi = cd.virtual_sources(fp, fs, fw, settings.air_sources, float(np.max(grid.h)))
+                sol.virtual = (vp, vi)
+                sol.captured = captured
+                record.update(escaping_power_w=fw.sum(axis=0).tolist(), air_sources=len(vp))
+            record["solve_s"] = time.perf_counter() - t0
+            self._diffusion = {key: (sol, record)}
+        sol, record = self._diffusion[key]
+        if not settings.eye_emission:
+            return None, record
+        pts = tree.leaves.centres
+        if settings.surface_emission:
+            pts = cd.emission_points(pts, eye, reach, storm.field.radius, float(np.min(tree.spacing)))
+        return cd.emission(grid, sol, storm.cloud.albedo, pts), record
+
+    def _sun_sky_tau(self, storm: Storm, tree: Octree) -> np.ndarray:
+        """(2, M) optical depths of every leaf toward the sun and straight up, cached per physical scene (they
+        do not depend on the eye)."""
         key = (storm.physical_hash, self.cloud.volume_oversample, self.cloud.march_step)
-        centres = tree.leaves.centres
         if key not in self._sun_tau:
             march, _ = self.kernel(storm, "raymarch")
-            self._sun_tau = {key: sun_sky_depths(storm, centres, march.optical_depth_pairs)}
-        return sun_sky_source_term(storm, centres, eye, self._sun_tau[key], octaves)
+            self._sun_tau = {key: sun_sky_depths(storm, tree.leaves.centres, march.optical_depth_pairs)}
+        return self._sun_tau[key]
+
+    def _sun_sky_term(self, storm: Storm, tree: Octree, eye: np.ndarray, octaves=None) -> np.ndarray:
+        """S_j of the sun and the sky per leaf (:mod:`fastpath.sunlight`)."""
+        return sun_sky_source_term(storm, tree.leaves.centres, eye, self._sun_sky_tau(storm, tree), octaves)
 
     def _eye_tau(self, storm: Storm, kernel, eye: np.ndarray, points: np.ndarray) -> np.ndarray:
         """Cloud optical depth from the eye (or one start per point) to each point: the ray-march kernel

@@ -88,3 +88,30 @@ def sun_sky_source_term(storm: Storm, centres: np.ndarray, eye: np.ndarray, tau:
         f = octave_factor(tau[1], np.ones(len(centres)), 0.0, octaves) * np.float32(4 * np.pi)
         S += sky * np.exp(-sig * exit_distance(lo, hi, centres, UP)[:, None]) * f[:, None]
     return S * storm.cloud.albedo
+
+
+def sun_sky_reduced_light(storm: Storm, centres: np.ndarray, tau: np.ndarray, x: np.ndarray,
+                          face_reach: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The sun's and the sky's reduced light at each leaf for the cloud's diffusion
+    (:mod:`fastpath.cloud_diffusion`): chord-mean fluence (M, 3), W km⁻², and flux (M, 3, 3), from the
+    (2, M) optical depths, the leaves' optical chords x = σ_t h and their fringes per face
+    (:func:`fastpath.cloud_diffusion.leaf_reach`). The sky's light is the same
+    approximation as its S_j^sky: 4π L_sky with the zenith's transmittance, no net flux."""
+    from .cloud_diffusion import beam_reach, mean_chord_factor
+    sc = storm.scene
+    sig = storm.air.sigma_t
+    phi = np.zeros((len(centres), 3))
+    flux = np.zeros((len(centres), 3, 3))
+    if sc.sun.enabled:
+        w = np.asarray(sc.sun.direction())
+        reach = None if face_reach is None else beam_reach(face_reach, np.broadcast_to(-w, centres.shape))
+        e = sun_irradiance(sc, sig, centres) * (np.exp(-tau[0]) * mean_chord_factor(tau[0], x, reach))[:, None]
+        phi += e
+        flux += e[:, :, None] * (-w)[None, None, :]
+    sky = np.asarray(sc.atmosphere.sky_radiance)
+    if sc.atmosphere.bounded and sky.max() > 0:
+        lo, hi = air_box(sc)
+        reach = None if face_reach is None else beam_reach(face_reach, np.broadcast_to(-UP, centres.shape))
+        t = np.exp(-tau[1]) * mean_chord_factor(tau[1], x, reach)
+        phi += 4 * np.pi * sky * np.exp(-sig * exit_distance(lo, hi, centres, UP)[:, None]) * t[:, None]
+    return phi, flux

@@ -22,6 +22,8 @@ nvidia-smi -L | tee "$out/gpu.txt"
     --out "$out/fastpath/fig6e-transport.exr"
 "$py" -m experiments render fig5 --renderer fastpath --gl-device gpu --multiple-scattering octaves \
     --out "$out/fastpath/fig5-octaves.exr"
+"$py" -m experiments render fig5 --renderer fastpath --gl-device gpu --multiple-scattering diffusion \
+    --out "$out/fastpath/fig5-diffusion.exr"
 # the §4.3 fly-through with and without impostors (the paper's tolerances and a looser C_ang), same device
 "$py" -m experiments impostors fig5 --gl-device gpu --c-dist 0.1 --c-ang 5 20 --out "$out/impostors"
 # reference: the fig5 single-scattering equiangular reference on cuda_ad_rgb, into a private cache

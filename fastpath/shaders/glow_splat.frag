@@ -8,6 +8,9 @@
 #ifndef CLOUD_SPLIT
 #define CLOUD_SPLIT 0
 #endif
+#ifndef CLOUD_SCALE
+#define CLOUD_SCALE 1   // the cloud's textures have CLOUD_SCALE× this target's resolution (a coarse glow pass)
+#endif
 flat in vec3 g_rel;
 flat in vec3 g_power;
 out vec4 frag;
@@ -18,7 +21,7 @@ uniform sampler2D cloud_depth;    // r: Σ d_j (T before j − T after j), km
 void main() {
     vec3 e = camera_ray(gl_FragCoord.xy);
 #if CLOUD_SPLIT
-    ivec2 px = ivec2(gl_FragCoord.xy);
+    ivec2 px = min(ivec2(gl_FragCoord.xy) * CLOUD_SCALE + CLOUD_SCALE / 2, textureSize(cloud_colour, 0) - 1);
     float Tc = texelFetch(cloud_colour, px, 0).a;
     float D = texelFetch(cloud_depth, px, 0).r;
     if (Tc > 0.999999) {

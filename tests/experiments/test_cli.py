@@ -96,10 +96,14 @@ def test_ms_study_measures_the_models_against_its_reference(tmp_path):
                        env={**os.environ, "TESTBED_CACHE": str(env_cache)})
     assert r.returncode == 0, r.stderr
     res = json.loads((tmp_path / "s" / "study.json").read_text())
-    models = [(row["octaves"] is not None, (row["glow_ms"] or {}).get("model")) for row in res["rows"]]
-    assert models == [(False, None), (True, None), (False, "transport"), (True, "transport")]
+    models = [(row["octaves"] is not None, (row["glow_ms"] or {}).get("model"), row.get("model"))
+              for row in res["rows"]]
+    assert models == [(False, None, None), (True, None, None), (False, "transport", None), (True, "transport", None),
+                      (True, "transport", "diffusion"), (False, "transport", "diffusion-cloud")]
+    assert res["rows"][-1]["diffusion_solve"]["unknowns"] > 0
     assert 0.0 < res["reference_noise"]["multiple_mean_rel_error_floor"] < 1.0
     assert res["timing"]["transport_table_precompute_s"] > 0 and res["timing"]["ratio_transport_over_single"] > 0
+    assert res["timing"]["diffusion_solve_s"] > 0 and res["timing"]["ratio_diffusion_over_single"] > 0
     assert res["truncation_km"] == 6.0 and (tmp_path / "s" / "scene.toml").is_file()
 
 

@@ -15,6 +15,10 @@ def _study(path, mre_by_setting, sky=False):
         if sky:  # the same setting without the sun's higher orders: not the full model, ignored
             rows.append({"octaves": {"n": n, "a": a, "b": b, "c": c}, "glow_ms": {"model": "transport"},
                          "sky_ms": False, "vs_multiple": {"mean_rel_error": 0.0}})
+    # a named model on the same octaves (the cloud's diffusion): listed as a model, never a grid setting
+    rows.append({"model": "diffusion", "octaves": {"n": 4, "a": 0.5, "b": 0.95, "c": 0.5},
+                 "glow_ms": {"model": "transport"}, "sky_ms": sky,
+                 "vs_multiple": {"mean_rel_error": 0.01, "mean_rel_error_pooled4": 0.005}})
     path.mkdir(parents=True)
     (path / "study.json").write_text(json.dumps({"rows": rows, "reference_noise": {"multiple_mean_rel_error_floor": 0.1},
                                                  "references": {"multiple": {"key": path.name}}}))
@@ -28,8 +32,27 @@ def test_the_lowest_mean_over_the_scenes_is_chosen(tmp_path):
     assert res["chosen"]["octaves"] == {"n": 4, "a": 0.5, "b": 0.95, "c": 0.5}
     assert res["chosen"]["mean_over_scenes"] == pytest.approx(0.16)
     assert json.loads((tmp_path / "summary.json").read_text())["floors"] == {"one": 0.1, "two": 0.1}
+    assert res["models"]["diffusion"]["mean_over_scenes"] == pytest.approx(0.01)
+    assert res["models"]["diffusion"]["pooled4_mean_over_scenes"] == pytest.approx(0.005)
+    assert res["models"]["single"]["mean_over_scenes"] == pytest.approx(0.9)
+    assert res["best_model"] == "diffusion"
 
 
 def test_a_missing_study_names_what_to_run(tmp_path):
     with pytest.raises(FileNotFoundError, match="run the ms-study"):
         run(tmp_path, ["absent"], tmp_path / "summary.json")
+
+
+def test_the_code_holds_what_the_committed_summary_chose():
+    """CLOUD_OCTAVES and DEFAULT_MS_MODEL are the choices of results/ms-study/summary.json: regenerating the
+    studies and the summary must be followed by updating them (or this fails)."""
+    from pathlib import Path
+
+    from fastpath.multiple_scattering import CLOUD_OCTAVES, DEFAULT_MS_MODEL
+    path = Path(__file__).resolve().parents[2] / "results" / "ms-study" / "summary.json"
+    if not path.is_file():
+        pytest.skip(f"{path} is missing: python -m experiments ms-summary makes it")
+    summary = json.loads(path.read_text())
+    assert summary["chosen"]["octaves"] == {"n": CLOUD_OCTAVES.n, "a": CLOUD_OCTAVES.a, "b": CLOUD_OCTAVES.b,
+                                            "c": CLOUD_OCTAVES.c}
+    assert summary["best_model"] == DEFAULT_MS_MODEL

@@ -2,7 +2,7 @@
 
 import pytest
 
-from fastpath.context import GLContextError, create_context, nvidia_present, renderer_info
+from fastpath.context import GLContextError, create_context, make_current, nvidia_present, renderer_info
 
 
 def test_context_reports_its_renderer(gl_ctx):
@@ -19,3 +19,24 @@ def test_asking_for_a_gpu_without_one_is_an_error():
 def test_bad_device_name():
     with pytest.raises(GLContextError, match="'auto', 'gpu' or 'cpu'"):
         create_context("tpu")
+
+
+def test_a_renderer_draws_in_its_own_context_after_another_was_made(gl_ctx, tiny_storm):
+    """figures runs the flight's renderer between two of its own frames: the second frame must not reach the
+    other context's objects (it did, and failed with GL_INVALID_OPERATION on the coarse glow's program, which
+    only the first context had)."""
+    from fastpath.multiple_scattering import ms_model
+    from fastpath.renderer import FastRenderer
+    first = FastRenderer(gl_ctx)
+    a = first.render(tiny_storm, 24, 18, **ms_model("diffusion")).layers["view"]
+    other = create_context()
+    try:
+        FastRenderer(other).render(tiny_storm, 20, 16)
+        b = first.render(tiny_storm, 24, 18, **ms_model("diffusion")).layers["view"]
+    finally:
+        # the other context stays alive: releasing it here broke gl_ctx for the tests after this one
+        # (GL_INVALID_VALUE in their compute dispatches; measured, the cause inside glcontext's EGL release unread)
+        make_current(gl_ctx)  # for the tests after this one, which call gl_ctx directly
+    assert b.max() > 0
+    import numpy as np
+    np.testing.assert_array_equal(a, b)

@@ -42,3 +42,46 @@ def test_splat_footprints_miss_no_pixel(gl_ctx, fig5_scene):
     a = render_glow(gl_ctx, tab, cam, pos, power, 96, 64, method="splat")
     b = render_glow(gl_ctx, tab, cam, pos, power, 96, 64, method="fullscreen")
     np.testing.assert_allclose(a, b, rtol=2e-5, atol=1e-7 * b.max())
+
+
+def _split_glow(ctx, tab, cam, pos, power, w, h, colour, depth, scale):
+    """The glow split at a cloud given as (h', w', 4) colour (alpha: transmittance) and (h', w') depth arrays
+    (GL row order), drawn at w × h with ``cloud_scale``."""
+    from fastpath.glow import render_split_glow
+    ht, wt = depth.shape
+    ct = ctx.texture((wt, ht), 4, data=colour.astype(np.float32).tobytes(), dtype="f4")
+    d4 = np.zeros((ht, wt, 4), np.float32)
+    d4[..., 0] = depth
+    dt = ctx.texture((wt, ht), 4, data=d4.tobytes(), dtype="f4")
+    try:
+        return render_split_glow(ctx, tab, cam, pos, power, w, h, (ct, dt), scale, "test_split")
+    finally:
+        ct.release()
+        dt.release()
+
+
+def test_a_coarse_glow_pass_reads_the_cloud_at_its_pixels_centres(gl_ctx, tiny_storm):
+    """cloud_scale = s: pixel (x, y) of the coarse pass reads the fine cloud texel (s x + s/2, s y + s/2), so it
+    equals a pass at the coarse size against the cloud subsampled there (the virtual sources' glow)."""
+    from fastpath.glow import coarse_size, upsample
+    cam = tiny_storm.scene.camera
+    tab = build_table(tiny_storm.air, 1.5, 64, 48)
+    pos, power = tiny_storm.sources.position, tiny_storm.sources.intensity
+    rng = np.random.default_rng(5)
+    W, H, s = 64, 48, 4
+    colour = np.zeros((H, W, 4))
+    colour[..., 3] = rng.uniform(0.0, 1.0, (H, W))
+    depth = rng.uniform(1.0, 9.0, (H, W)) * (1.0 - colour[..., 3])
+    w, h = coarse_size(W, H, s)
+    iy = np.minimum(np.arange(h) * s + s // 2, H - 1)
+    ix = np.minimum(np.arange(w) * s + s // 2, W - 1)
+    coarse = _split_glow(gl_ctx, tab, cam, pos, power, w, h, colour, depth, s)
+    want = _split_glow(gl_ctx, tab, cam, pos, power, w, h, colour[iy][:, ix], depth[iy][:, ix], 1)
+    assert want.max() > 0
+    np.testing.assert_allclose(coarse, want, rtol=1e-6, atol=1e-9 * want.max())
+    # bilinear upsampling keeps a linear ramp (inside the clamped border)
+    ramp = np.broadcast_to(np.arange(w, dtype=np.float64)[None, :, None], (h, w, 3))
+    up = upsample(ramp, W, H, s)
+    x = (np.arange(W) + 0.5) / s - 0.5
+    inner = (x >= 0) & (x <= w - 1)
+    np.testing.assert_allclose(up[:, inner, 0], np.broadcast_to(x[inner], (H, inner.sum())), atol=1e-12)

@@ -90,5 +90,8 @@ def test_named_models():
     assert DEFAULT_MS_MODEL in MS_MODELS
     assert isinstance(ms_model("transport")["glow_ms"], TransportSettings)
     assert describe(ms_model("octaves"))["glow_ms"]["model"] == "octaves"
-    with pytest.raises(ValueError, match="multiple scattering = 'diffusion'"):
-        ms_model("diffusion")
+    assert ms_model("diffusion")["octaves"] is not None and not ms_model("diffusion")["diffusion"].eye_emission
+    assert "octaves" not in ms_model("diffusion-cloud") and ms_model("diffusion-cloud")["diffusion"].eye_emission
+    assert describe(ms_model("diffusion"))["diffusion"]["model"] == "diffusion"
+    with pytest.raises(ValueError, match="multiple scattering = 'photons'"):
+        ms_model("photons")

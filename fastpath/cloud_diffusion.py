@@ -1,0 +1,672 @@
+"""The cloud's multiple scattering by diffusion on a grid, and the light it sends into the air (beyond the paper).
+
+Stam, "Multiple scattering as a diffusion process", Eurographics Rendering
+Workshop 1995, for clouds; the P1 / diffusion equations of Ishimaru, *Wave
+Propagation and Scattering in Random Media* (1978), ch. 9. The light that has
+scattered at least once has the fluence φ_d(x) (W km⁻²), the solution of
+
+    −∇·(D ∇φ_d) + σ_a φ_d = Q₀ − ∇·(3 D Q₁),     D = 1 / (3 σ_tr),  σ_tr = σ_a + σ_s (1 − g),
+
+with the sources of the reduced (never scattered) light of the point
+sources, the sun and the sky, whose fluence is φ_ri and whose flux is F_ri:
+
+    Q₀ = σ_s φ_ri,    Q₁ = g σ_s F_ri                       (W km⁻³; Q₁ a vector),
+
+and at the cloud's surface the Marshak condition φ_d = 0 at the extrapolated
+distance 2D outside it (index-matched: no Fresnel). Two uses:
+
+* **The cloud's look** (``eye_emission``): every leaf metaball j adds the
+  radiance that this light scatters toward the eye,
+
+      S_j^ms(λ) = ω_c(λ) φ_d(x_j, λ) / (4π)                  W km⁻² sr⁻¹,
+
+  to the paper's single-scattering S_j (Eq. 9): orders ≥ 2, isotropic, x_j a
+  mean free path below the metaball's surface toward the eye
+  (:func:`emission_points`; the Eddington–Barbier depth). The billboards
+  composite it as they do S_j (:mod:`fastpath.cloud_view`).
+* **The air lit by the cloud** (``air_sources``): the power leaving through
+  the cloud's boundary faces (:func:`escaping_faces`) becomes a few virtual
+  point sources in the air (:func:`virtual_sources`), drawn by the glow's one
+  table like the channel's; each channel source's glow then keeps the share
+  1 − Ω_k/4π of its light that the cloud does not capture
+  (:func:`captured_solid_angle`). The paper's glow lets every source light
+  the air as if there were no cloud.
+
+It reuses the paper's machinery: φ_ri at each leaf is Eq. (9)'s I_k e^{−τ_kj −
+σ r} / r² with the cut's optical depths τ_kj (Eqs. 10, 12); what is new is a
+sparse linear solve (SciPy's conjugate gradients, its matrix built once per
+cloud), once per lighting: a later frame under the same lightning only looks
+φ_d up. Three facts of the discretisation:
+
+* **The deposit.** A metaball a few mean free paths thick takes most of a
+  beam's power in its first mean free path, so σ_s φ_ri at its centre (the
+  paper's sample point) is far below the power it scatters. Each leaf takes
+  the mean of φ_ri over a chord h (the lattice step) along the beam centred on
+  c_j, the exact mean for a locally uniform medium (:func:`mean_chord_factor`),
+  with the chord's front reaching back through the metaball's fringe where
+  the leaf has an empty face toward the source (:func:`leaf_reach`); a source
+  inside a leaf's voxel gives it Ω ≤ 4π. Even so the lattice misses part of
+  the fringe (on tiny 55 of 70 W), so each source's deposits are scaled to
+  the power the cloud takes from it, I_k Ω_k, Ω_k = ∫ (1 − e^{−τ_∞}) dω on 1024
+  directions of the transmittance kernel.
+* **The grid.** Cells are ``coarsen``³ lattice voxels over the lattice grown
+  by the metaballs' reach; a cell's σ_t is κ times the mean of ρ_c at its
+  lattice points (``density = "sampled"``); a cell whose optical size σ_t h is
+  below ``min_optical_size`` is outside the cloud (the light streams there).
+* **Checks** (tests/fastpath/test_cloud_diffusion.py): the closed form of a
+  point source in an unbounded homogeneous medium, φ = P e^{−r/L} / (4π D r),
+  L = √(D/σ_a) (3.5 % at four cells from the source, 0.8 % at eight); the
+  solve against SciPy's sparse LU (:func:`solve_oracle`); absorbed plus
+  escaping power equal to the sources' (1e-8); the deposits' telescoping sum
+  along a beam; Ω of a ball in closed form; the deposits equal to I_k Ω_k.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import astuple, dataclass
+from functools import cached_property
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from scipy.ndimage import map_coordinates
+
+from scene.field import WYVILL_VOLUME_FACTOR, LatticeField
+
+INV_4PI = 1.0 / (4.0 * math.pi)
+
+
+@dataclass(frozen=True)
+class DiffusionSettings:
+    """The diffusion grid and its solve."""
+
+    coarsen: int = 1
+    """Lattice cells per grid cell along each axis, in [1, 8] (the grid's cells are this many leaf voxels wide)."""
+    min_optical_size: float = 0.5
+    """σ_t h below which a cell is outside the cloud, in [0, 10] (h the cell's edge, km)."""
+    density: str = "sampled"
+    """How a cell gets its σ_t: 'sampled' (ρ_c at its lattice points, fringe included) or 'lumped' (the mass
+    of the metaballs centred in it)."""
+    first_moment: bool = True
+    """Include the forward-scattering source −∇·(3D Q₁) (False: the isotropic source Q₀ only)."""
+    rtol: float = 1e-6
+    """Relative residual at which conjugate gradients stop, in (0, 1e-2]."""
+    eye_emission: bool = True
+    """Add S_j^ms to the leaves' light toward the eye (False: the solve feeds only ``air_sources``; the
+    cloud's own look is left to another model, e.g. the octave sum)."""
+    surface_emission: bool = True
+    """Take each leaf's φ_d a mean free path below its surface toward the eye (:func:`emission_points`;
+    False: at its centre)."""
+    air_sources: int = 64
+    """Point sources for the light leaving the cloud into the air's glow (:func:`virtual_sources`), in
+    [0, 1024] (0: none; the cloud then lights only the eye). With them each point source's glow is scaled by
+    1 − Ω_k / 4π (Ω_k its :func:`captured_solid_angle`): the air takes the light the cloud does not."""
+    air_glow_scale: int = 4
+    """The virtual sources' glow is drawn at 1/this of the frame's resolution and upsampled (their light is
+    smooth; each source costs a splat over the frame), in [1, 16]."""
+    captured_directions: int = 1024
+    """Directions per source of :func:`captured_solid_angle`, which scales each source's deposits to the
+    power the cloud takes from it, in [0, 65536] (0: no scaling)."""
+
+    def __post_init__(self):
+        if not isinstance(self.coarsen, int) or not 1 <= self.coarsen <= 8:
+            raise ValueError(f"diffusion.coarsen = {self.coarsen!r}: must be an integer in [1, 8]")
+        if self.density not in ("sampled", "lumped"):
+            raise ValueError(f"diffusion.density = {self.density!r}: must be 'sampled' or 'lumped'")
+        if not 0.0 <= self.min_optical_size <= 10.0:
+            raise ValueError(f"diffusion.min_optical_size = {self.min_optical_size!r}: must be in [0, 10]")
+        if not isinstance(self.captured_directions, int) or not 0 <= self.captured_directions <= 65536:
+            raise ValueError(f"diffusion.captured_directions = {self.captured_directions!r}: must be an integer in "
+                             "[0, 65536]")
+        if not isinstance(self.air_sources, int) or not 0 <= self.air_sources <= 1024:
+            raise ValueError(f"diffusion.air_sources = {self.air_sources!r}: must be an integer in [0, 1024]")
+        if self.air_sources and not self.captured_directions:
+            raise ValueError("diffusion.air_sources > 0 needs diffusion.captured_directions > 0 (the air then takes "
+                             "each source's light that the cloud does not)")
+        if not isinstance(self.air_glow_scale, int) or not 1 <= self.air_glow_scale <= 16:
+            raise ValueError(f"diffusion.air_glow_scale = {self.air_glow_scale!r}: must be an integer in [1, 16]")
+        if not 0.0 < self.rtol <= 1e-2:
+            raise ValueError(f"diffusion.rtol = {self.rtol!r}: must be in (0, 0.01]")
+
+    def key(self) -> tuple:
+        return astuple(self)
+
+
+@dataclass(frozen=True)
+class DiffusionGrid:
+    """The cell-centred grid of the diffusion equation over a cloud, and its matrices.
+
+    Cell (i, j, k) has its centre at ``origin + (i + ½, j + ½, k + ½) h``;
+    index 0 and the last index along each axis are a ring of outside cells
+    (the Marshak condition's neighbours).
+    """
+
+    sigma_t: np.ndarray
+    """(nx, ny, nz) cell-mean extinction σ_t, km⁻¹ (channel-independent: κ ρ̄)."""
+    inside: np.ndarray
+    """(nx, ny, nz) bool: the cells that are unknowns of the solve."""
+    origin: np.ndarray
+    """Lower corner of cell (0, 0, 0), km."""
+    h: np.ndarray
+    """(3,) cell edges, km."""
+    albedo: np.ndarray
+    """(3,) ω_c per channel."""
+    g: float
+    """HG asymmetry of the cloud."""
+    coarsen: int
+    """Lattice cells per grid cell and axis."""
+    offset: int = 1
+    """Grid cells before lattice voxel 0 along each axis (the outside ring and the fringe)."""
+
+    @cached_property
+    def unknowns(self) -> np.ndarray:
+        """(nx, ny, nz) int: the unknown's number of each inside cell, −1 outside."""
+        idx = np.full(self.inside.shape, -1, dtype=np.int64)
+        idx[self.inside] = np.arange(int(self.inside.sum()))
+        return idx
+
+    def coefficients(self, channel: int) -> tuple[np.ndarray, np.ndarray]:
+        """(σ_a, D) per cell for one channel, km⁻¹ and km (D = 0 outside)."""
+        w = float(self.albedo[channel])
+        sa = (1.0 - w) * self.sigma_t
+        tr = sa + w * (1.0 - self.g) * self.sigma_t
+        D = np.where(self.inside, 1.0 / (3.0 * np.maximum(tr, 1e-30)), 0.0)
+        return sa, D
+
+    def matrix(self, channel: int) -> sp.csr_matrix:
+        """The SPD matrix A of A φ = b over the inside cells (km⁻¹): σ_a + Σ_faces G_f / h."""
+        return self._matrices[self._channel_key(channel)]
+
+    def _channel_key(self, channel: int) -> float:
+        return float(self.albedo[channel])
+
+    @cached_property
+    def _matrices(self) -> dict:
+        return {self._channel_key(c): self._assemble(c) for c in range(3)}
+
+    def face_conductances(self, D: np.ndarray, axis: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For the faces between cells n and n+1 along ``axis``: G/h (km⁻¹) and the two sides' inside masks.
+
+        Inside–inside: the harmonic mean of D over h, divided by h; inside–outside:
+        D / (h/2 + 2D) / h, the flux to φ = 0 at the extrapolated distance 2D beyond the face.
+        """
+        h = float(self.h[axis])
+        n = D.shape[axis]
+        a = np.take(D, range(0, n - 1), axis=axis)
+        b = np.take(D, range(1, n), axis=axis)
+        ia = np.take(self.inside, range(0, n - 1), axis=axis)
+        ib = np.take(self.inside, range(1, n), axis=axis)
+        both = ia & ib
+        G = np.zeros_like(a)
+        G[both] = 2.0 * a[both] * b[both] / (a[both] + b[both]) / h
+        oa = ia & ~ib
+        G[oa] = a[oa] / (0.5 * h + 2.0 * a[oa])
+        ob = ib & ~ia
+        G[ob] = b[ob] / (0.5 * h + 2.0 * b[ob])
+        return G / h, ia, ib
+
+    def _assemble(self, channel: int) -> sp.csr_matrix:
+        sa, D = self.coefficients(channel)
+        num = self.unknowns
+        N = int(self.inside.sum())
+        diag = sa[self.inside].astype(np.float64).copy()
+        rows, cols, vals = [], [], []
+        for axis in range(3):
+            G, ia, ib = self.face_conductances(D, axis)
+            n = D.shape[axis]
+            na = np.take(num, range(0, n - 1), axis=axis)
+            nb = np.take(num, range(1, n), axis=axis)
+            face = G > 0
+            np.add.at(diag, na[face & ia], G[face & ia])
+            np.add.at(diag, nb[face & ib], G[face & ib])
+            both = face & ia & ib
+            rows += [na[both], nb[both]]
+            cols += [nb[both], na[both]]
+            vals += [-G[both], -G[both]]
+        rows = np.concatenate(rows + [np.arange(N)])
+        cols = np.concatenate(cols + [np.arange(N)])
+        vals = np.concatenate(vals + [diag])
+        return sp.csr_matrix((vals, (rows, cols)), shape=(N, N))
+
+    def cell_of_lattice(self, lattice_index: np.ndarray) -> np.ndarray:
+        """(M, 3) grid cell of (M, 3) lattice voxel coordinates."""
+        return np.asarray(lattice_index) // self.coarsen + self.offset
+
+    def right_hand_side(self, channel: int, q0: np.ndarray, q1: np.ndarray | None) -> np.ndarray:
+        """b over the inside cells: Q₀ − ∇·(3 D Q₁) (W km⁻³), Q₀ (nx, ny, nz), Q₁ (3, nx, ny, nz) or None.
+
+        The divergence is the net outflow of 3 D Q₁ through each cell's faces
+        (each face takes the mean of its inside sides; a boundary face its inside
+        side's: forward-scattered light carried out of the cloud).
+        """
+        b = q0.astype(np.float64).copy()
+        if q1 is not None:
+            _, D = self.coefficients(channel)
+            for axis in range(3):
+                J = 3.0 * D * q1[axis]                     # W km⁻², along +axis
+                n = J.shape[axis]
+                ja, jb = np.take(J, range(0, n - 1), axis=axis), np.take(J, range(1, n), axis=axis)
+                ia = np.take(self.inside, range(0, n - 1), axis=axis)
+                ib = np.take(self.inside, range(1, n), axis=axis)
+                w = ia.astype(np.float64) + ib
+                Jf = np.divide(ja * ia + jb * ib, w, out=np.zeros_like(ja), where=w > 0)
+                div = np.zeros_like(J)
+                sl_lo = [slice(None)] * 3
+                sl_hi = [slice(None)] * 3
+                sl_lo[axis] = slice(0, n - 1)
+                sl_hi[axis] = slice(1, n)
+                div[tuple(sl_lo)] += Jf
+                div[tuple(sl_hi)] -= Jf
+                b -= div / float(self.h[axis])
+        return b[self.inside]
+
+
+def build_grid(field: LatticeField, kappa: float, albedo, g: float, settings: DiffusionSettings) -> DiffusionGrid:
+    """The diffusion grid of a metaball field: cells of ``coarsen``³ lattice voxels over the lattice grown by
+    the metaballs' reach (their fringe holds density but no centre), and a ring of outside cells.
+
+    A cell's σ_t is κ times the mean of ρ_c at the lattice points it holds (``settings.density ==
+    "sampled"``), or the mass Σ q W R³ of the metaballs centred in it over its volume (``"lumped"``: the
+    cloud's mass exactly, but none of it in the fringe).
+    """
+    c = settings.coarsen
+    h = np.asarray(field.spacing, dtype=np.float64) * c
+    pad = int(np.ceil(float(np.max(field.reach)) / c))          # cells of fringe beyond the lattice
+    shape = np.array(field.q.shape)
+    n = -(-shape // c) + 2 * pad
+    origin = np.asarray(field.origin, dtype=np.float64) - pad * h
+    if settings.density == "lumped":
+        qpad = np.zeros((n - 2 * pad) * c, dtype=np.float64)
+        qpad[:shape[0], :shape[1], :shape[2]] = field.q
+        m = qpad.reshape(n[0] - 2 * pad, c, n[1] - 2 * pad, c, n[2] - 2 * pad, c).sum(axis=(1, 3, 5))
+        rho = np.pad(m * WYVILL_VOLUME_FACTOR * field.radius ** 3 / float(np.prod(h)), pad)
+    else:
+        lat = n * c
+        axes = [origin[a] + (np.arange(lat[a]) + 0.5) * field.spacing[a] for a in range(3)]
+        pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
+        rho = field.density(pts).reshape(n[0], c, n[1], c, n[2], c).mean(axis=(1, 3, 5))
+    sigma_t = np.pad(kappa * rho, 1)
+    inside = sigma_t * float(np.min(h)) >= max(settings.min_optical_size, 1e-12)
+    inside[[0, -1], :, :] = inside[:, [0, -1], :] = inside[:, :, [0, -1]] = False
+    return DiffusionGrid(sigma_t=sigma_t, inside=inside, origin=origin - h, h=h,
+                         albedo=np.asarray(albedo, dtype=np.float64), g=float(g), coarsen=c, offset=pad + 1)
+
+
+def mean_chord_factor(tau: np.ndarray, x: np.ndarray, reach: np.ndarray | None = None) -> np.ndarray:
+    """⟨e^{−τ'}⟩ / e^{−τ} over a chord of optical length x centred where the optical depth is τ,
+    (e^{min(r, τ)} − e^{−x/2}) / x (→ 1 as x → 0): the chord's front reaches back an optical depth r
+    (``reach``; x/2 when None), and no further than the source (τ)."""
+    tau = np.asarray(tau, dtype=np.float64)
+    x = np.asarray(x, dtype=np.float64)
+    half = 0.5 * x
+    front = np.minimum(half if reach is None else np.maximum(np.asarray(reach, dtype=np.float64), half), tau)
+    small = x < 1e-6
+    return np.where(small, 1.0, (np.exp(front) - np.exp(-half)) / np.where(small, 1.0, x))
+
+
+@dataclass
+class DiffusionSolution:
+    """φ_d on the grid and how the solve went."""
+
+    phi: np.ndarray
+    """(3, nx, ny, nz) fluence of scattered light, W km⁻² (0 outside)."""
+    iterations: list[int]
+    """Conjugate-gradient iterations per channel."""
+    residual: list[float]
+    """Relative residual ‖b − Aφ‖ / ‖b‖ per channel."""
+    q1: np.ndarray | None = None
+    """(3, 3, nx, ny, nz) the first-moment source Q₁ [channel, axis], W km⁻³ (None without it)."""
+    virtual: tuple | None = None
+    """(positions, intensities) of :func:`virtual_sources`, once made."""
+    captured: np.ndarray | None = None
+    """(K,) :func:`captured_solid_angle` of each point source (sr), once measured."""
+
+
+def splat_sources(grid: DiffusionGrid, cells: np.ndarray, q0: np.ndarray, q1: np.ndarray | None,
+                  cell_volume_fraction: float) -> tuple[np.ndarray, np.ndarray | None]:
+    """Sum per-leaf sources into grid cells: (M, 3) Q₀ → (3, nx, ny, nz); (M, 3, 3) Q₁ [leaf, channel, axis] →
+    (3, 3, nx, ny, nz) [channel, axis]; each leaf weighs its voxel's share of the cell's volume."""
+    shape = grid.sigma_t.shape
+    flat = np.ravel_multi_index(tuple(np.asarray(cells).T), shape)
+    size = int(np.prod(shape))
+    Q0 = np.stack([np.bincount(flat, weights=q0[:, ch], minlength=size).reshape(shape)
+                   for ch in range(3)]) * cell_volume_fraction
+    Q1 = None
+    if q1 is not None:
+        Q1 = np.stack([np.stack([np.bincount(flat, weights=q1[:, ch, ax], minlength=size).reshape(shape)
+                                 for ax in range(3)]) for ch in range(3)]) * cell_volume_fraction
+    return Q0, Q1
+
+
+def solve(grid: DiffusionGrid, Q0: np.ndarray, Q1: np.ndarray | None, rtol: float = 1e-6) -> DiffusionSolution:
+    """φ_d per channel by Jacobi-preconditioned conjugate gradients (A is SPD)."""
+    phi = np.zeros_like(Q0, dtype=np.float64)
+    its, res = [], []
+    for ch in range(3):
+        A = grid.matrix(ch)
+        b = grid.right_hand_side(ch, Q0[ch], None if Q1 is None else Q1[ch])
+        if A.shape[0] == 0 or not np.any(b):
+            its.append(0)
+            res.append(0.0)
+            continue
+        M = sp.diags(1.0 / A.diagonal())
+        count = [0]
+
+        def cb(_):
+            count[0] += 1
+        x, info = spla.cg(A, b, rtol=rtol, atol=0.0, M=M, maxiter=20000, callback=cb)
+        if info != 0:
+            raise RuntimeError(f"diffusion solve: conjugate gradients did not reach rtol {rtol} in {count[0]} "
+                               "iterations")
+        phi[ch][grid.inside] = x
+        its.append(count[0])
+        res.append(float(np.linalg.norm(b - A @ x) / np.linalg.norm(b)))
+    return DiffusionSolution(phi=phi, iterations=its, residual=res)
+
+
+def solve_oracle(grid: DiffusionGrid, Q0: np.ndarray, Q1: np.ndarray | None = None) -> np.ndarray:
+    """The same linear system solved directly (sparse LU): (3, nx, ny, nz), for tests on small grids."""
+    phi = np.zeros_like(Q0, dtype=np.float64)
+    for ch in range(3):
+        b = grid.right_hand_side(ch, Q0[ch], None if Q1 is None else Q1[ch])
+        phi[ch][grid.inside] = spla.spsolve(grid.matrix(ch).tocsc(), b)
+    return phi
+
+
+def with_ghosts(grid: DiffusionGrid, phi: np.ndarray) -> np.ndarray:
+    """φ_d with every outside cell next to the cloud set to the linear extrapolation toward 0 at 2D past the
+    face, φ_in (2D − h/2) / (2D + h/2) ≥ 0, averaged over its inside neighbours (for trilinear lookups
+    near the surface)."""
+    out = phi.copy()
+    for ch in range(3):
+        _, D = grid.coefficients(ch)
+        acc = np.zeros(grid.inside.shape)
+        cnt = np.zeros(grid.inside.shape)
+        for axis in range(3):
+            hh = 0.5 * float(grid.h[axis])
+            ext = np.where(grid.inside, phi[ch] * np.maximum(2 * D - hh, 0.0) / (2 * D + hh + 1e-30), 0.0)
+            for shift in (1, -1):
+                acc += np.roll(ext, shift, axis=axis)
+                cnt += np.roll(grid.inside, shift, axis=axis)
+        ghost = ~grid.inside & (cnt > 0)
+        out[ch][ghost] = acc[ghost] / cnt[ghost]
+    return out
+
+
+def sample(grid: DiffusionGrid, phi: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(M, 3) φ_d at (M, 3) points in km by trilinear interpolation (ghost cells at the surface)."""
+    ph = with_ghosts(grid, phi)
+    coord = ((np.asarray(points, dtype=np.float64) - grid.origin) / grid.h - 0.5).T
+    return np.stack([map_coordinates(ph[ch], coord, order=1, mode="constant", cval=0.0) for ch in range(3)], axis=1)
+
+
+def leaf_reach(field: LatticeField, kappa: float, centres: np.ndarray, lattice_index: np.ndarray,
+               samples: int = 8) -> np.ndarray:
+    """(M, 6) per leaf and face (+x, −x, +y, −y, +z, −z): the optical depth from its centre out through that
+    face to R + h/2 where the face's lattice neighbour is empty, else 0. That is the metaball's fringe
+    beyond the last centres, which takes a beam's power first and holds no leaf of its own
+    (:func:`beam_reach`). Midpoint rule on ρ_c."""
+    h = float(np.min(field.spacing))
+    reach = np.zeros((len(centres), 6))
+    occ = np.pad(field.q > 0, 1)
+    idx = np.asarray(lattice_index) + 1
+    L = field.radius + 0.5 * h
+    t = (np.arange(samples) + 0.5) / samples * L
+    for axis in range(3):
+        for k, sign in enumerate((1, -1)):
+            nb = idx.copy()
+            nb[:, axis] += sign
+            open_ = ~occ[nb[:, 0], nb[:, 1], nb[:, 2]]
+            if not np.any(open_):
+                continue
+            e = np.zeros(3)
+            e[axis] = sign
+            pts = centres[open_][:, None, :] + t[None, :, None] * e[None, None, :]
+            reach[open_, 2 * axis + k] = kappa * field.density(pts).sum(axis=1) * L / samples
+    return reach
+
+
+def beam_reach(face_reach: np.ndarray, u: np.ndarray, min_cos: float = 0.2) -> np.ndarray:
+    """The optical depth a beam of direction u (source → leaf) crosses in a leaf's fringe before its centre:
+    over the faces on the source's side, the face's reach over |u · n| (|u · n| ≥ ``min_cos``), the
+    largest; 0 for a leaf with no open face toward the source."""
+    u = np.asarray(u, dtype=np.float64)
+    out = np.zeros(len(u))
+    for axis in range(3):
+        face = 2 * axis + (u[:, axis] >= 0)       # u_a < 0: the beam comes in through the + face
+        r = np.take_along_axis(face_reach, face[:, None].astype(np.int64), axis=1)[:, 0]
+        out = np.maximum(out, r / np.maximum(np.abs(u[:, axis]), min_cos))
+    return out
+
+
+def node_means(tree, leaf_values: np.ndarray) -> list[np.ndarray]:
+    """The mean over its leaves of a per-leaf value, per node of every level."""
+    v = np.asarray(leaf_values, dtype=np.float64)
+    den = lambda lv: lv.count.reshape((-1,) + (1,) * (v.ndim - 1))  # noqa: E731
+    return [np.add.reduceat(v, lv.start, axis=0) / den(lv) if len(lv) else np.zeros((0,) + v.shape[1:])
+            for lv in tree.levels]
+
+
+def fibonacci_directions(n: int) -> np.ndarray:
+    """(n, 3) unit vectors spread evenly over the sphere (the Fibonacci lattice), each standing for 4π/n sr."""
+    i = np.arange(n) + 0.5
+    z = 1.0 - 2.0 * i / n
+    phi = math.pi * (1.0 + math.sqrt(5.0)) * i
+    s = np.sqrt(1.0 - z * z)
+    return np.stack([s * np.cos(phi), s * np.sin(phi), z], axis=1)
+
+
+def box_exit(p: np.ndarray, w: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Distance along p + t w (t ≥ 0) to where the ray leaves the box [lo, hi] for good (0 if it never
+    meets it), by the slab method."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / np.asarray(w, dtype=np.float64)
+        t1 = (lo - p) * inv
+        t2 = (hi - p) * inv
+    t1 = np.where(np.isnan(t1), -np.inf, t1)   # on a slab's plane, parallel to it: inside that slab
+    t2 = np.where(np.isnan(t2), np.inf, t2)
+    t_near = np.max(np.minimum(t1, t2), axis=-1)
+    t_far = np.min(np.maximum(t1, t2), axis=-1)
+    return np.where(t_far >= np.maximum(t_near, 0.0), np.maximum(t_far, 0.0), 0.0)
+
+
+def captured_solid_angle(positions: np.ndarray, bounds: tuple[np.ndarray, np.ndarray], optical_depth_pairs,
+                         kappa: float, n_directions: int = 1024) -> np.ndarray:
+    """(K,) ∫ (1 − e^{−τ_∞(ω)}) dω per source (sr): the share of an isotropic source's beam that the cloud
+    takes (τ_∞ the cloud's optical depth from the source to infinity along ω), on ``n_directions``
+    Fibonacci directions with the transmittance kernel's ``optical_depth_pairs(a, b, κ)``."""
+    positions = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+    if len(positions) == 0:
+        return np.zeros(0)
+    lo, hi = (np.asarray(b, dtype=np.float64) for b in bounds)
+    w = fibonacci_directions(n_directions)
+    a = np.repeat(positions, n_directions, axis=0)
+    ww = np.tile(w, (len(positions), 1))
+    t = box_exit(a, ww, lo, hi)
+    tau = optical_depth_pairs(a, a + t[:, None] * ww, kappa).reshape(len(positions), n_directions)
+    return 4 * math.pi * np.mean(1.0 - np.exp(-tau), axis=1)
+
+
+def reduced_light(tree, inc, chords: list[np.ndarray], face_reaches: list[np.ndarray],
+                  sigma_sums: list[np.ndarray] | None = None, captured: np.ndarray | None = None,
+                  sources=None, sigma_air: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Per leaf, the chord-mean fluence ⟨φ_ri⟩ (M, 3), W km⁻², and flux ⟨F_ri⟩ (M, 3 channels, 3 axes) of the
+    point sources' reduced light, from the cut's :class:`fastpath.cloud_light.IncidentLight` (Eq. 9 without
+    the phase; children take their node's values, as in the gather). ``chords``: x of
+    :func:`mean_chord_factor` per node, ``face_reaches`` (N, 6) per node (:func:`node_means` of the leaves'
+    σ_t h and of :func:`leaf_reach`), for :func:`beam_reach`.
+
+    With ``captured`` (K,) (:func:`captured_solid_angle`) and ``sources`` (positions, intensities), each source's deposits are scaled so that the
+    power they take from its beam, Σ_pairs ⟨φ_ri⟩ V Σ_node σ_t (``sigma_sums``: per node, the sum over its
+    leaves of σ_t; V the voxel's volume), equals I_k ∫ (1 − e^{−τ_∞}) dω (the air's extinction divided out of
+    both): the lattice samples miss the fringe of metaball beyond its outermost centres, where a beam
+    deposits first, and the power that falls on it.
+    """
+    M = len(tree.leaves)
+    xs = np.empty(len(inc.level))
+    fr = np.empty((len(inc.level), 6))
+    for l in range(len(tree.levels)):
+        sel = inc.level == l
+        xs[sel] = chords[l][inc.node[sel]]
+        fr[sel] = face_reaches[l][inc.node[sel]]
+    rs = beam_reach(fr, inc.direction)
+    f = np.exp(-inc.tau.astype(np.float64)) * mean_chord_factor(inc.tau, xs, rs)
+    # A source inside a node: the node takes the beam's power over all 4π, not the solid angle that the
+    # gather's floor r² ≥ R²/3 leaves it. Ω = h²/r² (h the lattice step) is capped at 4π instead:
+    # E' = I / max(r², h²/4π) = E r_f² / max(r², h²/4π), r_f² = R²/3 where the floor acted.
+    rf2 = np.array([lv.radius ** 2 / 3.0 for lv in tree.levels])[inc.level]
+    r2 = inc.floored.astype(np.float64) * rf2
+    floor = float(np.min(tree.spacing)) ** 2 / (4 * math.pi)
+    f = f * np.where(inc.floored < 1.0, rf2 / np.maximum(r2, floor), 1.0)
+    if captured is not None:
+        # the gather's E = I e^{−σ_air r_f} / r_f², r_f² = max(r², R²/3): the air divided out (green)
+        d = inc.centres.astype(np.float64) - np.asarray(sources.position, dtype=np.float64)[inc.source]
+        rf = np.where(inc.floored < 1.0, np.sqrt(rf2), np.sqrt(np.einsum("ij,ij->i", d, d)))
+        e0 = inc.irradiance[:, 1].astype(np.float64) * np.exp(float(sigma_air[1]) * rf)
+        ss = np.empty(len(inc.level))
+        for l in range(len(tree.levels)):
+            sel = inc.level == l
+            ss[sel] = sigma_sums[l][inc.node[sel]]
+        took = np.bincount(inc.source, weights=e0 * f * ss * float(np.prod(tree.spacing)),
+                           minlength=len(captured))
+        want = captured * np.asarray(sources.intensity, dtype=np.float64)[:, 1]
+        f = f * np.divide(want, took, out=np.ones_like(want), where=took > 0)[inc.source]
+    val = inc.irradiance.astype(np.float64) * f[:, None]                      # (N, 3)
+    phi = np.zeros((M, 3))
+    flux = np.zeros((M, 3, 3))
+    bounds = np.searchsorted(inc.level, np.arange(len(tree.levels) + 1))
+    u = inc.direction.astype(np.float64)
+    for l in range(len(tree.levels)):
+        a, b = bounds[l], bounds[l + 1]
+        if a == b:
+            continue
+        lv = tree.levels[l]
+        n_l = len(lv)
+        node = inc.node[a:b]
+        acc = np.stack([np.bincount(node, weights=val[a:b, c], minlength=n_l) for c in range(3)], axis=1)
+        accf = np.stack([np.stack([np.bincount(node, weights=val[a:b, c] * u[a:b, k], minlength=n_l)
+                                   for k in range(3)], axis=1) for c in range(3)], axis=1)
+        phi += acc if l == 0 else np.repeat(acc, lv.count, axis=0)
+        flux += accf if l == 0 else np.repeat(accf, lv.count, axis=0)
+    return phi, flux
+
+
+def leaf_sources(storm, sigma_leaf: np.ndarray, phi_ri: np.ndarray, flux_ri: np.ndarray,
+                 first_moment: bool) -> tuple[np.ndarray, np.ndarray | None]:
+    """Per leaf Q₀ = ω σ_t ⟨φ_ri⟩ (M, 3) and Q₁ = g ω σ_t ⟨F_ri⟩ (M, 3, 3) (None without ``first_moment``), W km⁻³."""
+    w = np.asarray(storm.cloud.albedo, dtype=np.float64)
+    s = np.asarray(sigma_leaf, dtype=np.float64)
+    q0 = w[None, :] * s[:, None] * phi_ri
+    q1 = float(storm.cloud.g) * w[None, :, None] * s[:, None, None] * flux_ri if first_moment else None
+    return q0, q1
+
+
+def emission_points(centres: np.ndarray, eye: np.ndarray, face_reach: np.ndarray, radius: float, h: float,
+                    depth: float = 1.0, min_cos: float = 0.2) -> np.ndarray:
+    """Where each leaf's S_j^ms is taken: the point toward the eye at optical depth ``depth`` below the
+    metaball's surface (its fringe on an open face toward the eye), the centre for a leaf with none.
+
+    A source function J linear in optical depth leaves a surface as the radiance J(τ = μ) (the
+    Eddington–Barbier relation); the leaf's centre lies a whole fringe (several mean free paths) deeper,
+    where the diffusion's φ_d is higher than what the surface shows."""
+    c = np.asarray(centres, dtype=np.float64)
+    e = np.asarray(eye, dtype=np.float64)[None, :] - c
+    e /= np.maximum(np.linalg.norm(e, axis=1, keepdims=True), 1e-12)
+    fringe = radius + 0.5 * h
+    shift = np.zeros(len(c))
+    best = np.zeros(len(c))
+    for axis in range(3):
+        face = 2 * axis + (e[:, axis] < 0)      # e_a > 0: out through the + face
+        r = np.take_along_axis(face_reach, face[:, None].astype(np.int64), axis=1)[:, 0]
+        cos = np.maximum(np.abs(e[:, axis]), min_cos)
+        tau_e = r / cos
+        better = tau_e > best
+        best = np.where(better, tau_e, best)
+        shift = np.where(better, np.clip((tau_e - depth) / np.maximum(tau_e, 1e-12), 0.0, 1.0)
+                         * np.minimum(fringe / cos, fringe), shift)
+    return c + shift[:, None] * e
+
+
+def solve_cloud(grid: DiffusionGrid, tree, storm, settings: DiffusionSettings, sigma_leaf: np.ndarray,
+                phi_ri: np.ndarray, flux_ri: np.ndarray) -> DiffusionSolution:
+    """φ_d from the leaves' reduced light (:func:`leaf_sources`, summed into the grid's cells)."""
+    q0, q1 = leaf_sources(storm, sigma_leaf, phi_ri, flux_ri, settings.first_moment)
+    cells = grid.cell_of_lattice(tree.leaves.index)
+    Q0, Q1 = splat_sources(grid, cells, q0, q1, 1.0 / grid.coarsen ** 3)
+    sol = solve(grid, Q0, Q1, settings.rtol)
+    sol.q1 = Q1
+    return sol
+
+
+def emission(grid: DiffusionGrid, solution: DiffusionSolution, albedo, points: np.ndarray) -> np.ndarray:
+    """S_j^ms = ω_c φ_d / 4π (M, 3), W km⁻² sr⁻¹, with φ_d taken at ``points`` (:func:`emission_points`, or the
+    leaves' centres)."""
+    return np.asarray(albedo, dtype=np.float64)[None, :] * sample(grid, solution.phi, points) * INV_4PI
+
+
+def escaping_faces(grid: DiffusionGrid, solution: DiffusionSolution
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The light leaving the cloud through each boundary face: (F, 3) face centres (km), (F,) the face's
+    orientation (0…5: +x, −x, +y, −y, +z, −z) and (F, 3) power per channel (W), the Marshak flux
+    D φ / (h/2 + 2D) plus the first moment's 3 D Q₁ · n, times the face's area. Their sum is the power the
+    discretised cloud does not absorb (tested)."""
+    pos, power, side = [], [], []
+    for axis in range(3):
+        area = float(np.prod(np.delete(grid.h, axis)))
+        hh = 0.5 * float(grid.h[axis])
+        for sign in (1, -1):
+            nb_out = ~np.roll(grid.inside, -sign, axis=axis) & grid.inside
+            idx = np.argwhere(nb_out)
+            if len(idx) == 0:
+                continue
+            pw = np.zeros((len(idx), 3))
+            for ch in range(3):
+                _, D = grid.coefficients(ch)
+                d = D[tuple(idx.T)]
+                j = d * solution.phi[ch][tuple(idx.T)] / (hh + 2.0 * d)
+                if solution.q1 is not None:
+                    j = j + sign * 3.0 * d * solution.q1[ch, axis][tuple(idx.T)]
+                pw[:, ch] = j * area
+            c = grid.origin + (idx + 0.5) * grid.h
+            c[:, axis] += sign * hh
+            pos.append(c)
+            power.append(pw)
+            side.append(np.full(len(idx), 2 * axis + (sign < 0)))
+    if not pos:
+        return np.zeros((0, 3)), np.zeros(0, dtype=np.int64), np.zeros((0, 3))
+    return np.concatenate(pos), np.concatenate(side), np.concatenate(power)
+
+
+FACE_NORMALS = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=np.float64)
+"""Outward normals of the face orientations 0…5 of :func:`escaping_faces`."""
+
+
+def virtual_sources(positions: np.ndarray, side: np.ndarray, power: np.ndarray, max_sources: int, cell: float
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """At most ``max_sources`` point sources (or one per face orientation present, if more) for the light
+    leaving the cloud: the faces binned by orientation
+    and on a grid whose step doubles from ``cell`` (km) until the bins are few enough; each bin's source sits
+    at its faces' power-weighted centre, moved out along their normal by half a bin step (into the air),
+    with intensity Σ P / 4π (W sr⁻¹, per channel): the air receives the power that leaves the cloud, though
+    isotropically (the faces send it into the half-space outside; the glow's table knows no cloud)."""
+    keep = power[:, 1] > 0
+    positions, side, power = positions[keep], side[keep], np.maximum(power[keep], 0.0)
+    if len(positions) == 0 or max_sources <= 0:
+        return np.zeros((0, 3)), np.zeros((0, 3))
+    lo = positions.min(axis=0)
+    extent = float(np.max(positions.max(axis=0) - lo))
+    step = cell
+    while True:  # ends: once the step exceeds the extent there is one bin per orientation present
+        key = np.concatenate([side[:, None], np.floor((positions - lo) / step).astype(np.int64)], axis=1)
+        uniq, inv = np.unique(key, axis=0, return_inverse=True)
+        inv = inv.reshape(-1)
+        if len(uniq) <= max_sources or step > extent:
+            break
+        step *= 2.0
+    wsum = np.bincount(inv, weights=power[:, 1])
+    centre = np.stack([np.bincount(inv, weights=power[:, 1] * positions[:, a]) for a in range(3)], axis=1)
+    centre /= np.maximum(wsum, 1e-300)[:, None]
+    centre += 0.5 * step * FACE_NORMALS[uniq[:, 0]]
+    P = np.stack([np.bincount(inv, weights=power[:, c]) for c in range(3)], axis=1)
+    return centre, P / (4.0 * math.pi)

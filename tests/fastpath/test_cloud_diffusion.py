@@ -1,0 +1,165 @@
+"""The cloud's diffusion (fastpath.cloud_diffusion): closed forms, the solver against a direct solve, energy."""
+
+import math
+
+import numpy as np
+import pytest
+
+import scene
+from fastpath import cloud_diffusion as cd
+from fastpath.cloud_light import incident_light, light_transport
+from fastpath.multiple_scattering import CLOUD_OCTAVES
+from fastpath.renderer import FastRenderer
+
+
+def uniform_cube(n: int, h: float, sigma_t: float, albedo: float, g: float = 0.0) -> cd.DiffusionGrid:
+    """n³ inside cells of one σ_t and a ring of outside cells."""
+    st = np.zeros((n + 2,) * 3)
+    inside = np.zeros_like(st, dtype=bool)
+    inside[1:-1, 1:-1, 1:-1] = True
+    st[inside] = sigma_t
+    return cd.DiffusionGrid(sigma_t=st, inside=inside, origin=np.zeros(3), h=np.full(3, h),
+                            albedo=np.full(3, albedo), g=g, coarsen=1)
+
+
+def test_point_source_in_a_homogeneous_medium_matches_the_closed_form():
+    # φ = P e^{−r/L} / (4π D r), L = √(D/σ_a): measured 3.5 % at r = 4h, 1.6 % at 6h, 0.8 % at 8h (the
+    # source is one cell); −1.2 % at 12h, where the box's boundary (20h away) starts to show
+    n, h, sig, w = 41, 0.05, 20.0, 0.99
+    grid = uniform_cube(n, h, sig, w)
+    c = (n + 2) // 2
+    Q0 = np.zeros((3,) + grid.sigma_t.shape)
+    Q0[:, c, c, c] = 1.0 / h ** 3                                  # P = 1 W
+    phi = cd.solve(grid, Q0, None, rtol=1e-10).phi[1]
+    D, sa = 1.0 / (3.0 * sig), (1.0 - w) * sig
+    L = math.sqrt(D / sa)
+    for k, tol in ((4, 0.045), (6, 0.025), (8, 0.015), (12, 0.02)):
+        r = k * h
+        want = math.exp(-r / L) / (4 * math.pi * D * r)
+        assert phi[c + k, c, c] == pytest.approx(want, rel=tol), k
+        assert phi[c, c - k, c] == pytest.approx(phi[c + k, c, c], rel=1e-9)  # symmetric
+
+
+def test_conjugate_gradients_match_a_direct_solve_and_conserve_energy():
+    rng = np.random.default_rng(3)
+    n = 10
+    grid = uniform_cube(n, 0.1, 1.0, 0.95, g=0.6)
+    st = grid.sigma_t.copy()
+    st[grid.inside] = rng.uniform(2.0, 40.0, int(grid.inside.sum()))   # a heterogeneous cloud
+    grid = cd.DiffusionGrid(sigma_t=st, inside=grid.inside, origin=grid.origin, h=grid.h,
+                            albedo=np.array([0.9, 0.95, 0.99]), g=0.6, coarsen=1)
+    Q0 = np.where(grid.inside, rng.uniform(0, 1, (3,) + st.shape), 0.0)
+    Q1 = np.where(grid.inside, rng.normal(0, 0.3, (3, 3) + st.shape), 0.0)
+    sol = cd.solve(grid, Q0, Q1, rtol=1e-10)
+    sol.q1 = Q1
+    np.testing.assert_allclose(sol.phi, cd.solve_oracle(grid, Q0, Q1), rtol=1e-7, atol=1e-9)
+    # what the cloud does not absorb leaves through its boundary faces (Marshak flux + the first moment's)
+    _, _, power = cd.escaping_faces(grid, sol)
+    V = float(np.prod(grid.h))
+    for ch in range(3):
+        sa, _ = grid.coefficients(ch)
+        absorbed = float((sa * sol.phi[ch])[grid.inside].sum()) * V
+        assert absorbed + power[:, ch].sum() == pytest.approx(float(Q0[ch][grid.inside].sum()) * V, rel=1e-8)
+
+
+def test_the_chord_mean_telescopes_along_a_beam():
+    # a uniform medium sampled at the centres of chords of optical length x: the deposits add up to the
+    # power the beam loses, 1 − e^{−N x}
+    x, N = 2.5, 12
+    tau = (np.arange(N) + 0.5) * x
+    dep = np.exp(-tau) * cd.mean_chord_factor(tau, np.full(N, x)) * x
+    assert dep.sum() == pytest.approx(1.0 - math.exp(-N * x), rel=1e-12)
+    assert cd.mean_chord_factor(np.array([3.0]), np.array([0.0]))[0] == 1.0
+    # a reach beyond the source is cut at the source: the first chord takes at most the whole beam
+    assert cd.mean_chord_factor(np.array([0.2]), np.array([4.0]), np.array([3.0]))[0] * 4.0 * math.exp(-0.2) <= 1.0
+
+
+def ball_pairs(radius: float, sigma: float):
+    """optical_depth_pairs of a uniform ball at the origin (the chord length inside it, in closed form)."""
+    def pairs(a, b, kappa):
+        d = b - a
+        L = np.maximum(np.linalg.norm(d, axis=1), 1e-300)   # a ray that misses the box ends where it starts
+        u = d / L[:, None]
+        bq = np.einsum("ij,ij->i", a, u)
+        disc = bq * bq - (np.einsum("ij,ij->i", a, a) - radius ** 2)
+        s = np.sqrt(np.maximum(disc, 0.0))
+        t0, t1 = np.clip(-bq - s, 0, L), np.clip(-bq + s, 0, L)
+        return kappa * sigma * np.where(disc > 0, t1 - t0, 0.0)
+    return pairs
+
+
+def test_captured_solid_angle_of_a_ball():
+    a, sig = 1.0, 2.0
+    bounds = (np.full(3, -1.5), np.full(3, 1.5))
+    at_centre, far = cd.captured_solid_angle(np.array([[0.0, 0.0, 0.0], [0.0, 0.0, -4.0]]), bounds,
+                                             ball_pairs(a, 1e3), 1.0, 4096)
+    assert at_centre == pytest.approx(4 * math.pi, rel=1e-9)             # opaque: all of it
+    assert far == pytest.approx(2 * math.pi * (1 - math.sqrt(1 - (a / 4.0) ** 2)), rel=0.02)  # its solid angle
+    (c,) = cd.captured_solid_angle(np.zeros((1, 3)), bounds, ball_pairs(a, sig), 1.0, 1024)
+    assert c == pytest.approx(4 * math.pi * (1 - math.exp(-sig * a)), rel=1e-9)
+
+
+def test_box_exit():
+    lo, hi = np.zeros(3), np.ones(3)
+    p = np.array([[0.5, 0.5, 0.5], [-1.0, 0.5, 0.5], [-1.0, 0.5, 0.5], [0.0, 0.5, 0.5]])
+    w = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    np.testing.assert_allclose(cd.box_exit(p, w, lo, hi), [0.5, 2.0, 0.0, 0.5])
+
+
+def test_virtual_sources_keep_the_power_and_sit_outside():
+    rng = np.random.default_rng(1)
+    pos = rng.uniform(0, 2, (500, 3))
+    side = rng.integers(0, 6, 500)
+    pw = rng.uniform(0, 1, (500, 3))
+    for m in (1, 6, 40, 1000):
+        vp, vi = cd.virtual_sources(pos, side, pw, m, 0.1)
+        assert len(vp) <= max(m, 6)
+        np.testing.assert_allclose(vi.sum(axis=0) * 4 * math.pi, pw.sum(axis=0), rtol=1e-12)
+
+
+def test_deposits_take_the_power_the_cloud_captures(gl_ctx, tiny_scene):
+    # without air, the leaves' deposits Σ σ_t ⟨φ_ri⟩ V are I_k Ω_k summed over the sources, at any ε; without
+    # the scaling they miss part of the metaballs' fringe (measured on tiny at ε = 0: 55.4 of 69.7 W)
+    storm = scene.build_storm(scene.with_overrides(tiny_scene, {"air.density": 0.0}))
+    r = FastRenderer(gl_ctx)
+    tree, _ = r.octree(storm)
+    kernel, _ = r.kernel(storm, "raymarch")
+    sigma, reach = r.leaf_optics(storm, tree)
+    chords = cd.node_means(tree, sigma * float(np.min(tree.spacing)))
+    reaches = cd.node_means(tree, reach)
+    sums = [m * lv.count for m, lv in zip(cd.node_means(tree, sigma), tree.levels)]
+    cap = cd.captured_solid_angle(storm.sources.position, storm.field.bounds(), kernel.optical_depth_pairs,
+                                  storm.cloud.kappa, 1024)
+    V = float(np.prod(tree.spacing))
+    want = float((cap * storm.sources.intensity[:, 1]).sum())
+    for eps in (0.0, 0.2):
+        tr = light_transport(tree, storm, kernel, eps)
+        inc = incident_light(storm, tr.cuts, tr.taus)
+        phi, _ = cd.reduced_light(tree, inc, chords, reaches, sums, cap, storm.sources, storm.air.sigma_t)
+        assert float((sigma * phi[:, 1]).sum()) * V == pytest.approx(want, rel=1e-6)
+        raw, _ = cd.reduced_light(tree, inc, chords, reaches)
+        assert 0.5 * want < float((sigma * raw[:, 1]).sum()) * V < 0.9 * want
+
+
+@pytest.mark.parametrize("bad", [{"coarsen": 0}, {"coarsen": 9}, {"density": "mass"}, {"min_optical_size": -1.0},
+                                 {"rtol": 0.5}, {"air_sources": -1}, {"air_sources": 8, "captured_directions": 0},
+                                 {"captured_directions": 70000}, {"air_glow_scale": 0}])
+def test_bad_settings(bad):
+    with pytest.raises(ValueError, match="diffusion"):
+        cd.DiffusionSettings(**bad)
+
+
+def test_frames_with_the_cloud_diffusion(gl_ctx, tiny_storm):
+    r = FastRenderer(gl_ctx)
+    w, h = 32, 24
+    single = r.render(tiny_storm, w, h).layers["view"]
+    look = r.render(tiny_storm, w, h, diffusion=cd.DiffusionSettings(air_sources=0))
+    record = look.info["cloud_diffusion_solve"]
+    assert record["unknowns"] > 100 and max(record["residual"]) < 1e-5
+    assert look.layers["view"].sum() > single.sum()                     # orders ≥ 2 only add light
+    air = r.render(tiny_storm, w, h, octaves=CLOUD_OCTAVES,
+                   diffusion=cd.DiffusionSettings(eye_emission=False)).layers["view"]
+    octaves = r.render(tiny_storm, w, h, octaves=CLOUD_OCTAVES).layers["view"]
+    assert np.all(np.isfinite(air)) and not np.allclose(air, octaves)   # the cloud lights the air
+    with pytest.raises(ValueError, match="octaves and diffusion"):
+        r.render(tiny_storm, w, h, octaves=CLOUD_OCTAVES, diffusion=cd.DiffusionSettings())
