@@ -30,7 +30,10 @@ distance 2D outside it (index-matched: no Fresnel). Two uses:
   table like the channel's; each channel source's glow then keeps the share
   1 − Ω_k/4π of its light that the cloud does not capture
   (:func:`captured_solid_angle`). The paper's glow lets every source light
-  the air as if there were no cloud.
+  the air as if there were no cloud. Only the channel's light goes this way:
+  the sunlight's higher orders in the air are the sky pass's
+  (:mod:`fastpath.sky_transport`), which knows no cloud either, so under a sun
+  the sun and the sky feed the cloud's look alone (a second solve).
 
 It reuses the paper's machinery: φ_ri at each leaf is Eq. (9)'s I_k e^{−τ_kj −
 σ r} / r² with the cut's optical depths τ_kj (Eqs. 10, 12); what is new is a

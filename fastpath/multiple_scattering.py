@@ -72,17 +72,17 @@ results/ms-study/summary.json; mean relative error, 4×4-pooled in brackets,
 on tiny 32×24 / fig5 45×30 / fig6e 45×30):
 
 * ``transport``: 0.130 (0.154) / 0.169 (0.091) / 0.147 (0.137), mean 0.149 (0.128);
-* ``diffusion``: 0.123 (0.100) / 0.157 (0.086) / 0.160 (0.141), mean 0.147 (0.109):
+* ``diffusion``: 0.123 (0.100) / 0.157 (0.086) / 0.152 (0.137), mean 0.144 (0.108):
   tiny's brightness 0.89 → 0.93, fig5's 0.96 → 0.92 (its relative MSE less
-  noise 0.010 → 0.020), fig6e worse by 0.013;
-* ``diffusion-cloud``: 0.126 / 0.157 / 0.178, mean 0.154 (0.110): the
+  noise 0.010 → 0.020), fig6e worse by 0.005 (pooled equal);
+* ``diffusion-cloud``: 0.126 / 0.157 / 0.170, mean 0.151 (0.108): the
   diffusion's look of the cloud is no better than the octaves' (fig6e's
-  brightness 1.13 / 1.00 / 0.98, its sunlit cloud too red).
+  brightness 1.12 / 0.99 / 0.97, its sunlit cloud too red).
 
-``diffusion`` has the lowest mean and is the default, by a margin (0.002) below
-what the references' noise can resolve unpooled, and 0.019 pooled. Its frame
+``diffusion`` has the lowest mean and is the default, by a margin (0.005) below
+what the references' noise can resolve unpooled, and 0.020 pooled. Its frame
 costs ×1.40 on tiny at 720 px (ten channel sources and up to 64 virtual ones,
-whose glow is drawn at a quarter of the resolution), ×1.05–1.07 on fig5 and
+whose glow is drawn at a quarter of the resolution), ×1.05 on fig5 and
 fig6e at 180 px; its solve, once per lighting, 0.03 s (tiny) to 2.1 s (fig5,
 100 000 cells).
 """

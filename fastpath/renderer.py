@@ -411,7 +411,7 @@ class FastRenderer:
                         eye: np.ndarray, lkey: tuple):
         """S_j^ms of :mod:`fastpath.cloud_diffusion` per leaf and a record of the solve (unknowns, iterations,
         residual, seconds). The reduced light is the point sources' cut (Eq. 9 without the phase) and, under a
-        sun, the sun's and the sky's. The solve does not depend on the eye: it is kept per lighting (``lkey``)
+        sun and for the cloud's look only, the sun's and the sky's. The solve does not depend on the eye: it is kept per lighting (``lkey``)
         and settings, and a later frame only takes φ_d at its emission points."""
         from . import cloud_diffusion as cd
         from .sunlight import sun_sky_reduced_light
@@ -431,15 +431,21 @@ class FastRenderer:
                                                    settings.captured_directions)
             phi, flux = cd.reduced_light(tree, transport.incident, chords, reaches, sums, captured, storm.sources,
                                          storm.air.sigma_t)
-            if has_sky_pass(storm):
+            # the air takes the cloud's light of the channel's sources only: the sunlight's higher orders in
+            # the air are the sky pass's (fastpath.sky_transport), which knows no cloud; the sun and the sky
+            # feed the cloud's look alone (the equation is linear: a second solve)
+            sol = air = cd.solve_cloud(grid, tree, storm, settings, sigma, phi, flux)
+            if has_sky_pass(storm) and settings.eye_emission:
                 p2, f2 = sun_sky_reduced_light(storm, tree.leaves.centres, self._sun_sky_tau(storm, tree),
                                                chords[0], reach)
-                phi, flux = phi + p2, flux + f2
-            sol = cd.solve_cloud(grid, tree, storm, settings, sigma, phi, flux)
+                sun = cd.solve_cloud(grid, tree, storm, settings, sigma, p2, f2)
+                sol = cd.DiffusionSolution(phi=air.phi + sun.phi,
+                                           iterations=[a + b for a, b in zip(air.iterations, sun.iterations)],
+                                           residual=[max(a, b) for a, b in zip(air.residual, sun.residual)])
             record = {"unknowns": int(grid.inside.sum()), "cell_km": grid.h.tolist(), "iterations": sol.iterations,
                       "residual": sol.residual}
             if settings.air_sources:
-                fp, fs, fw = cd.escaping_faces(grid, sol)
+                fp, fs, fw = cd.escaping_faces(grid, air)
                 vp, vi = cd.virtual_sources(fp, fs, fw, settings.air_sources, float(np.max(grid.h)))
                 sol.virtual = (vp, vi)
                 sol.captured = captured

@@ -163,3 +163,21 @@ def test_frames_with_the_cloud_diffusion(gl_ctx, tiny_storm):
     assert np.all(np.isfinite(air)) and not np.allclose(air, octaves)   # the cloud lights the air
     with pytest.raises(ValueError, match="octaves and diffusion"):
         r.render(tiny_storm, w, h, octaves=CLOUD_OCTAVES, diffusion=cd.DiffusionSettings())
+
+
+def test_under_a_sun_the_air_takes_only_the_channel_sources_light_from_the_cloud(gl_ctx, tiny_scene):
+    """The sunlight's higher orders in the air are the sky pass's: the sun feeds the diffusion's look of the
+    cloud (a second solve), never its virtual sources."""
+    from fastpath.multiple_scattering import ms_model
+    from tests.fastpath.test_sky import SUNSET
+    sunset = scene.build_storm(scene.with_overrides(tiny_scene, SUNSET))
+    night = scene.build_storm(scene.with_overrides(sunset.scene, {"sun.enabled": False,
+                                                                  "atmosphere.sky_radiance": [0.0, 0.0, 0.0]}))
+    r = FastRenderer(gl_ctx)
+    rec = {name: {k: r.render(s, 32, 24, **ms_model(k)).info["cloud_diffusion_solve"]
+                  for k in ("diffusion", "diffusion-cloud")} for name, s in (("sunset", sunset), ("night", night))}
+    for k in ("diffusion", "diffusion-cloud"):
+        np.testing.assert_allclose(rec["sunset"][k]["escaping_power_w"], rec["night"][k]["escaping_power_w"],
+                                   rtol=1e-6)
+    # the look's solve adds the sun's: twice the iterations under a sun
+    assert sum(rec["sunset"]["diffusion-cloud"]["iterations"]) > sum(rec["night"]["diffusion-cloud"]["iterations"])
