@@ -500,11 +500,11 @@ def reduced_light(tree, inc, chords: list[np.ndarray], face_reaches: list[np.nda
     :func:`mean_chord_factor` per node, ``face_reaches`` (N, 6) per node (:func:`node_means` of the leaves'
     σ_t h and of :func:`leaf_reach`), for :func:`beam_reach`.
 
-    With ``captured`` (K,) (:func:`captured_solid_angle`) and ``sources`` (positions, intensities), each source's deposits are scaled so that the
-    power they take from its beam, Σ_pairs ⟨φ_ri⟩ V Σ_node σ_t (``sigma_sums``: per node, the sum over its
-    leaves of σ_t; V the voxel's volume), equals I_k ∫ (1 − e^{−τ_∞}) dω (the air's extinction divided out of
-    both): the lattice samples miss the fringe of metaball beyond its outermost centres, where a beam
-    deposits first, and the power that falls on it.
+    With ``captured`` (K,) (:func:`captured_solid_angle`) and ``sources`` (positions, intensities), each
+    source's deposits are scaled so that the power they take from its beam, Σ_pairs ⟨φ_ri⟩ V Σ_node σ_t
+    (``sigma_sums``: per node, the sum over its leaves of σ_t; V the voxel's volume), equals
+    I_k ∫ (1 − e^{−τ_∞}) dω (the air's extinction divided out of both, in the green channel): the lattice
+    samples miss part of the metaballs' fringe beyond their outermost centres, where a beam deposits first.
     """
     M = len(tree.leaves)
     xs = np.empty(len(inc.level))
@@ -557,7 +557,8 @@ def reduced_light(tree, inc, chords: list[np.ndarray], face_reaches: list[np.nda
 
 def leaf_sources(storm, sigma_leaf: np.ndarray, phi_ri: np.ndarray, flux_ri: np.ndarray,
                  first_moment: bool) -> tuple[np.ndarray, np.ndarray | None]:
-    """Per leaf Q₀ = ω σ_t ⟨φ_ri⟩ (M, 3) and Q₁ = g ω σ_t ⟨F_ri⟩ (M, 3, 3) (None without ``first_moment``), W km⁻³."""
+    """Per leaf Q₀ = ω σ_t ⟨φ_ri⟩ (M, 3) and Q₁ = g ω σ_t ⟨F_ri⟩ (M, 3, 3) (None without ``first_moment``),
+    W km⁻³."""
     w = np.asarray(storm.cloud.albedo, dtype=np.float64)
     s = np.asarray(sigma_leaf, dtype=np.float64)
     q0 = w[None, :] * s[:, None] * phi_ri

@@ -203,8 +203,10 @@ class FastRenderer:
         glow's one table: the octave sum (:class:`OctaveSettings`) or the point source's radiative transfer
         (:class:`TransportSettings`, :mod:`fastpath.glow_transport`); see :meth:`table`. ``sky_ms`` adds the
         sunlight's higher orders in the air to the sky pass (:mod:`fastpath.sky_transport`; a scene with a
-        sun only). ``diffusion`` adds the cloud's orders ≥ 2 by the diffusion equation on a coarse grid
-        (:mod:`fastpath.cloud_diffusion`), in place of ``octaves``."""
+        sun only). ``diffusion`` solves the diffusion equation in the cloud (:mod:`fastpath.cloud_diffusion`):
+        with ``air_sources`` the light it sends out lights the air (virtual sources in the glow, each source's
+        glow keeping the light the cloud does not capture); with ``eye_emission`` it adds the cloud's orders
+        ≥ 2 to its look, in place of ``octaves`` (without it, ``octaves`` may give the look)."""
         # several renderers may live in one process (figures runs the flight's own): this one's context is
         # made current for the frame, or GL calls reach another context's objects
         make_current(self.ctx)
@@ -277,11 +279,11 @@ class FastRenderer:
                 times["cloud_sun_sky"] = time.perf_counter() - t0
             if diffusion is not None:
                 t0 = time.perf_counter()
-                s_ms, sol = self._diffusion_term(storm, tree, light.transport, diffusion, eye, lkey)
+                s_ms, record = self._diffusion_term(storm, tree, light.transport, diffusion, eye, lkey)
                 if diffusion.eye_emission:
                     source_term = source_term + s_ms
                 times["cloud_diffusion"] = time.perf_counter() - t0
-                info["cloud_diffusion_solve"] = sol
+                info["cloud_diffusion_solve"] = record
             info.update(transmittance=transmittance, epsilon=epsilon if lod else 0.0, lod=bool(lod and epsilon > 0),
                         metaballs=len(tree.leaves), octree_levels=tree.depth + 1,
                         cut_total=int(sum(light.cut_sizes)), cut_mean=float(np.mean(light.cut_sizes)) if light.cut_sizes else 0.0,
@@ -409,10 +411,11 @@ class FastRenderer:
 
     def _diffusion_term(self, storm: Storm, tree: Octree, transport: LightTransport, settings: "DiffusionSettings",
                         eye: np.ndarray, lkey: tuple):
-        """S_j^ms of :mod:`fastpath.cloud_diffusion` per leaf and a record of the solve (unknowns, iterations,
-        residual, seconds). The reduced light is the point sources' cut (Eq. 9 without the phase) and, under a
-        sun and for the cloud's look only, the sun's and the sky's. The solve does not depend on the eye: it is kept per lighting (``lkey``)
-        and settings, and a later frame only takes φ_d at its emission points."""
+        """S_j^ms of :mod:`fastpath.cloud_diffusion` per leaf (None without ``eye_emission``) and a record of the
+        solve (unknowns, iterations, residual, escaping power, seconds). The reduced light is the point
+        sources' cut (Eq. 9 without the phase) and, under a sun and for the cloud's look only, the sun's and
+        the sky's. The solve does not depend on the eye: it is kept per lighting (``lkey``) and settings, and a
+        later frame only takes φ_d at its emission points."""
         from . import cloud_diffusion as cd
         from .sunlight import sun_sky_reduced_light
         grid = self.diffusion_grid(storm, settings)
