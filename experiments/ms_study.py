@@ -151,7 +151,8 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
     t0 = time.perf_counter()
     f = r2.render(storm, timing_width, th, **ms_model("diffusion"))
     timing["diffusion_first_frame_s"] = time.perf_counter() - t0
-    timing["diffusion_solve_s"] = f.info["cloud_diffusion_solve"]["solve_s"]
+    # (a scene without a cloud has no solve)
+    timing["diffusion_solve_s"] = (f.info.get("cloud_diffusion_solve") or {}).get("solve_s", 0.0)
     best = min(rows[1:], key=lambda row: row["vs_multiple"]["rel_mse_debiased"]) if len(rows) > 1 else None
     best_glow = (min((row for row in rows if row["glow_ms"] and row["glow_ms"]["model"] == "octaves"),
                      key=lambda row: row["vs_multiple"]["mean_rel_error"]) if glow else None)

@@ -80,7 +80,11 @@ on tiny 32×24 / fig5 45×30 / fig6e 45×30):
   brightness 1.12 / 0.99 / 0.97, its sunlit cloud too red).
 
 ``diffusion`` has the lowest mean and is the default, by a margin (0.005) below
-what the references' noise can resolve unpooled, and 0.020 pooled. Its frame
+what the references' noise can resolve unpooled, and 0.020 pooled. On the
+noisier studies the ranking is mixed: tiny 64×48 at 4096 spp 0.143 against
+transport's 0.122 (pooled 0.104 against 0.139), fig6e 90×60 at 256 spp 0.175
+against 0.163 (pooled 0.141 against 0.133), fig5 90×60 at 256 spp 0.439
+against 0.466 (pooled 0.153 against 0.163). Its frame
 costs ×1.40 on tiny at 720 px (ten channel sources and up to 64 virtual ones,
 whose glow is drawn at a quarter of the resolution), ×1.05 on fig5 and
 fig6e at 180 px; its solve, once per lighting, 0.03 s (tiny) to 2.1 s (fig5,

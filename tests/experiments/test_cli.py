@@ -277,3 +277,22 @@ def test_the_default_jobs_steps_parse():
             assert args.executor == "local" and args.workers is None
         if argv[0] == "render":
             assert args.multiple_scattering == "none"
+
+
+def test_ms_study_without_a_cloud_has_no_diffusion_solve(tmp_path):
+    """Without a cloud the diffusion models are the transport model: same frame, no solve (it crashed once on
+    the missing solve record)."""
+    import os
+    r = subprocess.run([sys.executable, "-m", "experiments", "ms-study", "tiny", "--set", "cloud.generator=none",
+                        "--set", "render.truncation=6", "--width", "16", "--spp-multiple", "16", "--spp-single", "16",
+                        "--integrator", "equiangular", "--render-reference", "--timing-width", "32", "--repeats", "1",
+                        "--out", str(tmp_path / "s")],
+                       capture_output=True, text=True, cwd=REPO, timeout=300,
+                       env={**os.environ, "TESTBED_CACHE": str(tmp_path / "cache")})
+    assert r.returncode == 0, r.stderr
+    res = json.loads((tmp_path / "s" / "study.json").read_text())
+    rows = {row.get("model") or (row["octaves"] is not None, (row["glow_ms"] or {}).get("model")): row
+            for row in res["rows"]}
+    transport = rows[(True, "transport")]["vs_multiple"]["mean_rel_error"]
+    assert rows["diffusion"]["vs_multiple"]["mean_rel_error"] == pytest.approx(transport, rel=1e-12)
+    assert rows["diffusion"]["diffusion_solve"] is None and res["timing"]["diffusion_solve_s"] == 0.0
