@@ -75,6 +75,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.ndimage import map_coordinates
 
+from scene.atmosphere import exit_distance
 from scene.field import WYVILL_VOLUME_FACTOR, LatticeField
 
 INV_4PI = 1.0 / (4.0 * math.pi)
@@ -324,6 +325,8 @@ class DiffusionSolution:
     """(positions, intensities) of :func:`virtual_sources`, once made."""
     captured: np.ndarray | None = None
     """(K,) :func:`captured_solid_angle` of each point source (sr), once measured."""
+    ghosted: np.ndarray | None = None
+    """``phi`` with :func:`with_ghosts`' surface cells, made by the first :func:`sample` (a frame's lookup)."""
 
 
 def splat_sources(grid: DiffusionGrid, cells: np.ndarray, q0: np.ndarray, q1: np.ndarray | None,
@@ -397,9 +400,11 @@ def with_ghosts(grid: DiffusionGrid, phi: np.ndarray) -> np.ndarray:
     return out
 
 
-def sample(grid: DiffusionGrid, phi: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """(M, 3) φ_d at (M, 3) points in km by trilinear interpolation (ghost cells at the surface)."""
-    ph = with_ghosts(grid, phi)
+def sample(grid: DiffusionGrid, phi: np.ndarray, points: np.ndarray, ghosted: np.ndarray | None = None
+           ) -> np.ndarray:
+    """(M, 3) φ_d at (M, 3) points in km by trilinear interpolation (ghost cells at the surface; ``ghosted``:
+    :func:`with_ghosts` of ``phi``, made here when None)."""
+    ph = with_ghosts(grid, phi) if ghosted is None else ghosted
     coord = ((np.asarray(points, dtype=np.float64) - grid.origin) / grid.h - 0.5).T
     return np.stack([map_coordinates(ph[ch], coord, order=1, mode="constant", cval=0.0) for ch in range(3)], axis=1)
 
@@ -430,17 +435,19 @@ def leaf_reach(field: LatticeField, kappa: float, centres: np.ndarray, lattice_i
     return reach
 
 
+def _face_depths(face_reach: np.ndarray, u: np.ndarray, min_cos: float) -> np.ndarray:
+    """(3, M) per axis: the reach of the face a beam of direction u enters through, over |u_a| (≥ ``min_cos``)."""
+    u = np.asarray(u, dtype=np.float64)
+    face = 2 * np.arange(3)[:, None] + (u.T >= 0)               # u_a < 0: the beam comes in through the + face
+    r = np.take_along_axis(face_reach, face.T.astype(np.int64), axis=1).T
+    return r / np.maximum(np.abs(u.T), min_cos)
+
+
 def beam_reach(face_reach: np.ndarray, u: np.ndarray, min_cos: float = 0.2) -> np.ndarray:
     """The optical depth a beam of direction u (source → leaf) crosses in a leaf's fringe before its centre:
     over the faces on the source's side, the face's reach over |u · n| (|u · n| ≥ ``min_cos``), the
     largest; 0 for a leaf with no open face toward the source."""
-    u = np.asarray(u, dtype=np.float64)
-    out = np.zeros(len(u))
-    for axis in range(3):
-        face = 2 * axis + (u[:, axis] >= 0)       # u_a < 0: the beam comes in through the + face
-        r = np.take_along_axis(face_reach, face[:, None].astype(np.int64), axis=1)[:, 0]
-        out = np.maximum(out, r / np.maximum(np.abs(u[:, axis]), min_cos))
-    return out
+    return np.max(_face_depths(face_reach, u, min_cos), axis=0)
 
 
 def node_means(tree, leaf_values: np.ndarray) -> list[np.ndarray]:
@@ -460,20 +467,6 @@ def fibonacci_directions(n: int) -> np.ndarray:
     return np.stack([s * np.cos(phi), s * np.sin(phi), z], axis=1)
 
 
-def box_exit(p: np.ndarray, w: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Distance along p + t w (t ≥ 0) to where the ray leaves the box [lo, hi] for good (0 if it never
-    meets it), by the slab method."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv = 1.0 / np.asarray(w, dtype=np.float64)
-        t1 = (lo - p) * inv
-        t2 = (hi - p) * inv
-    t1 = np.where(np.isnan(t1), -np.inf, t1)   # on a slab's plane, parallel to it: inside that slab
-    t2 = np.where(np.isnan(t2), np.inf, t2)
-    t_near = np.max(np.minimum(t1, t2), axis=-1)
-    t_far = np.min(np.maximum(t1, t2), axis=-1)
-    return np.where(t_far >= np.maximum(t_near, 0.0), np.maximum(t_far, 0.0), 0.0)
-
-
 def captured_solid_angle(positions: np.ndarray, bounds: tuple[np.ndarray, np.ndarray], optical_depth_pairs,
                          kappa: float, n_directions: int = 1024) -> np.ndarray:
     """(K,) ∫ (1 − e^{−τ_∞(ω)}) dω per source (sr): the share of an isotropic source's beam that the cloud
@@ -486,7 +479,8 @@ def captured_solid_angle(positions: np.ndarray, bounds: tuple[np.ndarray, np.nda
     w = fibonacci_directions(n_directions)
     a = np.repeat(positions, n_directions, axis=0)
     ww = np.tile(w, (len(positions), 1))
-    t = box_exit(a, ww, lo, hi)
+    # exit_distance is the far plane's distance; a ray that misses the box then runs outside it (τ = 0)
+    t = exit_distance(lo, hi, a, ww)
     tau = optical_depth_pairs(a, a + t[:, None] * ww, kappa).reshape(len(positions), n_directions)
     return 4 * math.pi * np.mean(1.0 - np.exp(-tau), axis=1)
 
@@ -578,17 +572,11 @@ def emission_points(centres: np.ndarray, eye: np.ndarray, face_reach: np.ndarray
     e = np.asarray(eye, dtype=np.float64)[None, :] - c
     e /= np.maximum(np.linalg.norm(e, axis=1, keepdims=True), 1e-12)
     fringe = radius + 0.5 * h
-    shift = np.zeros(len(c))
-    best = np.zeros(len(c))
-    for axis in range(3):
-        face = 2 * axis + (e[:, axis] < 0)      # e_a > 0: out through the + face
-        r = np.take_along_axis(face_reach, face[:, None].astype(np.int64), axis=1)[:, 0]
-        cos = np.maximum(np.abs(e[:, axis]), min_cos)
-        tau_e = r / cos
-        better = tau_e > best
-        best = np.where(better, tau_e, best)
-        shift = np.where(better, np.clip((tau_e - depth) / np.maximum(tau_e, 1e-12), 0.0, 1.0)
-                         * np.minimum(fringe / cos, fringe), shift)
+    # the light leaves toward the eye: the fringe a beam of direction −e would enter through
+    depth_e = _face_depths(face_reach, -e, min_cos)
+    k = np.argmax(depth_e, axis=0)[None, :]
+    tau_e = np.take_along_axis(depth_e, k, axis=0)[0]
+    shift = np.clip((tau_e - depth) / np.maximum(tau_e, 1e-12), 0.0, 1.0) * fringe  # at most the fringe
     return c + shift[:, None] * e
 
 
@@ -606,7 +594,9 @@ def solve_cloud(grid: DiffusionGrid, tree, storm, settings: DiffusionSettings, s
 def emission(grid: DiffusionGrid, solution: DiffusionSolution, albedo, points: np.ndarray) -> np.ndarray:
     """S_j^ms = ω_c φ_d / 4π (M, 3), W km⁻² sr⁻¹, with φ_d taken at ``points`` (:func:`emission_points`, or the
     leaves' centres)."""
-    return np.asarray(albedo, dtype=np.float64)[None, :] * sample(grid, solution.phi, points) * INV_4PI
+    if solution.ghosted is None:  # once per solve, not per frame
+        solution.ghosted = with_ghosts(grid, solution.phi)
+    return np.asarray(albedo, dtype=np.float64)[None, :] * sample(grid, solution.phi, points, solution.ghosted) * INV_4PI
 
 
 def escaping_faces(grid: DiffusionGrid, solution: DiffusionSolution

@@ -423,9 +423,10 @@ class FastRenderer:
         key = (lkey, settings.key())
         if key not in self._diffusion:
             t0 = time.perf_counter()
-            chords = cd.node_means(tree, sigma * float(np.min(tree.spacing)))
+            means = cd.node_means(tree, sigma)
+            chords = [m * float(np.min(tree.spacing)) for m in means]    # x = σ_t h per node
+            sums = [m * lv.count for m, lv in zip(means, tree.levels)]   # Σ σ_t over a node's leaves
             reaches = cd.node_means(tree, reach)
-            sums = [m * lv.count for m, lv in zip(cd.node_means(tree, sigma), tree.levels)]
             captured = None
             if settings.captured_directions:
                 kernel, _ = self.kernel(storm, "raymarch")

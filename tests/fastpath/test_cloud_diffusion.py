@@ -99,13 +99,6 @@ def test_captured_solid_angle_of_a_ball():
     assert c == pytest.approx(4 * math.pi * (1 - math.exp(-sig * a)), rel=1e-9)
 
 
-def test_box_exit():
-    lo, hi = np.zeros(3), np.ones(3)
-    p = np.array([[0.5, 0.5, 0.5], [-1.0, 0.5, 0.5], [-1.0, 0.5, 0.5], [0.0, 0.5, 0.5]])
-    w = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
-    np.testing.assert_allclose(cd.box_exit(p, w, lo, hi), [0.5, 2.0, 0.0, 0.5])
-
-
 def test_virtual_sources_keep_the_power_and_sit_outside():
     rng = np.random.default_rng(1)
     pos = rng.uniform(0, 2, (500, 3))
