@@ -301,7 +301,8 @@ def cmd_ms_study(args) -> int:
     out = Path(args.out) if args.out else RESULTS / "ms-study" / s.name
     with user_errors(ValueError):
         run(s, out, w, h, args.spp_multiple, args.spp_single, args.integrator, args.render_reference, args.scene,
-            args.grid, args.timing_width, args.repeats, args.force, device=args.gl_device, glow_grid=args.glow_grid)
+            args.grid, args.timing_width, args.repeats, args.force, device=args.gl_device, glow_grid=args.glow_grid,
+            sampling=args.sampling)
     print(f"wrote {out / 'study.json'}")
     return 0
 
@@ -454,8 +455,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--variant", default="auto", help="groundtruth: auto, cuda_ad_rgb, llvm_ad_rgb, scalar_rgb")
     sp.add_argument("--integrator", default="volpath", choices=("volpath", "equiangular"),
                     help="groundtruth: Mitsuba's stock volpath, or equiangular sampling toward the point lights")
-    sp.add_argument("--sampling", default="product", choices=("product", "kulla"),
-                    help="groundtruth equiangular: the product sampler (default) or the first estimator")
+    sp.add_argument("--sampling", default="product", choices=("product", "directed", "hybrid", "kulla"),
+                    help="groundtruth equiangular: the product sampler (default), directed, the hybrid with light tracing, or the first estimator")
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"),
                     help="fastpath: EGL device (auto: NVIDIA if present, else llvmpipe)")
     sp.add_argument("--table-spacing", default="uniform", choices=("uniform", "quadratic"),
@@ -569,6 +570,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--spp-single", type=int, default=1024, help="spp of the single-scattering reference")
     sp.add_argument("--integrator", choices=("volpath", "equiangular"), default="equiangular",
                     help="the multiple-scattering reference's integrator")
+    sp.add_argument("--sampling", choices=("product", "directed", "hybrid"), default="product",
+                    help="the equiangular multiple-scattering reference's estimator (hybrid: light tracing "
+                         "through the cloud, groundtruth.light_tracing)")
     sp.add_argument("--grid", action="store_true", help="also every octave setting of the grid (N, a, b, c)")
     sp.add_argument("--glow-grid", action="store_true", help="also the octave sum on the air's glow, over its grid")
     sp.add_argument("--timing-width", type=int, default=720, help="width of the timed frames")

@@ -1,7 +1,8 @@
 """``ms-study``: the fast path's multiple-scattering approximation against the multiple-scattering reference.
 
 For one scene: the Mitsuba multiple-scattering reference (``--integrator``:
-stock ``volpath`` or the equiangular integrator at all orders) and the
+stock ``volpath`` or the equiangular integrator at all orders, ``--sampling``
+its estimator: ``hybrid`` light-traces the paths through the cloud) and the
 single-scattering one, at a reduced resolution; the fast path without the
 approximation (the paper's single scattering); with the cloud's octave sum
 (:mod:`fastpath.multiple_scattering`) at the default parameters; with the
@@ -73,7 +74,7 @@ def _floor(ref, halves) -> dict:
 
 def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, spp_single: int, integrator: str,
         render_reference: bool, scene_ref: str, grid: bool, timing_width: int, repeats: int, force: bool,
-        device: str = "auto", glow_grid: bool = False) -> dict:
+        device: str = "auto", glow_grid: bool = False, sampling: str = "product") -> dict:
     from fastpath.glow_transport import TransportSettings
     from fastpath.multiple_scattering import CLOUD_OCTAVES, OctaveSettings, describe_one, ms_model
     from fastpath.renderer import FastRenderer
@@ -85,9 +86,10 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
         return json.loads(path.read_text())
     storm = scene.build_storm(s)
     refs = {}
-    for mode, spp, integ in (("multiple", spp_multiple, integrator), ("single", spp_single, "equiangular")):
+    for mode, spp, integ, samp in (("multiple", spp_multiple, integrator, sampling),
+                                   ("single", spp_single, "equiangular", "product")):
         st = ReferenceSettings(scattering=mode, spp=spp, passes=min(16, spp), width=width, height=height,
-                               integrator=integ)
+                               integrator=integ, sampling=samp)
         refs[mode] = reference(storm, st, scene_ref=scene_ref, allow_render=render_reference)
     m_ref, m_var = refs["multiple"].mean.astype(np.float64), refs["multiple"].variance.astype(np.float64)
     s_ref, s_var = refs["single"].mean.astype(np.float64), refs["single"].variance.astype(np.float64)

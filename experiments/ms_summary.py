@@ -4,8 +4,8 @@ Each ``--grid`` study holds, per cloud octave setting (N, a, b, c), the frame
 with the air's radiative-transfer glow (and, under a sun, the sunlight's
 higher orders) against that scene's multiple-scattering reference. This
 verb lines the studies up, setting by setting, and picks the one with the
-lowest mean over the scenes of the mean relative error: the rule behind
-:data:`fastpath.multiple_scattering.CLOUD_OCTAVES`. Each scene's floor (the
+lowest mean over the scenes of the mean relative error (keeping the code's current one unless the best
+beats it by more than :data:`MARGIN`): the rule behind :data:`fastpath.multiple_scattering.CLOUD_OCTAVES`. Each scene's floor (the
 mean relative error of the reference's own noise) is listed beside it.
 
 It also lines up the named models (single scattering, ``transport``, ``diffusion``, ``diffusion-cloud``),
@@ -25,8 +25,11 @@ from scene.atomic import write_json
 
 from .provenance import provenance
 
-STUDIES = ("tiny-T15-32x24-16384spp", "fig5-45x30-4096spp", "fig6e-45x30-1024spp")
-"""The default studies: the lowest-noise reference of each of tiny, fig5 and the sunset."""
+STUDIES = ("tiny-T15-32x24-8192spp-hybrid", "fig5-45x30-4096spp", "fig6e-45x30-1024spp-hybrid")
+"""The default studies: the lowest-noise reference of each of tiny, fig5 and the sunset (floors 0.066,
+0.129, 0.064). On tiny and fig6e that is the hybrid estimator (:mod:`groundtruth.light_tracing`; the path
+tracer's floors were 0.085 at twice the samples and 0.073 at as many); on fig5, whose noise is in the
+air's own paths, the path tracer at 4096 spp (the hybrid at 2048 spp: 0.156)."""
 
 
 def _transport_rows(study: dict) -> dict[tuple, dict]:
@@ -58,6 +61,21 @@ def model_rows(study: dict) -> dict[str, dict]:
     return out
 
 
+MARGIN = 0.005
+"""A grid setting or a model replaces the code's current one (:data:`~fastpath.multiple_scattering.CLOUD_OCTAVES`,
+:data:`~fastpath.multiple_scattering.DEFAULT_MS_MODEL`) only if its mean over the scenes is lower by more than
+this: below it the references do not rank them (when the hybrid references replaced two of the three, the
+grid's order among settings within 0.003 of each other changed), and a default that flips on noise would
+change every figure for nothing. The summary records the grid's best beside what it keeps."""
+
+
+def _keep_current(best_name, best_mean: float, current_name, current_mean: float | None):
+    """(name chosen, kept the current one?) by the :data:`MARGIN` rule."""
+    if current_mean is not None and current_name != best_name and current_mean - best_mean <= MARGIN:
+        return current_name, True
+    return best_name, False
+
+
 def run(root: Path, studies: list[str], out: Path) -> dict:
     data = {}
     for name in studies:
@@ -87,13 +105,25 @@ def run(root: Path, studies: list[str], out: Path) -> dict:
                          "mean_over_scenes": sum(x["mean_rel_error"] for x in v.values()) / len(v),
                          "pooled4_mean_over_scenes": (sum(pooled.values()) / len(v)
                                                       if None not in pooled.values() else None)}
+    from fastpath.multiple_scattering import CLOUD_OCTAVES, DEFAULT_MS_MODEL
+    current = next((t for t in table if tuple(t["octaves"][k] for k in ("n", "a", "b", "c")) == CLOUD_OCTAVES.key()),
+                   None)
+    kept = (current is not None and current is not table[0]
+            and current["mean_over_scenes"] - table[0]["mean_over_scenes"] <= MARGIN)
+    chosen = current if kept else table[0]
+    best_model = min(models, key=lambda m: models[m]["mean_over_scenes"]) if models else None
+    model_kept = False
+    if best_model is not None:
+        best_model, model_kept = _keep_current(
+            best_model, models[best_model]["mean_over_scenes"], DEFAULT_MS_MODEL,
+            models[DEFAULT_MS_MODEL]["mean_over_scenes"] if DEFAULT_MS_MODEL in models else None)
     res = {"studies": list(studies),
            "floors": {n: d["reference_noise"].get("multiple_mean_rel_error_floor") for n, d in data.items()},
            "references": {n: d["references"]["multiple"]["key"] for n, d in data.items()},
            "floors_pooled4": {n: d["reference_noise"].get("multiple_mean_rel_error_floor_pooled4")
                               for n, d in data.items()},
-           "chosen": table[0], "rows": table, "models": models,
-           "best_model": min(models, key=lambda m: models[m]["mean_over_scenes"]) if models else None,
+           "chosen": chosen, "grid_best": table[0], "kept_current_octaves": kept, "margin": MARGIN,
+           "rows": table, "models": models, "best_model": best_model, "kept_current_model": model_kept,
            "command": "python -m " + " ".join(["experiments"] + sys.argv[1:]), "provenance": provenance()}
     write_json(out, res)
     for t in table[:5]:
@@ -102,6 +132,10 @@ def run(root: Path, studies: list[str], out: Path) -> dict:
     for m, v in models.items():
         print(f"model {m}: " + ", ".join(f"{n} {x:.3f}" for n, x in v["mean_rel_error"].items())
               + f"; mean {v['mean_over_scenes']:.3f} (4×4-pooled {v['pooled4_mean_over_scenes']})", file=sys.stderr)
-    print(f"best model: {res['best_model']}", file=sys.stderr)
+    print(f"best model: {res['best_model']}" + (" (kept: the grid's best wins by ≤ the margin)" if model_kept else ""),
+          file=sys.stderr)
+    print(f"chosen cloud octaves: {chosen['octaves']}" + (f" (kept; the grid's best {table[0]['octaves']} wins by "
+          f"{chosen['mean_over_scenes'] - table[0]['mean_over_scenes']:.4f} ≤ {MARGIN})" if kept else ""),
+          file=sys.stderr)
     print("floors: " + ", ".join(f"{n} {v:.3f}" for n, v in res["floors"].items() if v is not None), file=sys.stderr)
     return res

@@ -281,7 +281,8 @@ def _ms_study(results: Path) -> str:
         for name in ("single (paper)", "transport", "diffusion", "diffusion-cloud"):
             if name in found:
                 v = found[name]["vs_multiple"]
-                rows.append([f.parent.name, f"{ref['spp']} spp {_fmt(d['resolution'])}", name, v["mean_rel_error"],
+                est = ref.get("sampling") or ref.get("integrator") or ""
+                rows.append([f.parent.name, f"{ref['spp']} spp {_fmt(d['resolution'])} {est}", name, v["mean_rel_error"],
                              v["mean_rel_error_pooled4"], n.get("multiple_mean_rel_error_floor"), v["rel_mse_debiased"],
                              v["mean_ratio"]])
     if rows:

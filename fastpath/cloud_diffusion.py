@@ -22,8 +22,14 @@ distance 2D outside it (index-matched: no Fresnel). Two uses:
 
   to the paper's single-scattering S_j (Eq. 9): orders ≥ 2, isotropic, x_j a
   mean free path below the metaball's surface toward the eye
-  (:func:`emission_points`; the Eddington–Barbier depth). The billboards
-  composite it as they do S_j (:mod:`fastpath.cloud_view`).
+  (:func:`emission_points`; the Eddington–Barbier depth; ``look = "surface"``).
+  The default ``look = "exitant"`` takes instead the diffusion's own radiance
+  leaving the cloud, L(μ) = j (1 + 3μ/2) / 2π from the outgoing flux j of the
+  leaf's open faces (:func:`exitant_look`), so the look shows the power the
+  solve lets out: on tiny without air, against the hybrid reference
+  (:mod:`groundtruth.light_tracing`), the image's brightness went from 0.38
+  (Eddington–Barbier; the octaves 0.56) to 0.99. The billboards composite it
+  as they do S_j (:mod:`fastpath.cloud_view`).
 * **The air lit by the cloud** (``air_sources``): the power leaving through
   the cloud's boundary faces (:func:`escaping_faces`) becomes a few virtual
   point sources in the air (:func:`virtual_sources`), drawn by the glow's one
@@ -99,9 +105,11 @@ class DiffusionSettings:
     eye_emission: bool = True
     """Add S_j^ms to the leaves' light toward the eye (False: the solve feeds only ``air_sources``; the
     cloud's own look is left to another model, e.g. the octave sum)."""
-    surface_emission: bool = True
-    """Take each leaf's φ_d a mean free path below its surface toward the eye (:func:`emission_points`;
-    False: at its centre)."""
+    look: str = "exitant"
+    """How ``eye_emission`` takes a leaf's S_j^ms: 'exitant' (the diffusion's radiance leaving the faces of
+    the leaf's cell that face the eye, :func:`exitant_look`; 'surface' where none does), 'surface'
+    (ω φ_d / 4π a mean free path below the metaball's surface toward the eye, :func:`emission_points`) or
+    'centre' (ω φ_d / 4π at its centre)."""
     air_sources: int = 64
     """Point sources for the light leaving the cloud into the air's glow (:func:`virtual_sources`), in
     [0, 1024] (0: none; the cloud then lights only the eye). With them each point source's glow is scaled by
@@ -116,6 +124,8 @@ class DiffusionSettings:
     def __post_init__(self):
         if not isinstance(self.coarsen, int) or not 1 <= self.coarsen <= 8:
             raise ValueError(f"diffusion.coarsen = {self.coarsen!r}: must be an integer in [1, 8]")
+        if self.look not in ("exitant", "surface", "centre"):
+            raise ValueError(f"diffusion.look = {self.look!r}: must be 'exitant', 'surface' or 'centre'")
         if self.density not in ("sampled", "lumped"):
             raise ValueError(f"diffusion.density = {self.density!r}: must be 'sampled' or 'lumped'")
         if not 0.0 <= self.min_optical_size <= 10.0:
@@ -327,6 +337,8 @@ class DiffusionSolution:
     """(K,) :func:`captured_solid_angle` of each point source (sr), once measured."""
     ghosted: np.ndarray | None = None
     """``phi`` with :func:`with_ghosts`' surface cells, made by the first :func:`sample` (a frame's lookup)."""
+    faces: list | None = None
+    """:func:`face_fluxes`, made by the first :func:`exitant_look` (they do not depend on the eye)."""
 
 
 def splat_sources(grid: DiffusionGrid, cells: np.ndarray, q0: np.ndarray, q1: np.ndarray | None,
@@ -599,37 +611,80 @@ def emission(grid: DiffusionGrid, solution: DiffusionSolution, albedo, points: n
     return np.asarray(albedo, dtype=np.float64)[None, :] * sample(grid, solution.phi, points, solution.ghosted) * INV_4PI
 
 
+def face_fluxes(grid: DiffusionGrid, solution: DiffusionSolution):
+    """Per face orientation (0…5: +x, −x, +y, −y, +z, −z): the (nx, ny, nz) mask of the inside cells whose
+    neighbour that way is outside, and (3, nx, ny, nz) the flux leaving through that face, W km⁻²: the
+    Marshak flux D φ / (h/2 + 2D) plus the first moment's 3 D Q₁ · n (0 off the mask)."""
+    out = []
+    for axis in range(3):
+        hh = 0.5 * float(grid.h[axis])
+        for sign in (1, -1):
+            mask = ~np.roll(grid.inside, -sign, axis=axis) & grid.inside
+            j = np.zeros((3,) + grid.inside.shape)
+            for ch in range(3):
+                _, D = grid.coefficients(ch)
+                jc = D * solution.phi[ch] / (hh + 2.0 * D)
+                if solution.q1 is not None:
+                    jc = jc + sign * 3.0 * D * solution.q1[ch, axis]
+                j[ch] = np.where(mask, jc, 0.0)
+            out.append((mask, j))
+    return out
+
+
 def escaping_faces(grid: DiffusionGrid, solution: DiffusionSolution
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The light leaving the cloud through each boundary face: (F, 3) face centres (km), (F,) the face's
-    orientation (0…5: +x, −x, +y, −y, +z, −z) and (F, 3) power per channel (W), the Marshak flux
-    D φ / (h/2 + 2D) plus the first moment's 3 D Q₁ · n, times the face's area. Their sum is the power the
-    discretised cloud does not absorb (tested)."""
+    orientation (0…5: +x, −x, +y, −y, +z, −z) and (F, 3) power per channel (W), :func:`face_fluxes` times
+    the face's area. Their sum is the power the discretised cloud does not absorb (tested)."""
     pos, power, side = [], [], []
-    for axis in range(3):
+    for f, (mask, j) in enumerate(face_fluxes(grid, solution)):
+        axis, sign = f // 2, (1 if f % 2 == 0 else -1)
+        idx = np.argwhere(mask)
+        if len(idx) == 0:
+            continue
         area = float(np.prod(np.delete(grid.h, axis)))
-        hh = 0.5 * float(grid.h[axis])
-        for sign in (1, -1):
-            nb_out = ~np.roll(grid.inside, -sign, axis=axis) & grid.inside
-            idx = np.argwhere(nb_out)
-            if len(idx) == 0:
-                continue
-            pw = np.zeros((len(idx), 3))
-            for ch in range(3):
-                _, D = grid.coefficients(ch)
-                d = D[tuple(idx.T)]
-                j = d * solution.phi[ch][tuple(idx.T)] / (hh + 2.0 * d)
-                if solution.q1 is not None:
-                    j = j + sign * 3.0 * d * solution.q1[ch, axis][tuple(idx.T)]
-                pw[:, ch] = j * area
-            c = grid.origin + (idx + 0.5) * grid.h
-            c[:, axis] += sign * hh
-            pos.append(c)
-            power.append(pw)
-            side.append(np.full(len(idx), 2 * axis + (sign < 0)))
+        c = grid.origin + (idx + 0.5) * grid.h
+        c[:, axis] += sign * 0.5 * float(grid.h[axis])
+        pos.append(c)
+        power.append(j[:, idx[:, 0], idx[:, 1], idx[:, 2]].T * area)
+        side.append(np.full(len(idx), f))
     if not pos:
         return np.zeros((0, 3)), np.zeros(0, dtype=np.int64), np.zeros((0, 3))
     return np.concatenate(pos), np.concatenate(side), np.concatenate(power)
+
+
+def exitant_radiance(j: np.ndarray, mu: np.ndarray) -> np.ndarray:
+    """The diffusion's radiance leaving a surface whose outgoing flux is j (W km⁻²) at cos θ = μ ≥ 0 to its
+    normal: L = φ_s/4π + (3/4π) μ E_n with, by the Marshak condition (no light coming in), E_n = j and
+    φ_s = 2j, so L = j (1 + 3μ/2) / 2π (W km⁻² sr⁻¹; its projected integral over the hemisphere is j)."""
+    return np.asarray(j) * (1.0 + 1.5 * np.asarray(mu)) / (2.0 * np.pi)
+
+
+def exitant_look(grid: DiffusionGrid, solution: DiffusionSolution, cells: np.ndarray, to_eye: np.ndarray,
+                 fallback: np.ndarray) -> np.ndarray:
+    """S_j^ms (M, 3), W km⁻² sr⁻¹, for leaves in grid ``cells`` (M, 3) seen along unit ``to_eye`` e (M, 3):
+    the intensity the open faces of the leaf's cell send toward the eye, Σ_f A L_f(μ_f) μ_f over the faces
+    with μ_f = n_f · e > 0 (:func:`exitant_radiance`), over the cell's projected area A Σ_i |e_i|: the
+    radiance of its surface as the leaf's billboard shows it, the power of :func:`escaping_faces` with
+    nothing added or lost. ``fallback`` (M, 3) where no open face looks at the eye (a leaf inside the
+    cloud, or on its far side)."""
+    acc = np.zeros((len(cells), 3))
+    lit = np.zeros(len(cells), dtype=bool)
+    ci = tuple(np.asarray(cells, dtype=np.int64).T)
+    footprint = np.abs(to_eye).sum(axis=1)
+    if solution.faces is None:  # once per solve, not per frame
+        solution.faces = face_fluxes(grid, solution)
+    for f, (mask, j) in enumerate(solution.faces):
+        mu = to_eye @ FACE_NORMALS[f]
+        take = mask[ci] & (mu > 0.0)
+        if take.any():
+            # a face where the first moment's flux points inward (light coming in) sends nothing out
+            jf = np.maximum(j[(slice(None),) + ci][:, take].T, 0.0)
+            acc[take] += exitant_radiance(jf, mu[take][:, None]) * (mu[take] / footprint[take])[:, None]
+            lit |= take
+    out = np.array(fallback, dtype=np.float64, copy=True)
+    out[lit] = acc[lit]
+    return out
 
 
 FACE_NORMALS = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=np.float64)

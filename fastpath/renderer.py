@@ -444,6 +444,7 @@ class FastRenderer:
                                                chords[0], reach)
                 sun = cd.solve_cloud(grid, tree, storm, settings, sigma, p2, f2)
                 sol = cd.DiffusionSolution(phi=air.phi + sun.phi,
+                                           q1=None if air.q1 is None else air.q1 + sun.q1,
                                            iterations=[a + b for a, b in zip(air.iterations, sun.iterations)],
                                            residual=[max(a, b) for a, b in zip(air.residual, sun.residual)])
             record = {"unknowns": int(grid.inside.sum()), "cell_km": grid.h.tolist(), "iterations": sol.iterations,
@@ -460,9 +461,14 @@ class FastRenderer:
         if not settings.eye_emission:
             return None, record
         pts = tree.leaves.centres
-        if settings.surface_emission:
+        if settings.look != "centre":
             pts = cd.emission_points(pts, eye, reach, storm.field.radius, float(np.min(tree.spacing)))
-        return cd.emission(grid, sol, storm.cloud.albedo, pts), record
+        s_ms = cd.emission(grid, sol, storm.cloud.albedo, pts)
+        if settings.look == "exitant":
+            e = np.asarray(eye, dtype=np.float64)[None, :] - tree.leaves.centres
+            e /= np.maximum(np.linalg.norm(e, axis=1, keepdims=True), 1e-12)
+            s_ms = cd.exitant_look(grid, sol, grid.cell_of_lattice(tree.leaves.index), e, s_ms)
+        return s_ms, record
 
     def _sun_sky_tau(self, storm: Storm, tree: Octree) -> np.ndarray:
         """(2, M) optical depths of every leaf toward the sun and straight up, cached per physical scene (they

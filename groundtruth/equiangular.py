@@ -42,6 +42,13 @@ gain is measured in one run (``bench --equal-error``).
   segment; Russian roulette after ``rr_depth``. ``max_depth`` means what it
   means for ``volpath``: 2 is single scattering, −1 unbounded.
 
+* ``sampling = "directed"``: the scattering directions mixed with a light-directed density whose
+  1/sin α cancels the next segment's 1/h (:meth:`EquiangularIntegrator._sample_direction`): double
+  scattering's per-sample relative variance on tiny, median pixel 8.2 → 4.4, 99th percentile 202 → 60.
+  ``sampling = "hybrid"``: directed, with labelled vertices, for the point lights' all-air paths (and
+  those whose first vertex is near the eye), light tracing for their paths through the cloud
+  (:mod:`groundtruth.light_tracing`).
+
 * A bounded atmosphere, a sun and a sky (paper Fig. 6e,f; :mod:`scene.atmosphere`): every path segment ends
   at the ground or where it leaves the air box, and the air's transmittance counts only the length inside
   it. Per segment one more distance sample, from the tabulated free flight truncated to the segment, takes
@@ -124,9 +131,15 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         self.rr_depth = int(props.get("rr_depth", 5))
         self.p_equiangular = float(props.get("p_equiangular", 0.9))
         self.sampling = str(props.get("sampling", "product"))
-        if self.sampling not in ("product", "kulla"):
-            raise ValueError(f"sampling = {self.sampling!r}: must be 'product' or 'kulla'")
-        self.product_sampling = self.sampling == "product"
+        if self.sampling not in ("product", "directed", "hybrid", "kulla"):
+            raise ValueError(f"sampling = {self.sampling!r}: must be 'product', 'directed', 'hybrid' or 'kulla'")
+        self.product_sampling = self.sampling != "kulla"
+        self.directed = self.sampling in ("directed", "hybrid")
+        self.hybrid = self.sampling == "hybrid"
+        self.near = float(props.get("near", 0.0))  # the hybrid's split distance D (km), set by configure's caller
+        self.p_directed = float(props.get("p_directed", 0.5))
+        if not 0.0 <= self.p_directed < 1.0:
+            raise ValueError(f"p_directed = {self.p_directed}: must be in [0, 1)")
         self.bin_cells = float(props.get("bin_cells", 1.0))
         self.light_defensive = float(props.get("light_defensive", 0.5))
         self.n_theta = int(props.get("n_theta", 16))
@@ -436,7 +449,7 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         return t, tau, sig, reached
 
     # ------------------------------------------------------------------ estimators
-    def _single(self, o, d, sampler, active, tg=None, te=None):
+    def _single(self, o, d, sampler, active, tg=None, te=None, t_full=None, pure=None):
         """One-sample estimate of single scattering along o + t d, t ∈ [0, ∞), from the point lights.
 
         Two strategies over the pair (light k, distance t), combined by one-sample MIS (balance
@@ -447,6 +460,10 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         The estimate is f(k, t) / (p_A P_A(k) p_A(t | k) + p_B p_B(t) P_B(k | t)). The segment ends at the
         ground (t_g) or where it leaves a bounded air (t_e). The sun and the sky add their own estimate
         (:meth:`_sun_sky`), the ground its direct light (:meth:`_ground_direct`).
+
+        The hybrid (``t_full``, ``pure`` given; :mod:`groundtruth.light_tracing`): the point lights' term
+        takes the whole σ_s p where t < t_full and, beyond, the air's σ_s,air p_air alone on the lanes whose
+        path is still all air (``pure``); the light tracer has the rest. The sun's and sky's terms are whole.
         """
         if dr.hint(not self.product_sampling, mode="scalar"):
             return self._single_v1(o, d, sampler, active)
@@ -489,10 +506,16 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         r = dr.norm(to_l)
         wl = to_l / r
         val, _, _ = self._scattering(x, dr.dot(wl, d), ok)
+        g_scale = mi.Float(1.0)
+        if dr.hint(t_full is not None, mode="scalar"):
+            val_air, _ = self._scattering_parts(x, dr.dot(wl, d), ok)
+            val = dr.select(t < t_full, val, dr.select(pure, val_air, 0.0))
+            ok &= dr.any(val > 0.0)
+            g_scale = dr.select(pure | (t_ground < t_full), 1.0, 0.0)  # the ground is an air vertex
         tr = self._transmittance(o, d, t, sampler, ok) * self._transmittance(x, wl, r, sampler, ok)
         L = dr.select(ok, tr * val * ik / (r * r * pdf), 0.0)
         if self.has_ground:
-            L += self._ground_direct(o, d, t_ground, u_light, sampler, active)
+            L += self._ground_direct(o, d, t_ground, u_light, sampler, active, g_scale)
         if self.has_sun or self.has_sky:
             L += self._sun_sky(o, d, tg, sampler, active)
         return L
@@ -529,10 +552,11 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
                 x, w, mi.Float(dr.inf), sampler, act)
         return dr.select(act, tr_eye * L / pdf, 0.0)
 
-    def _ground_direct(self, o, d, tg, u, sampler, active):
+    def _ground_direct(self, o, d, tg, u, sampler, active, point_scale=1.0):
         """T(o, x_g) (ρ_g / π) cos θ_k I_k T(x_g, x_k) / r_k² at the ground point x_g = o + t_g d, the light k
-        drawn ∝ Ī_k / r_k² (defensive mixture): the ground's direct term in W km⁻² sr⁻¹."""
-        hit = active & dr.isfinite(tg)
+        drawn ∝ Ī_k / r_k² (defensive mixture): the ground's direct term in W km⁻² sr⁻¹ (the point lights'
+        part times ``point_scale``, 0 where the hybrid's light tracer has it)."""
+        hit = active & dr.isfinite(tg) & (point_scale > 0.0)
         xg = o + tg * d
         xg.z = self.g_height + 1e-6  # just above the plane: the shadow ray must not meet it
         tot = self._light_total(o, d, xg, False, hit)
@@ -624,8 +648,18 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
             act &= ~real
         return t, w, found
 
-    def _sample_direction(self, x, d, sig_s, sc, sampler, active):
-        """A direction from the per-channel mixture phase at x: (ω, pdf)."""
+    def _sample_direction(self, x, d, sig_s, sc, sampler, active, directed: bool | None = None):
+        """A direction at x: (ω, cos θ, pdf). ``product``: from the per-channel mixture phase.
+
+        ``directed`` (one-sample MIS, balance heuristic): with probability p_l(x) = ``p_directed`` ·
+        σ̄_s,air / σ̄_s(x) a light k from :meth:`_light_prob` at x, then the angle α between ω and the
+        direction to k uniform in [0, π) and the azimuth uniform, pdf 1 / (2π² sin α); otherwise the phase.
+        Why: the next segment's equiangular estimate of light k is ∝ 1/h, h the segment's closest
+        approach, and phase sampling puts ω within α of k with probability ∝ α², so that estimate's
+        second moment ∝ ∫ α⁻² α dα diverges (logarithmically: the multiple-scattering references' heavy
+        tail). The 1/sin α density cancels the 1/α. p_l falls to 0 in the cloud, whose random walk of
+        hundreds of vertices would otherwise compound the weights' spread.
+        """
         sr = mi.Color3f(self.sig_s_r)
         inv = dr.select(sig_s > 0, dr.rcp(sig_s), 0.0)
         p_c = dr.mean(sc * inv)
@@ -637,12 +671,71 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         if self.has_cloud:
             cos = dr.select(u < p_c, _sample_hg(self.g_c, v), cos)
         sin = dr.safe_sqrt(1.0 - cos * cos)
-        phi = 2.0 * math.pi * sampler.next_1d(active)
+        phi = 2.0 * math.pi * sampler.next_1d(active)  # (the product sampler's order of draws, unchanged)
         w = mi.Frame3f(d).to_world(mi.Vector3f(sin * dr.cos(phi), sin * dr.sin(phi), cos))
+        directed = self.directed if directed is None else directed
+        if dr.hint(directed, mode="scalar"):
+            p_l = self.p_directed * dr.mean(sig_s - sc) * dr.select(dr.mean(sig_s) > 0, dr.rcp(dr.mean(sig_s)), 0.0)
+            use_l = active & (sampler.next_1d(active) < p_l)
+            total = self._light_total(x, d, x, False, active)
+            k = self._light_pick(x, d, x, False, total, u, use_l)  # u is free again on these lanes
+            to_k = dr.normalize(dr.gather(mi.Point3f, self.light_pos, k, use_l) - x)
+            alpha = math.pi * v
+            wl = mi.Frame3f(to_k).to_world(mi.Vector3f(dr.sin(alpha) * dr.cos(phi), dr.sin(alpha) * dr.sin(phi),
+                                                       dr.cos(alpha)))
+            w[use_l] = wl
+            cos[use_l] = dr.clip(dr.dot(wl, d), -1.0, 1.0)
         pdf = p_r * _rayleigh(cos) + (1.0 - p_c - p_r) * _hg(self.g_m, cos)
         if self.has_cloud:
             pdf += p_c * _hg(self.g_c, cos)
+        if dr.hint(directed, mode="scalar"):
+            pdf = (1.0 - p_l) * pdf + p_l * self._directed_pdf(x, w, total, active)
         return w, cos, pdf
+
+    def _scattering_parts(self, x, cos, active):
+        """(σ_s,air p_air(cos θ), σ_s,c p_c(cos θ)) at x per channel, km⁻¹ sr⁻¹: the two components."""
+        val_air = mi.Color3f(self.sig_s_r) * _rayleigh(cos) + mi.Color3f(self.sig_s_m) * _hg(self.g_m, cos)
+        val_cloud = mi.Color3f(0.0)
+        if self.has_cloud:
+            val_cloud = mi.Color3f(self.albedo_c) * (self.kappa * self._rho(x, active)) * _hg(self.g_c, cos)
+        return val_air, val_cloud
+
+    def _sample_component(self, x, d, sig_s, sc, sampler, active, directed: bool):
+        """A scattering component and a direction from it (the hybrid's labelled vertices): (ω, cos θ,
+        weight σ_s,comp p_comp / pdf per channel, cloud?).
+
+        The cloud's lobe with probability p_c = σ̄_s,c / σ̄_s (weight σ_s,c / p_c: its phase cancels), else
+        the air's: its mixture phase, mixed with the light-directed density (:meth:`_sample_direction`)
+        when ``directed``, weight σ_s,air p_air / ((1 − p_c) pdf). Both weights are bounded."""
+        inv = dr.select(sig_s > 0, dr.rcp(sig_s), 0.0)
+        p_c = dr.mean(sc * inv)
+        cloud = active & (sampler.next_1d(active) < p_c)
+        air = active & ~cloud
+        sig_air = sig_s - sc
+        w, cos, pdf = self._sample_direction(x, d, sig_air, mi.Color3f(0.0), sampler, air, directed=directed)
+        if self.has_cloud:
+            v = sampler.next_1d(cloud)
+            phi = 2.0 * math.pi * sampler.next_1d(cloud)
+            cos_c = _sample_hg(self.g_c, v)
+            sin_c = dr.safe_sqrt(1.0 - cos_c * cos_c)
+            w[cloud] = mi.Frame3f(d).to_world(mi.Vector3f(sin_c * dr.cos(phi), sin_c * dr.sin(phi), cos_c))
+            cos[cloud] = cos_c
+        val_air, _ = self._scattering_parts(x, cos, air)
+        weight = dr.select(cloud, sc / dr.maximum(p_c, 1e-30), val_air / dr.maximum((1.0 - p_c) * pdf, 1e-30))
+        return w, cos, dr.select(active, weight, 0.0), cloud
+
+    @dr.syntax
+    def _directed_pdf(self, x, w, total, active):
+        """The light-directed density of ω at x: Σ_k P(k) / (2π² sin α_k), α_k the angle to light k."""
+        pdf = mi.Float(0.0)
+        i = mi.UInt32(0)
+        while active & (i < self.n_lights):
+            to_k = dr.normalize(dr.gather(mi.Point3f, self.light_pos, i, active) - x)
+            sin_a = dr.norm(dr.cross(to_k, w))
+            pdf += (self._light_prob(i, x, w, x, False, total, active)
+                    * dr.rcp(2.0 * math.pi * math.pi * dr.maximum(sin_a, 1e-12)))
+            i += 1
+        return pdf
 
     @dr.syntax
     def sample(self, scene, sampler, ray, medium=None, active=True):
@@ -657,10 +750,17 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
         if dr.hint(self.has_sky, mode="scalar"):
             # the sky seen through the air (order 0); at later vertices the sky is a next event of _sun_sky
             L += mi.Color3f(self.sky) * self._transmittance(o, d, mi.Float(dr.inf), sampler, act)
+        # the hybrid: the point lights' paths this tracer counts (see _single); t_full is D on the eye's
+        # segment, then ∞ if the first vertex lies within D of the eye, else 0
+        pure = mi.Bool(True)
+        t_full = mi.Float(self.near)
         while act:
             tg = self._ground_t(o, d)  # once per segment: the estimate and the tracking both end there
             te = self._air_exit(o, d)
-            L[act] += beta * self._single(o, d, sampler, act, tg, te)
+            if dr.hint(self.hybrid, mode="scalar"):
+                L[act] += beta * self._single(o, d, sampler, act, tg, te, t_full, pure)
+            else:
+                L[act] += beta * self._single(o, d, sampler, act, tg, te)
             act &= depth + 3 <= limit
             t, w_null, found = self._collide(o, d, sampler, act, dr.minimum(tg, te))
             surf = mi.Bool(False)
@@ -674,9 +774,17 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
                 inside = (t >= tn) & (t < tf)
                 sig_t += self.kappa * self._rho(x, act & inside) * dr.select(inside, 1.0, 0.0)
             _, sig_s, sc = self._scattering(x, 0.0, act)
-            wn, cos, pdf = self._sample_direction(x, d, sig_s, sc, sampler, act)
-            val, _, _ = self._scattering(x, cos, act)
-            beta[act & ~surf] *= w_null * val / (dr.mean(sig_t) * pdf)
+            if dr.hint(self.hybrid, mode="scalar"):
+                wn, cos, weight, cloud = self._sample_component(x, d, sig_s, sc, sampler, act & ~surf, directed=True)
+                beta[act & ~surf] *= w_null * weight / dr.mean(sig_t)
+                pure &= ~cloud
+                t_full[act & (depth == 0)] = dr.select(t < self.near, dr.inf, 0.0)
+                if dr.hint(not (self.has_sun or self.has_sky), mode="scalar"):
+                    act &= pure | (t_full > 0.0)  # nothing of this path is left for this tracer
+            else:
+                wn, cos, pdf = self._sample_direction(x, d, sig_s, sc, sampler, act)
+                val, _, _ = self._scattering(x, cos, act)
+                beta[act & ~surf] *= w_null * val / (dr.mean(sig_t) * pdf)
             if dr.hint(self.has_ground, mode="scalar"):
                 # the Lambertian ground: a cosine-distributed direction, weight f cos / pdf = albedo
                 wg = mi.warp.square_to_cosine_hemisphere(sampler.next_2d(surf))
@@ -686,13 +794,16 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
             o[act] = x
             d[act] = wn
             depth[act] += 1
-            rr = act & (depth >= self.rr_depth)
-            q = dr.minimum(dr.max(beta), 0.95)
-            survive = sampler.next_1d(rr) < q
-            beta[rr & survive] *= dr.rcp(q)
-            act &= ~rr | survive
-            act &= dr.any(beta > 0)
+            beta, act = self._roulette(beta, depth, act, sampler)
         return mi.Spectrum(L), mi.Bool(True), []
+
+    def _roulette(self, beta, depth, active, sampler):
+        """Russian roulette after ``rr_depth`` vertices, survival min(max β, 0.95): (β, still active)."""
+        rr = active & (depth >= self.rr_depth)
+        q = dr.minimum(dr.max(beta), 0.95)
+        survive = sampler.next_1d(rr) < q
+        beta = dr.select(rr & survive, beta * dr.rcp(q), beta)
+        return beta, active & (~rr | survive) & dr.any(beta > 0)
 
     def aov_names(self):
         return []

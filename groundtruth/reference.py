@@ -37,7 +37,7 @@ from scene.exr import read_exr, write_exr
 
 REPO = Path(__file__).resolve().parent.parent
 INTEGRATORS = ("volpath", "equiangular")
-SAMPLINGS = ("product", "kulla")
+SAMPLINGS = ("product", "directed", "hybrid", "kulla")
 STORED = REPO / "tests" / "references"
 """References kept in the repository (``python -m experiments store-references``)."""
 
@@ -71,8 +71,11 @@ class ReferenceSettings:
     """Mitsuba integrator: 'volpath' (stock) or 'equiangular' (:mod:`groundtruth.equiangular`)."""
     sampling: str = "product"
     """The equiangular integrator's estimator (ignored by volpath): 'product' (the light by the ray, θ from an
-    angle table, MIS with a tabulated free flight) or 'kulla' (the first one: the light ∝ intensity, equiangular
-    MIS exponential). Both are unbiased; the key tells them apart because a probe's variance and time differ."""
+    angle table, MIS with a tabulated free flight), 'directed' (product, and scattering directions mixed with
+    a light-directed density), 'hybrid' (directed for the point lights' all-air paths, light tracing for their
+    paths through the cloud: :mod:`groundtruth.light_tracing`; one photon per camera sample) or 'kulla' (the
+    first one: the light ∝ intensity, equiangular MIS exponential). All are unbiased; the key tells them apart
+    because a probe's variance and time differ."""
     variant: str = "auto"
     """Mitsuba variant: auto, cuda_ad_rgb, llvm_ad_rgb, scalar_rgb."""
     grid_tolerance: float = 0.01
@@ -255,8 +258,12 @@ def render_pass(scene_text: str, settings: dict, p: int) -> dict:
         keep = None
         if st.integrator == "equiangular":
             from .equiangular import equiangular_scene
+            options = {}
+            if st.sampling == "hybrid":
+                from .light_tracing import near_distance
+                options["near"] = near_distance(storm.scene.camera.position, vol.lo, vol.hi) if vol is not None else 0.0
             mscene, keep = equiangular_scene(storm, vol, scattering=st.scattering, width=st.width, height=st.height,
-                                             spp=per_pass, seed=st.seed, sampling=st.sampling)
+                                             spp=per_pass, seed=st.seed, sampling=st.sampling, options=options)
         else:
             mscene = mi.load_dict(storm_scene_dict(storm, vol, scattering=st.scattering, spp=per_pass,
                                                    width=st.width, height=st.height, seed=st.seed))
@@ -268,6 +275,10 @@ def render_pass(scene_text: str, settings: dict, p: int) -> dict:
     per_pass = st.spp // st.passes
     t0 = time.perf_counter()
     m1, m2 = render_moments(_WORKER["scene"], per_pass, st.seed * 1000 + p)
+    if st.integrator == "equiangular" and st.sampling == "hybrid":
+        from .light_tracing import add_light_traced
+        m1, m2 = add_light_traced(_WORKER["keep"][0], storm, st.width, st.height, per_pass, st.seed * 1000 + p,
+                                  m1, m2, max_depth=_WORKER["keep"][0].max_depth)
     return {"m1": m1.astype(np.float32), "m2": m2.astype(np.float32), "spp": per_pass, "seed": st.seed * 1000 + p,
             "seconds": time.perf_counter() - t0, "setup_s": setup, "variant": variant, **_WORKER["grid"]}
 

@@ -32,4 +32,8 @@ TESTBED_CACHE="$out/cache" "$py" -m experiments render fig5 --renderer groundtru
 # the converged 720×480 single-scattering reference of fig5 (issue #4): time and reached standard error
 TESTBED_CACHE="$out/cache" "$py" -m experiments render fig5 --renderer groundtruth --integrator equiangular \
     --scattering single --spp 1024 --passes 8 --width 720 --variant cuda_ad_rgb --out "$out/reference/fig5-720.exr"
+# the hybrid multiple-scattering reference (light tracing through the cloud) on cuda_ad_rgb
+TESTBED_CACHE="$out/cache" "$py" -m experiments render tiny --renderer groundtruth --integrator equiangular \
+    --sampling hybrid --scattering multiple --spp 1024 --passes 4 --width 64 --variant cuda_ad_rgb \
+    --out "$out/reference/tiny-hybrid.exr"
 echo "gpu_bench: wrote $out"

@@ -56,3 +56,17 @@ def test_the_code_holds_what_the_committed_summary_chose():
     assert summary["chosen"]["octaves"] == {"n": CLOUD_OCTAVES.n, "a": CLOUD_OCTAVES.a, "b": CLOUD_OCTAVES.b,
                                             "c": CLOUD_OCTAVES.c}
     assert summary["best_model"] == DEFAULT_MS_MODEL
+
+
+@pytest.mark.parametrize("gain, kept", [(0.003, True), (0.02, False)])
+def test_the_current_setting_is_kept_unless_beaten_by_more_than_the_margin(tmp_path, gain, kept):
+    """A challenger better by ≤ MARGIN leaves CLOUD_OCTAVES chosen (the grid's best is recorded beside it)."""
+    from experiments.ms_summary import MARGIN
+    from fastpath.multiple_scattering import CLOUD_OCTAVES
+    assert 0.003 < MARGIN < 0.02
+    cur, other = CLOUD_OCTAVES.key(), (8, 0.35, 0.5, 0.5)
+    _study(tmp_path / "one", {cur: 0.20, other: 0.20 - gain})
+    res = run(tmp_path, ["one"], tmp_path / "summary.json")
+    assert res["kept_current_octaves"] is kept
+    assert res["grid_best"]["octaves"] == dict(zip("nabc", other))
+    assert res["chosen"]["octaves"] == dict(zip("nabc", cur if kept else other))

@@ -62,6 +62,37 @@ def test_conjugate_gradients_match_a_direct_solve_and_conserve_energy():
         assert absorbed + power[:, ch].sum() == pytest.approx(float(Q0[ch][grid.inside].sum()) * V, rel=1e-8)
 
 
+def test_exitant_radiance_carries_the_flux():
+    """L(μ) = j (1 + 3μ/2) / 2π: its projected integral over the hemisphere, 2π ∫ L μ dμ, is j (quadrature)."""
+    mu, wq = np.polynomial.legendre.leggauss(16)
+    mu, wq = 0.5 * (mu + 1.0), 0.5 * wq
+    assert 2 * math.pi * float(np.sum(wq * cd.exitant_radiance(3.0, mu) * mu)) == pytest.approx(3.0, rel=1e-12)
+
+
+def test_exitant_look_shows_the_escaping_power():
+    """A uniformly lit cube seen along a face's normal shows that face's L(1) = 1.25 j/π; seen along the
+    cube's diagonal, the three faces toward the eye give Σ L(μ) μ / Σ|e_i| with μ = 1/√3; a leaf whose cell
+    shows the eye no open face keeps the fallback. The faces' fluxes are those of escaping_faces."""
+    grid = uniform_cube(6, 0.1, 30.0, 0.99, g=0.85)
+    Q0 = np.where(grid.inside, 1.0, 0.0)[None].repeat(3, axis=0)
+    sol = cd.solve(grid, Q0, None, rtol=1e-10)
+    faces = cd.face_fluxes(grid, sol)
+    corner, interior = np.array([1, 1, 1]), np.array([3, 3, 3])
+    j = {f: faces[f][1][:, 1, 1, 1] for f in (1, 3, 5)}                 # its −x, −y, −z faces are open
+    cells = np.array([corner, corner, interior])
+    e = np.array([[-1.0, 0.0, 0.0], -np.ones(3) / math.sqrt(3), [-1.0, 0.0, 0.0]])
+    fallback = np.full((3, 3), -7.0)
+    out = cd.exitant_look(grid, sol, cells, e, fallback)
+    np.testing.assert_allclose(out[0], cd.exitant_radiance(j[1], 1.0))
+    mu = 1.0 / math.sqrt(3)
+    want = sum(cd.exitant_radiance(j[f], mu) * mu for f in (1, 3, 5)) / math.sqrt(3)
+    np.testing.assert_allclose(out[1], want)
+    np.testing.assert_array_equal(out[2], fallback[2])
+    _, _, power = cd.escaping_faces(grid, sol)
+    area = 0.1 * 0.1
+    assert power[:, 1].sum() == pytest.approx(sum(float(jj[1][m].sum()) for m, jj in faces) * area, rel=1e-12)
+
+
 def test_the_chord_mean_telescopes_along_a_beam():
     # a uniform medium sampled at the centres of chords of optical length x: the deposits add up to the
     # power the beam loses, 1 − e^{−N x}
@@ -136,7 +167,7 @@ def test_deposits_take_the_power_the_cloud_captures(gl_ctx, tiny_scene):
 
 @pytest.mark.parametrize("bad", [{"coarsen": 0}, {"coarsen": 9}, {"density": "mass"}, {"min_optical_size": -1.0},
                                  {"rtol": 0.5}, {"air_sources": -1}, {"air_sources": 8, "captured_directions": 0},
-                                 {"captured_directions": 70000}, {"air_glow_scale": 0}])
+                                 {"captured_directions": 70000}, {"air_glow_scale": 0}, {"look": "skin"}])
 def test_bad_settings(bad):
     with pytest.raises(ValueError, match="diffusion"):
         cd.DiffusionSettings(**bad)
