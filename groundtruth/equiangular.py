@@ -545,8 +545,9 @@ class EquiangularIntegrator(mi.SamplingIntegrator):
             L += val * mi.Color3f(self.sun_E) * self._transmittance(x, wsun, mi.Float(dr.inf), sampler, act)
         if self.has_sky:
             _, sig_s, sc = self._scattering(x, 0.0, act)
-            # the direction is drawn from the channel-mean mixture phase: weight (σ_s p)(λ) / pdf
-            w, cos, pdf_w = self._sample_direction(x, d, sig_s, sc, sampler, act)
+            # the direction is drawn from the channel-mean mixture phase (never toward the point lights: this
+            # is the sky's estimate): weight (σ_s p)(λ) / pdf
+            w, cos, pdf_w = self._sample_direction(x, d, sig_s, sc, sampler, act, directed=False)
             val, _, _ = self._scattering(x, cos, act)
             L += val / dr.maximum(pdf_w, 1e-30) * mi.Color3f(self.sky) * self._transmittance(
                 x, w, mi.Float(dr.inf), sampler, act)
