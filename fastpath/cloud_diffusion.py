@@ -27,9 +27,11 @@ distance 2D outside it (index-matched: no Fresnel). Two uses:
   leaving the cloud, L(μ) = j (1 + 3μ/2) / 2π from the outgoing flux j of the
   leaf's open faces (:func:`exitant_look`), so the look shows the power the
   solve lets out: on tiny without air, against the hybrid reference
-  (:mod:`groundtruth.light_tracing`), the image's brightness went from 0.38
-  (Eddington–Barbier; the octaves 0.56) to 0.99. The billboards composite it
-  as they do S_j (:mod:`fastpath.cloud_view`).
+  (:mod:`groundtruth.light_tracing`; ``results/ms-study/tiny-cloud-only-hybrid``)
+  the image's brightness is 1.09 (the octaves 0.62; Eddington–Barbier 0.38 in a
+  scratch run at 32×24), though its relative MSE is 0.87 against the octaves'
+  0.49: the light is right in total, not in where it leaves. The billboards
+  composite it as they do S_j (:mod:`fastpath.cloud_view`).
 * **The air lit by the cloud** (``air_sources``): the power leaving through
   the cloud's boundary faces (:func:`escaping_faces`) becomes a few virtual
   point sources in the air (:func:`virtual_sources`), drawn by the glow's one
