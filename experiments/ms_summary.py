@@ -5,8 +5,8 @@ with the air's radiative-transfer glow (and, under a sun, the sunlight's
 higher orders) against that scene's multiple-scattering reference. This
 verb lines the studies up, setting by setting, and picks the one with the
 lowest mean over the scenes of the mean relative error (keeping the code's current one unless the best
-beats it by more than :data:`MARGIN`): the rule behind :data:`fastpath.multiple_scattering.CLOUD_OCTAVES`. Each scene's floor (the
-mean relative error of the reference's own noise) is listed beside it.
+beats it by more than :data:`MARGIN`): the rule behind :data:`fastpath.multiple_scattering.CLOUD_OCTAVES`.
+Each scene's floor (the mean relative error of the reference's own noise) is listed beside it.
 
 It also lines up the named models (single scattering, ``transport``, ``diffusion``, ``diffusion-cloud``),
 mean and 4×4-pooled mean relative error per scene: the measurement behind
@@ -106,11 +106,12 @@ def run(root: Path, studies: list[str], out: Path) -> dict:
                          "pooled4_mean_over_scenes": (sum(pooled.values()) / len(v)
                                                       if None not in pooled.values() else None)}
     from fastpath.multiple_scattering import CLOUD_OCTAVES, DEFAULT_MS_MODEL
-    current = next((t for t in table if tuple(t["octaves"][k] for k in ("n", "a", "b", "c")) == CLOUD_OCTAVES.key()),
-                   None)
-    kept = (current is not None and current is not table[0]
-            and current["mean_over_scenes"] - table[0]["mean_over_scenes"] <= MARGIN)
-    chosen = current if kept else table[0]
+    by_key = {tuple(t["octaves"][k] for k in ("n", "a", "b", "c")): t for t in table}
+    best_key = next(k for k, t in by_key.items() if t is table[0])
+    current = by_key.get(CLOUD_OCTAVES.key())
+    key, kept = _keep_current(best_key, table[0]["mean_over_scenes"], CLOUD_OCTAVES.key(),
+                              current["mean_over_scenes"] if current else None)
+    chosen = by_key[key]
     best_model = min(models, key=lambda m: models[m]["mean_over_scenes"]) if models else None
     model_kept = False
     if best_model is not None:

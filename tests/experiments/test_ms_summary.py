@@ -70,3 +70,11 @@ def test_the_current_setting_is_kept_unless_beaten_by_more_than_the_margin(tmp_p
     assert res["kept_current_octaves"] is kept
     assert res["grid_best"]["octaves"] == dict(zip("nabc", other))
     assert res["chosen"]["octaves"] == dict(zip("nabc", cur if kept else other))
+
+
+def test_the_current_model_is_kept_unless_beaten_by_more_than_the_margin():
+    from experiments.ms_summary import MARGIN, _keep_current
+    assert _keep_current("b", 0.100, "a", 0.100 + 0.6 * MARGIN) == ("a", True)
+    assert _keep_current("b", 0.100, "a", 0.100 + 2.0 * MARGIN) == ("b", False)
+    assert _keep_current("a", 0.100, "a", 0.100) == ("a", False)
+    assert _keep_current("b", 0.100, "a", None) == ("b", False)
