@@ -12,7 +12,8 @@ cloud's octaves over a grid of (N, a, b, c), each with the transport glow;
 with ``--glow-grid`` the octave sum applied to the air's glow instead
 (:func:`fastpath.glow_table.build_octave_table`); and the named models with
 the cloud's diffusion (``diffusion``, ``diffusion-cloud``; rows with ``model``
-and the solve's record, :mod:`fastpath.cloud_diffusion`). Both glow models are one
+and the solve's record, :mod:`fastpath.cloud_diffusion`) and their ablations
+(:data:`fastpath.multiple_scattering.ABLATIONS`: rows with ``ablation``). Both glow models are one
 table, no per-frame cost; give the table a truncation T that covers the
 scene, e.g. ``--set render.truncation=15``. Per row (metrics of
 :mod:`experiments.metrics`, ``(reference, test)``, radiance at the three
@@ -76,7 +77,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
         render_reference: bool, scene_ref: str, grid: bool, timing_width: int, repeats: int, force: bool,
         device: str = "auto", glow_grid: bool = False, sampling: str = "product") -> dict:
     from fastpath.glow_transport import TransportSettings
-    from fastpath.multiple_scattering import CLOUD_OCTAVES, OctaveSettings, describe_one, ms_model
+    from fastpath.multiple_scattering import ABLATIONS, CLOUD_OCTAVES, OctaveSettings, describe_one, ms_ablation, ms_model
     from fastpath.renderer import FastRenderer
     from groundtruth.reference import ReferenceSettings, reference, split_halves
 
@@ -115,6 +116,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
     settings = [({"octaves": o, "glow_ms": go, "sky_ms": sk}, None) for o, go, sk in pairs]
     # the models with the cloud's diffusion (fastpath.cloud_diffusion), by name
     settings += [(ms_model(name), name) for name in ("diffusion", "diffusion-cloud")]
+    settings += [(ms_ablation(name), name) for name in ABLATIONS]  # rows with ``ablation``: a part left out
     rows = []
     for kw, name in settings:
         kw = {k: v for k, v in kw.items() if k != "sky_ms" or sky}
@@ -127,6 +129,8 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
         if name:
             row.update(model=name, diffusion=describe_one(kw["diffusion"]),
                        diffusion_solve=frame.info.get("cloud_diffusion_solve"))
+            if name in ABLATIONS:
+                row["ablation"] = True
         rows.append(row)
     timing = {}
     th = max(1, round(timing_width * s.camera.height / s.camera.width))

@@ -25,11 +25,12 @@ from scene.atomic import write_json
 
 from .provenance import provenance
 
-STUDIES = ("tiny-T15-32x24-8192spp-hybrid", "fig5-45x30-4096spp", "fig6e-45x30-1024spp-hybrid")
-"""The default studies: the lowest-noise reference of each of tiny, fig5 and the sunset (floors 0.066,
-0.129, 0.064). On tiny and fig6e that is the hybrid estimator (:mod:`groundtruth.light_tracing`; the path
-tracer's floors were 0.085 at twice the samples and 0.073 at as many); on fig5, whose noise is in the
-air's own paths, the path tracer at 4096 spp (the hybrid at 2048 spp: 0.156)."""
+STUDIES = ("tiny-T15-32x24-32768spp-hybrid", "fig5-45x30-4096spp", "fig6e-45x30-1024spp-hybrid")
+"""The default studies: the lowest-noise reference of each of tiny, fig5 and the sunset (floors 0.033,
+0.129, 0.064). On tiny and fig6e that is the hybrid estimator (:mod:`groundtruth.light_tracing`; on tiny
+at 8192 spp its floor was 0.066, the path tracer's 0.085 at 16384 spp; on fig6e the path tracer's 0.073 at
+as many samples); on fig5, whose noise is in the air's own paths, the path tracer at 4096 spp (the hybrid
+at 2048 spp: 0.156)."""
 
 
 def _transport_rows(study: dict) -> dict[tuple, dict]:
@@ -47,7 +48,8 @@ def _transport_rows(study: dict) -> dict[tuple, dict]:
 
 def model_rows(study: dict) -> dict[str, dict]:
     """The named models' rows of a study: 'single' (the paper), 'transport' (the full model's row of the
-    grid), and the rows ``ms-study`` names ('diffusion', 'diffusion-cloud')."""
+    grid), and the rows ``ms-study`` names ('diffusion', 'diffusion-cloud', and the ablations of
+    :data:`fastpath.multiple_scattering.ABLATIONS`)."""
     out = {}
     for r in study["rows"]:
         if r.get("model"):
@@ -93,19 +95,25 @@ def run(root: Path, studies: list[str], out: Path) -> dict:
         table.append({"octaves": dict(zip(("n", "a", "b", "c"), key)), "mean_rel_error": mre,
                       "mean_over_scenes": sum(mre.values()) / len(mre)})
     table.sort(key=lambda t: t["mean_over_scenes"])
-    models = {}
+    from fastpath.multiple_scattering import ABLATIONS, CLOUD_OCTAVES, DEFAULT_MS_MODEL
     per = {name: model_rows(d) for name, d in data.items()}
-    for m in ("single", "transport", "diffusion", "diffusion-cloud"):
-        if all(m in per[n] for n in studies):
-            v = {n: per[n][m]["vs_multiple"] for n in studies}
-            pooled = {n: x.get("mean_rel_error_pooled4") for n, x in v.items()}
-            models[m] = {"mean_rel_error": {n: x["mean_rel_error"] for n, x in v.items()},
-                         "mean_rel_error_pooled4": pooled,
-                         "brightness": {n: x.get("mean_ratio") for n, x in v.items()},
-                         "mean_over_scenes": sum(x["mean_rel_error"] for x in v.values()) / len(v),
-                         "pooled4_mean_over_scenes": (sum(pooled.values()) / len(v)
-                                                      if None not in pooled.values() else None)}
-    from fastpath.multiple_scattering import CLOUD_OCTAVES, DEFAULT_MS_MODEL
+
+    def summarise(names) -> dict:
+        out = {}
+        for m in names:
+            if all(m in per[n] for n in studies):
+                v = {n: per[n][m]["vs_multiple"] for n in studies}
+                pooled = {n: x.get("mean_rel_error_pooled4") for n, x in v.items()}
+                out[m] = {"mean_rel_error": {n: x["mean_rel_error"] for n, x in v.items()},
+                          "mean_rel_error_pooled4": pooled,
+                          "brightness": {n: x.get("mean_ratio") for n, x in v.items()},
+                          "mean_over_scenes": sum(x["mean_rel_error"] for x in v.values()) / len(v),
+                          "pooled4_mean_over_scenes": (sum(pooled.values()) / len(v)
+                                                       if None not in pooled.values() else None)}
+        return out
+
+    models = summarise(("single", "transport", "diffusion", "diffusion-cloud"))
+    ablations = summarise(ABLATIONS)  # measured beside the models, never chosen
     by_key = {tuple(t["octaves"][k] for k in ("n", "a", "b", "c")): t for t in table}
     best_key = next(k for k, t in by_key.items() if t is table[0])
     current = by_key.get(CLOUD_OCTAVES.key())
@@ -124,13 +132,14 @@ def run(root: Path, studies: list[str], out: Path) -> dict:
            "floors_pooled4": {n: d["reference_noise"].get("multiple_mean_rel_error_floor_pooled4")
                               for n, d in data.items()},
            "chosen": chosen, "grid_best": table[0], "kept_current_octaves": kept, "margin": MARGIN,
-           "rows": table, "models": models, "best_model": best_model, "kept_current_model": model_kept,
+           "rows": table, "models": models, "ablations": ablations, "best_model": best_model,
+           "kept_current_model": model_kept,
            "command": "python -m " + " ".join(["experiments"] + sys.argv[1:]), "provenance": provenance()}
     write_json(out, res)
     for t in table[:5]:
         print(f"{t['octaves']}: " + ", ".join(f"{n} {v:.3f}" for n, v in t["mean_rel_error"].items())
               + f"; mean {t['mean_over_scenes']:.3f}", file=sys.stderr)
-    for m, v in models.items():
+    for m, v in (*models.items(), *((f"{a} (ablation)", x) for a, x in ablations.items())):
         print(f"model {m}: " + ", ".join(f"{n} {x:.3f}" for n, x in v["mean_rel_error"].items())
               + f"; mean {v['mean_over_scenes']:.3f} (4×4-pooled {v['pooled4_mean_over_scenes']})", file=sys.stderr)
     print(f"best model: {res['best_model']}" + (" (kept: the grid's best wins by ≤ the margin)" if model_kept else ""),

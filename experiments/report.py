@@ -278,7 +278,7 @@ def _ms_study(results: Path) -> str:
                 found["transport"] = r  # the last such row is the full model (CLOUD_OCTAVES, and the sky's)
         n = d.get("reference_noise", {})
         ref = d["references"]["multiple"]
-        for name in ("single (paper)", "transport", "diffusion", "diffusion-cloud"):
+        for name in ("single (paper)", "transport", "diffusion", "diffusion-cloud", "diffusion-unshadowed"):
             if name in found:
                 v = found[name]["vs_multiple"]
                 est = ref.get("sampling") or ref.get("integrator") or ""

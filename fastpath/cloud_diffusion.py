@@ -116,12 +116,17 @@ class DiffusionSettings:
     """Point sources for the light leaving the cloud into the air's glow (:func:`virtual_sources`), in
     [0, 1024] (0: none; the cloud then lights only the eye). With them each point source's glow is scaled by
     1 − Ω_k / 4π (Ω_k its :func:`captured_solid_angle`): the air takes the light the cloud does not."""
-    air_glow_scale: int = 4
-    """The virtual sources' glow is drawn at 1/this of the frame's resolution and upsampled (their light is
-    smooth; each source costs a splat over the frame), in [1, 16]."""
+    air_glow_scale: int = 6
+    """The virtual sources' glow, and with ``direct_shadow`` the channel sources' higher orders, are drawn at
+    1/this of the frame's resolution and upsampled (their light is smooth; each source costs a splat over the
+    frame), in [1, 16]; never coarser than :data:`fastpath.glow.COARSE_MIN_WIDTH` pixels across."""
     captured_directions: int = 1024
     """Directions per source of :func:`captured_solid_angle`, which scales each source's deposits to the
     power the cloud takes from it, in [0, 65536] (0: no scaling)."""
+    direct_shadow: bool = True
+    """With ``air_sources``: each source's glow of single scattering takes the cloud's shadow from the source,
+    per pixel (:mod:`fastpath.source_shadow`), and only its higher orders the factor 1 − Ω_k / 4π and the
+    eye's visibility of the source (False: the whole glow takes those)."""
 
     def __post_init__(self):
         if not isinstance(self.coarsen, int) or not 1 <= self.coarsen <= 8:
@@ -140,6 +145,8 @@ class DiffusionSettings:
         if self.air_sources and not self.captured_directions:
             raise ValueError("diffusion.air_sources > 0 needs diffusion.captured_directions > 0 (the air then takes "
                              "each source's light that the cloud does not)")
+        if not isinstance(self.direct_shadow, bool):
+            raise ValueError(f"diffusion.direct_shadow = {self.direct_shadow!r}: must be true or false")
         if not isinstance(self.air_glow_scale, int) or not 1 <= self.air_glow_scale <= 16:
             raise ValueError(f"diffusion.air_glow_scale = {self.air_glow_scale!r}: must be an integer in [1, 16]")
         if not 0.0 < self.rtol <= 1e-2:
@@ -337,6 +344,8 @@ class DiffusionSolution:
     """(positions, intensities) of :func:`virtual_sources`, once made."""
     captured: np.ndarray | None = None
     """(K,) :func:`captured_solid_angle` of each point source (sr), once measured."""
+    shadow_maps: object | None = None
+    """The point sources' :class:`fastpath.source_shadow.ShadowMaps`, once made (``direct_shadow``)."""
     ghosted: np.ndarray | None = None
     """``phi`` with :func:`with_ghosts`' surface cells, made by the first :func:`sample` (a frame's lookup)."""
     faces: list | None = None

@@ -15,9 +15,20 @@ with ``texelFetch`` and interpolated bilinearly in float32 in the shader rather
 than by the texture unit: hardware filtering weights have as little as 8
 fractional bits on some GPUs, which alone would exceed the 1e-4 agreement with
 the NumPy oracle; the cost is four fetches per source and pixel.
+
+Beyond the paper, for the multiple-scattering model ``diffusion``: a split glow
+can take the cloud's shadow from each source (:class:`ShadowedGlow`,
+:mod:`fastpath.source_shadow`): a coarse pass writes V̄ per source into the
+layers of a texture array, and the glow pass multiplies each source's term by
+it, read bilinearly. Smooth light (the glow's higher orders, the cloud's
+virtual sources) is drawn in coarse passes (:func:`render_split_glows`,
+:func:`coarse_scale`) and upsampled.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import moderngl
 import numpy as np
@@ -27,6 +38,11 @@ from scene import CameraSpec
 from .gl_util import check, float_target, fullscreen_lights_pass, read_rgb, set_camera
 from .glow_table import V_MIN, GlowTable
 from .shaders import program
+
+from .source_shadow import NODES, PIECES
+
+if TYPE_CHECKING:
+    from .source_shadow import ShadowMaps
 
 METHODS = ("splat", "fullscreen")
 
@@ -51,6 +67,32 @@ def _table_defines(table: GlowTable) -> dict:
     return {"V_MIN": f"{V_MIN:e}", "QUADRATIC_V": int(table.spacing == "quadratic")}
 
 
+@dataclass(frozen=True)
+class ShadowedGlow:
+    """What ``DIRECT_SHADOW`` needs (:mod:`fastpath.source_shadow`): each source's glow times V̄, the cloud's
+    shadow from the source averaged over the pixel's ray, weighted by the drawn table's glow (meant for the
+    single-scattering table)."""
+
+    maps: "ShadowMaps"
+    """The sources' shadow maps (:func:`fastpath.source_shadow.build_shadow_maps`), one layer per source."""
+    scale: int = 4
+    """V̄ is computed at 1/this of the frame's resolution and read bilinearly (it is smooth across the image;
+    it costs NODES table lookups and map reads per pixel and source), in [1, 16]."""
+
+    def __post_init__(self):
+        if not isinstance(self.scale, int) or not 1 <= self.scale <= 16:
+            raise ValueError(f"shadow scale = {self.scale!r}: must be an integer in [1, 16]")
+
+
+SHADOW_SCALE = 8
+"""The coarse factor of V̄ (:class:`ShadowedGlow`'s ``scale``) that the renderer asks for, never coarser than
+:data:`SHADOW_MIN_WIDTH` pixels across (:func:`coarse_scale`)."""
+SHADOW_MIN_WIDTH = 90
+"""V̄'s coarse pass keeps at least this many pixels across the frame."""
+SHADOW_LAYERS = 256
+"""Sources per batch of the shadowed glow (the layers of its V̄ target)."""
+
+
 class GlowSplat:
     """The splat glow of a set of sources, drawable source by source into the bound framebuffer.
 
@@ -60,38 +102,103 @@ class GlowSplat:
     ``cloud_scale`` = s draws a coarse pass: the target (``width`` × ``height``)
     has 1/s of the cloud textures' resolution, and pixel (x, y) reads the
     cloud's texel (s x + s/2, s y + s/2) (:func:`upsample` brings it back).
+    With ``shadow`` (:class:`ShadowedGlow`), each source's glow is multiplied by its V̄ per pixel
+    (:mod:`fastpath.source_shadow`).
     """
 
     def __init__(self, ctx: moderngl.Context, table: GlowTable, cam: CameraSpec, lights: np.ndarray,
-                 intensity: np.ndarray, width: int, height: int, cloud: tuple | None = None, cloud_scale: int = 1):
+                 intensity: np.ndarray, width: int, height: int, cloud: tuple | None = None, cloud_scale: int = 1,
+                 shadow: ShadowedGlow | None = None):
         self.ctx = ctx
         self.cloud = cloud
-        defines = {**_table_defines(table), "CLOUD_SPLIT": int(cloud is not None), "CLOUD_SCALE": int(cloud_scale)}
+        n = len(lights)
+        defines = {**_table_defines(table), "CLOUD_SPLIT": int(cloud is not None), "CLOUD_SCALE": int(cloud_scale),
+                   "DIRECT_SHADOW": int(shadow is not None)}
         self.tex = _table_texture(ctx, table)
         self.prog = program(ctx, vertex="glow_splat.vert", geometry="glow_splat.geom", fragment="glow_splat.frag",
                             defines=defines)
-        n = len(lights)
-        data = np.concatenate([np.asarray(lights, np.float32).reshape(-1, 3),
-                               np.asarray(intensity, np.float32).reshape(-1, 3)], axis=1)
-        self.vbo = ctx.buffer(data.tobytes() if n else bytes(24))
-        self.vao = ctx.vertex_array(self.prog, [(self.vbo, "3f 3f", "in_pos", "in_power")])
+        cols = [np.asarray(lights, np.float32).reshape(-1, 3), np.asarray(intensity, np.float32).reshape(-1, 3)]
+        fmt, names = "3f 3f", ["in_pos", "in_power"]
+        self.extra: list = []
+        if shadow is not None:
+            if shadow.maps.tau.shape[0] != n:
+                raise ValueError(f"the shadowed glow has {shadow.maps.tau.shape[0]} maps for {n} sources")
+            cols.append(np.arange(n, dtype=np.float32)[:, None])
+            fmt, names = fmt + " 1f", names + ["in_shadow"]
+        data = np.concatenate(cols, axis=1)
+        self.vbo = ctx.buffer(data.tobytes() if n else bytes(4 * data.shape[1]))
+        self.vao = ctx.vertex_array(self.prog, [(self.vbo, fmt, *names)])
         self.n = n
         set_camera(self.prog, cam, width, height)
         _table_uniforms(self.prog, self.tex, table)
         if cloud is not None:
             self.prog["cloud_colour"].value = 1
             self.prog["cloud_depth"].value = 2
+        self.shadow = shadow
+        if shadow is not None:
+            m = shadow.maps
+            size = m.size
+            maps = ctx.texture_array((size, size, max(n, 1)), 2,
+                                     data=m.texture_data().tobytes() if n else bytes(8 * size * size), dtype="f4")
+            maps.filter = (moderngl.LINEAR, moderngl.LINEAR)
+            maps.repeat_x = maps.repeat_y = False
+            cw, ch = coarse_size(width, height, shadow.scale)
+            vbar = ctx.texture_array((cw, ch, max(1, min(n, SHADOW_LAYERS))), 1, dtype="f4")
+            vbar.filter = (moderngl.LINEAR, moderngl.LINEAR)
+            vbar.repeat_x = vbar.repeat_y = False
+            self.vbar_fbo = ctx.framebuffer(color_attachments=[vbar])
+            self.shadow_prog = program(ctx, vertex="glow_splat.vert", geometry="glow_splat.geom",
+                                       fragment="glow_shadow.frag",
+                                       defines={**_table_defines(table), "DIRECT_SHADOW": 1, "LAYERED": 1,
+                                                "NODES": NODES, "PIECES": PIECES})
+            # the V̄ pass reads no power (12 bytes skipped)
+            self.shadow_vao = ctx.vertex_array(self.shadow_prog, [(self.vbo, "3f 12x 1f", "in_pos", "in_shadow")])
+            self.extra = [maps, vbar, self.shadow_vao, self.vbar_fbo]
+            self.prog["vbar_tex"].value = 5
+            self.prog["vbar_scale"].value = float(shadow.scale)
+            sp = self.shadow_prog
+            set_camera(sp, cam, cw, ch)
+            _table_uniforms(sp, self.tex, table)
+            sp["shadow"].value = 4
+            self.coarse = (cw, ch)
 
-    def draw(self, first: int = 0, count: int | None = None) -> None:
-        """Add the glow of sources [first, first + count) to the bound target (RGB added, alpha kept)."""
+    def draw(self, first: int = 0, count: int | None = None, target: moderngl.Framebuffer | None = None) -> None:
+        """Add the glow of sources [first, first + count) to ``target`` (RGB added, alpha kept); without a
+        shadow, ``target`` may be None: the bound framebuffer. With one, each batch of :data:`SHADOW_LAYERS`
+        sources first draws its V̄ into the coarse layers, then the glow."""
         count = self.n - first if count is None else count
         if count <= 0:
             return
+        if self.shadow is None:
+            self._draw(first, count)
+            return
+        if target is None:
+            raise ValueError("the shadowed glow needs its target framebuffer (its V̄ pass binds another)")
+        for a in range(first, first + count, SHADOW_LAYERS):
+            b = min(a + SHADOW_LAYERS, first + count)
+            self._shadow_pass(a, b - a)
+            target.use()
+            self.prog["layer_base"].value = float(a)
+            self._draw(a, b - a)
+
+    def _shadow_pass(self, first: int, count: int) -> None:
+        ctx = self.ctx
+        self.vbar_fbo.use()
+        self.vbar_fbo.clear(1.0, 0.0, 0.0, 0.0)   # outside a footprint the glow is 0: any V̄ will do
+        self.tex.use(0)
+        self.extra[0].use(4)
+        self.shadow_prog["layer_base"].value = float(first)
+        ctx.disable(moderngl.BLEND)
+        self.shadow_vao.render(moderngl.POINTS, vertices=count, first=first)
+
+    def _draw(self, first: int, count: int) -> None:
         ctx = self.ctx
         self.tex.use(0)
         if self.cloud is not None:
             self.cloud[0].use(1)
             self.cloud[1].use(2)
+        if self.shadow is not None:
+            self.extra[1].use(5)
         ctx.enable(moderngl.BLEND)
         ctx.blend_equation = moderngl.FUNC_ADD
         ctx.blend_func = moderngl.ONE, moderngl.ONE, moderngl.ZERO, moderngl.ONE
@@ -99,7 +206,7 @@ class GlowSplat:
         ctx.disable(moderngl.BLEND)
 
     def release(self) -> None:
-        for o in (self.vao, self.vbo, self.tex):
+        for o in (*self.extra[::-1], self.vao, self.vbo, self.tex):
             o.release()
 
 
@@ -156,20 +263,45 @@ def render_glow_sun(ctx: moderngl.Context, table, cam: CameraSpec, lights: np.nd
 
 def render_split_glow(ctx: moderngl.Context, table: GlowTable, cam: CameraSpec, lights: np.ndarray,
                       intensity: np.ndarray, width: int, height: int, cloud: tuple, cloud_scale: int = 1,
-                      name: str = "glow") -> np.ndarray:
-    """(height, width, 3) glow radiance split at the cloud (:class:`GlowSplat` with ``cloud`` and
-    ``cloud_scale``), W km⁻² sr⁻¹, into the pooled target ``name``."""
-    splat = GlowSplat(ctx, table, cam, lights, intensity, width, height, cloud=cloud, cloud_scale=cloud_scale)
-    _, fbo = float_target(ctx, width, height, name)
+                      name: str = "glow", shadow: ShadowedGlow | None = None) -> np.ndarray:
+    """(height, width, 3) glow radiance split at the cloud (:class:`GlowSplat` with ``cloud``, ``cloud_scale``
+    and ``shadow``), W km⁻² sr⁻¹, into the pooled target ``name``."""
+    return render_split_glows(ctx, [(table, lights, intensity, shadow)], cam, width, height, cloud, cloud_scale,
+                              name)
+
+
+def render_split_glows(ctx: moderngl.Context, passes: list[tuple], cam: CameraSpec, width: int, height: int,
+                       cloud: tuple, cloud_scale: int = 1, name: str = "glow") -> np.ndarray:
+    """The sum of :func:`render_split_glow` over ``passes`` of (table, lights, intensity, shadow or None), in one
+    target and one read-back."""
+    splats = []
     try:
+        for table, lights, intensity, shadow in passes:
+            splats.append(GlowSplat(ctx, table, cam, lights, intensity, width, height, cloud=cloud,
+                                    cloud_scale=cloud_scale, shadow=shadow))
+        _, fbo = float_target(ctx, width, height, name)
         fbo.use()
         fbo.clear(0.0, 0.0, 0.0, 0.0)
-        splat.draw()
+        for splat in splats:
+            splat.draw(target=fbo)
         out = read_rgb(fbo, width, height)
         check(ctx, "glow pass (split at the cloud)")
         return out
     finally:
-        splat.release()
+        for splat in splats:
+            splat.release()
+
+
+COARSE_MIN_WIDTH = 120
+"""A coarse pass keeps at least this many pixels across the frame: a smooth light's detail is angular, and at
+the studies' 32–45 px a 6× pass would have 6–8 (:func:`coarse_scale`). Measured on tiny at 720 px against
+full resolution (mean relative difference of the frame): 6× 0.0004, 8× 0.0054."""
+
+
+def coarse_scale(width: int, scale: int, min_width: int = COARSE_MIN_WIDTH) -> int:
+    """The coarse factor a frame ``width`` pixels wide uses for a requested ``scale``: at most ``scale``, at
+    least 1, and no coarser than ``min_width`` pixels across."""
+    return max(1, min(int(scale), int(width) // int(min_width)))
 
 
 def coarse_size(width: int, height: int, scale: int) -> tuple[int, int]:
@@ -179,12 +311,20 @@ def coarse_size(width: int, height: int, scale: int) -> tuple[int, int]:
 
 def upsample(img: np.ndarray, width: int, height: int, scale: int) -> np.ndarray:
     """(height, width, 3) from a coarse (⌈height/s⌉, ⌈width/s⌉, 3) pass by bilinear interpolation at the
-    fine pixels' centres (edges clamped)."""
+    fine pixels' centres (edges clamped). Separable: rows, then columns (a tenth of map_coordinates' time at
+    720 px)."""
     if scale == 1:
         return img
-    from scipy.ndimage import map_coordinates
-    y = (np.arange(height) + 0.5) / scale - 0.5
-    x = (np.arange(width) + 0.5) / scale - 0.5
-    yy, xx = np.meshgrid(y, x, indexing="ij")
-    return np.stack([map_coordinates(img[..., c], [yy, xx], order=1, mode="nearest") for c in range(img.shape[-1])],
-                    axis=-1).astype(img.dtype)
+
+    def axis(n_fine: int, n_coarse: int):
+        x = np.clip((np.arange(n_fine) + 0.5) / scale - 0.5, 0.0, n_coarse - 1.0)
+        i0 = np.minimum(np.floor(x).astype(np.int64), max(n_coarse - 2, 0))
+        i1 = np.minimum(i0 + 1, n_coarse - 1)
+        return i0, i1, (x - i0).astype(np.float32)
+
+    y0, y1, ay = axis(height, img.shape[0])
+    x0, x1, ax = axis(width, img.shape[1])
+    c = img.astype(np.float32, copy=False)
+    rows = c[y0] * (1.0 - ay)[:, None, None] + c[y1] * ay[:, None, None]
+    out = rows[:, x0] * (1.0 - ax)[None, :, None] + rows[:, x1] * ax[None, :, None]
+    return out.astype(img.dtype, copy=False)

@@ -69,26 +69,29 @@ paper's single scattering; the tables cost 8–17 s once per storm on this
 
 The models side by side (``python -m experiments ms-summary``,
 results/ms-study/summary.json; mean relative error, 4×4-pooled in brackets,
-on tiny 32×24 / fig5 45×30 / fig6e 45×30):
+on tiny 32×24 at 32768 spp (hybrid; floor 0.055) / fig5 45×30 (floor 0.129)
+/ fig6e 45×30 (hybrid; floor 0.064)):
 
-* ``transport``: 0.130 (0.154) / 0.169 (0.091) / 0.147 (0.137), mean 0.149 (0.128);
-* ``diffusion``: 0.123 (0.100) / 0.157 (0.086) / 0.152 (0.137), mean 0.144 (0.108):
-  tiny's brightness 0.89 → 0.93, fig5's 0.96 → 0.92 (its relative MSE less
-  noise 0.010 → 0.020), fig6e worse by 0.005 (pooled equal);
-* ``diffusion-cloud``: 0.126 / 0.157 / 0.170, mean 0.151 (0.108): the
-  diffusion's look of the cloud is no better than the octaves' (fig6e's
-  brightness 1.12 / 0.99 / 0.97, its sunlit cloud too red).
+* ``transport``: 0.155 (0.176) / 0.169 (0.091) / 0.158 (0.140), mean 0.161 (0.136);
+* ``diffusion``: 0.091 (0.087) / 0.159 (0.081) / 0.134 (0.112), mean 0.128 (0.093);
+  brightness 0.94–0.97 / 0.94–0.96 / 0.95–1.01;
+* ``diffusion-cloud``: 0.090 (0.082) / 0.158 (0.081) / 0.138 (0.100), mean 0.129 (0.088):
+  the diffusion's look of the cloud; fig6e's brightness 0.83–0.86 (its sunlit cloud too dark).
 
-``diffusion`` has the lowest mean and is the default, by a margin (0.005) below
-what the references' noise can resolve unpooled, and 0.020 pooled. On the
-noisier studies the ranking is mixed: tiny 64×48 at 4096 spp 0.143 against
-transport's 0.122 (pooled 0.104 against 0.139), fig6e 90×60 at 256 spp 0.175
-against 0.163 (pooled 0.141 against 0.133), fig5 90×60 at 256 spp 0.439
-against 0.466 (pooled 0.153 against 0.163). Its frame
-costs ×1.40 on tiny at 720 px (ten channel sources and up to 64 virtual ones,
-whose glow is drawn at a quarter of the resolution), ×1.05 on fig5 and
-fig6e at 180 px; its solve, once per lighting, 0.03 s (tiny) to 2.1 s (fig5,
-100 000 cells).
+``diffusion`` has the lowest mean and is the default. Its glow of each
+channel source is split: the single scattering takes the cloud's shadow from
+the source per pixel (:mod:`fastpath.source_shadow`), the higher orders the
+isotropic factor 1 − Ω_k / 4π and the eye's visibility of the source, on a
+coarse pass. Without the shadow (the ablation ``diffusion-unshadowed``,
+:func:`ms_ablation`: every order isotropic, as at #10's earlier stops; the
+summary's ``ablations``) the same references gave 0.101 / 0.159 / 0.158
+(pooled 0.102 / 0.087 / 0.135), mean 0.140 (0.108): the shadow takes the
+light of the sources inside and under the cloud off the air above it and
+gives it back below (fig6e's clear air 0.116 → 0.088). Its frame costs
+×1.30 on tiny at 720 px, ×1.18 on fig5 and ×1.21 on fig6e at 720 px
+(results/ms-study/tiny-T15-32x24-32768spp-hybrid, fig5, fig6e); its solve
+and the sources' shadow maps, once per lighting, 0.1 s (tiny) to 2.9 s
+(fig6e, 100 000 cells).
 """
 
 from __future__ import annotations
@@ -161,7 +164,9 @@ def ms_model(name: str) -> dict:
     * ``diffusion``: ``transport``, and the cloud lights the air: the diffusion equation in the cloud
       (:mod:`fastpath.cloud_diffusion`) gives the light the cloud sends out, which the glow takes from
       virtual point sources at its surface, while each source's glow keeps only the light the cloud does
-      not capture. The cloud's look stays the octave sum.
+      not capture: its single scattering through the cloud's shadow from the source, per pixel
+      (:mod:`fastpath.source_shadow`), its higher orders by 1 − Ω_k / 4π. The cloud's look stays the octave
+      sum.
     * ``diffusion-cloud``: ``diffusion`` with the cloud's look from the diffusion as well (its orders ≥ 2
       toward the eye, in place of the octaves).
 
@@ -180,6 +185,23 @@ def ms_model(name: str) -> dict:
     if name == "diffusion-cloud":
         return {"glow_ms": TransportSettings(), "sky_ms": True, "diffusion": DiffusionSettings()}
     raise ValueError(f"multiple scattering = {name!r}: must be one of {MS_MODELS}")
+
+
+ABLATIONS = ("diffusion-unshadowed",)
+"""Variants of the named models that ``ms-study`` also measures, to show what one of their parts does
+(:func:`ms_ablation`); never a default."""
+
+
+def ms_ablation(name: str) -> dict:
+    """Keyword arguments of :meth:`fastpath.renderer.FastRenderer.render` for an ablation:
+
+    * ``diffusion-unshadowed``: ``diffusion`` with every order of each channel source's glow scaled by the
+      isotropic factor (``DiffusionSettings(direct_shadow=False)``: no shadow of the cloud from the source).
+    """
+    from .cloud_diffusion import DiffusionSettings
+    if name == "diffusion-unshadowed":
+        return {**ms_model("diffusion"), "diffusion": DiffusionSettings(eye_emission=False, direct_shadow=False)}
+    raise ValueError(f"ablation = {name!r}: must be one of {ABLATIONS}")
 
 
 def describe_one(v):

@@ -39,7 +39,8 @@ from .cloud_textures import chord_texture, density_volume
 from .cloud_view import render_view
 from .context import create_context, make_current, renderer_info
 from .gl_util import check, float_target, read_rgb
-from .glow import coarse_size, render_glow, render_glow_sun, render_split_glow, upsample
+from .glow import (SHADOW_MIN_WIDTH, SHADOW_SCALE, ShadowedGlow, coarse_scale, coarse_size, render_glow,
+                   render_glow_sun, render_split_glow, render_split_glows, upsample)
 from .glow_sun import build_sun_table
 from .glow_table import GlowTable, build_octave_table, build_table
 from .glow_transport import TransportSettings, cached_transport_table
@@ -116,6 +117,7 @@ class FastRenderer:
         self.ctx = ctx or create_context(device)
         self.cloud = cloud
         self._tables: dict[tuple, GlowTable] = {}
+        self._rest_tables: dict[tuple, tuple] = {}
         self._trees: dict[object, Octree] = {}
         self._volumes: dict[tuple, RaymarchKernel] = {}
         self._transport: dict[tuple, LightTransport] = {}
@@ -296,23 +298,38 @@ class FastRenderer:
             src_vis = np.exp(-self._eye_tau(storm, kernel, eye, src.position))
             info["source_visibility_mean"] = float(src_vis.mean()) if len(src_vis) else 1.0
             g_pos, g_int = src.position, src.intensity * src_vis[:, None]
+            full_tab = tab
             v_pos, v_int, v_scale = np.zeros((0, 3)), np.zeros((0, 3)), 1
+            shadow = rest_tab = None
             if diffusion is not None and diffusion.air_sources:
                 # the air takes each source's light that the cloud does not, and the light the cloud sends out
                 dsol = self._diffusion[(lkey, diffusion.key())][0]
-                g_int = g_int * (1.0 - dsol.captured / (4 * np.pi))[:, None]
+                rest = src_vis * (1.0 - dsol.captured / (4 * np.pi))
+                if diffusion.direct_shadow and len(g_pos):
+                    # the glow's single scattering takes the cloud's shadow from each source, per pixel
+                    # (fastpath.source_shadow); its higher orders, smooth, the factor and a coarse pass
+                    single, times["table_single"] = self.table(storm, spacing, None)
+                    shadow = ShadowedGlow(dsol.shadow_maps, coarse_scale(w, SHADOW_SCALE, SHADOW_MIN_WIDTH))
+                    rest_tab = self._rest_table(tab, single)
+                    r_pos, r_int = g_pos, src.intensity * rest[:, None]
+                    tab, g_int = single, src.intensity
+                else:
+                    g_int = src.intensity * rest[:, None]
                 v_pos, v_int = dsol.virtual
                 if len(v_pos):
                     v_int = v_int * np.exp(-self._eye_tau(storm, kernel, eye, v_pos))[:, None]
-                v_scale = diffusion.air_glow_scale
+                v_scale = coarse_scale(w, diffusion.air_glow_scale)
                 info["air_sources"] = len(v_pos)
+            coarse_passes = [(rest_tab, r_pos, r_int)] if rest_tab is not None else []
+            if len(v_pos):
+                coarse_passes.append((full_tab, v_pos, v_int))
             if glow_model == "table" and len(g_pos) + len(v_pos):
                 def glow(cloud_tex):
-                    out = render_split_glow(ctx, tab, cam, g_pos, g_int, w, h, cloud_tex)
-                    if len(v_pos):  # smooth light: a coarse pass
+                    out = render_split_glow(ctx, tab, cam, g_pos, g_int, w, h, cloud_tex, shadow=shadow)
+                    if coarse_passes:  # smooth light: coarse passes
                         cw, ch = coarse_size(w, h, v_scale)
-                        coarse = render_split_glow(ctx, tab, cam, v_pos, v_int, cw, ch, cloud_tex, v_scale,
-                                                   "glow_coarse")
+                        coarse = render_split_glows(ctx, [(t, p, i, None) for t, p, i in coarse_passes], cam, cw,
+                                                    ch, cloud_tex, v_scale, "glow_coarse")
                         out = out + upsample(coarse, w, h, v_scale)
                     return out
             cloud_only: dict = {}
@@ -376,6 +393,18 @@ class FastRenderer:
         times["total"] = time.perf_counter() - t_all
         return Frame(layers=layers, composite=layers["view"] + layers["strokes"], times=times, info=info,
                      cloud=cloud_only.get("cloud") if storm.n_metaballs else None)
+
+    def _rest_table(self, table: GlowTable, single: GlowTable) -> GlowTable:
+        """``table`` less its single scattering ``single`` (same T, nodes and spacing): the glow's higher orders
+        (cached per pair)."""
+        hit = self._rest_tables.get((id(table), id(single)))
+        if hit is not None and hit[0] is table and hit[1] is single:
+            return hit[2]
+        if (table.T, table.n_u, table.n_v, table.spacing) != (single.T, single.n_u, single.n_v, single.spacing):
+            raise ValueError("a glow table and its single scattering must share T, nodes and spacing")
+        rest = GlowTable(J=table.J - single.J, T=table.T, spacing=table.spacing, sigma_t=table.sigma_t)
+        self._rest_tables[(id(table), id(single))] = (table, single, rest)
+        return rest
 
     def sun_ms(self, storm: Storm):
         """The sunlight's higher orders in the air (:func:`fastpath.sky_transport.sun_source`, cached per
@@ -454,6 +483,11 @@ class FastRenderer:
                 vp, vi = cd.virtual_sources(fp, fs, fw, settings.air_sources, float(np.max(grid.h)))
                 sol.virtual = (vp, vi)
                 sol.captured = captured
+                if settings.direct_shadow:
+                    from .source_shadow import build_shadow_maps
+                    kernel, _ = self.kernel(storm, "raymarch")
+                    sol.shadow_maps = build_shadow_maps(storm.sources.position, storm.field.bounds(),
+                                                        kernel.optical_depth_pairs, storm.cloud.kappa)
                 record.update(escaping_power_w=fw.sum(axis=0).tolist(), air_sources=len(vp))
             record["solve_s"] = time.perf_counter() - t0
             self._diffusion = {key: (sol, record)}

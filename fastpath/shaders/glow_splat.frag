@@ -8,30 +8,50 @@
 #ifndef CLOUD_SPLIT
 #define CLOUD_SPLIT 0
 #endif
+#ifndef DIRECT_SHADOW
+#define DIRECT_SHADOW 0   // 1: times the cloud's shadow from the source, V̄ (fastpath.source_shadow)
+#endif
 #ifndef CLOUD_SCALE
 #define CLOUD_SCALE 1   // the cloud's textures have CLOUD_SCALE× this target's resolution (a coarse glow pass)
 #endif
 flat in vec3 g_rel;
 flat in vec3 g_power;
 out vec4 frag;
+#if DIRECT_SHADOW
+// fastpath.source_shadow: the glow × V̄, from the coarse pass of glow_shadow.frag (one layer per source of the
+// batch), read bilinearly
+flat in float g_shadow;             // the source's index
+uniform sampler2DArray vbar_tex;    // R: V̄ at the coarse pixels, layer = index − layer_base
+uniform float layer_base;
+uniform float vbar_scale;           // fine pixels per coarse pixel
+#endif
 #if CLOUD_SPLIT
 uniform sampler2D cloud_colour;   // alpha: the cloud's transmittance along the pixel ray
 uniform sampler2D cloud_depth;    // r: Σ d_j (T before j − T after j), km
 #endif
 void main() {
     vec3 e = camera_ray(gl_FragCoord.xy);
+#if DIRECT_SHADOW
+    vec2 uv = gl_FragCoord.xy / (vbar_scale * vec2(textureSize(vbar_tex, 0).xy));
+    float vbar = texture(vbar_tex, vec3(uv, g_shadow - layer_base)).r;
+#define GLOW_ALL(e, r, p) (vbar * glow_term(e, r, p))
+#define GLOW_BEYOND(e, r, p, t) (vbar * glow_beyond(e, r, p, t))
+#else
+#define GLOW_ALL(e, r, p) glow_term(e, r, p)
+#define GLOW_BEYOND(e, r, p, t) glow_beyond(e, r, p, t)
+#endif
 #if CLOUD_SPLIT
     ivec2 px = min(ivec2(gl_FragCoord.xy) * CLOUD_SCALE + CLOUD_SCALE / 2, textureSize(cloud_colour, 0) - 1);
     float Tc = texelFetch(cloud_colour, px, 0).a;
     float D = texelFetch(cloud_depth, px, 0).r;
     if (Tc > 0.999999) {
-        frag = vec4(glow_term(e, g_rel, g_power), 0.0);
+        frag = vec4(GLOW_ALL(e, g_rel, g_power), 0.0);
     } else {
         // [0, t̄) + T_c [t̄, ∞) = the whole glow − (1 − T_c) × the glow beyond t̄ (one more lookup)
         float tbar = D / (1.0 - Tc);
-        frag = vec4(glow_term(e, g_rel, g_power) - (1.0 - Tc) * glow_beyond(e, g_rel, g_power, tbar), 0.0);
+        frag = vec4(GLOW_ALL(e, g_rel, g_power) - (1.0 - Tc) * GLOW_BEYOND(e, g_rel, g_power, tbar), 0.0);
     }
 #else
-    frag = vec4(glow_term(e, g_rel, g_power), 0.0);
+    frag = vec4(GLOW_ALL(e, g_rel, g_power), 0.0);
 #endif
 }

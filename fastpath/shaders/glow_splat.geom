@@ -4,6 +4,9 @@
 // widened by 1/cos(π/16) for the polygon-to-ellipse gap), or the whole screen when the eye is
 // within T of the source or the cone reaches behind the eye.
 #include "camera.glsl"
+#ifndef DIRECT_SHADOW
+#define DIRECT_SHADOW 0
+#endif
 uniform float T;
 layout(points) in;
 layout(triangle_strip, max_vertices = 4) out;
@@ -11,15 +14,31 @@ in vec3 v_pos[];
 in vec3 v_power[];
 flat out vec3 g_rel;
 flat out vec3 g_power;
+#ifndef LAYERED
+#define LAYERED 0   // 1: each source to its layer of the target, index − layer_base (glow_shadow.frag)
+#endif
+#if DIRECT_SHADOW
+in float v_shadow[];
+flat out float g_shadow;
+#if LAYERED
+uniform float layer_base;
+#define SET_FLAT g_rel = v_pos[0] - cam_eye; g_power = v_power[0]; g_shadow = v_shadow[0]; \
+    gl_Layer = int(v_shadow[0] - layer_base + 0.5)
+#else
+#define SET_FLAT g_rel = v_pos[0] - cam_eye; g_power = v_power[0]; g_shadow = v_shadow[0]
+#endif
+#else
+#define SET_FLAT g_rel = v_pos[0] - cam_eye; g_power = v_power[0]
+#endif
 
 void emit_quad(vec2 lo, vec2 hi) {
-    g_rel = v_pos[0] - cam_eye; g_power = v_power[0];
+    SET_FLAT;
     gl_Position = vec4(lo.x, lo.y, 0.0, 1.0); EmitVertex();
-    g_rel = v_pos[0] - cam_eye; g_power = v_power[0];
+    SET_FLAT;
     gl_Position = vec4(hi.x, lo.y, 0.0, 1.0); EmitVertex();
-    g_rel = v_pos[0] - cam_eye; g_power = v_power[0];
+    SET_FLAT;
     gl_Position = vec4(lo.x, hi.y, 0.0, 1.0); EmitVertex();
-    g_rel = v_pos[0] - cam_eye; g_power = v_power[0];
+    SET_FLAT;
     gl_Position = vec4(hi.x, hi.y, 0.0, 1.0); EmitVertex();
     EndPrimitive();
 }

@@ -99,8 +99,11 @@ def test_ms_study_measures_the_models_against_its_reference(tmp_path):
     models = [(row["octaves"] is not None, (row["glow_ms"] or {}).get("model"), row.get("model"))
               for row in res["rows"]]
     assert models == [(False, None, None), (True, None, None), (False, "transport", None), (True, "transport", None),
-                      (True, "transport", "diffusion"), (False, "transport", "diffusion-cloud")]
-    assert res["rows"][-1]["diffusion_solve"]["unknowns"] > 0
+                      (True, "transport", "diffusion"), (False, "transport", "diffusion-cloud"),
+                      (True, "transport", "diffusion-unshadowed")]
+    assert [row.get("ablation", False) for row in res["rows"]] == [False] * 6 + [True]
+    assert res["rows"][-2]["diffusion_solve"]["unknowns"] > 0
+    assert res["rows"][-1]["diffusion"]["direct_shadow"] is False
     assert 0.0 < res["reference_noise"]["multiple_mean_rel_error_floor"] < 1.0
     assert res["timing"]["transport_table_precompute_s"] > 0 and res["timing"]["ratio_transport_over_single"] > 0
     assert res["timing"]["diffusion_solve_s"] > 0 and res["timing"]["ratio_diffusion_over_single"] > 0

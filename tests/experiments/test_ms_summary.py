@@ -19,6 +19,10 @@ def _study(path, mre_by_setting, sky=False):
     rows.append({"model": "diffusion", "octaves": {"n": 4, "a": 0.5, "b": 0.95, "c": 0.5},
                  "glow_ms": {"model": "transport"}, "sky_ms": sky,
                  "vs_multiple": {"mean_rel_error": 0.01, "mean_rel_error_pooled4": 0.005}})
+    # an ablation, better than every model here: summarised apart, never the best model
+    rows.append({"model": "diffusion-unshadowed", "ablation": True, "octaves": {"n": 4, "a": 0.5, "b": 0.95, "c": 0.5},
+                 "glow_ms": {"model": "transport"}, "sky_ms": sky,
+                 "vs_multiple": {"mean_rel_error": 0.001, "mean_rel_error_pooled4": 0.001}})
     path.mkdir(parents=True)
     (path / "study.json").write_text(json.dumps({"rows": rows, "reference_noise": {"multiple_mean_rel_error_floor": 0.1},
                                                  "references": {"multiple": {"key": path.name}}}))
@@ -36,6 +40,8 @@ def test_the_lowest_mean_over_the_scenes_is_chosen(tmp_path):
     assert res["models"]["diffusion"]["pooled4_mean_over_scenes"] == pytest.approx(0.005)
     assert res["models"]["single"]["mean_over_scenes"] == pytest.approx(0.9)
     assert res["best_model"] == "diffusion"
+    assert res["ablations"]["diffusion-unshadowed"]["mean_over_scenes"] == pytest.approx(0.001)
+    assert "diffusion-unshadowed" not in res["models"]
 
 
 def test_a_missing_study_names_what_to_run(tmp_path):

@@ -167,7 +167,8 @@ def test_deposits_take_the_power_the_cloud_captures(gl_ctx, tiny_scene):
 
 @pytest.mark.parametrize("bad", [{"coarsen": 0}, {"coarsen": 9}, {"density": "mass"}, {"min_optical_size": -1.0},
                                  {"rtol": 0.5}, {"air_sources": -1}, {"air_sources": 8, "captured_directions": 0},
-                                 {"captured_directions": 70000}, {"air_glow_scale": 0}, {"look": "skin"}])
+                                 {"captured_directions": 70000}, {"air_glow_scale": 0}, {"look": "skin"},
+                                 {"direct_shadow": 1}])
 def test_bad_settings(bad):
     with pytest.raises(ValueError, match="diffusion"):
         cd.DiffusionSettings(**bad)

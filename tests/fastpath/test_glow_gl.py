@@ -85,3 +85,32 @@ def test_a_coarse_glow_pass_reads_the_cloud_at_its_pixels_centres(gl_ctx, tiny_s
     x = (np.arange(W) + 0.5) / s - 0.5
     inner = (x >= 0) & (x <= w - 1)
     np.testing.assert_allclose(up[:, inner, 0], np.broadcast_to(x[inner], (H, inner.sum())), atol=1e-12)
+
+
+def test_several_passes_in_one_target_sum_their_glows(gl_ctx, tiny_storm):
+    """render_split_glows draws several (table, sources) sets into one target: their sum, as drawn one by one
+    (the renderer's coarse pass holds the channel sources' higher orders and the virtual sources)."""
+    from fastpath.glow import render_split_glows
+    cam = tiny_storm.scene.camera
+    W, H = 48, 36
+    rng = np.random.default_rng(2)
+    colour = np.zeros((H, W, 4))
+    colour[..., 3] = rng.uniform(0.0, 1.0, (H, W))
+    depth = rng.uniform(1.0, 9.0, (H, W)) * (1.0 - colour[..., 3])
+    t1 = build_table(tiny_storm.air, 1.5, 32, 32)
+    t2 = build_table(tiny_storm.air, 1.5, 32, 32, "quadratic")
+    pos = tiny_storm.sources.position
+    p1, p2 = tiny_storm.sources.intensity, rng.uniform(0.1, 1.0, pos.shape)
+    a = _split_glow(gl_ctx, t1, cam, pos, p1, W, H, colour, depth, 1)
+    b = _split_glow(gl_ctx, t2, cam, pos[::2], p2[::2], W, H, colour, depth, 1)
+    ct = gl_ctx.texture((W, H), 4, data=colour.astype(np.float32).tobytes(), dtype="f4")
+    d4 = np.zeros((H, W, 4), np.float32)
+    d4[..., 0] = depth
+    dt = gl_ctx.texture((W, H), 4, data=d4.tobytes(), dtype="f4")
+    try:
+        both = render_split_glows(gl_ctx, [(t1, pos, p1, None), (t2, pos[::2], p2[::2], None)], cam, W, H, (ct, dt))
+    finally:
+        ct.release()
+        dt.release()
+    assert a.max() > 0 and b.max() > 0
+    np.testing.assert_allclose(both, a + b, rtol=1e-5, atol=1e-9 * (a + b).max())

@@ -95,3 +95,15 @@ def test_named_models():
     assert describe(ms_model("diffusion"))["diffusion"]["model"] == "diffusion"
     with pytest.raises(ValueError, match="multiple scattering = 'photons'"):
         ms_model("photons")
+
+
+def test_ablations_leave_out_one_part():
+    """diffusion-unshadowed is diffusion with the isotropic glow (no shadow from the sources), nothing else."""
+    from fastpath.multiple_scattering import ABLATIONS, MS_MODELS, ms_ablation, ms_model
+    assert not set(ABLATIONS) & set(MS_MODELS)
+    a, d = ms_ablation("diffusion-unshadowed"), ms_model("diffusion")
+    assert d["diffusion"].direct_shadow and not a["diffusion"].direct_shadow
+    assert {k: v for k, v in a.items() if k != "diffusion"} == {k: v for k, v in d.items() if k != "diffusion"}
+    assert vars(a["diffusion"]) == {**vars(d["diffusion"]), "direct_shadow": False}
+    with pytest.raises(ValueError, match="ablation = 'x'"):
+        ms_ablation("x")
