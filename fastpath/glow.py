@@ -38,7 +38,6 @@ from scene import CameraSpec
 from .gl_util import check, float_target, fullscreen_lights_pass, read_rgb, set_camera
 from .glow_table import V_MIN, GlowTable
 from .shaders import program
-
 from .source_shadow import NODES, PIECES
 
 if TYPE_CHECKING:
@@ -160,7 +159,6 @@ class GlowSplat:
             set_camera(sp, cam, cw, ch)
             _table_uniforms(sp, self.tex, table)
             sp["shadow"].value = 4
-            self.coarse = (cw, ch)
 
     def draw(self, first: int = 0, count: int | None = None, target: moderngl.Framebuffer | None = None) -> None:
         """Add the glow of sources [first, first + count) to ``target`` (RGB added, alpha kept); without a

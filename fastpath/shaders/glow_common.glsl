@@ -9,8 +9,8 @@ uniform float T;
 uniform vec3 sigma_t;
 uniform sampler2D table;  // RGBA32F (n_u, n_v); read with texelFetch and interpolated here in float32
 
-vec3 table_J_in(sampler2D tab, float u, float v) {
-    ivec2 n = textureSize(tab, 0);
+vec3 table_J(float u, float v) {
+    ivec2 n = textureSize(table, 0);
     float fu = clamp((u + T) / (2.0 * T) * float(n.x - 1), 0.0, float(n.x - 1));
     float x = clamp(v / T, 0.0, 1.0);
 #if QUADRATIC_V
@@ -21,36 +21,30 @@ vec3 table_J_in(sampler2D tab, float u, float v) {
     int iv = min(int(floor(fv)), n.y - 2);
     float au = fu - float(iu);
     float av = fv - float(iv);
-    vec3 j00 = texelFetch(tab, ivec2(iu, iv), 0).rgb;
-    vec3 j10 = texelFetch(tab, ivec2(iu + 1, iv), 0).rgb;
-    vec3 j01 = texelFetch(tab, ivec2(iu, iv + 1), 0).rgb;
-    vec3 j11 = texelFetch(tab, ivec2(iu + 1, iv + 1), 0).rgb;
+    vec3 j00 = texelFetch(table, ivec2(iu, iv), 0).rgb;
+    vec3 j10 = texelFetch(table, ivec2(iu + 1, iv), 0).rgb;
+    vec3 j01 = texelFetch(table, ivec2(iu, iv + 1), 0).rgb;
+    vec3 j11 = texelFetch(table, ivec2(iu + 1, iv + 1), 0).rgb;
     return (1.0 - av) * ((1.0 - au) * j00 + au * j10) + av * ((1.0 - au) * j01 + au * j11);
 }
 
-vec3 table_J(float u, float v) { return table_J_in(table, u, v); }
-
-vec3 glow_term_in(sampler2D tab, vec3 e, vec3 rel, vec3 power) {
+vec3 glow_term(vec3 e, vec3 rel, vec3 power) {
     float u = -dot(e, rel);               // Eq. (7): u = −d_k (g_k · e_p)
     float v = length(cross(e, rel));      // Eq. (7), without the cancellation of √(d² − u²)
     if (v >= T) return vec3(0.0);
     float uc = max(u, -T);
     vec3 att = exp(-(uc - u) * sigma_t);  // air between the eye and the window |u| ≤ T
-    return power * att * table_J_in(tab, uc, v) / max(v, V_MIN);
+    return power * att * table_J(uc, v) / max(v, V_MIN);
 }
-
-vec3 glow_term(vec3 e, vec3 rel, vec3 power) { return glow_term_in(table, e, rel, power); }
 
 // The glow of one source from eye-ray distances beyond ta only: with u = u_eye + t and the table's
 // I_l(u') the integral from u' to T seen from u', the window's part beyond a = u_eye + ta (clamped to
 // [−T, T]) seen from the eye is e^{−σ(a − u_eye)} I_l(a) (zero at a = T).
-vec3 glow_beyond_in(sampler2D tab, vec3 e, vec3 rel, vec3 power, float ta) {
+vec3 glow_beyond(vec3 e, vec3 rel, vec3 power, float ta) {
     float u = -dot(e, rel);
     float v = length(cross(e, rel));
     if (v >= T) return vec3(0.0);
     float a = clamp(u + ta, -T, T);
     if (a >= T) return vec3(0.0);
-    return power * exp(-(a - u) * sigma_t) * table_J_in(tab, a, v) / max(v, V_MIN);
+    return power * exp(-(a - u) * sigma_t) * table_J(a, v) / max(v, V_MIN);
 }
-
-vec3 glow_beyond(vec3 e, vec3 rel, vec3 power, float ta) { return glow_beyond_in(table, e, rel, power, ta); }

@@ -5,9 +5,7 @@
 #include "glow_common.glsl"
 #include "source_shadow.glsl"
 flat in vec3 g_rel;
-flat in vec3 g_power;
 flat in float g_shadow;
-uniform float layer_base;
 out vec4 frag;
 void main() {
     frag = vec4(mean_shadow(camera_ray(gl_FragCoord.xy), g_rel, g_shadow), 0.0, 0.0, 1.0);
