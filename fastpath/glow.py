@@ -309,8 +309,8 @@ def coarse_size(width: int, height: int, scale: int) -> tuple[int, int]:
 
 def upsample(img: np.ndarray, width: int, height: int, scale: int) -> np.ndarray:
     """(height, width, 3) from a coarse (⌈height/s⌉, ⌈width/s⌉, 3) pass by bilinear interpolation at the
-    fine pixels' centres (edges clamped). Separable: rows, then columns (a tenth of map_coordinates' time at
-    720 px)."""
+    fine pixels' centres (edges clamped). Separable: rows, then columns (measured: a sixth of map_coordinates'
+    time, 73 → 12 ms a frame on tiny at 720 px)."""
     if scale == 1:
         return img
 
