@@ -88,7 +88,7 @@ summary's ``ablations``) the same references gave 0.101 / 0.159 / 0.158
 (pooled 0.102 / 0.087 / 0.135), mean 0.140 (0.108): the shadow takes the
 light of the sources inside and under the cloud off the air above it and
 gives it back below (fig6e's clear air 0.116 → 0.088). Its frame costs
-×1.30 on tiny at 720 px, ×1.18 on fig5 and ×1.21 on fig6e at 720 px
+×1.35 on tiny at 720 px, ×1.18 on fig5 and ×1.21 on fig6e at 720 px
 (results/ms-study/tiny-T15-32x24-32768spp-hybrid, fig5, fig6e); its solve
 and the sources' shadow maps, once per lighting, 0.1 s (tiny) to 2.9 s
 (fig6e, 100 000 cells).
