@@ -66,6 +66,13 @@ def _table_defines(table: GlowTable) -> dict:
     return {"V_MIN": f"{V_MIN:e}", "QUADRATIC_V": int(table.spacing == "quadratic")}
 
 
+SHADOW_SCALE = 8
+"""The coarse factor of V̄ (:class:`ShadowedGlow`'s ``scale``) that the renderer asks for, never coarser than
+:data:`SHADOW_MIN_WIDTH` pixels across (:func:`coarse_scale`)."""
+SHADOW_MIN_WIDTH = 90
+"""V̄'s coarse pass keeps at least this many pixels across the frame."""
+
+
 @dataclass(frozen=True)
 class ShadowedGlow:
     """What ``DIRECT_SHADOW`` needs (:mod:`fastpath.source_shadow`): each source's glow times V̄, the cloud's
@@ -74,7 +81,7 @@ class ShadowedGlow:
 
     maps: "ShadowMaps"
     """The sources' shadow maps (:func:`fastpath.source_shadow.build_shadow_maps`), one layer per source."""
-    scale: int = 4
+    scale: int = SHADOW_SCALE
     """V̄ is computed at 1/this of the frame's resolution and read bilinearly (it is smooth across the image;
     it costs NODES table lookups and map reads per pixel and source), in [1, 16]."""
 
@@ -83,11 +90,6 @@ class ShadowedGlow:
             raise ValueError(f"shadow scale = {self.scale!r}: must be an integer in [1, 16]")
 
 
-SHADOW_SCALE = 8
-"""The coarse factor of V̄ (:class:`ShadowedGlow`'s ``scale``) that the renderer asks for, never coarser than
-:data:`SHADOW_MIN_WIDTH` pixels across (:func:`coarse_scale`)."""
-SHADOW_MIN_WIDTH = 90
-"""V̄'s coarse pass keeps at least this many pixels across the frame."""
 SHADOW_LAYERS = 256
 """Sources per batch of the shadowed glow (the layers of its V̄ target)."""
 

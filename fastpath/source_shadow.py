@@ -46,7 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from scene.atmosphere import exit_distance
-from scene.optics import AirOptics, phase_hg, phase_rayleigh
+from scene.optics import AirOptics
 
 from .glow_table import GlowTable
 
@@ -159,6 +159,16 @@ def sample_maps(maps: ShadowMaps, k: np.ndarray, uv: np.ndarray) -> tuple[np.nda
     return out[0], out[1]
 
 
+def _window(xk: np.ndarray, eye: np.ndarray, d: np.ndarray, T: float):
+    """A source's frame of the pixel rays (Eq. 7) and the table's window in θ = atan(u / v): (rel, t0, v, u_a,
+    θ_a, θ_b), u_a = max(u_eye, −T) the window's start."""
+    rel = xk - eye
+    t0 = d @ rel
+    v = np.maximum(np.linalg.norm(np.cross(d, rel), axis=-1), 1e-7)
+    ua = np.maximum(-t0, -T)
+    return rel, t0, v, ua, np.arctan2(ua, v), np.arctan2(T, v)
+
+
 def mean_visibility(maps: ShadowMaps, table: GlowTable, positions: np.ndarray, eye: np.ndarray, dirs: np.ndarray,
                     nodes: int = NODES, pieces: int = PIECES) -> np.ndarray:
     """(K, ...) V̄ of every source along every pixel ray ``dirs`` (..., 3) from ``eye`` over ``table``'s window
@@ -174,12 +184,7 @@ def mean_visibility(maps: ShadowMaps, table: GlowTable, positions: np.ndarray, e
     q = (np.arange(nodes) + 0.5) / nodes
     out = np.ones((len(positions),) + d.shape[:-1])
     for k, xk in enumerate(positions):
-        rel = xk - eye
-        t0 = d @ rel
-        v = np.maximum(np.linalg.norm(np.cross(d, rel), axis=-1), 1e-7)
-        ua = np.maximum(-t0, -T)
-        ta = np.arctan2(ua, v)
-        tb = np.arctan2(T, v)
+        rel, t0, v, ua, ta, tb = _window(xk, eye, d, T)
         th = ta[..., None] + (tb - ta)[..., None] * f                                   # (..., M + 1) breaks
         u = np.where(f == 1.0, T, v[..., None] * np.tan(th))
         G = np.exp(-sig * (u - ua[..., None])) * bilinear(table, u, v[..., None])[..., 1]
@@ -202,9 +207,9 @@ def mean_visibility(maps: ShadowMaps, table: GlowTable, positions: np.ndarray, e
 
 
 def _integrand(air: AirOptics, theta: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """The table's integrand at θ in the green channel: σ_s p(−sin θ) e^{−σ_t v (sec θ + tan θ)}."""
-    c = -np.sin(theta)
-    sp = (float(air.sigma_s_rayleigh[1]) * phase_rayleigh(c) + float(air.sigma_s_haze[1]) * phase_hg(c, air.haze_g))
+    """The table's integrand at θ in the green channel: σ_s p(−sin θ) e^{−σ_t v (sec θ + tan θ)} (as in
+    :func:`fastpath.glow_table.build_table`)."""
+    sp = air.scattering_phase(-np.sin(theta))[..., 1]
     return sp * np.exp(-float(air.sigma_t[1]) * v * (1.0 / np.cos(theta) + np.tan(theta)))
 
 
@@ -218,11 +223,7 @@ def exact_mean_visibility(positions: np.ndarray, eye: np.ndarray, dirs: np.ndarr
     xg, wg = np.polynomial.legendre.leggauss(nodes)
     out = np.ones((len(positions),) + d.shape[:-1])
     for k, xk in enumerate(positions):
-        rel = xk - eye
-        t0 = d @ rel
-        v = np.maximum(np.linalg.norm(np.cross(d, rel), axis=-1), 1e-7)
-        ta = np.arctan2(np.maximum(-t0, -T), v)
-        tb = np.arctan2(T, v)
+        rel, t0, v, _, ta, tb = _window(xk, eye, d, T)
         th = 0.5 * (ta + tb)[..., None] + 0.5 * (tb - ta)[..., None] * xg
         x = eye + (t0[..., None] + v[..., None] * np.tan(th))[..., None] * d[..., None, :]
         a = np.broadcast_to(xk, x.shape).reshape(-1, 3)
