@@ -111,7 +111,9 @@ def test_mean_visibility_is_one_without_a_cloud_and_matches_the_exact_mean(tiny_
 
 def test_the_gl_pass_multiplies_each_sources_glow_by_the_oracles_mean(gl_ctx, tiny_storm):
     """GlowSplat with a shadow: per source, the shadowed glow over the unshadowed one is the NumPy V̄ at the
-    coarse pixels' centres, upsampled bilinearly (float32 and the texture unit's filtering: 2e-3)."""
+    coarse pixels' centres, upsampled bilinearly. Measured on llvmpipe: 2.3e-6 at most; the bound, 2e-3, is what
+    a texture unit with 8-bit filter weights (some GPUs, see fastpath.glow) may give between texels whose V̄
+    differs by 0.5."""
     from dataclasses import replace
 
     from fastpath.gl_util import float_target, read_rgb
