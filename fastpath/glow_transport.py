@@ -27,9 +27,16 @@ J_1 + J_{≥2} along the ray in the paper's frame (Eq. 5 with the source
 replaced): one table, the same lookup, so a frame costs exactly what the
 paper's does (the precompute is a few seconds, cached by the renderer).
 
-What it assumes, and what it cannot know: unbounded uniform air (a bounded
-atmosphere, fig6e/f, loses the photons that leave its box; the table keeps
-them); no cloud and no ground in the photons' way (the renderer scales each
+What it assumes, and what it cannot know: uniform air, unbounded or, in a
+bounded atmosphere (fig6e/f), the slab between its bottom (or the ground) and
+its top about the sources' mean height (:func:`source_slab`): a photon that
+leaves the slab is lost (one slab for every source, and the box's far sides
+ignored). Without the slab, fig6e's thin haze (1/σ_t = 28–76 km, the slab
+13 km thick) kept the higher orders of unbounded air: its frame at 45×30 grew
+brighter with T (mean relative error 0.127 at T = 10 km, 0.164 at 15, 0.177
+at 25; the air above the cloud 10–20 % too bright); with it, 0.140, 0.117 and
+0.117 (scratch runs against the hybrid reference). No cloud and no ground in
+the photons' way (the renderer scales each
 source's glow by the cloud's transmittance from the source to the eye, as
 for the single-scattering table); and the truncation T of the table (the
 scattered light beyond √2 T of the source is dropped; ``ms-study`` uses
@@ -145,13 +152,18 @@ def azimuthal_phase(nu: np.ndarray, mu: np.ndarray, rayleigh_fraction: float, g:
 
 
 def source_function(albedo: float, rayleigh_fraction: float, g: float, tau_max: float,
-                    settings: TransportSettings = TransportSettings(), first_order: bool = False) -> SourceFunction:
+                    settings: TransportSettings = TransportSettings(), first_order: bool = False,
+                    slab: tuple[float, float] | None = None) -> SourceFunction:
     """ĵ_{≥2}(τ, μ) of one channel by the photon Monte Carlo of the module docstring (``first_order``: ĵ_1
-    instead, the collisions of the photons straight from the source: the check against the closed form)."""
+    instead, the collisions of the photons straight from the source: the check against the closed form).
+    ``slab`` = (below, above), optical depths: the air is the slab −below ≤ z ≤ above about the source, and a
+    photon that leaves it is lost (a bounded atmosphere's bottom and top; None: unbounded air)."""
     if not 0.0 <= albedo <= 1.0:
         raise ValueError(f"albedo = {albedo!r}: must be in [0, 1]")
     if not tau_max > 0.0:
         raise ValueError(f"tau_max = {tau_max!r}: must be > 0")
+    if slab is not None and not (slab[0] >= 0.0 and slab[1] >= 0.0):
+        raise ValueError(f"slab = {slab!r}: optical depths below and above the source must be >= 0")
     st = settings
     rng = np.random.default_rng(st.seed)
     edges = np.linspace(0.0, tau_max, st.n_tau + 1)
@@ -169,6 +181,8 @@ def source_function(albedo: float, rayleigh_fraction: float, g: float, tau_max: 
             x = x + (-np.log1p(-rng.random(len(w))))[:, None] * d      # free flight e^{−τ}
             r = np.linalg.norm(x, axis=1)
             alive = r < kill
+            if slab is not None:  # out of the air: lost
+                alive &= (x[:, 2] >= -slab[0]) & (x[:, 2] <= slab[1])
             x, d, w, r = x[alive], d[alive], w[alive], r[alive]
             order += 1
             if order >= 2 or first_order:
@@ -205,9 +219,10 @@ def source_function(albedo: float, rayleigh_fraction: float, g: float, tau_max: 
     return SourceFunction(edges, mu, j, stderr, emitted)
 
 
-def air_source_functions(air: AirOptics, T: float, settings: TransportSettings = TransportSettings()
-                         ) -> list[SourceFunction]:
-    """ĵ_{≥2} of each of the three channels of the air, out to τ_max = σ_t √2 T (the table's farthest point)."""
+def air_source_functions(air: AirOptics, T: float, settings: TransportSettings = TransportSettings(),
+                         slab: tuple[float, float] | None = None) -> list[SourceFunction]:
+    """ĵ_{≥2} of each of the three channels of the air, out to τ_max = σ_t √2 T (the table's farthest point);
+    ``slab`` = (below, above), km: the air's extent under and over the source (:func:`source_slab`)."""
     out = []
     for c in range(3):
         st, ss = float(air.sigma_t[c]), float(air.sigma_s[c])
@@ -215,21 +230,41 @@ def air_source_functions(air: AirOptics, T: float, settings: TransportSettings =
             out.append(None)
             continue
         out.append(source_function(ss / st, float(air.rayleigh_fraction[c]), float(air.haze_g),
-                                   st * np.sqrt(2.0) * T * 1.001, settings))
+                                   st * np.sqrt(2.0) * T * 1.001, settings,
+                                   slab=None if slab is None else (st * slab[0], st * slab[1])))
     return out
+
+
+def source_slab(storm) -> tuple[float, float] | None:
+    """(below, above), km: a bounded atmosphere's extent under and over the sources' mean height (weighted by
+    their intensity), for the transport table's photons; None for unbounded air. One slab for every source:
+    the table is shared (a channel's sources span a few km of the air's height)."""
+    sc = storm.scene
+    if not sc.atmosphere.bounded or len(storm.sources) == 0:
+        return None
+    w = storm.sources.intensity.sum(axis=1)
+    z = float(np.average(storm.sources.position[:, 2], weights=w)) if w.sum() > 0 else float(
+        storm.sources.position[:, 2].mean())
+    bottom, top = float(sc.atmosphere.bottom), float(sc.atmosphere.top)
+    if sc.ground.enabled:  # the air ends at the ground (its light is the ground pass's; here it is lost)
+        bottom = max(bottom, float(sc.ground.height))
+    z = min(max(z, bottom), top)
+    return (z - bottom, top - z)
 
 
 def build_transport_table(air: AirOptics, T: float, n_u: int = 128, n_v: int = 128, spacing: str = "uniform",
                           settings: TransportSettings = TransportSettings(), n_theta: int = 96,
-                          functions: list[SourceFunction] | None = None) -> GlowTable:
+                          functions: list[SourceFunction] | None = None,
+                          slab: tuple[float, float] | None = None) -> GlowTable:
     """The glow table of every order: the paper's J = v·I_l (Eq. 5, single scattering) plus
 
         v ∫_{u_eye}^{T} I σ_t³ ĵ_{≥2}(σ_t s, −u/s) e^{−σ_t (u − u_eye)} du,   s = √(u² + v²),
 
     by the same Gauss–Legendre rule in θ (u = v tan θ). The multiple-scattering part vanishes at v = 0
-    (its integrand is finite), so the lookup's division by v stays exact there."""
+    (its integrand is finite), so the lookup's division by v stays exact there. ``slab``: see
+    :func:`air_source_functions`."""
     base = build_table(air, T, n_u, n_v, spacing, n_theta)
-    fns = functions if functions is not None else air_source_functions(air, T, settings)
+    fns = functions if functions is not None else air_source_functions(air, T, settings, slab)
     u = base.u_nodes()
     v = base.v_nodes()[1:, None]
     x, w = np.polynomial.legendre.leggauss(n_theta)
@@ -250,24 +285,26 @@ def build_transport_table(air: AirOptics, T: float, n_u: int = 128, n_v: int = 1
     return GlowTable(J, T, spacing, base.sigma_t)
 
 
-CACHE_VERSION = 1
+CACHE_VERSION = 2
 """Part of the table cache's key: raise it when the Monte Carlo or the quadrature changes."""
 
 
 def cached_transport_table(air: AirOptics, T: float, n_u: int = 128, n_v: int = 128, spacing: str = "uniform",
-                           settings: TransportSettings = TransportSettings()) -> tuple[GlowTable, bool]:
+                           settings: TransportSettings = TransportSettings(),
+                           slab: tuple[float, float] | None = None) -> tuple[GlowTable, bool]:
     """:func:`build_transport_table`, kept in ``cache/tables/`` (``$TESTBED_CACHE``) under a hash of the air's
-    optics, the table's shape and the settings (the table is deterministic for them): (table, from the cache)."""
+    optics, the table's shape, the settings and the slab (the table is deterministic for them): (table, from
+    the cache)."""
     spec = {"v": CACHE_VERSION, "sigma_t": list(map(float, air.sigma_t)),
             "sigma_s_rayleigh": list(map(float, air.sigma_s_rayleigh)), "sigma_s_haze": list(map(float, air.sigma_s_haze)),
             "haze_g": float(air.haze_g), "T": float(T), "n_u": n_u, "n_v": n_v, "spacing": spacing,
-            "settings": list(settings.key())}
+            "settings": list(settings.key()), "slab": None if slab is None else [float(x) for x in slab]}
     key = hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()[:20]
     path = cache_dir("tables") / f"glow-transport-{key}.npz"
     if path.is_file():
         with np.load(path) as f:
             return GlowTable(f["J"], float(f["T"]), str(f["spacing"]), f["sigma_t"]), True
-    tab = build_transport_table(air, T, n_u, n_v, spacing, settings)
+    tab = build_transport_table(air, T, n_u, n_v, spacing, settings, slab=slab)
 
     def write(p):
         with open(p, "wb") as fh:

@@ -15,8 +15,9 @@ Layers (radiance W km⁻² sr⁻¹ at 675/520/460 nm, (H, W, 3), row 0 at the to
   the point sources (:mod:`fastpath.ground`), times the cloud's transmittance
   in front of it; included in ``view``.
 * ``sky`` — with a sun or a sky (Fig. 6e,f's sunset): their light scattered by
-  the air and the sky seen through it (:mod:`fastpath.sky`), times the
-  cloud's transmittance along the pixel; included in ``view``. The sun and
+  the air and the sky seen through it (:mod:`fastpath.sky`), split at the
+  cloud's mean extinction depth as the glow is (the air beyond it and the sky
+  times the cloud's transmittance); included in ``view``. The sun and
   the sky also light the metaballs (:mod:`fastpath.sunlight`).
 * ``transmittance`` — the cloud's transmittance along each pixel ray (grey).
 * with ``extra_layers``: ``glow`` (unattenuated) and ``cloud`` (billboards only).
@@ -43,9 +44,10 @@ from .glow import (SHADOW_MIN_WIDTH, SHADOW_SCALE, ShadowedGlow, coarse_scale, c
                    render_glow_sun, render_split_glow, render_split_glows, upsample)
 from .glow_sun import build_sun_table
 from .glow_table import GlowTable, build_octave_table, build_table
-from .glow_transport import TransportSettings, cached_transport_table
+from .glow_transport import TransportSettings, cached_transport_table, source_slab
 from .ground import render_ground
 from .sky import has_sky_pass, render_sky
+from .air_light import air_light, air_light_depths, air_light_term
 from .sunlight import sun_sky_depths, sun_sky_source_term
 from .impostors import ImpostorCache, ImpostorSettings, auto_texture_size
 from .multiple_scattering import OctaveSettings, describe_one
@@ -123,6 +125,7 @@ class FastRenderer:
         self._transport: dict[tuple, LightTransport] = {}
         self._sun_tau: dict[tuple, np.ndarray] = {}
         self._sun_ms: dict[str, object] = {}
+        self._air_lights: dict[str, tuple] = {}
         self._diffusion_grids: dict[tuple, object] = {}
         self._leaf_sigma: dict[str, tuple] = {}
         self._diffusion: dict[tuple, tuple] = {}
@@ -139,13 +142,15 @@ class FastRenderer:
         (:func:`fastpath.glow_table.build_octave_table`), or :class:`TransportSettings`, the point source's
         radiative transfer (:func:`fastpath.glow_transport.build_transport_table`); None: single scattering."""
         r = storm.scene.render
+        slab = source_slab(storm) if isinstance(ms, TransportSettings) else None
         key = (tuple(storm.air.sigma_t), tuple(storm.air.sigma_s_rayleigh), tuple(storm.air.sigma_s_haze),
-               storm.air.haze_g, r.truncation, r.table_size, spacing, type(ms).__name__, ms.key() if ms else None)
+               storm.air.haze_g, r.truncation, r.table_size, spacing, type(ms).__name__, ms.key() if ms else None,
+               slab)
         if key in self._tables:
             return self._tables[key], 0.0
         t0 = time.perf_counter()
         if isinstance(ms, TransportSettings):
-            tab, _ = cached_transport_table(storm.air, r.truncation, r.table_size, r.table_size, spacing, ms)
+            tab, _ = cached_transport_table(storm.air, r.truncation, r.table_size, r.table_size, spacing, ms, slab)
         elif ms is not None:
             tab = build_octave_table(storm.air, r.truncation, ms, r.table_size, r.table_size, spacing)
         else:
@@ -205,7 +210,8 @@ class FastRenderer:
         glow's one table: the octave sum (:class:`OctaveSettings`) or the point source's radiative transfer
         (:class:`TransportSettings`, :mod:`fastpath.glow_transport`); see :meth:`table`. ``sky_ms`` adds the
         sunlight's higher orders in the air to the sky pass (:mod:`fastpath.sky_transport`; a scene with a
-        sun only). ``diffusion`` solves the diffusion equation in the cloud (:mod:`fastpath.cloud_diffusion`):
+        sun only) and lights the cloud by the sunlit air (:mod:`fastpath.air_light`, in place of the sky's
+        S_j^sky). ``diffusion`` solves the diffusion equation in the cloud (:mod:`fastpath.cloud_diffusion`):
         with ``air_sources`` the light it sends out lights the air (virtual sources in the glow, each source's
         glow keeping the light the cloud does not capture); with ``eye_emission`` it adds the cloud's orders
         ≥ 2 to its look, in place of ``octaves`` (without it, ``octaves`` may give the look)."""
@@ -277,11 +283,11 @@ class FastRenderer:
             source_term = light.source_term
             if has_sky_pass(storm):
                 t0 = time.perf_counter()
-                source_term = source_term + self._sun_sky_term(storm, tree, eye, octaves)
-                times["cloud_sun_sky"] = time.perf_counter() - t0
+                source_term = source_term + self._sun_sky_term(storm, tree, eye, octaves, sky_ms, times)
+                times["cloud_sun_sky"] = time.perf_counter() - t0 - times.get("air_light", 0.0)
             if diffusion is not None:
                 t0 = time.perf_counter()
-                s_ms, record = self._diffusion_term(storm, tree, light.transport, diffusion, eye, lkey)
+                s_ms, record = self._diffusion_term(storm, tree, light.transport, diffusion, eye, lkey, sky_ms)
                 if diffusion.eye_emission:
                     source_term = source_term + s_ms
                 times["cloud_diffusion"] = time.perf_counter() - t0
@@ -303,7 +309,7 @@ class FastRenderer:
             shadow = rest_tab = None
             if diffusion is not None and diffusion.air_sources:
                 # the air takes each source's light that the cloud does not, and the light the cloud sends out
-                dsol = self._diffusion[(lkey, diffusion.key())][0]
+                dsol = self._diffusion[(lkey, diffusion.key(), bool(sky_ms))][0]
                 rest = src_vis * (1.0 - dsol.captured / (4 * np.pi))
                 if diffusion.direct_shadow and len(g_pos):
                     # the glow's single scattering takes the cloud's shadow from each source, per pixel
@@ -332,6 +338,19 @@ class FastRenderer:
                                                     ch, cloud_tex, v_scale, "glow_coarse")
                         out = out + upsample(coarse, w, h, v_scale)
                     return out
+            split_sky: dict = {}
+            if has_sky_pass(storm):
+                # the sky pass is split at the cloud's mean depth like the glow: the sunlit air between the
+                # eye and the cloud arrives whole (fastpath.sky)
+                sun_ms = self._sky_sun_ms(storm, sky_ms, times)
+                glow_only = glow
+
+                def glow(cloud_tex):
+                    t1 = time.perf_counter()
+                    split_sky["sky"] = render_sky(ctx, storm, cam, w, h, sun_ms=sun_ms, cloud=cloud_tex)
+                    ctx.finish()
+                    times["sky"] = time.perf_counter() - t1
+                    return split_sky["sky"] if glow_only is None else glow_only(cloud_tex) + split_sky["sky"]
             cloud_only: dict = {}
             if plan is None:
                 view, trans = render_view(ctx, cam, w, h, leaves.centres, leaves.q, leaves.radius, source_term,
@@ -353,7 +372,7 @@ class FastRenderer:
                 sun = render_glow_sun(ctx, tab, cam, src.position, src.intensity * src_vis[:, None], w, h)
                 view = view + sun * trans[..., None]
             ctx.finish()
-            times["view"] = time.perf_counter() - t0 - times.get("impostor_build", 0.0)
+            times["view"] = time.perf_counter() - t0 - times.get("impostor_build", 0.0) - times.get("sky", 0.0)
             layers["view"] = view
             if extra_layers:
                 layers["glow"] = self._glow(storm, tab, glow_model, cam, w, h)
@@ -380,12 +399,12 @@ class FastRenderer:
             ctx.finish()
             times["ground"] = time.perf_counter() - t0
             info["ground_source_visibility_mean"] = float(vis.mean()) if len(vis) else 1.0
-        if has_sky_pass(storm):
+        if storm.n_metaballs and has_sky_pass(storm):
+            layers["sky"] = split_sky["sky"]  # in the view already
+        elif has_sky_pass(storm):
+            sun_ms = self._sky_sun_ms(storm, sky_ms, times)
             t0 = time.perf_counter()
-            sun_ms = None
-            if sky_ms and storm.scene.sun.enabled:
-                sun_ms, times["sky_ms_table"] = self.sun_ms(storm)
-            layers["sky"] = render_sky(ctx, storm, cam, w, h, sun_ms=sun_ms) * trans[..., None]  # air behind the cloud
+            layers["sky"] = render_sky(ctx, storm, cam, w, h, sun_ms=sun_ms)
             layers["view"] = layers["view"] + layers["sky"]
             ctx.finish()
             times["sky"] = time.perf_counter() - t0
@@ -405,6 +424,13 @@ class FastRenderer:
         rest = GlowTable(J=table.J - single.J, T=table.T, spacing=table.spacing, sigma_t=table.sigma_t)
         self._rest_tables[(id(table), id(single))] = (table, single, rest)
         return rest
+
+    def _sky_sun_ms(self, storm: Storm, sky_ms: bool, times: dict):
+        """The sky pass's ``sun_ms``: the sunlight's higher orders with ``sky_ms`` under a sun, else None."""
+        if not (sky_ms and storm.scene.sun.enabled):
+            return None
+        sun_ms, times["sky_ms_table"] = self.sun_ms(storm)
+        return sun_ms
 
     def sun_ms(self, storm: Storm):
         """The sunlight's higher orders in the air (:func:`fastpath.sky_transport.sun_source`, cached per
@@ -439,17 +465,19 @@ class FastRenderer:
         return self._leaf_sigma[key]
 
     def _diffusion_term(self, storm: Storm, tree: Octree, transport: LightTransport, settings: "DiffusionSettings",
-                        eye: np.ndarray, lkey: tuple):
+                        eye: np.ndarray, lkey: tuple, sky_ms: bool = False):
         """S_j^ms of :mod:`fastpath.cloud_diffusion` per leaf (None without ``eye_emission``) and a record of the
         solve (unknowns, iterations, residual, escaping power, seconds). The reduced light is the point
         sources' cut (Eq. 9 without the phase) and, under a sun and for the cloud's look only, the sun's and
-        the sky's. The solve does not depend on the eye: it is kept per lighting (``lkey``) and settings, and a
-        later frame only takes φ_d at its emission points."""
+        the sky's (with ``sky_ms``, the air's light in place of the sky's, :mod:`fastpath.air_light`). The solve
+        does not depend on the eye: it is kept per lighting (``lkey``), settings and ``sky_ms``, and a later frame
+        only takes φ_d at its emission points."""
         from . import cloud_diffusion as cd
+        from .air_light import air_light_reduced
         from .sunlight import sun_sky_reduced_light
         grid = self.diffusion_grid(storm, settings)
         sigma, reach = self.leaf_optics(storm, tree)
-        key = (lkey, settings.key())
+        key = (lkey, settings.key(), bool(sky_ms))
         if key not in self._diffusion:
             t0 = time.perf_counter()
             means = cd.node_means(tree, sigma)
@@ -469,8 +497,12 @@ class FastRenderer:
             # feed the cloud's look alone (the equation is linear: a second solve)
             sol = air = cd.solve_cloud(grid, tree, storm, settings, sigma, phi, flux)
             if has_sky_pass(storm) and settings.eye_emission:
+                lit = self._air_light(storm, tree, sky_ms, {})
                 p2, f2 = sun_sky_reduced_light(storm, tree.leaves.centres, self._sun_sky_tau(storm, tree),
-                                               chords[0], reach)
+                                               chords[0], reach, sky=lit is None)
+                if lit is not None:
+                    pa, fa = air_light_reduced(tree.leaves.centres, lit[1], lit[0], chords[0], reach)
+                    p2, f2 = p2 + pa, f2 + fa
                 sun = cd.solve_cloud(grid, tree, storm, settings, sigma, p2, f2)
                 sol = cd.DiffusionSolution(phi=air.phi + sun.phi,
                                            q1=None if air.q1 is None else air.q1 + sun.q1,
@@ -513,9 +545,31 @@ class FastRenderer:
             self._sun_tau = {key: sun_sky_depths(storm, tree.leaves.centres, march.optical_depth_pairs)}
         return self._sun_tau[key]
 
-    def _sun_sky_term(self, storm: Storm, tree: Octree, eye: np.ndarray, octaves=None) -> np.ndarray:
-        """S_j of the sun and the sky per leaf (:mod:`fastpath.sunlight`)."""
-        return sun_sky_source_term(storm, tree.leaves.centres, eye, self._sun_sky_tau(storm, tree), octaves)
+    def _sun_sky_term(self, storm: Storm, tree: Octree, eye: np.ndarray, octaves=None, sky_ms: bool = False,
+                      times: dict | None = None) -> np.ndarray:
+        """S_j of the sun and the sky per leaf (:mod:`fastpath.sunlight`); with ``sky_ms``, the sky's S_j^sky
+        gives way to the sunlit air's light (:mod:`fastpath.air_light`: a higher order of the sun)."""
+        centres = tree.leaves.centres
+        air = self._air_light(storm, tree, sky_ms, times if times is not None else {})
+        S = sun_sky_source_term(storm, centres, eye, self._sun_sky_tau(storm, tree), octaves, sky=air is None)
+        if air is not None:
+            S = S + air_light_term(storm, centres, eye, air[1], air[0], octaves)
+        return S
+
+    def _air_light(self, storm: Storm, tree: Octree, sky_ms: bool, times: dict):
+        """(:class:`fastpath.air_light.AirLight`, (6, M) optical depths of the leaves along its axes), cached per
+        physical scene; None without ``sky_ms`` (the sunlight's higher orders)."""
+        if not sky_ms:
+            return None
+        key = storm.physical_hash
+        if key not in self._air_lights:
+            t0 = time.perf_counter()
+            sun_ms = self.sun_ms(storm)[0] if storm.scene.sun.enabled else None
+            kernel, _ = self.kernel(storm, "raymarch")
+            self._air_lights = {key: (air_light(storm, sun_ms),
+                                      air_light_depths(storm, tree.leaves.centres, kernel.optical_depth_pairs))}
+            times["air_light"] = time.perf_counter() - t0
+        return self._air_lights[key]
 
     def _eye_tau(self, storm: Storm, kernel, eye: np.ndarray, points: np.ndarray) -> np.ndarray:
         """Cloud optical depth from the eye (or one start per point) to each point: the ray-march kernel

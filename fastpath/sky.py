@@ -11,9 +11,15 @@ is exact for the model; the sky's in-scattering is approximated:
 a(x) is the mean of e^{−σ_t ℓ(x, ω)} over the six axis directions (0 toward a
 ground), as if the air's phase function were isotropic and the sky's light
 arrived from those six. Not modelled, and measured against the reference
-instead: the cloud's shadow on the air (the renderer multiplies the pass by
-the cloud's transmittance along the pixel, as if all the air lay behind the
-cloud), and the ground's light in the air.
+instead: the cloud's shadow on the air, and the ground's light in the air.
+With the cloud's textures of the view pass (``cloud``; :mod:`fastpath.cloud_view`)
+the pass splits each ray where the glow splits it, at the cloud's mean
+extinction depth t̄: the air nearer than t̄ arrives whole, the air beyond it
+and the sky times the cloud's transmittance T_c along the pixel (a step that
+straddles t̄ in proportion). At sunset the air between the eye and the cloud
+is a large part of a cloud pixel's light: on fig6e at 45×30, 21 / 32 / 37 %
+(R/G/B) of the sun's and the sky's light at the median cloud pixel of the
+multiple-scattering reference (a scratch quadrature).
 
 :func:`sky_oracle` is the same sum in NumPy at the pixel centres.
 """
@@ -50,16 +56,19 @@ def _segment_ends(storm: Storm, eye: np.ndarray, d: np.ndarray) -> tuple[np.ndar
     return exit_distance(lo, hi, np.broadcast_to(eye, d.shape), d), ground_distance(storm.scene.ground, eye, d)
 
 
-def sky_oracle(storm: Storm, cam: CameraSpec, width: int, height: int, n_steps: int = N_STEPS,
-               sun_ms=None) -> np.ndarray:
-    """(H, W, 3) radiance of the formula above, W km⁻² sr⁻¹, float32; ``sun_ms`` (a
-    :class:`fastpath.sky_transport.SunSource`) adds the sunlight's higher orders to the in-scattering."""
+def air_radiance(storm: Storm, origin: np.ndarray, d: np.ndarray, n_steps: int = N_STEPS, sun_ms=None,
+                 split: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """(..., 3) radiance arriving at ``origin`` from the unit directions ``d`` (..., 3) by the formula above,
+    W km⁻² sr⁻¹, float64: the air's in-scattering along origin + t d to the ground or the air box, and the sky
+    beyond. ``sun_ms`` (a :class:`fastpath.sky_transport.SunSource`) adds the sunlight's higher orders to the
+    in-scattering; ``split`` = (t̄, T_c), (...) each, splits each ray at the cloud as the GL pass with
+    ``cloud`` does (t̄ ignored where T_c > 0.999999)."""
     sc = storm.scene
     air = storm.air
-    d = pixel_directions(replace(cam, width=width, height=height))
-    eye = np.asarray(cam.position, dtype=np.float64)
+    d = np.asarray(d, dtype=np.float64)
+    origin = np.asarray(origin, dtype=np.float64)
     lo, hi = air_box(sc)
-    te, tg = _segment_ends(storm, eye, d)
+    te, tg = _segment_ends(storm, origin, d)
     tend = np.minimum(te, tg)
     sig = air.sigma_t
     sun_dir = np.asarray(sc.sun.direction())
@@ -69,25 +78,40 @@ def sky_oracle(storm: Storm, cam: CameraSpec, width: int, height: int, n_steps: 
     sp = (air.sigma_s_rayleigh * phase_rayleigh(c)[..., None] + air.sigma_s_haze * phase_hg(c, air.haze_g)[..., None])
     axes = _AXES[:5] if sc.ground.enabled else _AXES
     dt = tend / n_steps
+    Tc, tbar = np.ones(dt.shape), np.full(dt.shape, np.inf)
+    if split is not None:
+        cloudy = split[1] <= 0.999999
+        Tc = np.where(cloudy, split[1], 1.0)
+        tbar = np.where(cloudy, split[0], np.inf)
     acc = np.zeros(d.shape)
     for i in range(n_steps):
         t = (i + 0.5) * dt
-        x = eye + t[..., None] * d
+        x = origin + t[..., None] * d
         E = sun_E * np.exp(-sig * exit_distance(lo, hi, x, sun_dir)[..., None])
         a = sum(np.exp(-sig * exit_distance(lo, hi, x, w)[..., None]) for w in axes) / 6.0
         ms = sun_ms(x[..., 2]) if sun_ms is not None else 0.0
-        acc += np.exp(-sig * t[..., None]) * (sp * E + air.sigma_s * sky * a + ms)
-    bg = np.where((tg >= te)[..., None], sky * np.exp(-sig * te[..., None]), 0.0)
-    return (acc * dt[..., None] + bg).astype(np.float32)
+        near = np.clip((tbar - i * dt) / dt, 0.0, 1.0)
+        acc += (near + (1 - near) * Tc)[..., None] * np.exp(-sig * t[..., None]) * (sp * E + air.sigma_s * sky * a + ms)
+    bg = np.where((tg >= te)[..., None], Tc[..., None] * sky * np.exp(-sig * te[..., None]), 0.0)
+    return acc * dt[..., None] + bg
+
+
+def sky_oracle(storm: Storm, cam: CameraSpec, width: int, height: int, n_steps: int = N_STEPS,
+               sun_ms=None, split: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """(H, W, 3) radiance of the formula above at the pixel centres, W km⁻² sr⁻¹, float32 (:func:`air_radiance`
+    from the eye; ``split``: (t̄, T_c), (H, W) each)."""
+    d = pixel_directions(replace(cam, width=width, height=height))
+    return air_radiance(storm, cam.position, d, n_steps, sun_ms, split).astype(np.float32)
 
 
 def render_sky(ctx: moderngl.Context, storm: Storm, cam: CameraSpec, width: int, height: int,
-               n_steps: int = N_STEPS, sun_ms=None) -> np.ndarray:
+               n_steps: int = N_STEPS, sun_ms=None, cloud: tuple | None = None) -> np.ndarray:
     """The GL pass of :func:`sky_oracle`: (H, W, 3) float32 (``sun_ms``: its shells go to the shader as a uniform
-    array, ``N_Z`` of them)."""
+    array, ``N_Z`` of them; ``cloud``: the (colour, depth) textures of the cloud's view pass at this
+    resolution, :mod:`fastpath.cloud_view`, split each ray at the cloud)."""
     sc = storm.scene
     air = storm.air
-    defines = {"N_STEPS": int(n_steps), "SUN_MS": int(sun_ms is not None)}
+    defines = {"N_STEPS": int(n_steps), "SUN_MS": int(sun_ms is not None), "CLOUD_SPLIT": int(cloud is not None)}
     if sun_ms is not None:
         defines["N_Z"] = len(sun_ms.J)
     prog = program(ctx, vertex="fullscreen.vert", fragment="sky.frag", defines=defines)
@@ -107,6 +131,11 @@ def render_sky(ctx: moderngl.Context, storm: Storm, cam: CameraSpec, width: int,
         prog["has_ground"].value = int(g.enabled)
         prog["ground_h"].value = float(g.height)
         prog["ground_extent"].value = float(g.extent)
+        if cloud is not None:
+            prog["cloud_colour"].value = 1
+            prog["cloud_depth"].value = 2
+            cloud[0].use(1)
+            cloud[1].use(2)
         if sun_ms is not None:
             prog["ms_sun"].write(np.ascontiguousarray(sun_ms.J, dtype=np.float32).tobytes())
             prog["ms_z"].value = (float(sun_ms.z_edges[0]), float(sun_ms.z_edges[-1]))

@@ -19,6 +19,10 @@ leaf and direction, whatever kernel the point sources use: the splat kernel's
 cube has no parallel projection here. No LOD: a directional light has no
 1/r² falloff for Eq. (12) to prune.
 
+With the multiple-scattering models (``sky_ms``) the renderer drops S_j^sky
+for the sunlit air's light from every direction (:mod:`fastpath.air_light`),
+which holds the sky's as seen through the air.
+
 :func:`sun_sky_depth_oracle` gives the same optical depths by NumPy
 quadrature of the metaball field.
 """
@@ -67,10 +71,11 @@ def sun_sky_depth_oracle(storm: Storm, centres: np.ndarray, step: float = 0.01) 
 
 
 def sun_sky_source_term(storm: Storm, centres: np.ndarray, eye: np.ndarray, tau: np.ndarray,
-                        octaves=None) -> np.ndarray:
+                        octaves=None, sky: bool = True) -> np.ndarray:
     """(M, 3) S_j^sun + S_j^sky of the module docstring, W km⁻² sr⁻¹, from the (2, M) optical depths
     (``octaves``: e^{−τ} p_HG replaced by the octave sum of :mod:`fastpath.multiple_scattering`; the sky's
-    term then takes Σ bⁱ e^{−aⁱ τ_z})."""
+    term then takes Σ bⁱ e^{−aⁱ τ_z}; ``sky`` False: S_j^sun alone, for :mod:`fastpath.air_light`, whose
+    light includes the sky's)."""
     from .multiple_scattering import octave_factor
     sc = storm.scene
     sig = storm.air.sigma_t
@@ -81,22 +86,23 @@ def sun_sky_source_term(storm: Storm, centres: np.ndarray, eye: np.ndarray, tau:
         e /= np.maximum(np.linalg.norm(e, axis=1, keepdims=True), 1e-12)
         f = octave_factor(tau[0], e @ (-w), storm.cloud.g, octaves)
         S += sun_irradiance(sc, sig, centres) * f[:, None]
-    sky = np.asarray(sc.atmosphere.sky_radiance)
-    if sc.atmosphere.bounded and sky.max() > 0:
+    sky_L = np.asarray(sc.atmosphere.sky_radiance)
+    if sky and sc.atmosphere.bounded and sky_L.max() > 0:
         lo, hi = air_box(sc)
         # ∫ p dω = 1 for any g: the octave sum's phase factor drops out of the sky's term
         f = octave_factor(tau[1], np.ones(len(centres)), 0.0, octaves) * np.float32(4 * np.pi)
-        S += sky * np.exp(-sig * exit_distance(lo, hi, centres, UP)[:, None]) * f[:, None]
+        S += sky_L * np.exp(-sig * exit_distance(lo, hi, centres, UP)[:, None]) * f[:, None]
     return S * storm.cloud.albedo
 
 
 def sun_sky_reduced_light(storm: Storm, centres: np.ndarray, tau: np.ndarray, x: np.ndarray,
-                          face_reach: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                          face_reach: np.ndarray | None = None, sky: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """The sun's and the sky's reduced light at each leaf for the cloud's diffusion
     (:mod:`fastpath.cloud_diffusion`): chord-mean fluence (M, 3), W km⁻², and flux (M, 3, 3), from the
     (2, M) optical depths, the leaves' optical chords x = σ_t h and their fringes per face
     (:func:`fastpath.cloud_diffusion.leaf_reach`). The sky's light is the same
-    approximation as its S_j^sky: 4π L_sky with the zenith's transmittance, no net flux."""
+    approximation as its S_j^sky: 4π L_sky with the zenith's transmittance, no net flux (``sky`` False: the
+    sun's alone)."""
     from .cloud_diffusion import beam_reach, mean_chord_factor
     sc = storm.scene
     sig = storm.air.sigma_t
@@ -108,10 +114,10 @@ def sun_sky_reduced_light(storm: Storm, centres: np.ndarray, tau: np.ndarray, x:
         e = sun_irradiance(sc, sig, centres) * (np.exp(-tau[0]) * mean_chord_factor(tau[0], x, reach))[:, None]
         phi += e
         flux += e[:, :, None] * (-w)[None, None, :]
-    sky = np.asarray(sc.atmosphere.sky_radiance)
-    if sc.atmosphere.bounded and sky.max() > 0:
+    sky_L = np.asarray(sc.atmosphere.sky_radiance)
+    if sky and sc.atmosphere.bounded and sky_L.max() > 0:
         lo, hi = air_box(sc)
         reach = None if face_reach is None else beam_reach(face_reach, np.broadcast_to(-UP, centres.shape))
         t = np.exp(-tau[1]) * mean_chord_factor(tau[1], x, reach)
-        phi += 4 * np.pi * sky * np.exp(-sig * exit_distance(lo, hi, centres, UP)[:, None]) * t[:, None]
+        phi += 4 * np.pi * sky_L * np.exp(-sig * exit_distance(lo, hi, centres, UP)[:, None]) * t[:, None]
     return phi, flux

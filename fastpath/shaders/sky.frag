@@ -1,6 +1,8 @@
 #version 430
 // The sun and the sky in the air (fastpath.sky): per pixel, the midpoint rule over N_STEPS steps of the camera
 // ray's air segment [0, t_end) (t_end: the ground or the air box), plus the sky seen through the air.
+// CLOUD_SPLIT 1: the cloud attenuates the air behind it, as it does the glow (fastpath.cloud_view): the air
+// nearer than its mean extinction depth t̄ arrives whole, the air beyond it and the sky times T_c.
 #include "camera.glsl"
 #include "air_box.glsl"
 #ifndef N_STEPS
@@ -31,6 +33,13 @@ vec3 sun_ms(float z) {
     int i = min(int(f), N_Z - 2);
     return mix(ms_sun[i], ms_sun[i + 1], f - float(i));
 }
+#endif
+#ifndef CLOUD_SPLIT
+#define CLOUD_SPLIT 0
+#endif
+#if CLOUD_SPLIT
+uniform sampler2D cloud_colour;   // alpha: the cloud's transmittance along the pixel ray
+uniform sampler2D cloud_depth;    // r: Σ d_j (T before j − T after j), km
 #endif
 out vec4 frag;
 
@@ -64,16 +73,26 @@ void main() {
             + sigma_s_m * (0.07957747154594767 * (1.0 - haze_g * haze_g) / (den * sqrt(den)));
     vec3 sig_s = sigma_s_r + sigma_s_m;
     float dt = tend / float(N_STEPS);
+    float Tc = 1.0;
+    float tbar = 1e30;
+#if CLOUD_SPLIT
+    ivec2 px = min(ivec2(gl_FragCoord.xy), textureSize(cloud_colour, 0) - 1);
+    Tc = texelFetch(cloud_colour, px, 0).a;
+    if (Tc <= 0.999999) tbar = texelFetch(cloud_depth, px, 0).r / (1.0 - Tc);
+    else Tc = 1.0;
+#endif
     vec3 acc = vec3(0.0);
     for (int i = 0; i < N_STEPS; ++i) {
         float t = (float(i) + 0.5) * dt;
+        // the step's share nearer than t̄ arrives whole, the rest times T_c
+        float near = clamp((tbar - float(i) * dt) / dt, 0.0, 1.0);
         vec3 x = cam_eye + t * e;
         vec3 inscatter = sp * sun_E * exp(-sigma_t * exit_dist(x, sun_dir)) + sig_s * sky * sky_share(x);
 #if SUN_MS
         inscatter += sun_ms(x.z);
 #endif
-        acc += exp(-sigma_t * t) * inscatter;
+        acc += (near + (1.0 - near) * Tc) * exp(-sigma_t * t) * inscatter;
     }
-    vec3 bg = tg >= te ? sky * exp(-sigma_t * te) : vec3(0.0);
+    vec3 bg = tg >= te ? Tc * sky * exp(-sigma_t * te) : vec3(0.0);
     frag = vec4(acc * dt + bg, 1.0);
 }

@@ -5,7 +5,7 @@ import pytest
 
 from fastpath.glow_table import build_table, glow_lookup
 from fastpath.glow_transport import (TransportSettings, air_source_functions, azimuthal_phase,
-                                     build_transport_table, source_function)
+                                     build_transport_table, source_function, source_slab)
 from fastpath.renderer import FastRenderer
 from scene.optics import phase_hg, phase_rayleigh
 
@@ -28,6 +28,44 @@ def test_first_collisions_match_the_single_scattering_closed_form():
     near = slice(0, 12)  # τ < 3: enough photons per shell for the batch error to be meaningful
     assert np.all(np.abs(z[near]) < 5.0), np.abs(z[near]).max()  # measured 2.8
     np.testing.assert_allclose(fn.j[:6], want[:6], rtol=0.03)    # τ < 1.5; measured 1.8 %
+
+
+def test_a_slab_loses_the_first_collisions_beyond_its_top_by_the_shell_share_above_it():
+    """A photon that leaves the air is lost: with the top a optical depths above the source (and no bottom),
+    a shell of radius τ > a keeps the share (1 + a/τ) / 2 of its first collisions (the zone z ≤ a of its
+    sphere), and a shell inside the slab keeps them all."""
+    st = TransportSettings(photons=200_000, n_tau=24)
+    a = 1.5
+    free = source_function(0.9, 0.05, 0.7, 6.0, st, first_order=True)
+    slab = source_function(0.9, 0.05, 0.7, 6.0, st, first_order=True, slab=(1e9, a))
+    c = 0.5 * (free.tau_edges[1:] + free.tau_edges[:-1])
+    inside = free.tau_edges[1:] <= a
+    np.testing.assert_array_equal(slab.j[inside], free.j[inside])  # the same photons, none lost yet
+    share = np.where(c > a, 0.5 * (1 + a / c), 1.0)
+    ratio = slab.j[:, -1] / free.j[:, -1]
+    beyond = (free.tau_edges[:-1] >= a) & (c < 4.0)  # enough photons per shell
+    np.testing.assert_allclose(ratio[beyond], share[beyond], rtol=0.06)  # measured 3.2 %
+
+
+def test_a_slab_wider_than_every_path_is_unbounded_air():
+    st = TransportSettings(photons=20_000, n_tau=16)
+    free = source_function(0.9, 0.05, 0.7, 3.0, st)
+    wide = source_function(0.9, 0.05, 0.7, 3.0, st, slab=(1e9, 1e9))
+    np.testing.assert_array_equal(wide.j, free.j)
+    thin = source_function(0.9, 0.05, 0.7, 3.0, st, slab=(0.05, 0.2))
+    assert thin.emitted < 0.2 * free.emitted  # the thin air keeps few of the higher orders (measured 0.05)
+    with pytest.raises(ValueError, match="slab"):
+        source_function(0.9, 0.05, 0.7, 3.0, st, slab=(-1.0, 1.0))
+
+
+def test_source_slab_is_the_air_under_and_over_the_sources(tiny_scene):
+    import scene
+    assert source_slab(scene.build_storm(tiny_scene)) is None  # unbounded air
+    s = scene.with_overrides(tiny_scene, {"atmosphere.bounded": True, "atmosphere.top": 12.0,
+                                          "atmosphere.bottom": -1.0})
+    st = scene.build_storm(s)
+    z = np.average(st.sources.position[:, 2], weights=st.sources.intensity.sum(axis=1))
+    assert source_slab(st) == pytest.approx((z + 1.0, 12.0 - z))
 
 
 def test_emitted_power_of_the_higher_orders_is_conserved():

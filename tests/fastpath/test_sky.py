@@ -96,3 +96,58 @@ def test_sunset_frame(gl_ctx, sunset_storm):
     assert opaque.sum() > 20  # measured 111 of 1200 pixels
     assert np.mean(sun[opaque].sum(axis=-1) > 1e-6) > 0.5  # measured 0.85; the shadowed side may get almost nothing
     assert sun.min() > -1e-5 * f.layers["view"].max()  # measured −2.8e-8: float32 rounding
+
+
+def _cloud_textures(ctx, tbar, Tc):
+    """The view pass's two RGBA32F textures (alpha: T_c; r: D = t̄ (1 − T_c)) from (H, W) arrays, row 0 at the
+    top (GL's row 0 is the bottom)."""
+    h, w = Tc.shape
+    colour = np.zeros((h, w, 4), np.float32)
+    colour[..., 3] = Tc
+    depth = np.zeros((h, w, 4), np.float32)
+    depth[..., 0] = tbar * (1.0 - Tc)
+    return [ctx.texture((w, h), 4, data=np.ascontiguousarray(a[::-1]).tobytes(), dtype="f4") for a in (colour, depth)]
+
+
+def test_sky_pass_split_at_the_cloud_matches_oracle(gl_ctx, tiny_scene):
+    """The pass split at the cloud's mean depth (the air nearer than t̄ whole, the rest and the sky times T_c)
+    against :func:`sky_oracle` with the same (t̄, T_c); T_c = 1 is the unsplit pass, and a nearer t̄ lets
+    less of the air through."""
+    from fastpath.sky import render_sky, sky_oracle
+    st = scene.build_storm(scene.with_overrides(tiny_scene, {**SUNSET, "camera.look_at": [0.0, 0.0, 0.8]}))
+    cam = st.scene.camera
+    h, w = 30, 40
+    Tc = np.tile(np.linspace(0.0, 1.0, w, dtype=np.float32), (h, 1))
+    tbar = np.tile(np.linspace(0.5, 60.0, h, dtype=np.float32)[:, None], (1, w))
+    tex = _cloud_textures(gl_ctx, tbar, Tc)
+    try:
+        gl = render_sky(gl_ctx, st, cam, w, h, cloud=tuple(tex))
+    finally:
+        for t in tex:
+            t.release()
+    # the oracle takes t̄ as the shader computes it, D / (1 − T_c) in float32
+    one_minus = (1 - Tc).astype(np.float32)
+    tb = np.divide((tbar * one_minus).astype(np.float32), one_minus, out=np.zeros_like(tbar), where=Tc < 1)
+    ref = sky_oracle(st, cam, w, h, split=(tb, Tc))
+    assert ref.min() > 0
+    assert np.max(np.abs(gl - ref) / ref) < 1e-4  # measured 7.1e-7
+    whole = sky_oracle(st, cam, w, h)
+    np.testing.assert_allclose(ref[:, -1], whole[:, -1], rtol=1e-6)  # T_c = 1
+    assert np.all(ref[:, :-1] <= whole[:, :-1] * (1 + 1e-6))
+    farther = sky_oracle(st, cam, w, h, split=(2 * tb, Tc))[:, 0]
+    # T_c = 0: the farther the cloud, the more air in front (unless the ray ends before it)
+    assert np.all(farther >= ref[:, 0] * (1 - 1e-6)) and np.mean(farther > ref[:, 0] * 1.01) > 0.5
+
+
+def test_air_radiance_from_a_point_matches_the_quadrature(tiny_scene):
+    """The pass's integral from any point (the sunlit air's light on the cloud, :mod:`fastpath.air_light`)
+    against the quadrature of the sun's single scattering."""
+    from fastpath.sky import air_radiance
+    from scene.quadrature import single_scattering_sun
+    s = scene.with_overrides(tiny_scene, {**SUNSET, "atmosphere.sky_radiance": [0.0, 0.0, 0.0]})
+    st = scene.build_storm(s)
+    x = np.array([1.0, -0.5, 3.0])
+    d = np.random.default_rng(0).normal(size=(64, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    q = single_scattering_sun(s, st.air, x, d)
+    assert np.max(np.abs(air_radiance(st, x, d, n_steps=1024) / q - 1)) < 1e-4  # measured 6.5e-6
