@@ -41,7 +41,9 @@ distance 2D outside it (index-matched: no Fresnel). Two uses:
   the air as if there were no cloud. Only the channel's light goes this way:
   the sunlight's higher orders in the air are the sky pass's
   (:mod:`fastpath.sky_transport`), which knows no cloud either, so under a sun
-  the sun and the sky feed the cloud's look alone (a second solve).
+  the sun and the sky feed the cloud's look alone (a second solve; with the
+  sunlight's higher orders, the sunlit air's light of :mod:`fastpath.air_light`
+  in place of the sky's).
 
 It reuses the paper's machinery: φ_ri at each leaf is Eq. (9)'s I_k e^{−τ_kj −
 σ r} / r² with the cut's optical depths τ_kj (Eqs. 10, 12); what is new is a

@@ -49,8 +49,9 @@ scattering):
 * tiny at 32×24, 16384 spp: 0.130 (0.085; 0.83), pooled 0.154 (0.051),
   brightness 0.89 / 0.90 / 0.89; at 64×48, 4096 spp 0.122 (0.108). What is
   missing is the cloud's.
-* the sunset fig6e at 45×30, 1024 spp: 0.147 (0.073; 0.49), brightness
-  0.96 / 0.91 / 0.92; without the sunlight's higher orders in the air 0.286.
+* the sunset fig6e at 45×30, 1024 spp (its own T = 10 km): 0.150 (0.073; 0.49),
+  brightness 0.99 / 0.90 / 0.88; without the sunlight's higher orders in the
+  air 0.353.
 * the cloud alone (tiny without air): multiple scattering is 7.5 times single
   scattering, and the fast path's single-scattering cloud holds 4 % of the
   latter (light taken at the centres of metaballs 3.75 mean free paths in
@@ -69,29 +70,37 @@ paper's single scattering; the tables cost 8–17 s once per storm on this
 
 The models side by side (``python -m experiments ms-summary``,
 results/ms-study/summary.json; mean relative error, 4×4-pooled in brackets,
-on tiny 32×24 at 32768 spp (hybrid; floor 0.055) / fig5 45×30 (floor 0.129)
-/ fig6e 45×30 (hybrid; floor 0.064)):
+all with T = 15 km and the hybrid reference: tiny 32×24 at 32768 spp (floor
+0.055) / fig5 24×16 at 16384 spp (floor 0.083) / fig6e 45×30 at 1024 spp
+(floor 0.064)):
 
-* ``transport``: 0.155 (0.176) / 0.169 (0.091) / 0.158 (0.140), mean 0.161 (0.136);
-* ``diffusion``: 0.091 (0.087) / 0.159 (0.081) / 0.134 (0.112), mean 0.128 (0.093);
-  brightness 0.94–0.97 / 0.94–0.96 / 0.95–1.01;
-* ``diffusion-cloud``: 0.090 (0.082) / 0.158 (0.081) / 0.138 (0.100), mean 0.129 (0.088):
-  the diffusion's look of the cloud; fig6e's brightness 0.83–0.86 (its sunlit cloud too dark).
+* ``transport``: 0.155 (0.176) / 0.131 (0.092) / 0.141 (0.116), mean 0.143 (0.128);
+* ``diffusion``: 0.091 (0.087) / 0.123 (0.088) / 0.117 (0.085), mean 0.110 (0.087);
+  brightness 0.94–0.98 / 0.89–0.92 / 0.97–1.08;
+* ``diffusion-cloud``: 0.090 (0.082) / 0.123 (0.088) / 0.143 (0.106), mean 0.118 (0.092):
+  the diffusion's look of the cloud; fig6e's brightness 0.86–0.95.
 
 ``diffusion`` has the lowest mean and is the default. Its glow of each
 channel source is split: the single scattering takes the cloud's shadow from
 the source per pixel (:mod:`fastpath.source_shadow`), the higher orders the
 isotropic factor 1 − Ω_k / 4π and the eye's visibility of the source, on a
 coarse pass. Without the shadow (the ablation ``diffusion-unshadowed``,
-:func:`ms_ablation`: every order isotropic, as at #10's earlier stops; the
-summary's ``ablations``) the same references gave 0.101 / 0.159 / 0.158
-(pooled 0.102 / 0.087 / 0.135), mean 0.140 (0.108): the shadow takes the
-light of the sources inside and under the cloud off the air above it and
-gives it back below (fig6e's clear air 0.116 → 0.088). Its frame costs
-×1.35 on tiny at 720 px, ×1.18 on fig5 and ×1.21 on fig6e at 720 px
-(results/ms-study/tiny-T15-32x24-32768spp-hybrid, fig5, fig6e); its solve
-and the sources' shadow maps, once per lighting, 0.1 s (tiny) to 2.9 s
-(fig6e, 100 000 cells).
+:func:`ms_ablation`: every order isotropic; the summary's ``ablations``) the
+same references gave 0.101 / 0.127 / 0.146 (pooled 0.102 / 0.097 / 0.114),
+mean 0.125 (0.104): the shadow takes the light of the sources inside and
+under the cloud off the air above it and gives it back below. Under a sun
+(fig6e) three parts of the sunset's light that the models had missed are
+now in the frame: the sunlit air between the eye and the cloud (the sky
+pass split at the cloud's depth, :mod:`fastpath.sky`), the sunlit air's
+light on the cloud (:mod:`fastpath.air_light`) and the loss of the glow's
+higher orders through the top of a bounded atmosphere
+(:func:`fastpath.glow_transport.source_slab`); fig6e went from 0.134 (at its
+own T = 10 km; 0.163 at 15) to 0.117, its sun-lit cloud from 0.30 to 0.95
+of the reference at the median pixel. Its frame costs ×1.41 on tiny at
+720 px and ×1.32–1.34 on fig5 and fig6e at 180 px (the studies' ``timing``;
+about 5 % between runs); its solve and the sources' shadow maps, once per
+lighting, 0.1 s (tiny) to 8 s (fig6e, 100 000 cells, with the sun's second
+solve).
 """
 
 from __future__ import annotations

@@ -1,6 +1,7 @@
 """The command line: the scene verb, clean errors for bad input."""
 
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -13,9 +14,10 @@ import scene
 from ..conftest import REPO
 
 
-def run(*args, cwd=REPO):
+def run(*args, cwd=REPO, env=None):
+    """``python -m experiments ARGS`` in a subprocess (``env``: variables added to this process's)."""
     return subprocess.run([sys.executable, "-m", "experiments", *args], capture_output=True, text=True, cwd=cwd,
-                          timeout=300)
+                          timeout=300, env=None if env is None else {**os.environ, **env})
 
 
 def test_scene_verb_writes_summary_preview_and_resolved_config(tmp_path):
@@ -209,8 +211,10 @@ def test_pareto_front_keeps_the_undominated_points():
 
 
 def test_figures_records_missing_references_and_unreproduced_panels(tmp_path):
+    # a cache of its own: the repository's may hold references at 24×16 (ms-summary's fig5 study has them)
+    cache = {"TESTBED_CACHE": str(tmp_path / "cache")}
     r = run("figures", "fig5", "fig7", "--width", "24", "--timing-width", "48", "--repeats", "1",
-            "--flight-width", "16", "--out", str(tmp_path))
+            "--flight-width", "16", "--out", str(tmp_path), env=cache)
     assert r.returncode == 0, r.stderr
     f5 = json.loads((tmp_path / "fig5" / "figure.json").read_text())
     row = f5["rows"][0]
@@ -228,7 +232,7 @@ def test_figures_records_missing_references_and_unreproduced_panels(tmp_path):
     fl = f7["flight"]  # and the flight simulation with its flashes
     assert fl["frames"] == 40 and fl["flashes"] == 12 and 0 < fl["frames_with_light"] < 40
     assert (tmp_path / "fig7" / "flight" / "animation.gif").is_file()
-    again = run("figures", "fig5", "--width", "24", "--timing-width", "48", "--out", str(tmp_path))
+    again = run("figures", "fig5", "--width", "24", "--timing-width", "48", "--out", str(tmp_path), env=cache)
     assert again.returncode == 0 and "done in" not in again.stderr  # rows kept
 
 
