@@ -77,15 +77,6 @@ class AirLight:
         return out
 
 
-def fibonacci_directions(n: int) -> np.ndarray:
-    """(n, 3) unit vectors spread evenly over the sphere (the Fibonacci lattice)."""
-    i = np.arange(n) + 0.5
-    z = 1.0 - 2.0 * i / n
-    phi = np.pi * (1.0 + np.sqrt(5.0)) * i
-    s = np.sqrt(1.0 - z * z)
-    return np.stack([s * np.cos(phi), s * np.sin(phi), z], axis=1)
-
-
 def face_of(d: np.ndarray) -> np.ndarray:
     """The cube face (index into :data:`AXES`) that each unit direction (..., 3) falls in."""
     k = np.argmax(np.abs(d), axis=-1)
@@ -99,6 +90,7 @@ def air_light(storm: Storm, sun_ms=None, n_directions: int = N_DIRECTIONS, n_hei
     :class:`fastpath.sky_transport.SunSource`, or None)."""
     if n_directions < 6 or n_heights < 1:
         raise ValueError(f"air light: n_directions = {n_directions} (at least 6), n_heights = {n_heights} (at least 1)")
+    from .cloud_diffusion import fibonacci_directions
     lo, hi = storm.field.bounds()
     d = fibonacci_directions(n_directions)
     face = face_of(d)

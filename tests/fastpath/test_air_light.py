@@ -8,9 +8,7 @@ import scene
 from fastpath.air_light import AXES, air_light, air_light_reduced, air_light_term, face_of
 from fastpath.sky import air_radiance
 
-SUNSET = {"atmosphere.bounded": True, "atmosphere.top": 12.0, "atmosphere.extent": 300.0,
-          "atmosphere.sky_radiance": [0.01, 0.02, 0.04], "sun.enabled": True, "sun.elevation_deg": 4.0,
-          "sun.azimuth_deg": 200.0, "air.haze_beta_550": 0.01, "camera.width": 40, "camera.height": 30}
+from .test_sky import SUNSET
 
 
 @pytest.fixture(scope="module")
