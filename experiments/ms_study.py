@@ -144,9 +144,10 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
             ts.append(time.perf_counter() - t0)
         timing[name] = float(np.median(ts))
     # the transport table's one-off precompute (the photon Monte Carlo and the θ quadrature; cached per storm)
-    from fastpath.glow_transport import build_transport_table
+    from fastpath.glow_transport import build_transport_table, source_slab
     t0 = time.perf_counter()
-    build_transport_table(storm.air, s.render.truncation, s.render.table_size, s.render.table_size, "uniform", transport)
+    build_transport_table(storm.air, s.render.truncation, s.render.table_size, s.render.table_size, "uniform", transport,
+                          slab=source_slab(storm))
     timing["transport_table_precompute_s"] = time.perf_counter() - t0
     timing["ratio_transport_over_single"] = timing["transport"] / timing["single"]
     timing["ratio_octaves_over_single"] = timing["octaves"] / timing["single"]
