@@ -66,7 +66,7 @@ scattering):
 
 Frame time at 720 px (median of 3 warm frames, one run): ×1.00–1.06 of the
 paper's single scattering; the tables cost 8–17 s once per storm on this
-2-core machine and are kept on disk (:func:`fastpath.glow_transport.cached_transport_table`).
+2-core machine (3–4 s in fig6e's bounded slab, whose photons leave it) and are kept on disk (:func:`fastpath.glow_transport.cached_transport_table`).
 
 The models side by side (``python -m experiments ms-summary``,
 results/ms-study/summary.json; mean relative error, 4×4-pooled in brackets,
@@ -96,11 +96,12 @@ light on the cloud (:mod:`fastpath.air_light`) and the loss of the glow's
 higher orders through the top of a bounded atmosphere
 (:func:`fastpath.glow_transport.source_slab`); fig6e went from 0.134 (at its
 own T = 10 km; 0.163 at 15) to 0.117, its sun-lit cloud from 0.30 to 0.95
-of the reference at the median pixel. Its frame costs ×1.41 on tiny at
-720 px and ×1.32–1.34 on fig5 and fig6e at 180 px (the studies' ``timing``;
-about 5 % between runs); its solve and the sources' shadow maps, once per
-lighting, 0.1 s (tiny) to 8 s (fig6e, 100 000 cells, with the sun's second
-solve).
+of the reference at the median pixel. Its frame costs ×1.47 on tiny, ×1.15
+on fig5 and ×1.22 on fig6e at 720 px, ×1.39 and ×1.40 on fig5 and fig6e at
+180 px (the studies' ``timing``; other runs of the same studies gave tiny
+×1.35–1.41, fig6e at 180 px ×1.32–1.44); its solve and the sources' shadow
+maps, once per lighting, 0.1 s (tiny) to 3.2 s (fig5; fig6e 2.7 s, 100 000
+cells).
 """
 
 from __future__ import annotations
