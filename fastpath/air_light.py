@@ -9,6 +9,9 @@ sun's 0.65 / 0.23 / 0.09 (R/G/B) there, and ten times the sky beyond the air
 (``atmosphere.sky_radiance``) that S_j^sky takes. The path sun → air → cloud
 → eye has two scattering events, so the paper's single scattering has none
 of it; the renderer adds it with the multiple-scattering models (``sky_ms``).
+Clouds lit by the sky as well as the sun: Nishita, Dobashi & Nakamae, "Display
+of Clouds Taking into Account Multiple Anisotropic Scattering and Sky Light",
+SIGGRAPH 1996 (the paper's reference [14]).
 
 The air's radiance arriving at x from direction ω is the sky pass's integral
 (:func:`fastpath.sky.air_radiance`: the sun's single scattering, its higher
