@@ -74,6 +74,13 @@ def mean_rel_error(reference, test, floor: float = 1e-3) -> float:
     return float(np.mean(np.abs(tl - rl) / np.maximum(rl, floor * rl.max())))
 
 
+def pool(img: np.ndarray, k: int = 4) -> np.ndarray:
+    """Mean over k×k pixel blocks of an (H, W, C) image, cropped to a multiple of k: the pooled error metrics
+    (``mean_rel_error(pool(reference), pool(test))``) divide a Monte Carlo reference's per-pixel noise by k."""
+    h, w = (img.shape[0] // k) * k, (img.shape[1] // k) * k
+    return img[:h, :w].reshape(h // k, k, w // k, k, -1).mean(axis=(1, 3))
+
+
 def mean_rel_error_noise_floor(reference, half_a, half_b, floor: float = 1e-3) -> float:
     """What :func:`mean_rel_error` against ``reference`` would be for a noise-free perfect test, estimated from
     two independent halves of it: mean |a − b| / (2 max(r, floor · max r)). Per pixel a − b has twice the

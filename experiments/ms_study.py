@@ -43,19 +43,13 @@ import numpy as np
 import scene
 from scene.atomic import write_json
 
-from .metrics import (away_from_channel, mean_ratio, mean_rel_error, mean_rel_error_noise_floor, region, rel_mse,
-                      rel_mse_debiased)
+from .metrics import (away_from_channel, mean_ratio, mean_rel_error, mean_rel_error_noise_floor, pool, region,
+                      rel_mse, rel_mse_debiased)
 from .provenance import provenance
 
 GRID = {"n": (4, 8), "a": (0.05, 0.1, 0.2, 0.35, 0.5), "b": (0.5, 0.7, 0.85, 0.95), "c": (0.5,)}
 GLOW_GRID = {"n": (2, 3, 4), "a": (0.15, 0.25, 0.35, 0.5), "b": (0.4, 0.5, 0.7), "c": (0.0, 0.5)}
 """The octave settings of ``--grid`` (the cloud's) and ``--glow-grid`` (the air's glow)."""
-
-
-def pool(img: np.ndarray, k: int = 4) -> np.ndarray:
-    """Mean over k×k blocks (the image cropped to a multiple of k)."""
-    h, w = (img.shape[0] // k) * k, (img.shape[1] // k) * k
-    return img[:h, :w].reshape(h // k, k, w // k, k, -1).mean(axis=(1, 3))
 
 
 def _metrics(ref, var, test) -> dict:
@@ -179,7 +173,9 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
     out.mkdir(parents=True, exist_ok=True)
     write_json(path, res)
     scene.save(s, out / "scene.toml")
-    for row in rows[:2] + rows[-(5 if sky else 4):]:
+    plain = [row for row in rows if not row.get("model")]  # the last: the transport glow, alone and with octaves
+    named = [row for row in rows if row.get("model")]       # the named models and the ablations
+    for row in rows[:2] + plain[-(3 if sky else 2):] + named:
         m = row["vs_multiple"]
         parts = ([f"octaves {row['octaves']}"] if row["octaves"] else []) + \
             ([f"glow {row['glow_ms']['model']}"] if row["glow_ms"] else []) + (["sky transport"] if row["sky_ms"] else [])

@@ -34,10 +34,20 @@ distance 2D outside it (index-matched: no Fresnel). Two uses:
   composite it as they do S_j (:mod:`fastpath.cloud_view`).
 * **The air lit by the cloud** (``air_sources``): the power leaving through
   the cloud's boundary faces (:func:`escaping_faces`) becomes a few virtual
-  point sources in the air (:func:`virtual_sources`), drawn by the glow's one
-  table like the channel's; each channel source's glow then keeps the share
-  1 − Ω_k/4π of its light that the cloud does not capture
-  (:func:`captured_solid_angle`). The paper's glow lets every source light
+  point sources in the air (:func:`virtual_sources`: a median cut on the
+  faces' power, so they sit where the light leaves, half a cell outside),
+  drawn by the glow's one table like the channel's, each with its faces'
+  exitant profile (``air_profile``; the diffusion's radiance into the
+  half-space outside, :func:`fastpath.glow.exitant_profile_factor`) and no
+  visibility of its own to the eye (it is outside the cloud: the split at
+  the cloud's depth takes the cloud in front of its air). Each channel
+  source's glow then keeps the light that the cloud does not capture
+  (:func:`captured_solid_angle`): its single scattering through the cloud's
+  shadow from the source (:mod:`fastpath.source_shadow`), its higher orders
+  through that shadow spread over the directions their light came from
+  (``higher_orders``, :func:`fastpath.source_shadow.diffuse_shadow_maps`;
+  its mean over directions is the share 1 − Ω_k/4π that the isotropic
+  variant applies everywhere). The paper's glow lets every source light
   the air as if there were no cloud. Only the channel's light goes this way:
   the sunlight's higher orders in the air are the sky pass's
   (:mod:`fastpath.sky_transport`), which knows no cloud either, so under a sun
@@ -114,10 +124,25 @@ class DiffusionSettings:
     the leaf's cell that face the eye, :func:`exitant_look`; 'surface' where none does), 'surface'
     (ω φ_d / 4π a mean free path below the metaball's surface toward the eye, :func:`emission_points`) or
     'centre' (ω φ_d / 4π at its centre)."""
-    air_sources: int = 64
+    air_sources: int = 16
     """Point sources for the light leaving the cloud into the air's glow (:func:`virtual_sources`), in
-    [0, 1024] (0: none; the cloud then lights only the eye). With them each point source's glow is scaled by
+    [0, 1024] (0: none; the cloud then lights only the eye; 16, 32 and 64 gave the three studies' mean
+    0.1082, 0.1083 and 0.1081, and each costs a glow splat over the coarse pass). With them each point source's glow is scaled by
     1 − Ω_k / 4π (Ω_k its :func:`captured_solid_angle`): the air takes the light the cloud does not."""
+    air_buildup: bool = False
+    """With the transport glow (``glow_ms``): the point sources light the cloud with the air's buildup factor
+    (:class:`fastpath.glow_transport.AirBuildup`), the light the air scatters on the way included, in the
+    cloud's look and in the diffusion's sources (False: the direct light only, Eq. 9). Off by measurement
+    (the ablation ``diffusion-buildup`` of :mod:`fastpath.multiple_scattering`)."""
+    higher_orders: str = "diffuse-shadow"
+    """With ``direct_shadow`` and the transport glow: how the cloud stands in the way of each source's higher
+    orders in the air: 'diffuse-shadow', the cloud's shadow from the source spread over the directions the
+    light came from (:func:`fastpath.source_shadow.diffuse_shadow_maps`, per pixel, on the coarse pass), or
+    'isotropic', the factor 1 − Ω_k / 4π and the eye's visibility of the source everywhere."""
+    air_profile: str = "exitant"
+    """How a virtual source sends its light into the air: 'exitant', as its faces do, the diffusion's exitant
+    radiance into their half-space (:func:`fastpath.glow.exitant_profile_factor`), or 'isotropic' (Σ P / 4π
+    in every direction, half of it back into the cloud)."""
     air_glow_scale: int = 6
     """The virtual sources' glow, and with ``direct_shadow`` the channel sources' higher orders, are drawn at
     1/this of the frame's resolution and upsampled (their light is smooth; each source costs a splat over the
@@ -127,8 +152,8 @@ class DiffusionSettings:
     power the cloud takes from it, in [0, 65536] (0: no scaling)."""
     direct_shadow: bool = True
     """With ``air_sources``: each source's glow of single scattering takes the cloud's shadow from the source,
-    per pixel (:mod:`fastpath.source_shadow`), and only its higher orders the factor 1 − Ω_k / 4π and the
-    eye's visibility of the source (False: the whole glow takes those)."""
+    per pixel (:mod:`fastpath.source_shadow`), and its higher orders what ``higher_orders`` says (False: the
+    whole glow takes the factor 1 − Ω_k / 4π and the eye's visibility of the source)."""
 
     def __post_init__(self):
         if not isinstance(self.coarsen, int) or not 1 <= self.coarsen <= 8:
@@ -149,6 +174,13 @@ class DiffusionSettings:
                              "each source's light that the cloud does not)")
         if not isinstance(self.direct_shadow, bool):
             raise ValueError(f"diffusion.direct_shadow = {self.direct_shadow!r}: must be true or false")
+        if not isinstance(self.air_buildup, bool):
+            raise ValueError(f"diffusion.air_buildup = {self.air_buildup!r}: must be true or false")
+        if self.higher_orders not in ("diffuse-shadow", "isotropic"):
+            raise ValueError(f"diffusion.higher_orders = {self.higher_orders!r}: must be 'diffuse-shadow' or "
+                             "'isotropic'")
+        if self.air_profile not in ("exitant", "isotropic"):
+            raise ValueError(f"diffusion.air_profile = {self.air_profile!r}: must be 'exitant' or 'isotropic'")
         if not isinstance(self.air_glow_scale, int) or not 1 <= self.air_glow_scale <= 16:
             raise ValueError(f"diffusion.air_glow_scale = {self.air_glow_scale!r}: must be an integer in [1, 16]")
         if not 0.0 < self.rtol <= 1e-2:
@@ -343,11 +375,13 @@ class DiffusionSolution:
     q1: np.ndarray | None = None
     """(3, 3, nx, ny, nz) the first-moment source Q₁ [channel, axis], W km⁻³ (None without it)."""
     virtual: tuple | None = None
-    """(positions, intensities) of :func:`virtual_sources`, once made."""
+    """(positions, intensities, outward normals) of :func:`virtual_sources`, once made."""
     captured: np.ndarray | None = None
     """(K,) :func:`captured_solid_angle` of each point source (sr), once measured."""
     shadow_maps: object | None = None
     """The point sources' :class:`fastpath.source_shadow.ShadowMaps`, once made (``direct_shadow``)."""
+    diffuse_maps: object | None = None
+    """Their :func:`fastpath.source_shadow.diffuse_shadow_maps`, once made (``higher_orders``)."""
     ghosted: np.ndarray | None = None
     """``phi`` with :func:`with_ghosts`' surface cells, made by the first :func:`sample` (a frame's lookup)."""
     faces: list | None = None
@@ -522,8 +556,9 @@ def reduced_light(tree, inc, chords: list[np.ndarray], face_reaches: list[np.nda
     With ``captured`` (K,) (:func:`captured_solid_angle`) and ``sources`` (positions, intensities), each
     source's deposits are scaled so that the power they take from its beam, Σ_pairs ⟨φ_ri⟩ V Σ_node σ_t
     (``sigma_sums``: per node, the sum over its leaves of σ_t; V the voxel's volume), equals
-    I_k ∫ (1 − e^{−τ_∞}) dω (the air's extinction divided out of both, in the green channel): the lattice
-    samples miss part of the metaballs' fringe beyond their outermost centres, where a beam deposits first.
+    I_k ∫ (1 − e^{−τ_∞}) dω (the air's extinction and buildup divided out of both, in the green channel): the
+    lattice samples miss part of the metaballs' fringe beyond their outermost centres, where a beam deposits
+    first.
     """
     M = len(tree.leaves)
     xs = np.empty(len(inc.level))
@@ -545,7 +580,8 @@ def reduced_light(tree, inc, chords: list[np.ndarray], face_reaches: list[np.nda
         # the gather's E = I e^{−σ_air r_f} / r_f², r_f² = max(r², R²/3): the air divided out (green)
         d = inc.centres.astype(np.float64) - np.asarray(sources.position, dtype=np.float64)[inc.source]
         rf = np.where(inc.floored < 1.0, np.sqrt(rf2), np.sqrt(np.einsum("ij,ij->i", d, d)))
-        e0 = inc.irradiance[:, 1].astype(np.float64) * np.exp(float(sigma_air[1]) * rf)
+        # (and the air's buildup, which adds to the power the cloud takes what the air scatters on the way)
+        e0 = inc.irradiance[:, 1].astype(np.float64) * np.exp(float(sigma_air[1]) * rf) / inc.buildup[:, 1]
         ss = np.empty(len(inc.level))
         for l in range(len(tree.levels)):
             sel = inc.level == l
@@ -705,30 +741,55 @@ FACE_NORMALS = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1]
 
 
 def virtual_sources(positions: np.ndarray, side: np.ndarray, power: np.ndarray, max_sources: int, cell: float
-                    ) -> tuple[np.ndarray, np.ndarray]:
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """At most ``max_sources`` point sources (or one per face orientation present, if more) for the light
-    leaving the cloud: the faces binned by orientation
-    and on a grid whose step doubles from ``cell`` (km) until the bins are few enough; each bin's source sits
-    at its faces' power-weighted centre, moved out along their normal by half a bin step (into the air),
-    with intensity Σ P / 4π (W sr⁻¹, per channel): the air receives the power that leaves the cloud, though
-    isotropically (the faces send it into the half-space outside; the glow's table knows no cloud)."""
+    leaving the cloud through the faces at ``positions`` (F, 3), of orientation ``side`` (F,) (0…5, outward
+    :data:`FACE_NORMALS`) and power ``power`` (F, 3), W.
+
+    Each orientation gets a share of the sources in proportion to its power (green; at least one), and its
+    faces are split by a median cut on their power: the cluster with the most power is cut at its power's
+    median along its longest extent, until the share is reached or no cluster is wider than ``cell``. Each
+    cluster's source sits at its faces' power-weighted centre, moved out along their normal by half a
+    ``cell`` (into the air), with intensity Σ P / 4π (W sr⁻¹, per channel; the mean over directions) and the
+    cluster's outward normal: the air receives the power that leaves the cloud where it leaves, into the
+    half-space outside with the faces' exitant profile (:func:`fastpath.glow.exitant_profile_factor`) or
+    isotropically (``DiffusionSettings.air_profile``). (A grid of bins would spend its sources on the faces
+    that let out almost nothing: on fig5 it had put the cloud base's light, 70 % of the power, in one source
+    2.3 km below the base.)"""
     keep = power[:, 1] > 0
     positions, side, power = positions[keep], side[keep], np.maximum(power[keep], 0.0)
     if len(positions) == 0 or max_sources <= 0:
-        return np.zeros((0, 3)), np.zeros((0, 3))
-    lo = positions.min(axis=0)
-    extent = float(np.max(positions.max(axis=0) - lo))
-    step = cell
-    while True:  # ends: once the step exceeds the extent there is one bin per orientation present
-        key = np.concatenate([side[:, None], np.floor((positions - lo) / step).astype(np.int64)], axis=1)
-        uniq, inv = np.unique(key, axis=0, return_inverse=True)
-        inv = inv.reshape(-1)
-        if len(uniq) <= max_sources or step > extent:
-            break
-        step *= 2.0
-    wsum = np.bincount(inv, weights=power[:, 1])
-    centre = np.stack([np.bincount(inv, weights=power[:, 1] * positions[:, a]) for a in range(3)], axis=1)
-    centre /= np.maximum(wsum, 1e-300)[:, None]
-    centre += 0.5 * step * FACE_NORMALS[uniq[:, 0]]
-    P = np.stack([np.bincount(inv, weights=power[:, c]) for c in range(3)], axis=1)
-    return centre, P / (4.0 * math.pi)
+        return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3))
+    sides = np.unique(side)
+    p_side = np.array([power[side == s, 1].sum() for s in sides])
+    # the shares: at least one each, the rest by largest remainder of the power's proportion
+    share = np.ones(len(sides), dtype=np.int64)
+    spare = max(int(max_sources) - len(sides), 0)
+    if spare:
+        want = spare * p_side / p_side.sum()
+        share += np.floor(want).astype(np.int64)
+        rest = spare - int(np.floor(want).sum())
+        share[np.argsort(-(want - np.floor(want)), kind="stable")[:rest]] += 1
+    centres, intensity, normals = [], [], []
+    for s, n_s in zip(sides, share):
+        idx = np.flatnonzero(side == s)
+        clusters = [idx]
+        while len(clusters) < n_s:
+            ext = [float(np.max(np.ptp(positions[c], axis=0))) if len(c) > 1 else 0.0 for c in clusters]
+            order = np.argsort([-power[c, 1].sum() for c in clusters], kind="stable")
+            pick = next((int(k) for k in order if ext[k] > cell), None)
+            if pick is None:
+                break
+            c = clusters.pop(pick)
+            axis = int(np.argmax(np.ptp(positions[c], axis=0)))
+            c = c[np.argsort(positions[c, axis], kind="stable")]
+            cum = np.cumsum(power[c, 1])
+            m = int(np.clip(np.searchsorted(cum, 0.5 * cum[-1]), 0, len(c) - 2)) + 1  # both halves non-empty
+            clusters += [c[:m], c[m:]]
+        for c in clusters:
+            wsum = power[c, 1].sum()
+            centres.append((power[c, 1, None] * positions[c]).sum(axis=0) / max(wsum, 1e-300)
+                           + 0.5 * cell * FACE_NORMALS[s])
+            intensity.append(power[c].sum(axis=0) / (4.0 * math.pi))
+            normals.append(FACE_NORMALS[s])
+    return np.array(centres), np.array(intensity), np.array(normals, dtype=np.float64)

@@ -86,10 +86,16 @@ class IncidentLight:
     floored: np.ndarray
     """(N,) float32 r² / max(r², R²/3): how much the floor on r² lowered ``irradiance`` (1 for a source
     outside the node's metaball; for the power the node takes from the beam, :mod:`fastpath.cloud_diffusion`)."""
+    buildup: np.ndarray
+    """(N, 3) float32 the air's buildup factor B(σ_t r) included in ``irradiance`` (1 without one:
+    :func:`incident_light`)."""
 
 
-def incident_light(storm: Storm, cuts: list[lod.Cut], taus: list[np.ndarray]) -> IncidentLight:
-    """The camera-independent factors of the gather (Eq. 9) for every source's cut."""
+def incident_light(storm: Storm, cuts: list[lod.Cut], taus: list[np.ndarray], buildup=None) -> IncidentLight:
+    """The camera-independent factors of the gather (Eq. 9) for every source's cut. ``buildup``
+    (:class:`fastpath.glow_transport.AirBuildup`, beyond the paper) multiplies Eq. (9)'s I_k e^{−σ_t r} / r²
+    by the air's buildup factor B(σ_t r): the light the air scatters on the way that still reaches the node
+    (None: the direct light only, the paper's)."""
     sig = storm.air.sigma_t.astype(np.float32)
     parts = []
     for k, (s, I, cut, tau) in enumerate(zip(storm.sources.position, storm.sources.intensity, cuts, taus)):
@@ -98,9 +104,11 @@ def incident_light(storm: Storm, cuts: list[lod.Cut], taus: list[np.ndarray]) ->
         u = d / np.sqrt(r2 + np.float32(1e-30))[:, None]
         r2f = np.maximum(r2, (cut.radius ** 2 / 3.0).astype(np.float32))  # see the module docstring
         E = I.astype(np.float32)[None, :] * np.exp(-np.sqrt(r2f)[:, None] * sig[None, :]) / r2f[:, None]
-        parts.append((cut.level, cut.node, cut.start, cut.count, cut.centres.astype(np.float32), u, E,
-                      tau.astype(np.float32), np.full(len(tau), k, dtype=np.int32), (r2 / r2f).astype(np.float32)))
-    cat = [np.concatenate([p[i] for p in parts]) if parts else np.zeros(0) for i in range(10)]
+        B = (buildup(np.sqrt(r2f)).astype(np.float32) if buildup is not None
+             else np.ones((len(r2f), 3), dtype=np.float32))
+        parts.append((cut.level, cut.node, cut.start, cut.count, cut.centres.astype(np.float32), u, E * B,
+                      tau.astype(np.float32), np.full(len(tau), k, dtype=np.int32), (r2 / r2f).astype(np.float32), B))
+    cat = [np.concatenate([p[i] for p in parts]) if parts else np.zeros(0) for i in range(11)]
     order = np.argsort(cat[0], kind="stable")
     return IncidentLight(*(c[order] for c in cat))
 
@@ -171,19 +179,20 @@ def light_transport(tree: Octree, storm: Storm, kernel, epsilon: float) -> Light
 
 def light_cloud(tree: Octree, storm: Storm, kernel, eye: np.ndarray, epsilon: float,
                 transport: LightTransport | None = None, needed: np.ndarray | None = None,
-                octaves: OctaveSettings | None = None) -> CloudLight:
+                octaves: OctaveSettings | None = None, buildup=None) -> CloudLight:
     """Cuts, transmittance and source terms for every leaf: the cloud-lighting stage.
 
     ``transport`` reuses the cuts and optical depths of an earlier frame (the
     lights have not moved; their times are then reported as 0); ``needed``
-    restricts the gather (:func:`gather`).
+    restricts the gather (:func:`gather`); ``buildup``: see :func:`incident_light` (a reused transport keeps
+    the incident light it was made with).
     """
     fresh = transport is None
     transport = light_transport(tree, storm, kernel, epsilon) if fresh else transport
     times = dict(transport.times) if fresh else {k: 0.0 for k in transport.times}
     t0 = time.perf_counter()
     if transport.incident is None:
-        transport.incident = incident_light(storm, transport.cuts, transport.taus)
+        transport.incident = incident_light(storm, transport.cuts, transport.taus, buildup)
     S = gather_incident(tree, storm, transport.incident, eye, needed, octaves)
     times["gather"] = time.perf_counter() - t0
     return CloudLight(source_term=S, cut_sizes=[len(c) for c in transport.cuts], times=times, transport=transport)

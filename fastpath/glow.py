@@ -94,6 +94,34 @@ SHADOW_LAYERS = 256
 """Sources per batch of the shadowed glow (the layers of its V̄ target)."""
 
 
+def exitant_profile_factor(e: np.ndarray, rel: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """The NumPy oracle of ``exitant_profile`` (glow_common.glsl): the glow of a virtual source on cloud faces of
+    outward normal ``n`` over that of an isotropic source of the same power, for eye rays ``e`` (..., 3, unit)
+    and ``rel`` = source − eye (..., 3, km).
+
+    The faces send the diffusion's exitant radiance L(μ) = j (1 + 3μ/2) / 2π into their half-space
+    (:func:`fastpath.cloud_diffusion.exitant_look`), so the patch's intensity is P f(c) / 4π with
+    f(c) = 2c (1 + 3c/2) for c = n·ω > 0 and 0 behind (mean 1 over the sphere). Along the ray, the light that
+    scatters toward the eye leaves the source in the directions ω(θ') = cos θ' ŵ + sin θ' e, θ' ∈ (−π/2, π/2)
+    (ŵ toward the ray's closest point), evenly in θ' for an isotropic phase without extinction, where
+    dt / r² = dθ' / v: the factor is (1/π) ∫ f(R cos(θ' − φ)) dθ', with A = n·ŵ, B = n·e, R = √(A² + B²),
+    φ = atan2(B, A), in closed form over the part of the sweep in front of the faces. (The haze's phase
+    function and the air's extinction weight the sweep unevenly; measured by ``ms-study``.)"""
+    e = np.asarray(e, dtype=np.float64)
+    rel = np.asarray(rel, dtype=np.float64)
+    n = np.asarray(n, dtype=np.float64)
+    w = np.einsum("...i,...i->...", e, rel)[..., None] * e - rel
+    v = np.linalg.norm(w, axis=-1)
+    A = np.where(v > 1e-9, np.einsum("...i,...i->...", n, w) / np.maximum(v, 1e-300), 0.0)
+    B = np.einsum("...i,...i->...", n, e)
+    R = np.sqrt(A * A + B * B)
+    phi = np.arctan2(B, A)
+    lo = np.maximum(-0.5 * np.pi, -0.5 * np.pi - phi)
+    hi = np.minimum(0.5 * np.pi, 0.5 * np.pi - phi)
+    F = 2.0 * R * (np.sin(hi) - np.sin(lo)) + 3.0 * R * R * (0.5 * (hi - lo) + 0.25 * (np.sin(2 * hi) - np.sin(2 * lo)))
+    return np.where((hi > lo) & (R > 1e-9), F / np.pi, 0.0)
+
+
 class GlowSplat:
     """The splat glow of a set of sources, drawable source by source into the bound framebuffer.
 
@@ -104,17 +132,21 @@ class GlowSplat:
     has 1/s of the cloud textures' resolution, and pixel (x, y) reads the
     cloud's texel (s x + s/2, s y + s/2) (:func:`upsample` brings it back).
     With ``shadow`` (:class:`ShadowedGlow`), each source's glow is multiplied by its V̄ per pixel
-    (:mod:`fastpath.source_shadow`).
+    (:mod:`fastpath.source_shadow`). With ``normals`` (K, 3), each source is a patch of cloud faces of that
+    outward normal (the diffusion's virtual sources), and its glow is multiplied per pixel by the ray's mean
+    of its exitant profile (:func:`exitant_profile_factor`, ``EXITANT_PROFILE`` in the shader).
     """
 
     def __init__(self, ctx: moderngl.Context, table: GlowTable, cam: CameraSpec, lights: np.ndarray,
                  intensity: np.ndarray, width: int, height: int, cloud: tuple | None = None, cloud_scale: int = 1,
-                 shadow: ShadowedGlow | None = None):
+                 shadow: ShadowedGlow | None = None, normals: np.ndarray | None = None):
         self.ctx = ctx
         self.cloud = cloud
         n = len(lights)
+        if normals is not None and shadow is not None:
+            raise ValueError("a glow is either shadowed (channel sources) or has emitter normals (virtual sources)")
         defines = {**_table_defines(table), "CLOUD_SPLIT": int(cloud is not None), "CLOUD_SCALE": int(cloud_scale),
-                   "DIRECT_SHADOW": int(shadow is not None)}
+                   "DIRECT_SHADOW": int(shadow is not None), "EXITANT_PROFILE": int(normals is not None)}
         self.tex = _table_texture(ctx, table)
         self.prog = program(ctx, vertex="glow_splat.vert", geometry="glow_splat.geom", fragment="glow_splat.frag",
                             defines=defines)
@@ -126,6 +158,9 @@ class GlowSplat:
                 raise ValueError(f"the shadowed glow has {shadow.maps.tau.shape[0]} maps for {n} sources")
             cols.append(np.arange(n, dtype=np.float32)[:, None])
             fmt, names = fmt + " 1f", names + ["in_shadow"]
+        if normals is not None:
+            cols.append(np.asarray(normals, np.float32).reshape(-1, 3))
+            fmt, names = fmt + " 3f", names + ["in_normal"]
         data = np.concatenate(cols, axis=1)
         self.vbo = ctx.buffer(data.tobytes() if n else bytes(4 * data.shape[1]))
         self.vao = ctx.vertex_array(self.prog, [(self.vbo, fmt, *names)])
@@ -272,13 +307,13 @@ def render_split_glow(ctx: moderngl.Context, table: GlowTable, cam: CameraSpec, 
 
 def render_split_glows(ctx: moderngl.Context, passes: list[tuple], cam: CameraSpec, width: int, height: int,
                        cloud: tuple, cloud_scale: int = 1, name: str = "glow") -> np.ndarray:
-    """The sum of :func:`render_split_glow` over ``passes`` of (table, lights, intensity, shadow or None), in one
-    target and one read-back."""
+    """The sum of :func:`render_split_glow` over ``passes`` of (table, lights, intensity, shadow or None[, normals
+    or None]), in one target and one read-back (``normals``: see :class:`GlowSplat`)."""
     splats = []
     try:
-        for table, lights, intensity, shadow in passes:
+        for table, lights, intensity, shadow, *rest in passes:
             splats.append(GlowSplat(ctx, table, cam, lights, intensity, width, height, cloud=cloud,
-                                    cloud_scale=cloud_scale, shadow=shadow))
+                                    cloud_scale=cloud_scale, shadow=shadow, normals=rest[0] if rest else None))
         _, fbo = float_target(ctx, width, height, name)
         fbo.use()
         fbo.clear(0.0, 0.0, 0.0, 0.0)

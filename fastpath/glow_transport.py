@@ -120,6 +120,14 @@ class SourceFunction:
     """(n_tau, n_mu) its standard error (from 8 independent batches of photons)."""
     emitted: float
     """Power emitted by the tallied collisions, all directions, everywhere (τ ≤ τ_max), W per W sr⁻¹."""
+    flux_ratio: np.ndarray | None = None
+    """(n_tau,) per shell, the tallied light's net radial flux over the direct light's, both averaged over the
+    shell: for the orders ≥ 2, B − 1 with B the point source's energy buildup factor (:class:`AirBuildup`);
+    for ``first_order``, 1 up to the noise (the check)."""
+    emission_cos: np.ndarray | None = None
+    """(n_tau,) per shell, the tallied light's mean cosine between the direction in which it left the source
+    and the shell's radial direction at the collision (1 for the first collisions): how far from the
+    straight line the higher orders' light has come (:mod:`fastpath.source_shadow`)."""
 
     def __call__(self, tau, mu) -> np.ndarray:
         """ĵ at (τ, μ), bilinear between shell centres and μ nodes; 0 beyond τ_max (constant below the first centre)."""
@@ -135,6 +143,56 @@ class SourceFunction:
         val = ((1 - at) * ((1 - am) * j[it, im] + am * j[it, im + 1])
                + at * ((1 - am) * j[it + 1, im] + am * j[it + 1, im + 1]))
         return np.where(tau <= self.tau_edges[-1], val, 0.0)
+
+
+@dataclass(frozen=True)
+class AirBuildup:
+    """The energy buildup factor of a point source in the air, per channel (beyond the paper).
+
+    Eq. (9) lights a metaball with the source's direct light I e^{−σ_t r} / r². The light the air scatters on
+    the way goes on mostly forward (the haze's g ≈ 0.7), and through a sphere of radius r about the source
+    the net outward flux of all orders is B(σ_t r) times the direct flux: B = 1 + the orders ≥ 2's
+    :attr:`SourceFunction.flux_ratio`, from the same photons as the transport table (in unbounded air and
+    little absorption the net flux is the power not yet absorbed, so B grows as e^{σ_t r}: on fig5's air
+    B = 1.34 at 1 km and 1.81 at 2 km, green). The cloud then takes I e^{−σ_t r} B / r², as if the scattered
+    light arrived along the direct line (where the cloud stands in the way of the air's light, the light
+    that does not reach the cloud is the glow's: its higher orders keep 1 − Ω_k / 4π,
+    :mod:`fastpath.cloud_diffusion`)."""
+
+    sigma_t: np.ndarray
+    """(3,) the air's extinction, km⁻¹."""
+    tau: np.ndarray
+    """(3, n) optical distances of the nodes, the first 0 (B = 1 there)."""
+    factor: np.ndarray
+    """(3, n) B at the nodes; beyond the last node B keeps its last value."""
+    emission_cos: np.ndarray
+    """(3,) the orders ≥ 2's mean cosine between the direction in which their light left the source and the
+    line from the source to where it is (:attr:`SourceFunction.emission_cos`, weighted by the light within the
+    table's reach): on fig5's air 0.70 (green)."""
+
+    def __call__(self, r) -> np.ndarray:
+        """B at distances ``r`` (..., km) from the source, (..., 3)."""
+        r = np.asarray(r, dtype=np.float64)
+        return np.stack([np.interp(self.sigma_t[c] * r, self.tau[c], self.factor[c]) for c in range(3)], axis=-1)
+
+
+def air_buildup(air: AirOptics, functions: list["SourceFunction | None"]) -> AirBuildup:
+    """:class:`AirBuildup` from the orders ≥ 2 of :func:`air_source_functions` (a channel without air: B = 1)."""
+    n = max((len(f.flux_ratio) for f in functions if f is not None), default=1)
+    tau = np.zeros((3, n + 1))
+    fac = np.ones((3, n + 1))
+    cos = np.ones(3)
+    for c, f in enumerate(functions):
+        if f is None:
+            tau[c] = np.arange(n + 1, dtype=np.float64)
+            continue
+        tau[c, 1:] = 0.5 * (f.tau_edges[1:] + f.tau_edges[:-1])
+        fac[c, 1:] = 1.0 + f.flux_ratio
+        # the shells' light: ĵ integrated over directions and the shell's volume
+        e = f.tau_edges
+        power = np.trapezoid(f.j, f.mu, axis=1) * (e[1:] ** 3 - e[:-1] ** 3)
+        cos[c] = float(np.sum(power * f.emission_cos) / max(np.sum(power), 1e-300))
+    return AirBuildup(np.asarray(air.sigma_t, dtype=np.float64), tau, fac, cos)
 
 
 def _mixture_phase(cos, rayleigh_fraction: float, g: float) -> np.ndarray:
@@ -172,9 +230,11 @@ def source_function(albedo: float, rayleigh_fraction: float, g: float, tau_max: 
     per = max(1, st.photons // batches)
     H = np.zeros((batches, st.n_tau, st.n_nu))                         # Σ w per (τ, ν) bin
     Hn = np.zeros((batches, st.n_tau, st.n_nu))                        # Σ w ν: the bin's mean ν
+    Hc = np.zeros(st.n_tau)                                            # Σ w (ω_0 · x̂): from where it left
     for b in range(batches):
         x = np.zeros((per, 3))
         d = isotropic(rng, per)
+        d0 = d.copy()
         w = np.ones(per)
         order = 0
         while len(w):
@@ -183,7 +243,7 @@ def source_function(albedo: float, rayleigh_fraction: float, g: float, tau_max: 
             alive = r < kill
             if slab is not None:  # out of the air: lost
                 alive &= (x[:, 2] >= -slab[0]) & (x[:, 2] <= slab[1])
-            x, d, w, r = x[alive], d[alive], w[alive], r[alive]
+            x, d, w, r, d0 = x[alive], d[alive], w[alive], r[alive], d0[alive]
             order += 1
             if order >= 2 or first_order:
                 nu = np.einsum("ij,ij->i", d, x) / np.maximum(r, 1e-300)
@@ -194,11 +254,13 @@ def source_function(albedo: float, rayleigh_fraction: float, g: float, tau_max: 
                 H[b] += np.bincount(flat, weights=w[inside], minlength=st.n_tau * st.n_nu).reshape(st.n_tau, st.n_nu)
                 Hn[b] += np.bincount(flat, weights=w[inside] * nu[inside],
                                      minlength=st.n_tau * st.n_nu).reshape(st.n_tau, st.n_nu)
+                c0 = np.einsum("ij,ij->i", d0[inside], x[inside]) / np.maximum(r[inside], 1e-300)
+                Hc += np.bincount(it, weights=w[inside] * c0, minlength=st.n_tau)
             if first_order:
                 break
             w = w * albedo                                             # the scattered power
             d = sample_phase_direction(rng, d, rayleigh_fraction, g)
-            w, (x, d) = russian_roulette(rng, w, x, d)
+            w, (x, d, d0) = russian_roulette(rng, w, x, d, d0)
     mu = np.linspace(-1.0, 1.0, st.n_mu)
     Htot, Hntot = H.sum(axis=0), Hn.sum(axis=0)
     nu_mean = np.where(Htot > 0, Hntot / np.maximum(Htot, 1e-300),
@@ -216,7 +278,12 @@ def source_function(albedo: float, rayleigh_fraction: float, g: float, tau_max: 
     j = jb.mean(axis=0)
     stderr = jb.std(axis=0, ddof=1) / np.sqrt(batches)
     emitted = float(albedo * 4.0 * np.pi * Htot.sum() / (per * batches))
-    return SourceFunction(edges, mu, j, stderr, emitted)
+    # a collision estimator of the net radial flux: Σ w ν over a shell's collisions estimates σ_t ∫ F·x̂ dV, and
+    # the direct light's own collisions there would number N (e^{−a} − e^{−b}) with ν = 1
+    direct = per * batches * (np.exp(-edges[:-1]) - np.exp(-edges[1:]))
+    flux_ratio = Hntot.sum(axis=1) / np.maximum(direct, 1e-300)
+    emission_cos = Hc / np.maximum(Htot.sum(axis=1), 1e-300)
+    return SourceFunction(edges, mu, j, stderr, emitted, flux_ratio, emission_cos)
 
 
 def air_source_functions(air: AirOptics, T: float, settings: TransportSettings = TransportSettings(),
@@ -285,8 +352,9 @@ def build_transport_table(air: AirOptics, T: float, n_u: int = 128, n_v: int = 1
     return GlowTable(J, T, spacing, base.sigma_t)
 
 
-CACHE_VERSION = 2
-"""Part of the table cache's key: raise it when the Monte Carlo or the quadrature changes."""
+CACHE_VERSION = 3
+"""Part of the table cache's key: raise it when the Monte Carlo or the quadrature changes (3: the file holds
+the :class:`AirBuildup` of the same photons)."""
 
 
 def cached_transport_table(air: AirOptics, T: float, n_u: int = 128, n_v: int = 128, spacing: str = "uniform",
@@ -294,6 +362,15 @@ def cached_transport_table(air: AirOptics, T: float, n_u: int = 128, n_v: int = 
                            slab: tuple[float, float] | None = None) -> tuple[GlowTable, bool]:
     """:func:`build_transport_table`, kept in ``cache/tables/`` (``$TESTBED_CACHE``) under a hash of the air's
     optics, the table's shape, the settings and the slab (the table is deterministic for them): (table, from
+    the cache)."""
+    tab, _, hit = cached_transport(air, T, n_u, n_v, spacing, settings, slab)
+    return tab, hit
+
+
+def cached_transport(air: AirOptics, T: float, n_u: int = 128, n_v: int = 128, spacing: str = "uniform",
+                     settings: TransportSettings = TransportSettings(),
+                     slab: tuple[float, float] | None = None) -> tuple[GlowTable, AirBuildup, bool]:
+    """:func:`cached_transport_table` and the :class:`AirBuildup` of the same photons: (table, buildup, from
     the cache)."""
     spec = {"v": CACHE_VERSION, "sigma_t": list(map(float, air.sigma_t)),
             "sigma_s_rayleigh": list(map(float, air.sigma_s_rayleigh)), "sigma_s_haze": list(map(float, air.sigma_s_haze)),
@@ -303,11 +380,15 @@ def cached_transport_table(air: AirOptics, T: float, n_u: int = 128, n_v: int = 
     path = cache_dir("tables") / f"glow-transport-{key}.npz"
     if path.is_file():
         with np.load(path) as f:
-            return GlowTable(f["J"], float(f["T"]), str(f["spacing"]), f["sigma_t"]), True
-    tab = build_transport_table(air, T, n_u, n_v, spacing, settings, slab=slab)
+            return (GlowTable(f["J"], float(f["T"]), str(f["spacing"]), f["sigma_t"]),
+                    AirBuildup(f["buildup_sigma_t"], f["buildup_tau"], f["buildup_factor"], f["emission_cos"]), True)
+    fns = air_source_functions(air, T, settings, slab)
+    tab = build_transport_table(air, T, n_u, n_v, spacing, settings, functions=fns)
+    bup = air_buildup(air, fns)
 
     def write(p):
         with open(p, "wb") as fh:
-            np.savez(fh, J=tab.J, T=tab.T, spacing=tab.spacing, sigma_t=tab.sigma_t)
+            np.savez(fh, J=tab.J, T=tab.T, spacing=tab.spacing, sigma_t=tab.sigma_t, buildup_sigma_t=bup.sigma_t,
+                     buildup_tau=bup.tau, buildup_factor=bup.factor, emission_cos=bup.emission_cos)
     write_via(path, write)
-    return tab, False
+    return tab, bup, False

@@ -72,36 +72,48 @@ The models side by side (``python -m experiments ms-summary``,
 results/ms-study/summary.json; mean relative error, 4×4-pooled in brackets,
 all with T = 15 km and the hybrid reference: tiny 32×24 at 32768 spp (floor
 0.055) / fig5 24×16 at 16384 spp (floor 0.083) / fig6e 45×30 at 1024 spp
-(floor 0.064)):
+(floor 0.066); the references are stored in tests/references):
 
-* ``transport``: 0.155 (0.176) / 0.131 (0.092) / 0.141 (0.116), mean 0.143 (0.128);
-* ``diffusion``: 0.091 (0.087) / 0.123 (0.088) / 0.117 (0.085), mean 0.110 (0.087);
-  brightness 0.94–0.98 / 0.89–0.92 / 0.97–1.08;
-* ``diffusion-cloud``: 0.090 (0.082) / 0.123 (0.088) / 0.143 (0.106), mean 0.118 (0.092):
-  the diffusion's look of the cloud; fig6e's brightness 0.86–0.95.
+* ``transport``: 0.155 (0.176) / 0.131 (0.092) / 0.142 (0.118), mean 0.143 (0.129);
+* ``diffusion``: 0.100 (0.072) / 0.111 (0.070) / 0.114 (0.098), mean 0.108 (0.080);
+  brightness 1.00–1.03 / 0.92–0.96 / 0.97–1.07;
+* ``diffusion-cloud``: 0.099 (0.067) / 0.111 (0.070) / 0.138 (0.104), mean 0.116 (0.080):
+  the diffusion's look of the cloud.
 
 ``diffusion`` has the lowest mean and is the default. Its glow of each
 channel source is split: the single scattering takes the cloud's shadow from
-the source per pixel (:mod:`fastpath.source_shadow`), the higher orders the
-isotropic factor 1 − Ω_k / 4π and the eye's visibility of the source, on a
-coarse pass. Without the shadow (the ablation ``diffusion-unshadowed``,
-:func:`ms_ablation`: every order isotropic; the summary's ``ablations``) the
-same references gave 0.101 / 0.127 / 0.146 (pooled 0.102 / 0.097 / 0.114),
-mean 0.125 (0.104): the shadow takes the light of the sources inside and
-under the cloud off the air above it and gives it back below. Under a sun
-(fig6e) three parts of the sunset's light that the models had missed are
-now in the frame: the sunlit air between the eye and the cloud (the sky
-pass split at the cloud's depth, :mod:`fastpath.sky`), the sunlit air's
-light on the cloud (:mod:`fastpath.air_light`) and the loss of the glow's
-higher orders through the top of a bounded atmosphere
-(:func:`fastpath.glow_transport.source_slab`); fig6e went from 0.134 (at its
-own T = 10 km; 0.163 at 15) to 0.117, its sun-lit cloud from 0.30 to 0.95
-of the reference at the median pixel. Its frame costs ×1.47 on tiny, ×1.15
-on fig5 and ×1.22 on fig6e at 720 px, ×1.39 and ×1.40 on fig5 and fig6e at
-180 px (the studies' ``timing``; other runs of the same studies gave tiny
-×1.35–1.41, fig6e at 180 px ×1.32–1.44); its solve and the sources' shadow
-maps, once per lighting, 0.1 s (tiny) to 3.2 s (fig5; fig6e 2.7 s, 100 000
-cells).
+the source per pixel (:mod:`fastpath.source_shadow`), the higher orders that
+shadow spread over the directions their light came from (its mean over the
+sphere is the isotropic factor 1 − Ω_k / 4π), on a coarse pass; the light
+that the cloud sends out comes from 16 virtual sources placed by a median
+cut on the faces' power, each with its faces' exitant profile. The
+ablations (:func:`ms_ablation`, the summary's ``ablations``), on the same
+references:
+
+* ``diffusion-unshadowed`` (every order of the channel's glow isotropic):
+  0.097 (0.083) / 0.131 (0.126) / 0.142 (0.120), mean 0.123 (0.110);
+* ``diffusion-isotropic-higher-orders`` (the higher orders by 1 − Ω_k / 4π
+  everywhere): 0.091 (0.074) / 0.123 (0.114) / 0.114 (0.099), mean 0.110
+  (0.096);
+* ``diffusion-isotropic-air-sources`` (the virtual sources' light in every
+  direction): 0.083 (0.060) / 0.149 (0.105) / 0.116 (0.089), mean 0.116
+  (0.085);
+* ``diffusion-buildup`` (the cloud lit with the air's buildup factor,
+  :class:`fastpath.glow_transport.AirBuildup`: the light the air scatters on
+  the way to the cloud, 1.34× the direct light at 1 km in fig5's air):
+  0.126 (0.085) / 0.126 (0.079) / 0.117 (0.098), mean 0.123 (0.087). It
+  brightens every scene by 3–7 % and is left off.
+
+The model as it stood before the last three parts (isotropic higher orders,
+isotropic virtual sources on a grid of bins, their glow scaled by their
+visibility to the eye) gave 0.091 (0.087) / 0.123 (0.088) / 0.121 (0.087),
+mean 0.112 (0.088) on the same references. Under a sun (fig6e) three parts
+of the sunset's light are in the frame in every model built on
+``transport``: the sunlit air between the eye and the cloud (the sky pass
+split at the cloud's depth, :mod:`fastpath.sky`), the sunlit air's light on
+the cloud (:mod:`fastpath.air_light`) and the loss of the glow's higher
+orders through the top of a bounded atmosphere
+(:func:`fastpath.glow_transport.source_slab`).
 """
 
 from __future__ import annotations
@@ -173,10 +185,11 @@ def ms_model(name: str) -> dict:
       in the air (:mod:`fastpath.sky_transport`).
     * ``diffusion``: ``transport``, and the cloud lights the air: the diffusion equation in the cloud
       (:mod:`fastpath.cloud_diffusion`) gives the light the cloud sends out, which the glow takes from
-      virtual point sources at its surface, while each source's glow keeps only the light the cloud does
-      not capture: its single scattering through the cloud's shadow from the source, per pixel
-      (:mod:`fastpath.source_shadow`), its higher orders by 1 − Ω_k / 4π. The cloud's look stays the octave
-      sum.
+      virtual point sources where it leaves, with the faces' exitant profile, while each source's glow
+      keeps only the light the cloud does not capture: its single scattering through the cloud's shadow
+      from the source, per pixel (:mod:`fastpath.source_shadow`), its higher orders through that shadow
+      spread over the directions their light came from (whose mean is 1 − Ω_k / 4π). The cloud's look stays
+      the octave sum.
     * ``diffusion-cloud``: ``diffusion`` with the cloud's look from the diffusion as well (its orders ≥ 2
       toward the eye, in place of the octaves).
 
@@ -197,7 +210,8 @@ def ms_model(name: str) -> dict:
     raise ValueError(f"multiple scattering = {name!r}: must be one of {MS_MODELS}")
 
 
-ABLATIONS = ("diffusion-unshadowed",)
+ABLATIONS = ("diffusion-unshadowed", "diffusion-buildup", "diffusion-isotropic-air-sources",
+             "diffusion-isotropic-higher-orders")
 """Variants of the named models that ``ms-study`` also measures, to show what one of their parts does
 (:func:`ms_ablation`); never a default."""
 
@@ -207,10 +221,19 @@ def ms_ablation(name: str) -> dict:
 
     * ``diffusion-unshadowed``: ``diffusion`` with every order of each channel source's glow scaled by the
       isotropic factor (``DiffusionSettings(direct_shadow=False)``: no shadow of the cloud from the source).
+    * ``diffusion-buildup``: ``diffusion`` with the cloud lit by the sources' light with the air's buildup
+      factor (``air_buildup=True``: Eq. 9's direct light and the light the air scatters on the way).
+    * ``diffusion-isotropic-air-sources``: ``diffusion`` with the virtual sources sending their light evenly
+      in every direction (``air_profile="isotropic"``).
+    * ``diffusion-isotropic-higher-orders``: ``diffusion`` with the channel sources' higher orders in the air
+      scaled by 1 − Ω_k / 4π everywhere (``higher_orders="isotropic"``) instead of the diffuse shadow.
     """
     from .cloud_diffusion import DiffusionSettings
-    if name == "diffusion-unshadowed":
-        return {**ms_model("diffusion"), "diffusion": DiffusionSettings(eye_emission=False, direct_shadow=False)}
+    parts = {"diffusion-unshadowed": {"direct_shadow": False}, "diffusion-buildup": {"air_buildup": True},
+             "diffusion-isotropic-air-sources": {"air_profile": "isotropic"},
+             "diffusion-isotropic-higher-orders": {"higher_orders": "isotropic"}}
+    if name in parts:
+        return {**ms_model("diffusion"), "diffusion": DiffusionSettings(eye_emission=False, **parts[name])}
     raise ValueError(f"ablation = {name!r}: must be one of {ABLATIONS}")
 
 

@@ -44,8 +44,9 @@ from .glow import (SHADOW_MIN_WIDTH, SHADOW_SCALE, ShadowedGlow, coarse_scale, c
                    render_glow_sun, render_split_glow, render_split_glows, upsample)
 from .glow_sun import build_sun_table
 from .glow_table import GlowTable, build_octave_table, build_table
-from .glow_transport import TransportSettings, cached_transport_table, source_slab
+from .glow_transport import AirBuildup, TransportSettings, cached_transport, source_slab
 from .ground import render_ground
+from .source_shadow import diffuse_shadow_maps
 from .sky import has_sky_pass, render_sky
 from .air_light import air_light, air_light_depths, air_light_term
 from .sunlight import sun_sky_depths, sun_sky_source_term
@@ -119,6 +120,7 @@ class FastRenderer:
         self.ctx = ctx or create_context(device)
         self.cloud = cloud
         self._tables: dict[tuple, GlowTable] = {}
+        self._buildups: dict[tuple, AirBuildup] = {}
         self._rest_tables: dict[tuple, tuple] = {}
         self._trees: dict[object, Octree] = {}
         self._volumes: dict[tuple, RaymarchKernel] = {}
@@ -143,14 +145,13 @@ class FastRenderer:
         radiative transfer (:func:`fastpath.glow_transport.build_transport_table`); None: single scattering."""
         r = storm.scene.render
         slab = source_slab(storm) if isinstance(ms, TransportSettings) else None
-        key = (tuple(storm.air.sigma_t), tuple(storm.air.sigma_s_rayleigh), tuple(storm.air.sigma_s_haze),
-               storm.air.haze_g, r.truncation, r.table_size, spacing, type(ms).__name__, ms.key() if ms else None,
-               slab)
+        key = self._table_key(storm, spacing, ms)
         if key in self._tables:
             return self._tables[key], 0.0
         t0 = time.perf_counter()
         if isinstance(ms, TransportSettings):
-            tab, _ = cached_transport_table(storm.air, r.truncation, r.table_size, r.table_size, spacing, ms, slab)
+            tab, self._buildups[key], _ = cached_transport(storm.air, r.truncation, r.table_size, r.table_size,
+                                                           spacing, ms, slab)
         elif ms is not None:
             tab = build_octave_table(storm.air, r.truncation, ms, r.table_size, r.table_size, spacing)
         else:
@@ -158,6 +159,22 @@ class FastRenderer:
         dt = time.perf_counter() - t0
         self._tables[key] = tab
         return tab, dt
+
+    @staticmethod
+    def _table_key(storm: Storm, spacing: str, ms) -> tuple:
+        r = storm.scene.render
+        return (tuple(storm.air.sigma_t), tuple(storm.air.sigma_s_rayleigh), tuple(storm.air.sigma_s_haze),
+                storm.air.haze_g, r.truncation, r.table_size, spacing, type(ms).__name__, ms.key() if ms else None,
+                source_slab(storm) if isinstance(ms, TransportSettings) else None)
+
+    def buildup(self, storm: Storm, spacing: str, ms: TransportSettings) -> tuple["AirBuildup", float]:
+        """The air's buildup factor from the photons of the transport table (:meth:`table`, cached with it), and
+        the time it took to make (the table's, when it was not made yet)."""
+        key = self._table_key(storm, spacing, ms)
+        dt = 0.0
+        if key not in self._buildups:
+            _, dt = self.table(storm, spacing, ms)
+        return self._buildups[key], dt
 
     def octree(self, storm: Storm) -> tuple[Octree, float]:
         """The storm's octree (cached by the cloud's spec: the lightning of an animation's flashes changes,
@@ -267,7 +284,12 @@ class FastRenderer:
             tree, times["octree"] = self.octree(storm)
             kernel, times["volume"] = self.kernel(storm, transmittance)
             eps = epsilon if lod else 0.0
-            lkey = (storm.physical_hash, transmittance, eps, octaves.key() if octaves else None)
+            # the air's buildup on the cloud's light: with the transport glow and the diffusion (which takes the
+            # light the air scatters into the cloud out of the glow's higher orders)
+            buildup = None
+            if diffusion is not None and diffusion.air_buildup and isinstance(glow_ms, TransportSettings):
+                buildup, times["buildup"] = self.buildup(storm, spacing, glow_ms)
+            lkey = (storm.physical_hash, transmittance, eps, octaves.key() if octaves else None, buildup is not None)
             transport = self._transport.get(lkey) if reuse_lighting else None
             plan = None
             if impostors is not None:
@@ -275,7 +297,7 @@ class FastRenderer:
                 plan = impostors.prepare(tree, cam, w, h, lkey)
                 times["impostor_select"] = time.perf_counter() - t0
             light = light_cloud(tree, storm, kernel, eye, eps, transport, plan.needed if plan is not None else None,
-                                octaves)
+                                octaves, buildup)
             if reuse_lighting and transport is None:
                 self._transport = {lkey: light.transport}
             for k, v in light.times.items():
@@ -305,8 +327,8 @@ class FastRenderer:
             info["source_visibility_mean"] = float(src_vis.mean()) if len(src_vis) else 1.0
             g_pos, g_int = src.position, src.intensity * src_vis[:, None]
             full_tab = tab
-            v_pos, v_int, v_scale = np.zeros((0, 3)), np.zeros((0, 3)), 1
-            shadow = rest_tab = None
+            v_pos, v_int, v_normal, v_scale = np.zeros((0, 3)), np.zeros((0, 3)), None, 1
+            shadow = rest_tab = r_shadow = None
             if diffusion is not None and diffusion.air_sources:
                 # the air takes each source's light that the cloud does not, and the light the cloud sends out
                 dsol = self._diffusion[(lkey, diffusion.key(), bool(sky_ms))][0]
@@ -318,24 +340,35 @@ class FastRenderer:
                     shadow = ShadowedGlow(dsol.shadow_maps, coarse_scale(w, SHADOW_SCALE, SHADOW_MIN_WIDTH))
                     rest_tab = self._rest_table(tab, single)
                     r_pos, r_int = g_pos, src.intensity * rest[:, None]
+                    if diffusion.higher_orders == "diffuse-shadow" and isinstance(glow_ms, TransportSettings):
+                        # the higher orders take the cloud's shadow spread over where their light came from
+                        if dsol.diffuse_maps is None:
+                            bup, _ = self.buildup(storm, spacing, glow_ms)
+                            dsol.diffuse_maps = diffuse_shadow_maps(dsol.shadow_maps, float(bup.emission_cos[1]))
+                        # (its V̄, smooth, as coarse as the single scattering's, on the coarse pass's pixels)
+                        cw = coarse_size(w, h, coarse_scale(w, diffusion.air_glow_scale))[0]
+                        r_shadow = ShadowedGlow(dsol.diffuse_maps, coarse_scale(cw, SHADOW_SCALE, SHADOW_MIN_WIDTH))
+                        r_int = src.intensity
                     tab, g_int = single, src.intensity
                 else:
                     g_int = src.intensity * rest[:, None]
-                v_pos, v_int = dsol.virtual
-                if len(v_pos):
-                    v_int = v_int * np.exp(-self._eye_tau(storm, kernel, eye, v_pos))[:, None]
+                v_pos, v_int, v_normal = dsol.virtual
+                if diffusion.air_profile == "isotropic":
+                    v_normal = None
+                # (a virtual source sits outside the cloud, so the eye's view of its air is the split's business:
+                # no visibility of the source itself, which a fringe of the cloud's base can hide from the eye)
                 v_scale = coarse_scale(w, diffusion.air_glow_scale)
                 info["air_sources"] = len(v_pos)
-            coarse_passes = [(rest_tab, r_pos, r_int)] if rest_tab is not None else []
+            # (table, sources, intensities, shadow, normals) of each coarse pass
+            coarse_passes = [(rest_tab, r_pos, r_int, r_shadow, None)] if rest_tab is not None else []
             if len(v_pos):
-                coarse_passes.append((full_tab, v_pos, v_int))
+                coarse_passes.append((full_tab, v_pos, v_int, None, v_normal))
             if glow_model == "table" and len(g_pos) + len(v_pos):
                 def glow(cloud_tex):
                     out = render_split_glow(ctx, tab, cam, g_pos, g_int, w, h, cloud_tex, shadow=shadow)
                     if coarse_passes:  # smooth light: coarse passes
                         cw, ch = coarse_size(w, h, v_scale)
-                        coarse = render_split_glows(ctx, [(t, p, i, None) for t, p, i in coarse_passes], cam, cw,
-                                                    ch, cloud_tex, v_scale, "glow_coarse")
+                        coarse = render_split_glows(ctx, coarse_passes, cam, cw, ch, cloud_tex, v_scale, "glow_coarse")
                         out = out + upsample(coarse, w, h, v_scale)
                     return out
             split_sky: dict = {}
@@ -512,8 +545,8 @@ class FastRenderer:
                       "residual": sol.residual}
             if settings.air_sources:
                 fp, fs, fw = cd.escaping_faces(grid, air)
-                vp, vi = cd.virtual_sources(fp, fs, fw, settings.air_sources, float(np.max(grid.h)))
-                sol.virtual = (vp, vi)
+                sol.virtual = cd.virtual_sources(fp, fs, fw, settings.air_sources, float(np.max(grid.h)))
+                vp = sol.virtual[0]
                 sol.captured = captured
                 if settings.direct_shadow:
                     from .source_shadow import build_shadow_maps

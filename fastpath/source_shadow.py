@@ -29,13 +29,16 @@ average over the pixel's ray:
   resolve: against 256 exact nodes under a slab (the tests), the 8
   quantiles were off by 0.043 on average, 12 nodes equal in θ by 0.11.
 
-Only the single-scattering part of the glow is shadowed so: its light
-travels on the straight line from the source. The air's higher orders
-(:mod:`fastpath.glow_transport`) go around the cloud; they keep the
-isotropic factor of :mod:`fastpath.cloud_diffusion` (1 − Ω_k / 4π and the
-eye's visibility of the source). Measured with ``python -m experiments
-ms-summary`` (:data:`fastpath.multiple_scattering.DEFAULT_MS_MODEL`'s
-docstring).
+The single-scattering part of the glow is shadowed so: its light travels
+on the straight line from the source. The air's higher orders
+(:mod:`fastpath.glow_transport`) reach a point from directions about 45°
+off that line (the photons' mean cosine, ``AirBuildup.emission_cos``): they
+take the same machinery with :func:`diffuse_shadow_maps`, the straight
+shadow e^{−τ_∞} spread by a Henyey–Greenstein lobe of that mean cosine,
+whose mean over the sphere is the isotropic factor 1 − Ω_k / 4π of
+:mod:`fastpath.cloud_diffusion` that it replaces (``DiffusionSettings.
+higher_orders``). Measured with ``python -m experiments ms-summary``
+(:data:`fastpath.multiple_scattering.DEFAULT_MS_MODEL`'s docstring).
 """
 
 from __future__ import annotations
@@ -106,6 +109,38 @@ def octahedral_directions(n: int) -> np.ndarray:
     c = (np.arange(n) + 0.5) / n
     u, v = np.meshgrid(c, c)
     return octahedral_decode(np.stack([u, v], axis=-1))
+
+
+def texel_solid_angles(n: int) -> np.ndarray:
+    """(n, n) the solid angle of each texel of the octahedral map (central differences of the decode; they sum
+    to 4π within 0.02 % at n = 32)."""
+    c = (np.arange(n) + 0.5) / n
+    u, v = np.meshgrid(c, c)
+    h = 0.25 / n
+    du = octahedral_decode(np.stack([u + h, v], axis=-1)) - octahedral_decode(np.stack([u - h, v], axis=-1))
+    dv = octahedral_decode(np.stack([u, v + h], axis=-1)) - octahedral_decode(np.stack([u, v - h], axis=-1))
+    return np.linalg.norm(np.cross(du, dv), axis=-1) / (2 * h) ** 2 / n ** 2
+
+
+def diffuse_shadow_maps(maps: ShadowMaps, g: float) -> ShadowMaps:
+    """The cloud's shadow on the air's higher orders from each source, as maps of the same layout: the
+    straight-line visibility e^{−τ_∞(ω')} averaged over the directions ω' in which the light left the source,
+    with a Henyey–Greenstein spread of mean cosine ``g`` about ω (the higher orders' light at a point came from
+    directions about 45° off the line to it: :attr:`fastpath.glow_transport.AirBuildup.emission_cos`),
+
+        H(ω) = ∫ p_HG(ω·ω'; g) e^{−τ_∞(ω')} dω',
+
+    returned as τ = −ln H with d̄ = 0 (the shadow holds at every distance). Its mean over the sphere is that of
+    e^{−τ_∞}, 1 − Ω/4π, the isotropic factor that it replaces: the same power, put where it goes."""
+    from scene.optics import phase_hg
+    n = maps.size
+    d = octahedral_directions(n).reshape(-1, 3)
+    dw = texel_solid_angles(n).reshape(-1)
+    kern = phase_hg(np.clip(d @ d.T, -1.0, 1.0), float(g)) * dw[None, :]
+    kern /= kern.sum(axis=1, keepdims=True)                       # a mean of V: exact for V constant
+    V = np.exp(-maps.tau.reshape(len(maps.tau), -1))
+    H = V @ kern.T
+    return ShadowMaps(-np.log(np.maximum(H, 1e-30)).reshape(maps.tau.shape), np.zeros_like(maps.depth))
 
 
 def build_shadow_maps(positions: np.ndarray, bounds: tuple[np.ndarray, np.ndarray], optical_depth_pairs,

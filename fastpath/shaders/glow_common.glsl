@@ -48,3 +48,21 @@ vec3 glow_beyond(vec3 e, vec3 rel, vec3 power, float ta) {
     if (a >= T) return vec3(0.0);
     return power * exp(-(a - u) * sigma_t) * table_J(a, v) / max(v, V_MIN);
 }
+
+// fastpath.glow.exitant_profile_factor (its NumPy oracle): the ray's mean of the exitant profile
+// f(c) = 2c (1 + 3c/2), c = n·ω > 0, of a virtual source on cloud faces of outward normal n, over the sweep
+// ω(θ') = cos θ' ŵ + sin θ' e of the directions from the source to the ray's points.
+float exitant_profile(vec3 e, vec3 rel, vec3 n) {
+    vec3 w = dot(e, rel) * e - rel;
+    float v = length(w);
+    float A = v > 1e-9 ? dot(n, w) / v : 0.0;
+    float B = dot(n, e);
+    float R = sqrt(A * A + B * B);
+    if (R <= 1e-9) return 0.0;
+    float phi = atan(B, A);
+    float lo = max(-1.5707963, -1.5707963 - phi);
+    float hi = min(1.5707963, 1.5707963 - phi);
+    if (hi <= lo) return 0.0;
+    float F = 2.0 * R * (sin(hi) - sin(lo)) + 3.0 * R * R * (0.5 * (hi - lo) + 0.25 * (sin(2.0 * hi) - sin(2.0 * lo)));
+    return F / 3.14159265;
+}

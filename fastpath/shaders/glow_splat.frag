@@ -14,8 +14,14 @@
 #ifndef CLOUD_SCALE
 #define CLOUD_SCALE 1   // the cloud's textures have CLOUD_SCALE× this target's resolution (a coarse glow pass)
 #endif
+#ifndef EXITANT_PROFILE
+#define EXITANT_PROFILE 0   // 1: a virtual source on cloud faces of normal g_normal (glow_common.glsl)
+#endif
 flat in vec3 g_rel;
 flat in vec3 g_power;
+#if EXITANT_PROFILE
+flat in vec3 g_normal;
+#endif
 out vec4 frag;
 #if DIRECT_SHADOW
 // fastpath.source_shadow: the glow × V̄, from the coarse pass of glow_shadow.frag (one layer per source of the
@@ -36,6 +42,10 @@ void main() {
     float vbar = texture(vbar_tex, vec3(uv, g_shadow - layer_base)).r;
 #define GLOW_ALL(e, r, p) (vbar * glow_term(e, r, p))
 #define GLOW_BEYOND(e, r, p, t) (vbar * glow_beyond(e, r, p, t))
+#elif EXITANT_PROFILE
+    float prof = exitant_profile(e, g_rel, g_normal);
+#define GLOW_ALL(e, r, p) (prof * glow_term(e, r, p))
+#define GLOW_BEYOND(e, r, p, t) (prof * glow_beyond(e, r, p, t))
 #else
 #define GLOW_ALL(e, r, p) glow_term(e, r, p)
 #define GLOW_BEYOND(e, r, p, t) glow_beyond(e, r, p, t)

@@ -28,7 +28,16 @@ uniform float layer_base;
 #define SET_FLAT g_rel = v_pos[0] - cam_eye; g_power = v_power[0]; g_shadow = v_shadow[0]
 #endif
 #else
+#ifndef EXITANT_PROFILE
+#define EXITANT_PROFILE 0
+#endif
+#if EXITANT_PROFILE  // a virtual source's face normal (glow_common.glsl: exitant_profile)
+in vec3 v_normal[];
+flat out vec3 g_normal;
+#define SET_FLAT g_rel = v_pos[0] - cam_eye; g_power = v_power[0]; g_normal = v_normal[0]
+#else
 #define SET_FLAT g_rel = v_pos[0] - cam_eye; g_power = v_power[0]
+#endif
 #endif
 
 void emit_quad(vec2 lo, vec2 hi) {

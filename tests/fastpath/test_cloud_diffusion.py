@@ -136,9 +136,34 @@ def test_virtual_sources_keep_the_power_and_sit_outside():
     side = rng.integers(0, 6, 500)
     pw = rng.uniform(0, 1, (500, 3))
     for m in (1, 6, 40, 1000):
-        vp, vi = cd.virtual_sources(pos, side, pw, m, 0.1)
-        assert len(vp) <= max(m, 6)
+        vp, vi, vn = cd.virtual_sources(pos, side, pw, m, 0.1)
+        assert len(vp) <= max(m, 6) and vn.shape == vp.shape
         np.testing.assert_allclose(vi.sum(axis=0) * 4 * math.pi, pw.sum(axis=0), rtol=1e-12)
+        # each source lies half a cell out from its faces' power-weighted centre, along their normal
+        for s in range(6):
+            mine = np.all(vn == cd.FACE_NORMALS[s], axis=1)
+            faces = side == s
+            c = (pw[faces, 1, None] * pos[faces]).sum(axis=0) / pw[faces, 1].sum()
+            np.testing.assert_allclose((vi[mine, 1, None] * (vp[mine] - 0.05 * cd.FACE_NORMALS[s])).sum(axis=0)
+                                       / vi[mine, 1].sum(), c, atol=1e-12)
+
+
+def test_virtual_sources_go_where_the_power_leaves():
+    """The median cut gives an orientation sources in proportion to its power and puts them where its power
+    is: a bright patch of the cloud's base gets most of them, and no source is left in the dark."""
+    rng = np.random.default_rng(4)
+    base = np.column_stack([rng.uniform(-3, 3, 2000), rng.uniform(-3, 3, 2000), np.full(2000, 2.0)])
+    top = np.column_stack([rng.uniform(-3, 3, 2000), rng.uniform(-3, 3, 2000), np.full(2000, 8.0)])
+    pb = np.exp(-np.sum(base[:, :2] ** 2, axis=1) / 0.5)[:, None] * np.ones(3)   # a bright spot under the base
+    pos = np.concatenate([base, top])
+    side = np.concatenate([np.full(2000, 5), np.full(2000, 4)])                    # −z below, +z on top
+    pw = np.concatenate([pb, np.full((2000, 3), 1e-4)])
+    vp, vi, vn = cd.virtual_sources(pos, side, pw, 32, 0.05)
+    down = vn[:, 2] < 0
+    assert down.sum() >= 28 and (~down).sum() >= 1
+    # the base's sources sit within the bright spot, a half cell below the base
+    assert np.all(np.linalg.norm(vp[down, :2], axis=1) < 1.5)
+    np.testing.assert_allclose(vp[down, 2], 2.0 - 0.025)
 
 
 def test_deposits_take_the_power_the_cloud_captures(gl_ctx, tiny_scene):
@@ -163,12 +188,25 @@ def test_deposits_take_the_power_the_cloud_captures(gl_ctx, tiny_scene):
         assert float((sigma * phi[:, 1]).sum()) * V == pytest.approx(want, rel=1e-6)
         raw, _ = cd.reduced_light(tree, inc, chords, reaches)
         assert 0.5 * want < float((sigma * raw[:, 1]).sum()) * V < 0.9 * want
+    # the air's buildup multiplies Eq. (9)'s light, and the scaling to I_k Ω_k leaves it in: a factor of 2
+    # everywhere doubles the deposits (and the gather's light) exactly
+    def twice(r):
+        return np.full(np.shape(r) + (3,), 2.0)
+    tr = light_transport(tree, storm, kernel, 0.2)
+    one = incident_light(storm, tr.cuts, tr.taus)
+    two = incident_light(storm, tr.cuts, tr.taus, twice)
+    np.testing.assert_array_equal(two.irradiance, 2 * one.irradiance)
+    np.testing.assert_array_equal(one.buildup, 1.0)
+    p1, f1 = cd.reduced_light(tree, one, chords, reaches, sums, cap, storm.sources, storm.air.sigma_t)
+    p2, f2 = cd.reduced_light(tree, two, chords, reaches, sums, cap, storm.sources, storm.air.sigma_t)
+    np.testing.assert_allclose(p2, 2 * p1, rtol=1e-6)
+    np.testing.assert_allclose(f2, 2 * f1, rtol=1e-6, atol=1e-12 * np.abs(f1).max())
 
 
 @pytest.mark.parametrize("bad", [{"coarsen": 0}, {"coarsen": 9}, {"density": "mass"}, {"min_optical_size": -1.0},
                                  {"rtol": 0.5}, {"air_sources": -1}, {"air_sources": 8, "captured_directions": 0},
                                  {"captured_directions": 70000}, {"air_glow_scale": 0}, {"look": "skin"},
-                                 {"direct_shadow": 1}])
+                                 {"direct_shadow": 1}, {"air_buildup": 1}, {"air_profile": "lambert"}])
 def test_bad_settings(bad):
     with pytest.raises(ValueError, match="diffusion"):
         cd.DiffusionSettings(**bad)
@@ -206,3 +244,27 @@ def test_under_a_sun_the_air_takes_only_the_channel_sources_light_from_the_cloud
                                    rtol=1e-6)
     # the look's solve adds the sun's: twice the iterations under a sun
     assert sum(rec["sunset"]["diffusion-cloud"]["iterations"]) > sum(rec["night"]["diffusion-cloud"]["iterations"])
+
+
+def test_the_diffusion_models_parts_change_the_frame_where_they_should(gl_ctx, tiny_storm):
+    """The parts of ``diffusion`` that the ablations take out each change the frame: the buildup brightens the
+    cloud's look (the light the air scatters on the way); the exitant profile and the spread shadow move the
+    air's light; none of them touches the paper's single scattering."""
+    from dataclasses import replace
+
+    from fastpath.multiple_scattering import ms_model
+    r = FastRenderer(gl_ctx)
+    w, h = 32, 24
+    kw = ms_model("diffusion")
+    base = r.render(tiny_storm, w, h, **kw)
+    T = base.layers["transmittance"][..., 0] < 0.5
+    frames = {k: r.render(tiny_storm, w, h, **{**kw, "diffusion": replace(kw["diffusion"], **v)}).layers["view"]
+              for k, v in (("buildup", {"air_buildup": True}), ("iso_air", {"air_profile": "isotropic"}),
+                           ("iso_ho", {"higher_orders": "isotropic"}))}
+    v = base.layers["view"]
+    assert frames["buildup"][T].sum() > 1.02 * v[T].sum()
+    for k in ("iso_air", "iso_ho"):
+        assert np.abs(frames[k] - v).sum() > 0.01 * v.sum(), k
+    assert base.info["air_sources"] == 16
+    single = r.render(tiny_storm, w, h).layers["view"]
+    np.testing.assert_array_equal(single, FastRenderer(gl_ctx).render(tiny_storm, w, h).layers["view"])

@@ -114,3 +114,61 @@ def test_several_passes_in_one_target_sum_their_glows(gl_ctx, tiny_storm):
         dt.release()
     assert a.max() > 0 and b.max() > 0
     np.testing.assert_allclose(both, a + b, rtol=1e-5, atol=1e-9 * (a + b).max())
+
+
+def test_exitant_profile_factor_is_the_rays_mean_of_the_faces_profile():
+    """The closed form of glow.exitant_profile_factor against the quadrature of f(n·ω) / r² along the whole
+    line (over that of 1 / r²; t = t_c + v tan θ, so dt / r² = dθ / v), f(c) = 2c (1 + 3c/2) for c > 0; and
+    f's mean over the sphere is 1 (the source's power is kept). Measured: within 1e-6 of the quadrature."""
+    from fastpath.glow import exitant_profile_factor
+    rng = np.random.default_rng(7)
+    th = (np.arange(200000) + 0.5) / 200000 * np.pi - 0.5 * np.pi
+    for _ in range(12):
+        e = rng.normal(size=3)
+        e /= np.linalg.norm(e)
+        rel = rng.normal(size=3) * 2.0
+        n = np.eye(3)[rng.integers(3)] * rng.choice([-1.0, 1.0])
+        tc = float(e @ rel)                                # the ray's closest point to the source
+        v = float(np.linalg.norm(tc * e - rel))
+        pts = (tc + v * np.tan(th))[:, None] * e[None] - rel[None]   # ray point − source
+        c = pts @ n / np.linalg.norm(pts, axis=1)
+        want = np.mean(np.where(c > 0, 2 * c * (1 + 1.5 * c), 0.0))
+        assert exitant_profile_factor(e, rel, n) == pytest.approx(want, abs=1e-6)
+    # a ray straight below a downward face, one above it
+    assert exitant_profile_factor(np.array([1.0, 0, 0]), np.array([0, 0, 1.0]), np.array([0, 0, -1.0])) == \
+        pytest.approx((4 + 1.5 * np.pi) / np.pi)
+    assert exitant_profile_factor(np.array([1.0, 0, 0]), np.array([0, 0, -1.0]), np.array([0, 0, -1.0])) == 0.0
+    mu = np.linspace(0.0, 1.0, 100001)
+    assert np.trapezoid(2 * mu * (1 + 1.5 * mu), mu) / 2 == pytest.approx(1.0)
+
+
+def test_gl_glow_of_sources_with_normals_is_the_isotropic_glow_times_the_profile(gl_ctx, tiny_storm):
+    """A splat with ``normals`` (the diffusion's virtual sources) is the isotropic splat times
+    exitant_profile_factor per pixel ray (float32: measured within 1.1e-4 relative)."""
+    from fastpath.glow import exitant_profile_factor, render_split_glows
+    cam = tiny_storm.scene.camera
+    W, H = 48, 36
+    rng = np.random.default_rng(3)
+    pos = tiny_storm.sources.position[::3] + rng.normal(0, 0.3, tiny_storm.sources.position[::3].shape)
+    n = np.eye(3)[rng.integers(0, 3, len(pos))] * rng.choice([-1.0, 1.0], (len(pos), 1))
+    tab = build_table(tiny_storm.air, 1.5, 32, 32)
+    colour = np.zeros((H, W, 4), np.float32)
+    colour[..., 3] = 1.0                                   # no cloud in front
+    ct = gl_ctx.texture((W, H), 4, data=colour.tobytes(), dtype="f4")
+    dt = gl_ctx.texture((W, H), 4, data=np.zeros((H, W, 4), np.float32).tobytes(), dtype="f4")
+    from dataclasses import replace
+    c = replace(cam, width=W, height=H)
+    e = pixel_directions(c)
+    eye = np.asarray(cam.position)
+    try:
+        got = render_split_glows(gl_ctx, [(tab, pos, np.ones((len(pos), 3)), None, n)], cam, W, H, (ct, dt))
+        want = 0.0
+        for k in range(len(pos)):
+            iso = render_split_glows(gl_ctx, [(tab, pos[k:k + 1], np.ones((1, 3)), None)], cam, W, H, (ct, dt))
+            want = want + iso * exitant_profile_factor(e, np.broadcast_to(pos[k] - eye, e.shape),
+                                                       np.broadcast_to(n[k], e.shape))[..., None]
+    finally:
+        ct.release()
+        dt.release()
+    assert want.max() > 0
+    np.testing.assert_allclose(got, want, rtol=3e-4, atol=1e-7 * want.max())

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from fastpath.glow_table import build_table, glow_lookup
-from fastpath.glow_transport import (TransportSettings, air_source_functions, azimuthal_phase,
-                                     build_transport_table, source_function, source_slab)
+from fastpath.glow_transport import (AirBuildup, TransportSettings, air_buildup, air_source_functions,
+                                     azimuthal_phase, build_transport_table, cached_transport, source_function,
+                                     source_slab)
 from fastpath.renderer import FastRenderer
 from scene.optics import phase_hg, phase_rayleigh
 
@@ -155,3 +156,52 @@ def test_the_table_is_cached_on_disk(tiny_storm, tmp_path, monkeypatch):
     np.testing.assert_array_equal(a.J, b.J)
     assert b.T == 3.0 and b.spacing == "uniform" and not np.array_equal(a.J, c.J)
     assert len(list((tmp_path / "tables").glob("*.npz"))) == 2 and not list(tmp_path.rglob("*.tmp*"))
+
+
+def test_the_flux_tally_of_the_first_collisions_is_the_direct_flux():
+    """The collision estimator of the net radial flux (Σ w ν per shell) against the direct light's own: the
+    ratio is 1 for the first collisions (measured within 1.8 % for τ < 2, the shells with photons enough)."""
+    fn = source_function(0.9, 0.05, 0.7, 4.0, TransportSettings(photons=100_000, n_tau=16), first_order=True)
+    np.testing.assert_allclose(fn.flux_ratio[:8], 1.0, rtol=0.03)
+
+
+def test_the_buildup_of_a_conservative_medium_is_e_to_the_tau():
+    """Without absorption (ω = 1) every photon leaves any sphere about the source once, net: the flux of all
+    orders through it is the source's power, so B(τ) = e^{τ} (measured within 1.9 % for τ ≤ 2.5). With
+    absorption B e^{−τ}, the power not yet absorbed, falls with τ; a slab loses light through its faces (measured:
+    at most 0.53 of the unbounded orders ≥ 2 beyond τ = 0.6 in a slab ±0.3)."""
+    st = TransportSettings(photons=100_000, n_tau=24)
+    fn = source_function(1.0, 0.05, 0.7, 3.0, st)
+    centres = 0.5 * (fn.tau_edges[1:] + fn.tau_edges[:-1])
+    near = centres <= 2.5
+    np.testing.assert_allclose(1.0 + fn.flux_ratio[near], np.exp(centres[near]), rtol=0.04)
+    ab = source_function(0.8, 0.05, 0.7, 3.0, st)
+    kept = (1.0 + ab.flux_ratio) * np.exp(-centres)
+    assert np.all(np.diff(kept[near]) < 0) and kept[0] < 1.0
+    thin = source_function(1.0, 0.05, 0.7, 3.0, st, slab=(0.3, 0.3))
+    assert np.all(thin.flux_ratio[near][4:] < 0.8 * fn.flux_ratio[near][4:])
+
+
+def test_air_buildup_interpolates_the_flux_ratio_per_channel(tiny_storm):
+    fns = air_source_functions(tiny_storm.air, 5.0, FAST)
+    b = air_buildup(tiny_storm.air, fns)
+    assert isinstance(b, AirBuildup)
+    np.testing.assert_allclose(b(0.0), 1.0)
+    r = np.array([0.5, 1.0, 2.0, 4.0])
+    got = b(r)
+    assert got.shape == (4, 3) and np.all(np.diff(got, axis=0) > 0) and np.all(got > 1.0)
+    for c, fn in enumerate(fns):
+        centres = 0.5 * (fn.tau_edges[1:] + fn.tau_edges[:-1])
+        np.testing.assert_allclose(got[:, c], np.interp(tiny_storm.air.sigma_t[c] * r, centres, 1 + fn.flux_ratio))
+
+
+def test_the_cached_buildup_is_the_tables_photons(tiny_storm, tmp_path, monkeypatch):
+    monkeypatch.setenv("TESTBED_CACHE", str(tmp_path))
+    tab, bup, hit = cached_transport(tiny_storm.air, 3.0, 17, 17, settings=FAST)
+    tab2, bup2, hit2 = cached_transport(tiny_storm.air, 3.0, 17, 17, settings=FAST)
+    assert (hit, hit2) == (False, True)
+    want = air_buildup(tiny_storm.air, air_source_functions(tiny_storm.air, 3.0, FAST))
+    for got in (bup, bup2):
+        np.testing.assert_array_equal(got.factor, want.factor)
+        np.testing.assert_array_equal(got.tau, want.tau)
+    np.testing.assert_array_equal(tab.J, tab2.J)

@@ -172,3 +172,28 @@ def test_the_shadowed_glow_needs_its_target_and_matching_maps(gl_ctx, tiny_storm
         ShadowedGlow(maps, 0)
     with pytest.raises(ValueError, match="map size"):
         build_shadow_maps(pos, BOUNDS, slab_depth, 1.0, size=1)
+
+
+def test_the_diffuse_shadow_keeps_the_mean_visibility_and_blurs_the_edge():
+    """diffuse_shadow_maps: a uniform map stays itself; the mean of e^{−τ} over the sphere (1 − Ω/4π, what the
+    isotropic factor keeps) is kept within 0.5 % (measured 2e-6); a hemisphere's sharp edge becomes a ramp
+    (measured with g = 0.7: 0.46 just inside the shadow, 0.63 just outside, 0.10 under the zenith, 0.92 at the
+    nadir: the HG spread's tails are long)."""
+    from fastpath.source_shadow import (ShadowMaps, diffuse_shadow_maps, octahedral_directions,
+                                        texel_solid_angles)
+    n = 32
+    d = octahedral_directions(n)
+    dw = texel_solid_angles(n)
+    assert dw.sum() == pytest.approx(4 * np.pi, rel=1e-3)
+    tau = np.stack([np.full((n, n), 0.7), np.where(d[..., 2] > 0, 30.0, 0.0)])
+    maps = ShadowMaps(tau, np.ones_like(tau))
+    out = diffuse_shadow_maps(maps, 0.7)
+    np.testing.assert_allclose(out.tau[0], 0.7, rtol=1e-9)
+    assert np.all(out.depth == 0.0)
+    for k in range(2):
+        v0, v1 = np.exp(-maps.tau[k]), np.exp(-out.tau[k])
+        assert (v1 * dw).sum() == pytest.approx((v0 * dw).sum(), rel=5e-3)
+    v = np.exp(-out.tau[1])
+    z = d[..., 2]
+    assert 0.3 < v[(z > 0.05) & (z < 0.15)].mean() < 0.6 and v[z > 0.9].mean() < 0.15
+    assert 0.5 < v[(z < -0.05) & (z > -0.15)].mean() < 0.8 and v[z < -0.9].mean() > 0.85
