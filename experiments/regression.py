@@ -42,9 +42,18 @@ class Case:
     width: int = 64
     """Image width; the height keeps the camera's aspect."""
     spp: int = 4096
-    """Reference samples per pixel (equiangular single scattering)."""
+    """Reference samples per pixel (equiangular integrator)."""
     passes: int = 16
     """Reference passes."""
+    scattering: str = "single"
+    """The reference's scattering: 'single' (what the paper computes) or 'multiple' (all orders)."""
+    sampling: str = "product"
+    """The equiangular integrator's estimator (:class:`groundtruth.reference.ReferenceSettings`)."""
+    model: str | None = None
+    """The fast path's multiple-scattering model (:func:`fastpath.multiple_scattering.ms_model`) measured
+    against the reference; None: the paper's single scattering."""
+    keep_passes: bool = False
+    """Store the reference's passes too, so its noise floor (split halves) can be measured from the store."""
 
     def scene(self) -> scene.Scene:
         s = load_scene(self.preset)
@@ -56,22 +65,40 @@ class Case:
 
     def settings(self):
         from groundtruth.reference import ReferenceSettings
-        return ReferenceSettings(scattering="single", spp=self.spp, passes=self.passes, width=self.width,
-                                 height=self.height(), integrator="equiangular")
+        return ReferenceSettings(scattering=self.scattering, spp=self.spp, passes=self.passes, width=self.width,
+                                 height=self.height(), integrator="equiangular", sampling=self.sampling)
 
     def key(self) -> str:
         return self.settings().key(scene.build_storm(self.scene()).physical_hash)
 
+
+T15 = {"render.truncation": 15.0}
+"""The glow table's truncation that covers the scenes (the fast path only: the reference key ignores it)."""
 
 CASES = (
     Case("tiny", "tiny"),
     Case("tiny-T15", "tiny", {"render.truncation": 15.0}),
     Case("fig5-T15", "fig5", {"render.truncation": 15.0}, width=90, spp=1024, passes=16),
     Case("tiny-cloud-only", "tiny", {"air.density": 0.0}),
+    # the references of ``ms-summary``'s three studies (experiments.ms_summary.STUDIES), multiple scattering
+    # with the passes kept, and the single-scattering references beside them in those studies
+    Case("tiny-ms", "tiny", T15, width=32, spp=32768, scattering="multiple", sampling="hybrid", model="diffusion",
+         keep_passes=True),
+    Case("fig5-ms", "fig5", T15, width=24, spp=16384, scattering="multiple", sampling="hybrid", model="diffusion",
+         keep_passes=True),
+    Case("fig6e-ms", "fig6e", T15, width=45, spp=1024, scattering="multiple", sampling="hybrid", model="diffusion",
+         keep_passes=True),
+    Case("tiny-ms-single", "tiny", T15, width=32, spp=4096),
+    Case("fig5-ms-single", "fig5", T15, width=24, spp=1024),
+    Case("fig6e-ms-single", "fig6e", T15, width=45, spp=1024),
 )
 """The stored cases: the paper's settings on tiny; the untruncated glow (T = 15 km), where the fast path
-is within 1e-3 of the reference away from the channel and a regression shows at once; and the cloud
-alone (no air: no glow), where the cloud's own single scattering is the whole image."""
+is within 1e-3 of the reference away from the channel and a regression shows at once; the cloud
+alone (no air: no glow), where the cloud's own single scattering is the whole image; and the references
+of ``ms-summary``'s studies, where the multiple-scattering cases measure the default model
+(``diffusion``) against all orders, so a fresh clone regenerates those studies without the hour of
+path tracing (``ms-study`` finds them here) and a change to the model that moves it away from the
+multiple-scattering reference fails the test."""
 
 
 STORE = Path(__file__).resolve().parent.parent / "tests" / "references"
@@ -86,25 +113,37 @@ def store(case: Case, render: bool = True) -> Path:
     dst = STORE / ref.sidecar["key"]
     if ref.path.resolve() == dst.resolve():
         return dst  # already stored
+    names = []
+    if case.keep_passes:
+        (dst / "passes").mkdir(parents=True, exist_ok=True)
+        names = sorted(f"passes/{p.name}" for p in (ref.path / "passes").iterdir() if p.suffix in (".exr", ".json"))
+    names += ["mean.exr", "sidecar.json"]
     dst.mkdir(parents=True, exist_ok=True)
-    for name in ("mean.exr", "sidecar.json"):
+    for name in names:  # the sidecar last: a reference is found by its mean and sidecar, so it is whole or absent
         shutil.copyfile(ref.path / name, dst / (name + ".tmp"))
         (dst / (name + ".tmp")).replace(dst / name)
     return dst
 
 
 def measure(case: Case, renderer, reference) -> dict:
-    """The fast path's error against the stored reference, with the masks of the cloud study."""
-    from .metrics import away_from_channel, region
+    """The fast path's error against the stored reference, with the masks of the cloud study; for a case with a
+    ``model``, that model's frame and also its mean relative error (raw and 4×4-pooled, as ``ms-study``)."""
+    from .metrics import away_from_channel, mean_rel_error, pool, region
 
     s = case.scene()
     storm = scene.build_storm(s)
     w, h = case.width, case.height()
-    frame = renderer.render(storm, w, h)
+    kw = {}
+    if case.model:
+        from fastpath.multiple_scattering import ms_model
+        kw = ms_model(case.model)
+    frame = renderer.render(storm, w, h, **kw)
     v, m, var = frame.layers["view"].astype(np.float64), reference.mean.astype(np.float64), reference.variance
     away = away_from_channel(s, storm, w, h)
     cloud = (frame.layers["transmittance"][..., 0] < 0.5) & away
     every = np.ones(v.shape[:2], dtype=bool)
     return {"rel_mse": region(m, var, v, every)["rel_mse_debiased"], "away": region(m, var, v, away)["rel_mse_debiased"],
             "cloud": region(m, var, v, cloud)["rel_mse_debiased"], "ratio": float(v.sum() / m.sum()),
-            "cloud_pixels": int(cloud.sum())}
+            "cloud_pixels": int(cloud.sum()),
+            **({"mean_rel_error": mean_rel_error(m, v), "mean_rel_error_pooled4": mean_rel_error(pool(m), pool(v))}
+               if case.model else {})}

@@ -8,10 +8,18 @@ reference's own noise is subtracted). Missing references skip with the
 command that stores them.
 """
 
+import json
+import shutil
+
+import numpy as np
 import pytest
 
-from experiments.regression import CASES, STORE
+import experiments.regression as regression
+import groundtruth.reference as gr
+import scene
+from experiments.regression import CASES, STORE, Case
 from groundtruth.reference import load_reference
+from scene.exr import write_exr
 
 # case: (measured, threshold) per metric; relative MSE with the reference's noise subtracted. Measured
 # against the references of the product-sampling estimator (stored 2026-12-14; the first estimator's heavier
@@ -22,6 +30,19 @@ BOUNDS = {
     "fig5-T15": {"rel_mse": (0.0066, 0.009), "away": (0.00081, 0.002), "cloud": (0.0066, 0.010)},
     # the cloud alone is 3.2 % as bright as the reference (centre-sampled light in optically thick metaballs)
     "tiny-cloud-only": {"rel_mse": (0.9645, 0.975), "away": (0.7923, 0.80), "cloud": (0.7884, 0.80)},
+    # ms-summary's references (stored 2026-12-14 with their passes): the paper's single scattering against
+    # the single-scattering reference (the whole image's relative MSE is the channel's pixels at this size),
+    # and the default multiple-scattering model (diffusion) against all orders, with its mean relative error
+    # as ms-study measures it (the issue's target is 0.10)
+    "tiny-ms-single": {"rel_mse": (7.9814, 8.2), "away": (0.0007, 0.002), "cloud": (0.0098, 0.014)},
+    "fig5-ms-single": {"rel_mse": (0.0666, 0.072), "away": (0.0017, 0.003), "cloud": (0.0145, 0.019)},
+    "fig6e-ms-single": {"rel_mse": (0.1691, 0.18), "away": (0.0086, 0.011), "cloud": (0.0365, 0.042)},
+    "tiny-ms": {"mean_rel_error": (0.1000, 0.105), "mean_rel_error_pooled4": (0.0716, 0.077),
+                "rel_mse": (1.3317, 1.36), "away": (0.0037, 0.006), "cloud": (0.0047, 0.008)},
+    "fig5-ms": {"mean_rel_error": (0.1108, 0.116), "mean_rel_error_pooled4": (0.0702, 0.076),
+                "rel_mse": (0.0162, 0.020), "away": (-0.0003, 0.002), "cloud": (0.0040, 0.007)},
+    "fig6e-ms": {"mean_rel_error": (0.1138, 0.119), "mean_rel_error_pooled4": (0.0979, 0.103),
+                 "rel_mse": (0.4111, 0.43), "away": (0.0261, 0.030), "cloud": (0.0609, 0.066)},
 }
 
 
@@ -47,3 +68,37 @@ def test_fast_path_error_stays_under_its_measured_bound(case, renderer, gl_ctx):
 def test_stored_references_are_where_the_reference_lookup_reads():
     from groundtruth.reference import STORED
     assert STORE.resolve() == STORED.resolve()
+
+
+def test_a_case_that_keeps_its_passes_stores_them_and_the_store_gives_its_noise_floor(tmp_path, monkeypatch):
+    """``store`` copies a multiple-scattering case's passes beside its mean (and its sidecar last), so the
+    reference lookup finds it in the store and ``split_halves`` (the ms-study's noise floor) works there."""
+    monkeypatch.setenv("TESTBED_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(regression, "STORE", tmp_path / "store")
+    monkeypatch.setattr(gr, "STORED", tmp_path / "store")
+    case = Case("t", "tiny", width=4, spp=2, passes=2, scattering="multiple", sampling="hybrid", keep_passes=True)
+    key = case.key()
+    src = tmp_path / "cache" / "references" / key
+    assert gr.cache_root() / key == src
+    (src / "passes").mkdir(parents=True)
+    h = case.height()
+    rng = np.random.default_rng(0)
+    halves = [rng.random((h, 4, 3)), rng.random((h, 4, 3))]
+    for p, m in enumerate(halves):
+        write_exr(src / "passes" / f"pass-{p:04d}.exr", m, {"m2": m * m})
+        (src / "passes" / f"pass-{p:04d}.json").write_text(json.dumps({"spp": 1, "seed": p, "seconds": 0.0}))
+    (src / "passes" / "grid.json").write_text("{}")
+    write_exr(src / "mean.exr", 0.5 * (halves[0] + halves[1]), {"variance": np.zeros((h, 4, 3))})
+    (src / "sidecar.json").write_text(json.dumps({"key": key, "passes": 2, "spp": 2}))
+
+    dst = regression.store(case, render=False)
+    assert dst == tmp_path / "store" / key
+    assert sorted(p.name for p in (dst / "passes").iterdir()) == ["grid.json", "pass-0000.exr", "pass-0000.json",
+                                                                 "pass-0001.exr", "pass-0001.json"]
+    assert not list(dst.rglob("*.tmp"))
+    shutil.rmtree(src)  # now only the store has it
+    ref = gr.reference(scene.build_storm(case.scene()), case.settings(), allow_render=False)
+    assert ref.path == dst
+    a, b = gr.split_halves(ref)
+    np.testing.assert_allclose(a, halves[0], rtol=1e-6)
+    np.testing.assert_allclose(b, halves[1], rtol=1e-6)
