@@ -102,10 +102,21 @@ def test_ms_study_measures_the_models_against_its_reference(tmp_path):
               for row in res["rows"]]
     assert models == [(False, None, None), (True, None, None), (False, "transport", None), (True, "transport", None),
                       (True, "transport", "diffusion"), (False, "transport", "diffusion-cloud"),
-                      (True, "transport", "diffusion-unshadowed")]
-    assert [row.get("ablation", False) for row in res["rows"]] == [False] * 6 + [True]
-    assert res["rows"][-2]["diffusion_solve"]["unknowns"] > 0
-    assert res["rows"][-1]["diffusion"]["direct_shadow"] is False
+                      (True, "transport", "diffusion-unshadowed"), (True, "transport", "diffusion-buildup"),
+                      (True, "transport", "diffusion-isotropic-air-sources"),
+                      (True, "transport", "diffusion-isotropic-higher-orders")]
+    assert [row.get("ablation", False) for row in res["rows"]] == [False] * 6 + [True] * 4
+    assert res["rows"][4]["diffusion_solve"]["unknowns"] > 0
+    ablated = [{k: row["diffusion"][k] for k in ("direct_shadow", "air_buildup", "air_profile", "higher_orders")}
+               for row in res["rows"][6:]]
+    assert ablated == [{"direct_shadow": False, "air_buildup": False, "air_profile": "exitant",
+                        "higher_orders": "diffuse-shadow"},
+                       {"direct_shadow": True, "air_buildup": True, "air_profile": "exitant",
+                        "higher_orders": "diffuse-shadow"},
+                       {"direct_shadow": True, "air_buildup": False, "air_profile": "isotropic",
+                        "higher_orders": "diffuse-shadow"},
+                       {"direct_shadow": True, "air_buildup": False, "air_profile": "exitant",
+                        "higher_orders": "isotropic"}]
     assert 0.0 < res["reference_noise"]["multiple_mean_rel_error_floor"] < 1.0
     assert res["timing"]["transport_table_precompute_s"] > 0 and res["timing"]["ratio_transport_over_single"] > 0
     assert res["timing"]["diffusion_solve_s"] > 0 and res["timing"]["ratio_diffusion_over_single"] > 0
@@ -211,15 +222,16 @@ def test_pareto_front_keeps_the_undominated_points():
 
 
 def test_figures_records_missing_references_and_unreproduced_panels(tmp_path):
-    # a cache of its own: the repository's may hold references at 24×16 (ms-summary's fig5 study has them)
+    # a cache of its own, and a size no reference is stored at (tests/references holds fig5 at 24×16, the
+    # references of ms-summary's fig5 study)
     cache = {"TESTBED_CACHE": str(tmp_path / "cache")}
-    r = run("figures", "fig5", "fig7", "--width", "24", "--timing-width", "48", "--repeats", "1",
+    r = run("figures", "fig5", "fig7", "--width", "21", "--timing-width", "48", "--repeats", "1",
             "--flight-width", "16", "--out", str(tmp_path), env=cache)
     assert r.returncode == 0, r.stderr
     f5 = json.loads((tmp_path / "fig5" / "figure.json").read_text())
     row = f5["rows"][0]
-    assert row["scene"] == "fig5" and row["resolution"] == [24, 16]
-    for mode in ("single", "multiple"):  # not cached at 24×16: the row says how to make it
+    assert row["scene"] == "fig5" and row["resolution"] == [21, 14]
+    for mode in ("single", "multiple"):  # not cached at 21×14: the row says how to make it
         ref = row["references"][mode]
         assert ref["missing"] and "experiments render fig5 --renderer groundtruth" in ref["command"]
     t = f5["timing"]
@@ -232,7 +244,7 @@ def test_figures_records_missing_references_and_unreproduced_panels(tmp_path):
     fl = f7["flight"]  # and the flight simulation with its flashes
     assert fl["frames"] == 40 and fl["flashes"] == 12 and 0 < fl["frames_with_light"] < 40
     assert (tmp_path / "fig7" / "flight" / "animation.gif").is_file()
-    again = run("figures", "fig5", "--width", "24", "--timing-width", "48", "--out", str(tmp_path), env=cache)
+    again = run("figures", "fig5", "--width", "21", "--timing-width", "48", "--out", str(tmp_path), env=cache)
     assert again.returncode == 0 and "done in" not in again.stderr  # rows kept
 
 
