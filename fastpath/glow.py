@@ -71,6 +71,11 @@ SHADOW_SCALE = 8
 :data:`SHADOW_MIN_WIDTH` pixels across (:func:`coarse_scale`)."""
 SHADOW_MIN_WIDTH = 90
 """V̄'s coarse pass keeps at least this many pixels across the frame."""
+HIGHER_ORDER_SHADOW_SCALE = 16
+HIGHER_ORDER_SHADOW_MIN_WIDTH = 45
+"""The same for the higher orders' spread shadow (:func:`fastpath.source_shadow.diffuse_shadow_maps`), on the
+coarse pass's pixels: smoother, so coarser (against 1/8 and 90 px: a mean difference of 2e-5 of the frame,
+at most 0.2 % in a pixel, on tiny at 720 px and fig5 and fig6e at 360; fig5's frame at 180 px 0.56 → 0.49 s)."""
 
 
 @dataclass(frozen=True)

@@ -40,8 +40,9 @@ from .cloud_textures import chord_texture, density_volume
 from .cloud_view import render_view
 from .context import create_context, make_current, renderer_info
 from .gl_util import check, float_target, read_rgb
-from .glow import (SHADOW_MIN_WIDTH, SHADOW_SCALE, ShadowedGlow, coarse_scale, coarse_size, render_glow,
-                   render_glow_sun, render_split_glow, render_split_glows, upsample)
+from .glow import (HIGHER_ORDER_SHADOW_MIN_WIDTH, HIGHER_ORDER_SHADOW_SCALE, SHADOW_MIN_WIDTH, SHADOW_SCALE,
+                   ShadowedGlow, coarse_scale, coarse_size, render_glow, render_glow_sun, render_split_glow,
+                   render_split_glows, upsample)
 from .glow_sun import build_sun_table
 from .glow_table import GlowTable, build_octave_table, build_table
 from .glow_transport import AirBuildup, TransportSettings, cached_transport, source_slab
@@ -345,9 +346,10 @@ class FastRenderer:
                         if dsol.diffuse_maps is None:
                             bup, _ = self.buildup(storm, spacing, glow_ms)
                             dsol.diffuse_maps = diffuse_shadow_maps(dsol.shadow_maps, float(bup.emission_cos[1]))
-                        # (its V̄, smooth, as coarse as the single scattering's, on the coarse pass's pixels)
+                        # (its V̄, smoother than the single scattering's, coarser on the coarse pass's pixels)
                         cw = coarse_size(w, h, coarse_scale(w, diffusion.air_glow_scale))[0]
-                        r_shadow = ShadowedGlow(dsol.diffuse_maps, coarse_scale(cw, SHADOW_SCALE, SHADOW_MIN_WIDTH))
+                        r_shadow = ShadowedGlow(dsol.diffuse_maps, coarse_scale(cw, HIGHER_ORDER_SHADOW_SCALE,
+                                                                                HIGHER_ORDER_SHADOW_MIN_WIDTH))
                         r_int = src.intensity
                     tab, g_int = single, src.intensity
                 else:
