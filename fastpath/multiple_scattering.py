@@ -113,7 +113,11 @@ of the sunset's light are in the frame in every model built on
 split at the cloud's depth, :mod:`fastpath.sky`), the sunlit air's light on
 the cloud (:mod:`fastpath.air_light`) and the loss of the glow's higher
 orders through the top of a bounded atmosphere
-(:func:`fastpath.glow_transport.source_slab`).
+(:func:`fastpath.glow_transport.source_slab`). Its frame costs ×1.58 on tiny
+at 720 px (over the issue's 1.5×; ×1.52 in an earlier run of the same code),
+×1.43 on fig5 and on fig6e at 180 px (the studies' ``timing``); its solve and
+the sources' shadow maps, once per lighting, 0.04 s (tiny) to 1.3 s (fig5,
+fig6e).
 """
 
 from __future__ import annotations
