@@ -127,8 +127,8 @@ class DiffusionSettings:
     air_sources: int = 16
     """Point sources for the light leaving the cloud into the air's glow (:func:`virtual_sources`), in
     [0, 1024] (0: none; the cloud then lights only the eye; 16, 32 and 64 gave the three studies' mean
-    0.1082, 0.1083 and 0.1081, and each costs a glow splat over the coarse pass). With them each point source's glow is scaled by
-    1 − Ω_k / 4π (Ω_k its :func:`captured_solid_angle`): the air takes the light the cloud does not."""
+    0.1082, 0.1083 and 0.1081, and each costs a glow splat over the coarse pass). With them each point
+    source's glow keeps only the light the cloud does not capture (Ω_k, :func:`captured_solid_angle`)."""
     air_buildup: bool = False
     """With the transport glow (``glow_ms``): the point sources light the cloud with the air's buildup factor
     (:class:`fastpath.glow_transport.AirBuildup`), the light the air scatters on the way included, in the
@@ -755,7 +755,7 @@ def virtual_sources(positions: np.ndarray, side: np.ndarray, power: np.ndarray, 
     half-space outside with the faces' exitant profile (:func:`fastpath.glow.exitant_profile_factor`) or
     isotropically (``DiffusionSettings.air_profile``). (A grid of bins would spend its sources on the faces
     that let out almost nothing: on fig5 it had put the cloud base's light, 70 % of the power, in one source
-    2.3 km below the base.)"""
+    3.2 km below the base, at z = −0.8 km.)"""
     keep = power[:, 1] > 0
     positions, side, power = positions[keep], side[keep], np.maximum(power[keep], 0.0)
     if len(positions) == 0 or max_sources <= 0:

@@ -156,8 +156,7 @@ class AirBuildup:
     little absorption the net flux is the power not yet absorbed, so B grows as e^{σ_t r}: on fig5's air
     B = 1.34 at 1 km and 1.81 at 2 km, green). The cloud then takes I e^{−σ_t r} B / r², as if the scattered
     light arrived along the direct line (where the cloud stands in the way of the air's light, the light
-    that does not reach the cloud is the glow's: its higher orders keep 1 − Ω_k / 4π,
-    :mod:`fastpath.cloud_diffusion`)."""
+    that does not reach the cloud is the glow's higher orders', :mod:`fastpath.cloud_diffusion`)."""
 
     sigma_t: np.ndarray
     """(3,) the air's extinction, km⁻¹."""
@@ -168,7 +167,8 @@ class AirBuildup:
     emission_cos: np.ndarray
     """(3,) the orders ≥ 2's mean cosine between the direction in which their light left the source and the
     line from the source to where it is (:attr:`SourceFunction.emission_cos`, weighted by the light within the
-    table's reach): on fig5's air 0.70 (green)."""
+    table's reach): 0.59 / 0.54 / 0.52 in fig5's air, where it is 0.72 at 1 km and 0.64 at
+    5 km (green): the light farther out has wandered more."""
 
     def __call__(self, r) -> np.ndarray:
         """B at distances ``r`` (..., km) from the source, (..., 3)."""

@@ -334,6 +334,7 @@ class FastRenderer:
                 # the air takes each source's light that the cloud does not, and the light the cloud sends out
                 dsol = self._diffusion[(lkey, diffusion.key(), bool(sky_ms))][0]
                 rest = src_vis * (1.0 - dsol.captured / (4 * np.pi))
+                v_scale = coarse_scale(w, diffusion.air_glow_scale)  # the coarse pass's factor
                 if diffusion.direct_shadow and len(g_pos):
                     # the glow's single scattering takes the cloud's shadow from each source, per pixel
                     # (fastpath.source_shadow); its higher orders, smooth, the factor and a coarse pass
@@ -347,7 +348,7 @@ class FastRenderer:
                             bup, _ = self.buildup(storm, spacing, glow_ms)
                             dsol.diffuse_maps = diffuse_shadow_maps(dsol.shadow_maps, float(bup.emission_cos[1]))
                         # (its V̄, smoother than the single scattering's, coarser on the coarse pass's pixels)
-                        cw = coarse_size(w, h, coarse_scale(w, diffusion.air_glow_scale))[0]
+                        cw = coarse_size(w, h, v_scale)[0]
                         r_shadow = ShadowedGlow(dsol.diffuse_maps, coarse_scale(cw, HIGHER_ORDER_SHADOW_SCALE,
                                                                                 HIGHER_ORDER_SHADOW_MIN_WIDTH))
                         r_int = src.intensity
@@ -359,7 +360,6 @@ class FastRenderer:
                     v_normal = None
                 # (a virtual source sits outside the cloud, so the eye's view of its air is the split's business:
                 # no visibility of the source itself, which a fringe of the cloud's base can hide from the eye)
-                v_scale = coarse_scale(w, diffusion.air_glow_scale)
                 info["air_sources"] = len(v_pos)
             # (table, sources, intensities, shadow, normals) of each coarse pass
             coarse_passes = [(rest_tab, r_pos, r_int, r_shadow, None)] if rest_tab is not None else []

@@ -31,7 +31,7 @@ average over the pixel's ray:
 
 The single-scattering part of the glow is shadowed so: its light travels
 on the straight line from the source. The air's higher orders
-(:mod:`fastpath.glow_transport`) reach a point from directions about 45°
+(:mod:`fastpath.glow_transport`) reach a point from directions about 57°
 off that line (the photons' mean cosine, ``AirBuildup.emission_cos``): they
 take the same machinery with :func:`diffuse_shadow_maps`, the straight
 shadow e^{−τ_∞} spread by a Henyey–Greenstein lobe of that mean cosine,
@@ -126,7 +126,8 @@ def diffuse_shadow_maps(maps: ShadowMaps, g: float) -> ShadowMaps:
     """The cloud's shadow on the air's higher orders from each source, as maps of the same layout: the
     straight-line visibility e^{−τ_∞(ω')} averaged over the directions ω' in which the light left the source,
     with a Henyey–Greenstein spread of mean cosine ``g`` about ω (the higher orders' light at a point came from
-    directions about 45° off the line to it: :attr:`fastpath.glow_transport.AirBuildup.emission_cos`),
+    directions about 57° off the line to it, mean cosine 0.54 in fig5's air:
+    :attr:`fastpath.glow_transport.AirBuildup.emission_cos`),
 
         H(ω) = ∫ p_HG(ω·ω'; g) e^{−τ_∞(ω')} dω',
 
