@@ -148,7 +148,7 @@ class SourceFunction:
 @dataclass(frozen=True)
 class AirBuildup:
     """The energy buildup factor of a point source in the air, per channel (beyond the paper; the buildup
-    factor of radiation-shielding calculations, there for the uncollided flux through a shield).
+    factor of radiation shielding: the flux of every order over the uncollided flux).
 
     Eq. (9) lights a metaball with the source's direct light I e^{−σ_t r} / r². The light the air scatters on
     the way goes on mostly forward (the haze's g ≈ 0.7), and through a sphere of radius r about the source
