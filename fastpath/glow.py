@@ -22,7 +22,8 @@ can take the cloud's shadow from each source (:class:`ShadowedGlow`,
 layers of a texture array, and the glow pass multiplies each source's term by
 it, read bilinearly. Smooth light (the glow's higher orders, the cloud's
 virtual sources) is drawn in coarse passes (:func:`render_split_glows`,
-:func:`coarse_scale`) and upsampled.
+:func:`coarse_scale`) and upsampled on the GPU into the frame's target (:func:`render_glow_frame`; on tiny at
+720 px it took the diffusion's frame from 0.195 to 0.170 s against the NumPy :func:`upsample`, its oracle).
 """
 
 from __future__ import annotations
@@ -332,6 +333,57 @@ def render_split_glows(ctx: moderngl.Context, passes: list[tuple], cam: CameraSp
             splat.release()
 
 
+def render_glow_frame(ctx: moderngl.Context, fine: list[tuple], coarse: list[tuple], cam: CameraSpec, width: int,
+                      height: int, cloud: tuple, scale: int, name: str = "glow") -> np.ndarray:
+    """(height, width, 3) W km⁻² sr⁻¹: the ``fine`` passes (as :func:`render_split_glows`) plus the ``coarse``
+    ones drawn at 1/``scale`` (:func:`coarse_size`, ``cloud_scale`` = ``scale``) and added bilinearly
+    upsampled, all on the GPU with one read-back (``upsample_add.frag``; :func:`upsample` is its oracle:
+    the sum equals ``render_split_glows(fine) + upsample(render_split_glows(coarse))``)."""
+    if not coarse or scale == 1:
+        return render_split_glows(ctx, fine + coarse, cam, width, height, cloud, 1, name)
+    cw, ch = coarse_size(width, height, scale)
+    splats = []
+    try:
+        for table, lights, intensity, shadow, *rest in coarse:
+            splats.append(GlowSplat(ctx, table, cam, lights, intensity, cw, ch, cloud=cloud, cloud_scale=scale,
+                                    shadow=shadow, normals=rest[0] if rest else None))
+        n_coarse = len(splats)
+        for table, lights, intensity, shadow, *rest in fine:
+            splats.append(GlowSplat(ctx, table, cam, lights, intensity, width, height, cloud=cloud,
+                                    shadow=shadow, normals=rest[0] if rest else None))
+        c_tex, c_fbo = float_target(ctx, cw, ch, name + "_coarse")
+        c_fbo.use()
+        c_fbo.clear(0.0, 0.0, 0.0, 0.0)
+        for splat in splats[:n_coarse]:
+            splat.draw(target=c_fbo)
+        _, fbo = float_target(ctx, width, height, name)
+        fbo.use()
+        fbo.clear(0.0, 0.0, 0.0, 0.0)
+        for splat in splats[n_coarse:]:
+            splat.draw(target=fbo)
+        fbo.use()
+        prog = program(ctx, vertex="fullscreen.vert", fragment="upsample_add.frag")
+        prog["coarse"].value = 0
+        prog["scale"].value = int(scale)
+        prog["fine_size"].value = (int(width), int(height))
+        c_tex.use(0)
+        vao = ctx.vertex_array(prog, [])
+        try:
+            ctx.enable(moderngl.BLEND)
+            ctx.blend_equation = moderngl.FUNC_ADD
+            ctx.blend_func = moderngl.ONE, moderngl.ONE, moderngl.ZERO, moderngl.ONE
+            vao.render(moderngl.TRIANGLES, vertices=3)
+            ctx.disable(moderngl.BLEND)
+        finally:
+            vao.release()
+        out = read_rgb(fbo, width, height)
+        check(ctx, "glow pass (fine and coarse, split at the cloud)")
+        return out
+    finally:
+        for splat in splats:
+            splat.release()
+
+
 COARSE_MIN_WIDTH = 120
 """A coarse pass keeps at least this many pixels across the frame: a smooth light's detail is angular, and at
 the studies' 32–45 px a 6× pass would have 6–8 (:func:`coarse_scale`). Measured on tiny at 720 px against
@@ -352,7 +404,8 @@ def coarse_size(width: int, height: int, scale: int) -> tuple[int, int]:
 def upsample(img: np.ndarray, width: int, height: int, scale: int) -> np.ndarray:
     """(height, width, 3) from a coarse (⌈height/s⌉, ⌈width/s⌉, 3) pass by bilinear interpolation at the
     fine pixels' centres (edges clamped). Separable: rows, then columns (measured: a sixth of map_coordinates'
-    time, 73 → 12 ms a frame on tiny at 720 px)."""
+    time, 73 → 12 ms a frame on tiny at 720 px). The oracle of ``upsample_add.frag`` (:func:`render_glow_frame`),
+    which does it in the frame's pass."""
     if scale == 1:
         return img
 

@@ -41,8 +41,7 @@ from .cloud_view import render_view
 from .context import create_context, make_current, renderer_info
 from .gl_util import check, float_target, read_rgb
 from .glow import (HIGHER_ORDER_SHADOW_MIN_WIDTH, HIGHER_ORDER_SHADOW_SCALE, SHADOW_MIN_WIDTH, SHADOW_SCALE,
-                   ShadowedGlow, coarse_scale, coarse_size, render_glow, render_glow_sun, render_split_glow,
-                   render_split_glows, upsample)
+                   ShadowedGlow, coarse_scale, coarse_size, render_glow, render_glow_frame, render_glow_sun)
 from .glow_sun import build_sun_table
 from .glow_table import GlowTable, build_octave_table, build_table
 from .glow_transport import AirBuildup, TransportSettings, cached_transport, source_slab
@@ -367,12 +366,9 @@ class FastRenderer:
                 coarse_passes.append((full_tab, v_pos, v_int, None, v_normal))
             if glow_model == "table" and len(g_pos) + len(v_pos):
                 def glow(cloud_tex):
-                    out = render_split_glow(ctx, tab, cam, g_pos, g_int, w, h, cloud_tex, shadow=shadow)
-                    if coarse_passes:  # smooth light: coarse passes
-                        cw, ch = coarse_size(w, h, v_scale)
-                        coarse = render_split_glows(ctx, coarse_passes, cam, cw, ch, cloud_tex, v_scale, "glow_coarse")
-                        out = out + upsample(coarse, w, h, v_scale)
-                    return out
+                    # smooth light (the higher orders, the virtual sources) on coarse passes, upsampled on the GPU
+                    return render_glow_frame(ctx, [(tab, g_pos, g_int, shadow)], coarse_passes, cam, w, h,
+                                             cloud_tex, v_scale)
             split_sky: dict = {}
             if has_sky_pass(storm):
                 # the sky pass is split at the cloud's mean depth like the glow: the sunlit air between the

@@ -116,6 +116,38 @@ def test_several_passes_in_one_target_sum_their_glows(gl_ctx, tiny_storm):
     np.testing.assert_allclose(both, a + b, rtol=1e-5, atol=1e-9 * (a + b).max())
 
 
+@pytest.mark.parametrize("W,H,s", [(70, 45, 4), (64, 48, 1), (33, 20, 6)])
+def test_the_gpu_upsample_of_a_coarse_pass_is_its_numpy_oracle(gl_ctx, tiny_storm, W, H, s):
+    """render_glow_frame (fine passes + coarse passes upsampled on the GPU, one read-back) equals
+    render_split_glows of the fine passes + upsample of the coarse ones drawn at coarse_size, sizes that s
+    does not divide included (the edges' clamp). Measured on llvmpipe: 6e-8 of the peak at most."""
+    from fastpath.glow import coarse_size, render_glow_frame, render_split_glows, upsample
+    cam = tiny_storm.scene.camera
+    rng = np.random.default_rng(11)
+    colour = np.zeros((H, W, 4))
+    colour[..., 3] = rng.uniform(0.0, 1.0, (H, W))
+    depth = rng.uniform(1.0, 9.0, (H, W)) * (1.0 - colour[..., 3])
+    t1 = build_table(tiny_storm.air, 1.5, 32, 32)
+    t2 = build_table(tiny_storm.air, 1.5, 32, 32, "quadratic")
+    pos = tiny_storm.sources.position
+    p1, p2 = tiny_storm.sources.intensity, rng.uniform(0.1, 1.0, pos.shape)
+    fine, coarse = [(t1, pos, p1, None)], [(t2, pos[::2], p2[::2], None)]
+    ct = gl_ctx.texture((W, H), 4, data=colour.astype(np.float32).tobytes(), dtype="f4")
+    d4 = np.zeros((H, W, 4), np.float32)
+    d4[..., 0] = depth
+    dt = gl_ctx.texture((W, H), 4, data=d4.tobytes(), dtype="f4")
+    try:
+        got = render_glow_frame(gl_ctx, fine, coarse, cam, W, H, (ct, dt), s)
+        cw, ch = coarse_size(W, H, s)
+        want = (render_split_glows(gl_ctx, fine, cam, W, H, (ct, dt))
+                + upsample(render_split_glows(gl_ctx, coarse, cam, cw, ch, (ct, dt), s, "test_coarse"), W, H, s))
+    finally:
+        ct.release()
+        dt.release()
+    assert want.max() > 0
+    np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-6 * want.max())
+
+
 def test_exitant_profile_factor_is_the_rays_mean_of_the_faces_profile():
     """The closed form of glow.exitant_profile_factor against the quadrature of f(n·ω) / r² along the whole
     line (over that of 1 / r²; t = t_c + v tan θ, so dt / r² = dθ / v), f(c) = 2c (1 + 3c/2) for c > 0; and
