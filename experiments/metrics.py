@@ -67,11 +67,22 @@ def rmse(reference, test) -> float:
     return float(np.sqrt(np.mean((t - r) ** 2)))
 
 
-def mean_rel_error(reference, test, floor: float = 1e-3) -> float:
-    """Mean over pixels of |t − r| / max(r, floor · max r), channels averaged first (a symmetric-ish MAPE)."""
+def _masked_mean(per_pixel: np.ndarray, mask) -> float:
+    if mask is None:
+        return float(np.mean(per_pixel))
+    mask = np.asarray(mask, dtype=bool)
+    if mask.shape != per_pixel.shape:
+        raise ValueError(f"mask {mask.shape} and image {per_pixel.shape} differ in shape")
+    return float(np.mean(per_pixel[mask])) if mask.any() else float("nan")
+
+
+def mean_rel_error(reference, test, floor: float = 1e-3, mask=None) -> float:
+    """Mean over pixels of |t − r| / max(r, floor · max r), channels averaged first (a symmetric-ish MAPE).
+    With an (H, W) boolean ``mask``, the mean over its pixels (max r still the whole image's, so the means of a
+    mask and of its complement, weighted by their pixel counts, give the whole image's; NaN for an empty mask)."""
     r, t = _pair(reference, test)
     rl, tl = r.mean(axis=-1), t.mean(axis=-1)
-    return float(np.mean(np.abs(tl - rl) / np.maximum(rl, floor * rl.max())))
+    return _masked_mean(np.abs(tl - rl) / np.maximum(rl, floor * rl.max()), mask)
 
 
 def pool(img: np.ndarray, k: int = 4) -> np.ndarray:
@@ -81,15 +92,16 @@ def pool(img: np.ndarray, k: int = 4) -> np.ndarray:
     return img[:h, :w].reshape(h // k, k, w // k, k, -1).mean(axis=(1, 3))
 
 
-def mean_rel_error_noise_floor(reference, half_a, half_b, floor: float = 1e-3) -> float:
+def mean_rel_error_noise_floor(reference, half_a, half_b, floor: float = 1e-3, mask=None) -> float:
     """What :func:`mean_rel_error` against ``reference`` would be for a noise-free perfect test, estimated from
     two independent halves of it: mean |a − b| / (2 max(r, floor · max r)). Per pixel a − b has twice the
     full reference's noise (each half has √2 of it, and they are independent), so for symmetric noise the
-    mean of |a − b| / 2 is the mean |r − μ|. Same layout as :func:`mean_rel_error` (channels averaged first)."""
+    mean of |a − b| / 2 is the mean |r − μ|. Same layout and ``mask`` as :func:`mean_rel_error` (channels
+    averaged first)."""
     r, a = _pair(reference, half_a)
     _, b = _pair(reference, half_b)
     rl = r.mean(axis=-1)
-    return float(np.mean(np.abs(a.mean(axis=-1) - b.mean(axis=-1)) / (2.0 * np.maximum(rl, floor * rl.max()))))
+    return _masked_mean(np.abs(a.mean(axis=-1) - b.mean(axis=-1)) / (2.0 * np.maximum(rl, floor * rl.max())), mask)
 
 
 def mean_ratio(reference, test) -> list[float]:

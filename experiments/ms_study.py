@@ -19,8 +19,10 @@ scene, e.g. ``--set render.truncation=15``. Per row (metrics of
 :mod:`experiments.metrics`, ``(reference, test)``, radiance at the three
 wavelength samples): relative MSE (raw and less the reference's noise),
 mean relative error, the same on 4×4-pooled images (which divides the
-reference's per-pixel noise by 4), the brightness ratio, and against the
-single-scattering reference as well. The frame time with and without the
+reference's per-pixel noise by 4), the brightness ratio, the mean relative
+error over the cloud's pixels and over the clear air apart (with the
+reference's noise floor of each), and against the single-scattering
+reference as well. The frame time with and without the
 approximation is the median of ``--repeats`` warm frames at ``--timing-width``
 (the paper's 720), measured in one run: the issue's budget is 1.5×; the
 diffusion's solve, once per lighting, is timed apart.
@@ -58,13 +60,33 @@ def _metrics(ref, var, test) -> dict:
             "mean_ratio": mean_ratio(ref, test)}
 
 
-def _floor(ref, halves) -> dict:
-    """The mean relative error that the multiple-scattering reference's noise alone gives (split halves)."""
+CLOUD_PIXEL_T = 0.5
+"""A pixel is a cloud pixel where the fast path's cloud transmittance along its ray is below this (the same
+mask for every row: the cloud's geometry does not depend on the scattering model)."""
+
+
+def _by_region(ref, test, cloud) -> dict:
+    """The mean relative error over the cloud's pixels and over the clear air (their pixel-weighted mean is the
+    whole image's, :func:`experiments.metrics.mean_rel_error`)."""
+    return {"cloud": mean_rel_error(ref, test, mask=cloud) if cloud.any() else None,
+            "clear_air": mean_rel_error(ref, test, mask=~cloud) if (~cloud).any() else None,
+            "cloud_pixels": int(cloud.sum()), "clear_air_pixels": int((~cloud).sum())}
+
+
+def _floor(ref, halves, cloud=None) -> dict:
+    """The mean relative error that the multiple-scattering reference's noise alone gives (split halves), whole
+    and, with the (H, W) ``cloud`` mask, over the cloud's pixels and the clear air (None where a region has no
+    pixels)."""
     if halves is None:
         return {}
     a, b = halves
-    return {"multiple_mean_rel_error_floor": mean_rel_error_noise_floor(ref, a, b),
-            "multiple_mean_rel_error_floor_pooled4": mean_rel_error_noise_floor(pool(ref), pool(a), pool(b))}
+    out = {"multiple_mean_rel_error_floor": mean_rel_error_noise_floor(ref, a, b),
+           "multiple_mean_rel_error_floor_pooled4": mean_rel_error_noise_floor(pool(ref), pool(a), pool(b))}
+    if cloud is not None:
+        out["multiple_mean_rel_error_floor_by_region"] = {
+            "cloud": mean_rel_error_noise_floor(ref, a, b, mask=cloud) if cloud.any() else None,
+            "clear_air": mean_rel_error_noise_floor(ref, a, b, mask=~cloud) if (~cloud).any() else None}
+    return out
 
 
 def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, spp_single: int, integrator: str,
@@ -89,7 +111,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
     m_ref, m_var = refs["multiple"].mean.astype(np.float64), refs["multiple"].variance.astype(np.float64)
     s_ref, s_var = refs["single"].mean.astype(np.float64), refs["single"].variance.astype(np.float64)
     r = FastRenderer(device=device)
-    r.render(storm, width, height)  # warm
+    cloud = r.render(storm, width, height).layers["transmittance"][..., 0] < CLOUD_PIXEL_T  # (and warm)
     default = OctaveSettings()
     candidates: list[OctaveSettings | None] = [None, default]
     cloud_grid = []
@@ -119,7 +141,8 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
         row = {"octaves": vars(kw["octaves"]).copy() if kw.get("octaves") else None,
                "glow_ms": describe_one(kw.get("glow_ms")), "sky_ms": bool(kw.get("sky_ms")),
                "vs_multiple": _metrics(m_ref, m_var, img), "vs_single": _metrics(s_ref, s_var, img),
-               "vs_multiple_away_from_channel": region(m_ref, m_var, img, away)}
+               "vs_multiple_away_from_channel": region(m_ref, m_var, img, away),
+               "vs_multiple_mean_rel_error_by_region": _by_region(m_ref, img, cloud)}
         if name:
             row.update(model=name, diffusion=describe_one(kw["diffusion"]),
                        diffusion_solve=frame.info.get("cloud_diffusion_solve"))
@@ -159,7 +182,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
                      key=lambda row: row["vs_multiple"]["mean_rel_error"]) if glow else None)
     res = {"scene": s.name, "physical_hash": storm.physical_hash, "resolution": [width, height],
            "references": {k: v.summary() for k, v in refs.items()},
-           "reference_noise": {**_floor(m_ref, split_halves(refs["multiple"])),
+           "reference_noise": {**_floor(m_ref, split_halves(refs["multiple"]), cloud),
                                "multiple_rel_mse": float(m_var.sum() / (m_ref ** 2).sum()),
                                "multiple_median_rel_std_error": float(np.median(np.sqrt(m_var.mean(-1)) /
                                                                                 np.maximum(m_ref.mean(-1), 1e-30))),

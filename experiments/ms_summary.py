@@ -109,6 +109,9 @@ def run(root: Path, studies: list[str], out: Path) -> dict:
                 out[m] = {"mean_rel_error": {n: x["mean_rel_error"] for n, x in v.items()},
                           "mean_rel_error_pooled4": pooled,
                           "brightness": {n: x.get("mean_ratio") for n, x in v.items()},
+                          # the cloud's pixels and the clear air apart (studies run before it lack it: None)
+                          "mean_rel_error_by_region": {n: per[n][m].get("vs_multiple_mean_rel_error_by_region")
+                                                       for n in studies},
                           "mean_over_scenes": sum(x["mean_rel_error"] for x in v.values()) / len(v),
                           "pooled4_mean_over_scenes": (sum(pooled.values()) / len(v)
                                                        if None not in pooled.values() else None)}
@@ -133,6 +136,8 @@ def run(root: Path, studies: list[str], out: Path) -> dict:
            "references": {n: d["references"]["multiple"]["key"] for n, d in data.items()},
            "floors_pooled4": {n: d["reference_noise"].get("multiple_mean_rel_error_floor_pooled4")
                               for n, d in data.items()},
+           "floors_by_region": {n: d["reference_noise"].get("multiple_mean_rel_error_floor_by_region")
+                                for n, d in data.items()},
            "chosen": chosen, "grid_best": table[0], "kept_current_octaves": kept, "margin": MARGIN,
            "rows": table, "models": models, "ablations": ablations, "best_model": best_model,
            "kept_current_model": model_kept,
@@ -150,4 +155,11 @@ def run(root: Path, studies: list[str], out: Path) -> dict:
           f"{chosen['mean_over_scenes'] - table[0]['mean_over_scenes']:.4f} ≤ {MARGIN})" if kept else ""),
           file=sys.stderr)
     print("floors: " + ", ".join(f"{n} {v:.3f}" for n, v in res["floors"].items() if v is not None), file=sys.stderr)
+    d = models.get(DEFAULT_MS_MODEL, {}).get("mean_rel_error_by_region") or {}
+    for n, reg in d.items():
+        fl = res["floors_by_region"].get(n)
+        if reg and fl:
+            print(f"{DEFAULT_MS_MODEL} on {n}: cloud pixels {reg['cloud']:.3f} (floor {fl['cloud']:.3f}, "
+                  f"{reg['cloud_pixels']} px), clear air {reg['clear_air']:.3f} (floor {fl['clear_air']:.3f})",
+                  file=sys.stderr)
     return res

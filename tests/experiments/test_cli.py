@@ -118,6 +118,15 @@ def test_ms_study_measures_the_models_against_its_reference(tmp_path):
                        {"direct_shadow": True, "air_buildup": False, "air_profile": "exitant",
                         "higher_orders": "isotropic"}]
     assert 0.0 < res["reference_noise"]["multiple_mean_rel_error_floor"] < 1.0
+    # the cloud's pixels and the clear air apart: their pixel-weighted mean is the row's
+    for row in res["rows"]:
+        reg = row["vs_multiple_mean_rel_error_by_region"]
+        n = reg["cloud_pixels"] + reg["clear_air_pixels"]
+        assert reg["cloud_pixels"] > 0 and reg["clear_air_pixels"] > 0
+        assert (reg["cloud"] * reg["cloud_pixels"] + reg["clear_air"] * reg["clear_air_pixels"]) / n == \
+            pytest.approx(row["vs_multiple"]["mean_rel_error"], rel=1e-9)
+    fl = res["reference_noise"]["multiple_mean_rel_error_floor_by_region"]
+    assert 0.0 < fl["cloud"] < 2.0 and 0.0 < fl["clear_air"] < 2.0
     assert res["timing"]["transport_table_precompute_s"] > 0 and res["timing"]["ratio_transport_over_single"] > 0
     assert res["timing"]["diffusion_solve_s"] > 0 and res["timing"]["ratio_diffusion_over_single"] > 0
     assert res["truncation_km"] == 6.0 and (tmp_path / "s" / "scene.toml").is_file()
@@ -315,3 +324,5 @@ def test_ms_study_without_a_cloud_has_no_diffusion_solve(tmp_path):
     transport = rows[(True, "transport")]["vs_multiple"]["mean_rel_error"]
     assert rows["diffusion"]["vs_multiple"]["mean_rel_error"] == pytest.approx(transport, rel=1e-12)
     assert rows["diffusion"]["diffusion_solve"] is None and res["timing"]["diffusion_solve_s"] == 0.0
+    reg = rows["diffusion"]["vs_multiple_mean_rel_error_by_region"]
+    assert reg["cloud_pixels"] == 0 and reg["cloud"] is None and reg["clear_air"] == pytest.approx(transport)

@@ -105,3 +105,27 @@ def test_noise_floor_of_the_mean_relative_error():
     want = sigma / np.sqrt(3) / np.sqrt(2) * np.sqrt(2 / np.pi) / mu   # channels averaged first: σ/√3
     assert floor == pytest.approx(want, rel=0.02)
     assert mean_rel_error(r, np.full_like(r, mu)) == pytest.approx(floor, rel=0.03)  # a perfect test scores it
+
+
+def test_a_masks_mean_relative_error_and_its_complements_make_the_whole():
+    """mean_rel_error and its noise floor over a mask and over its complement, weighted by their pixel counts,
+    give the whole image's (the relative floor stays the whole image's max); a noisier region's floor is its own
+    noise; a mask of the wrong shape is refused, an empty one gives NaN."""
+    from experiments.metrics import mean_rel_error, mean_rel_error_noise_floor
+    rng = np.random.default_rng(9)
+    mu = 2.0
+    sigma = np.where(np.arange(120)[None, :, None] < 40, 0.4, 0.1) * np.ones((80, 120, 3))
+    a = mu + sigma * rng.standard_normal((80, 120, 3))
+    b = mu + sigma * rng.standard_normal((80, 120, 3))
+    r, t = 0.5 * (a + b), np.full((80, 120, 3), mu * 1.05)
+    m = np.zeros((80, 120), bool)
+    m[:, :40] = True
+    f = m.mean()
+    for fn, args in ((mean_rel_error, (r, t)), (mean_rel_error_noise_floor, (r, a, b))):
+        whole, inside, outside = fn(*args), fn(*args, mask=m), fn(*args, mask=~m)
+        assert f * inside + (1 - f) * outside == pytest.approx(whole, rel=1e-12)
+    noisy, quiet = mean_rel_error_noise_floor(r, a, b, mask=m), mean_rel_error_noise_floor(r, a, b, mask=~m)
+    assert noisy == pytest.approx(4 * quiet, rel=0.1)
+    with pytest.raises(ValueError, match="mask"):
+        mean_rel_error(r, t, mask=m[:, :10])
+    assert np.isnan(mean_rel_error(r, t, mask=np.zeros_like(m)))
