@@ -171,11 +171,10 @@ class GlowSplat:
         self.vbo = ctx.buffer(data.tobytes() if n else bytes(4 * data.shape[1]))
         self.vao = ctx.vertex_array(self.prog, [(self.vbo, fmt, *names)])
         self.n = n
-        set_camera(self.prog, cam, width, height)
-        _table_uniforms(self.prog, self.tex, table)
-        if cloud is not None:
-            self.prog["cloud_colour"].value = 1
-            self.prog["cloud_depth"].value = 2
+        # programs are cached by (file, defines) and so shared by every splat with the same defines: each
+        # draw sets its own uniforms (set here, a splat made after this one and drawn before it would leave
+        # its camera and table on the shared program)
+        self._camera, self._size, self._table = cam, (width, height), table
         self.shadow = shadow
         if shadow is not None:
             m = shadow.maps
@@ -196,12 +195,7 @@ class GlowSplat:
             # the V̄ pass reads no power (12 bytes skipped)
             self.shadow_vao = ctx.vertex_array(self.shadow_prog, [(self.vbo, "3f 12x 1f", "in_pos", "in_shadow")])
             self.extra = [maps, vbar, self.shadow_vao, self.vbar_fbo]
-            self.prog["vbar_tex"].value = 5
-            self.prog["vbar_scale"].value = float(shadow.scale)
-            sp = self.shadow_prog
-            set_camera(sp, cam, cw, ch)
-            _table_uniforms(sp, self.tex, table)
-            sp["shadow"].value = 4
+            self._vbar_size = (cw, ch)
 
     def draw(self, first: int = 0, count: int | None = None, target: moderngl.Framebuffer | None = None) -> None:
         """Add the glow of sources [first, first + count) to ``target`` (RGB added, alpha kept); without a
@@ -224,21 +218,29 @@ class GlowSplat:
 
     def _shadow_pass(self, first: int, count: int) -> None:
         ctx = self.ctx
+        sp = self.shadow_prog
+        set_camera(sp, self._camera, *self._vbar_size)
+        _table_uniforms(sp, self.tex, self._table)
+        sp["shadow"].value = 4
         self.vbar_fbo.use()
         self.vbar_fbo.clear(1.0, 0.0, 0.0, 0.0)   # outside a footprint the glow is 0: any V̄ will do
-        self.tex.use(0)
         self.extra[0].use(4)
-        self.shadow_prog["layer_base"].value = float(first)
+        sp["layer_base"].value = float(first)
         ctx.disable(moderngl.BLEND)
         self.shadow_vao.render(moderngl.POINTS, vertices=count, first=first)
 
     def _draw(self, first: int, count: int) -> None:
         ctx = self.ctx
-        self.tex.use(0)
+        set_camera(self.prog, self._camera, *self._size)
+        _table_uniforms(self.prog, self.tex, self._table)
         if self.cloud is not None:
+            self.prog["cloud_colour"].value = 1
+            self.prog["cloud_depth"].value = 2
             self.cloud[0].use(1)
             self.cloud[1].use(2)
         if self.shadow is not None:
+            self.prog["vbar_tex"].value = 5
+            self.prog["vbar_scale"].value = float(self.shadow.scale)
             self.extra[1].use(5)
         ctx.enable(moderngl.BLEND)
         ctx.blend_equation = moderngl.FUNC_ADD

@@ -197,3 +197,41 @@ def test_the_diffuse_shadow_keeps_the_mean_visibility_and_blurs_the_edge():
     z = d[..., 2]
     assert 0.3 < v[(z > 0.05) & (z < 0.15)].mean() < 0.6 and v[z > 0.9].mean() < 0.15
     assert 0.5 < v[(z < -0.05) & (z > -0.15)].mean() < 0.8 and v[z < -0.9].mean() > 0.85
+
+
+def test_splats_sharing_a_program_each_draw_with_their_own_camera_and_table(gl_ctx, tiny_storm):
+    """Programs are cached by (file, defines), so a fine and a coarse shadowed pass share the V̄ program:
+    render_glow_frame makes every splat before it draws any, and each must draw with its own camera size and
+    table. The frame equals the two passes drawn one at a time (fine + upsampled coarse). Before each draw set
+    its own uniforms this failed on llvmpipe (the coarse V̄ drawn with the fine pass's camera size and table:
+    99.8 % of the pixels off, by up to 106 %); the renderer's tiny frame at 180 px, 2.2 % of its peak at a pixel)."""
+    from dataclasses import replace
+
+    from fastpath.glow import ShadowedGlow, coarse_size, render_glow_frame, render_split_glows, upsample
+    from fastpath.glow_table import build_table
+    W, H, s = 64, 48, 4
+    cam = replace(tiny_storm.scene.camera, width=W, height=H)
+    pos = np.array([[0.3, 0.0, 0.4], [-0.8, 0.5, 1.2]])
+    power = np.array([[1.0, 1.0, 1.0], [2.0, 1.5, 1.0]])
+    bounds = (np.array([-5.0, -5.0, 1.0]), np.array([5.0, 5.0, 3.0]))
+    maps = build_shadow_maps(pos, bounds, slab_depth, 0.3, size=32, segments=32)
+    t_fine, t_coarse = build_table(tiny_storm.air, 15.0, 64, 64), build_table(tiny_storm.air, 6.0, 64, 64)
+    rng = np.random.default_rng(3)
+    colour = np.zeros((H, W, 4), np.float32)
+    colour[..., 3] = rng.uniform(0.3, 1.0, (H, W))
+    depth = np.zeros((H, W, 4), np.float32)
+    depth[..., 0] = rng.uniform(1.0, 9.0, (H, W)) * (1.0 - colour[..., 3])
+    ct = gl_ctx.texture((W, H), 4, data=colour.tobytes(), dtype="f4")
+    dt = gl_ctx.texture((W, H), 4, data=depth.tobytes(), dtype="f4")
+    fine = [(t_fine, pos, power, ShadowedGlow(maps, 2))]
+    coarse = [(t_coarse, pos, 0.5 * power, ShadowedGlow(maps, 1))]
+    try:
+        got = render_glow_frame(gl_ctx, fine, coarse, cam, W, H, (ct, dt), s)
+        cw, ch = coarse_size(W, H, s)
+        want = (render_split_glows(gl_ctx, fine, cam, W, H, (ct, dt))
+                + upsample(render_split_glows(gl_ctx, coarse, cam, cw, ch, (ct, dt), s, "test_coarse"), W, H, s))
+    finally:
+        ct.release()
+        dt.release()
+    assert want.max() > 0
+    np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-6 * want.max())
