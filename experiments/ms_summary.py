@@ -25,7 +25,7 @@ from scene.atomic import write_json
 
 from .provenance import provenance
 
-STUDIES = ("tiny-T15-32x24-32768spp-hybrid", "fig5-24x16-16384spp-hybrid", "fig6e-T15-45x30-1024spp-hybrid")
+STUDIES = ("tiny-T15-32x24-65536spp-hybrid", "fig5-24x16-49152spp-hybrid", "fig6e-T15-45x30-4096spp-hybrid")
 """The default studies: the lowest-noise reference of each of tiny, fig5 and the sunset (floors 0.055,
 0.083, 0.064), all three with the glow table's T = 15 km (:data:`fastpath.multiple_scattering.MS_TRUNCATION_KM`,
 as ``compare`` and ``figures`` render them). Each is the hybrid estimator (:mod:`groundtruth.light_tracing`;

@@ -82,12 +82,14 @@ CASES = (
     Case("tiny-cloud-only", "tiny", {"air.density": 0.0}),
     # the references of ``ms-summary``'s three studies (experiments.ms_summary.STUDIES), multiple scattering
     # with the passes kept, and the single-scattering references beside them in those studies
-    Case("tiny-ms", "tiny", T15, width=32, spp=32768, scattering="multiple", sampling="hybrid", model="diffusion",
-         keep_passes=True),
-    Case("fig5-ms", "fig5", T15, width=24, spp=16384, scattering="multiple", sampling="hybrid", model="diffusion",
-         keep_passes=True),
-    Case("fig6e-ms", "fig6e", T15, width=45, spp=1024, scattering="multiple", sampling="hybrid", model="diffusion",
-         keep_passes=True),
+    # (passes of 2048, 1024 and 64 spp: the first 16 of each are the earlier 32768-, 16384- and 1024-spp
+    # references' own, same seeds, so those renders were resumed, not redone)
+    Case("tiny-ms", "tiny", T15, width=32, spp=65536, passes=32, scattering="multiple", sampling="hybrid",
+         model="diffusion", keep_passes=True),
+    Case("fig5-ms", "fig5", T15, width=24, spp=49152, passes=48, scattering="multiple", sampling="hybrid",
+         model="diffusion", keep_passes=True),
+    Case("fig6e-ms", "fig6e", T15, width=45, spp=4096, passes=64, scattering="multiple", sampling="hybrid",
+         model="diffusion", keep_passes=True),
     Case("tiny-ms-single", "tiny", T15, width=32, spp=4096),
     Case("fig5-ms-single", "fig5", T15, width=24, spp=1024),
     Case("fig6e-ms-single", "fig6e", T15, width=45, spp=1024),
