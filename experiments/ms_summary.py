@@ -26,13 +26,14 @@ from scene.atomic import write_json
 from .provenance import provenance
 
 STUDIES = ("tiny-T15-32x24-65536spp-hybrid", "fig5-24x16-49152spp-hybrid", "fig6e-T15-45x30-4096spp-hybrid")
-"""The default studies: the lowest-noise reference of each of tiny, fig5 and the sunset (floors 0.055,
-0.083, 0.064), all three with the glow table's T = 15 km (:data:`fastpath.multiple_scattering.MS_TRUNCATION_KM`,
+"""The default studies: the lowest-noise reference of each of tiny, fig5 and the sunset (floors 0.047,
+0.067, 0.045), all three with the glow table's T = 15 km (:data:`fastpath.multiple_scattering.MS_TRUNCATION_KM`,
 as ``compare`` and ``figures`` render them). Each is the hybrid estimator (:mod:`groundtruth.light_tracing`;
 on tiny at 8192 spp its floor was 0.066, the path tracer's 0.085 at 16384 spp; on fig6e the path tracer's
-0.073 at as many samples). On fig5, whose noise is in the air's own paths, 45×30 pixels at 4096 spp (the
-path tracer, 30 min) left a floor of 0.129, too high to tell 10 % from 15 %: its study takes 24×16 pixels at
-16384 spp (33 min), floor 0.083 (``fig5-45x30-4096spp`` stays beside it)."""
+0.073 at 1024 spp). On fig5, whose noise is in the air's own paths, 45×30 pixels at 4096 spp (the path
+tracer, 30 min) left a floor of 0.129, too high to tell 10 % from 15 %: its study takes 24×16 pixels. The
+references before these had a half, a third and a quarter of the samples (32768, 16384, 1024 spp; floors
+0.055, 0.083, 0.066), and their studies stay beside them; these were resumed from them (the same seeds)."""
 
 
 def _transport_rows(study: dict) -> dict[tuple, dict]:

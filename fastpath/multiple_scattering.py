@@ -70,14 +70,15 @@ paper's single scattering; the tables cost 8–17 s once per storm on this
 
 The models side by side (``python -m experiments ms-summary``,
 results/ms-study/summary.json; mean relative error, 4×4-pooled in brackets,
-all with T = 15 km and the hybrid reference: tiny 32×24 at 32768 spp (floor
-0.055) / fig5 24×16 at 16384 spp (floor 0.083) / fig6e 45×30 at 1024 spp
-(floor 0.066); the references are stored in tests/references):
+all with T = 15 km and the hybrid reference: tiny 32×24 at 65536 spp (floor
+0.047) / fig5 24×16 at 49152 spp (floor 0.067) / fig6e 45×30 at 4096 spp
+(floor 0.045); the references are stored in tests/references):
 
-* ``transport``: 0.155 (0.176) / 0.131 (0.092) / 0.142 (0.118), mean 0.143 (0.129);
-* ``diffusion``: 0.100 (0.072) / 0.111 (0.070) / 0.114 (0.098), mean 0.108 (0.080);
-  brightness 1.00–1.03 / 0.92–0.96 / 0.97–1.07;
-* ``diffusion-cloud``: 0.099 (0.067) / 0.111 (0.070) / 0.138 (0.104), mean 0.116 (0.080):
+* ``transport``: 0.158 (0.175) / 0.116 (0.092) / 0.133 (0.111), mean 0.136 (0.126);
+* ``diffusion``: 0.091 (0.065) / 0.094 (0.072) / 0.102 (0.093), mean 0.096 (0.077);
+  brightness 1.01–1.03 / 0.91–0.94 / 0.95–1.06; fig6e's cloud pixels 0.273 (floor 0.089), its clear air
+  0.063 (0.035);
+* ``diffusion-cloud``: 0.090 (0.059) / 0.094 (0.072) / 0.122 (0.113), mean 0.102 (0.081):
   the diffusion's look of the cloud.
 
 ``diffusion`` has the lowest mean and is the default. Its glow of each
@@ -91,33 +92,33 @@ ablations (:func:`ms_ablation`, the summary's ``ablations``), on the same
 references:
 
 * ``diffusion-unshadowed`` (every order of the channel's glow isotropic):
-  0.097 (0.083) / 0.131 (0.126) / 0.142 (0.120), mean 0.123 (0.110);
+  0.091 (0.079) / 0.133 (0.142) / 0.133 (0.115), mean 0.119 (0.112);
 * ``diffusion-isotropic-higher-orders`` (the higher orders by 1 − Ω_k / 4π
-  everywhere): 0.091 (0.074) / 0.123 (0.114) / 0.114 (0.099), mean 0.110
-  (0.096);
+  everywhere): 0.084 (0.071) / 0.123 (0.130) / 0.103 (0.094), mean 0.103
+  (0.098);
 * ``diffusion-isotropic-air-sources`` (the virtual sources' light in every
-  direction): 0.083 (0.060) / 0.149 (0.105) / 0.116 (0.089), mean 0.116
-  (0.085);
+  direction): 0.075 (0.057) / 0.126 (0.097) / 0.100 (0.085), mean 0.100
+  (0.080);
 * ``diffusion-buildup`` (the cloud lit with the air's buildup factor,
   :class:`fastpath.glow_transport.AirBuildup`: the light the air scatters on
   the way to the cloud, 1.34× the direct light at 1 km in fig5's air):
-  0.126 (0.085) / 0.126 (0.079) / 0.117 (0.098), mean 0.123 (0.087). It
-  brightens every scene by 3–7 % and is left off.
+  0.116 (0.082) / 0.102 (0.069) / 0.104 (0.093), mean 0.108 (0.081). It
+  brightens every scene by 2–7 % and is left off.
 
 The model as it stood before the last three parts (isotropic higher orders,
 isotropic virtual sources on a grid of bins, their glow scaled by their
 visibility to the eye) gave 0.091 (0.087) / 0.123 (0.088) / 0.121 (0.087),
-mean 0.112 (0.088) on the same references. Under a sun (fig6e) three parts
+mean 0.112 (0.088) on the references before these (32768 / 16384 / 1024
+spp), where ``diffusion`` read 0.100 / 0.111 / 0.114. Under a sun (fig6e) three parts
 of the sunset's light are in the frame in every model built on
 ``transport``: the sunlit air between the eye and the cloud (the sky pass
 split at the cloud's depth, :mod:`fastpath.sky`), the sunlit air's light on
 the cloud (:mod:`fastpath.air_light`) and the loss of the glow's higher
 orders through the top of a bounded atmosphere
-(:func:`fastpath.glow_transport.source_slab`). Its frame costs ×1.58 on tiny
-at 720 px (over the issue's 1.5×; ×1.52 in an earlier run of the same code),
-×1.43 on fig5 and on fig6e at 180 px (the studies' ``timing``); its solve and
-the sources' shadow maps, once per lighting, 0.04 s (tiny) to 1.3 s (fig5,
-fig6e).
+(:func:`fastpath.glow_transport.source_slab`). Its frame at the paper's
+720 px costs ×1.37 on tiny, ×1.17 on fig5 and ×1.15 on fig6e (the studies'
+``timing``; at 180 px fig6e ×1.50, fig5 ×1.22); its solve and the sources'
+shadow maps, once per lighting, 0.04 s (tiny) to 1.3 s (fig5, fig6e).
 """
 
 from __future__ import annotations
