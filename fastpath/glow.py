@@ -28,6 +28,7 @@ virtual sources) is drawn in coarse passes (:func:`render_split_glows`,
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -317,22 +318,11 @@ def render_split_glows(ctx: moderngl.Context, passes: list[tuple], cam: CameraSp
                        cloud: tuple, cloud_scale: int = 1, name: str = "glow") -> np.ndarray:
     """The sum of :func:`render_split_glow` over ``passes`` of (table, lights, intensity, shadow or None[, normals
     or None]), in one target and one read-back (``normals``: see :class:`GlowSplat`)."""
-    splats = []
-    try:
-        for table, lights, intensity, shadow, *rest in passes:
-            splats.append(GlowSplat(ctx, table, cam, lights, intensity, width, height, cloud=cloud,
-                                    cloud_scale=cloud_scale, shadow=shadow, normals=rest[0] if rest else None))
-        _, fbo = float_target(ctx, width, height, name)
-        fbo.use()
-        fbo.clear(0.0, 0.0, 0.0, 0.0)
-        for splat in splats:
-            splat.draw(target=fbo)
+    with _splats(ctx, passes, cam, width, height, cloud, cloud_scale) as splats:
+        _, fbo = _draw_splats(ctx, splats, width, height, name)
         out = read_rgb(fbo, width, height)
         check(ctx, "glow pass (split at the cloud)")
         return out
-    finally:
-        for splat in splats:
-            splat.release()
 
 
 def render_glow_frame(ctx: moderngl.Context, fine: list[tuple], coarse: list[tuple], cam: CameraSpec, width: int,
@@ -344,25 +334,10 @@ def render_glow_frame(ctx: moderngl.Context, fine: list[tuple], coarse: list[tup
     if not coarse or scale == 1:
         return render_split_glows(ctx, fine + coarse, cam, width, height, cloud, 1, name)
     cw, ch = coarse_size(width, height, scale)
-    splats = []
-    try:
-        for table, lights, intensity, shadow, *rest in coarse:
-            splats.append(GlowSplat(ctx, table, cam, lights, intensity, cw, ch, cloud=cloud, cloud_scale=scale,
-                                    shadow=shadow, normals=rest[0] if rest else None))
-        n_coarse = len(splats)
-        for table, lights, intensity, shadow, *rest in fine:
-            splats.append(GlowSplat(ctx, table, cam, lights, intensity, width, height, cloud=cloud,
-                                    shadow=shadow, normals=rest[0] if rest else None))
-        c_tex, c_fbo = float_target(ctx, cw, ch, name + "_coarse")
-        c_fbo.use()
-        c_fbo.clear(0.0, 0.0, 0.0, 0.0)
-        for splat in splats[:n_coarse]:
-            splat.draw(target=c_fbo)
-        _, fbo = float_target(ctx, width, height, name)
-        fbo.use()
-        fbo.clear(0.0, 0.0, 0.0, 0.0)
-        for splat in splats[n_coarse:]:
-            splat.draw(target=fbo)
+    with _splats(ctx, coarse, cam, cw, ch, cloud, scale) as coarse_splats, \
+            _splats(ctx, fine, cam, width, height, cloud, 1) as fine_splats:
+        c_tex, _ = _draw_splats(ctx, coarse_splats, cw, ch, name + "_coarse")
+        _, fbo = _draw_splats(ctx, fine_splats, width, height, name)
         fbo.use()
         prog = program(ctx, vertex="fullscreen.vert", fragment="upsample_add.frag")
         prog["coarse"].value = 0
@@ -381,9 +356,31 @@ def render_glow_frame(ctx: moderngl.Context, fine: list[tuple], coarse: list[tup
         out = read_rgb(fbo, width, height)
         check(ctx, "glow pass (fine and coarse, split at the cloud)")
         return out
+
+
+@contextmanager
+def _splats(ctx: moderngl.Context, passes: list[tuple], cam: CameraSpec, width: int, height: int, cloud: tuple,
+            cloud_scale: int):
+    """The :class:`GlowSplat` of each (table, lights, intensity, shadow[, normals]) pass, released on exit."""
+    splats = []
+    try:
+        for table, lights, intensity, shadow, *rest in passes:
+            splats.append(GlowSplat(ctx, table, cam, lights, intensity, width, height, cloud=cloud,
+                                    cloud_scale=cloud_scale, shadow=shadow, normals=rest[0] if rest else None))
+        yield splats
     finally:
         for splat in splats:
             splat.release()
+
+
+def _draw_splats(ctx: moderngl.Context, splats: list, width: int, height: int, name: str):
+    """Clear the pooled float target ``name`` and add every splat's glow to it: its (texture, framebuffer)."""
+    tex, fbo = float_target(ctx, width, height, name)
+    fbo.use()
+    fbo.clear(0.0, 0.0, 0.0, 0.0)
+    for splat in splats:
+        splat.draw(target=fbo)
+    return tex, fbo
 
 
 COARSE_MIN_WIDTH = 120

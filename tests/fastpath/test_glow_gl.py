@@ -1,5 +1,7 @@
 """The GL glow pass against its NumPy oracle (≤ 1e-4 relative)."""
 
+from contextlib import contextmanager
+
 import numpy as np
 import pytest
 
@@ -44,20 +46,36 @@ def test_splat_footprints_miss_no_pixel(gl_ctx, fig5_scene):
     np.testing.assert_allclose(a, b, rtol=2e-5, atol=1e-7 * b.max())
 
 
-def _split_glow(ctx, tab, cam, pos, power, w, h, colour, depth, scale):
-    """The glow split at a cloud given as (h', w', 4) colour (alpha: transmittance) and (h', w') depth arrays
-    (GL row order), drawn at w × h with ``cloud_scale``."""
-    from fastpath.glow import render_split_glow
+def random_cloud(w: int, h: int, seed: int, t_min: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """A cloud's view-pass output of random transmittance in [t_min, 1) and depth (km): (h, w, 4) colour
+    (alpha: transmittance) and (h, w) depth, GL row order."""
+    rng = np.random.default_rng(seed)
+    colour = np.zeros((h, w, 4))
+    colour[..., 3] = rng.uniform(t_min, 1.0, (h, w))
+    return colour, rng.uniform(1.0, 9.0, (h, w)) * (1.0 - colour[..., 3])
+
+
+@contextmanager
+def cloud_textures(ctx, colour: np.ndarray, depth: np.ndarray):
+    """The (colour, depth) textures of the split glow (:class:`fastpath.glow.GlowSplat`'s ``cloud``)."""
     ht, wt = depth.shape
     ct = ctx.texture((wt, ht), 4, data=colour.astype(np.float32).tobytes(), dtype="f4")
     d4 = np.zeros((ht, wt, 4), np.float32)
     d4[..., 0] = depth
     dt = ctx.texture((wt, ht), 4, data=d4.tobytes(), dtype="f4")
     try:
-        return render_split_glow(ctx, tab, cam, pos, power, w, h, (ct, dt), scale, "test_split")
+        yield ct, dt
     finally:
         ct.release()
         dt.release()
+
+
+def _split_glow(ctx, tab, cam, pos, power, w, h, colour, depth, scale):
+    """The glow split at a cloud given as (h', w', 4) colour (alpha: transmittance) and (h', w') depth arrays
+    (GL row order), drawn at w × h with ``cloud_scale``."""
+    from fastpath.glow import render_split_glow
+    with cloud_textures(ctx, colour, depth) as cloud:
+        return render_split_glow(ctx, tab, cam, pos, power, w, h, cloud, scale, "test_split")
 
 
 def test_a_coarse_glow_pass_reads_the_cloud_at_its_pixels_centres(gl_ctx, tiny_storm):
@@ -87,31 +105,38 @@ def test_a_coarse_glow_pass_reads_the_cloud_at_its_pixels_centres(gl_ctx, tiny_s
     np.testing.assert_allclose(up[:, inner, 0], np.broadcast_to(x[inner], (H, inner.sum())), atol=1e-12)
 
 
+def two_passes(storm, seed: int) -> tuple[list, list]:
+    """Two (table, lights, intensity, shadow) glow passes over a storm's sources: all of them on the uniform
+    table, every other one with random powers on the quadratic one."""
+    t1 = build_table(storm.air, 1.5, 32, 32)
+    t2 = build_table(storm.air, 1.5, 32, 32, "quadratic")
+    pos = storm.sources.position
+    p2 = np.random.default_rng(seed).uniform(0.1, 1.0, pos.shape)
+    return [(t1, pos, storm.sources.intensity, None)], [(t2, pos[::2], p2[::2], None)]
+
+
+def glow_frame_oracle(ctx, fine, coarse, cam, width, height, cloud, scale):
+    """What render_glow_frame must give: the fine passes, plus the coarse ones drawn at coarse_size and
+    upsampled by the NumPy oracle."""
+    from fastpath.glow import coarse_size, render_split_glows, upsample
+    cw, ch = coarse_size(width, height, scale)
+    return (render_split_glows(ctx, fine, cam, width, height, cloud)
+            + upsample(render_split_glows(ctx, coarse, cam, cw, ch, cloud, scale, "test_coarse"), width, height,
+                       scale))
+
+
 def test_several_passes_in_one_target_sum_their_glows(gl_ctx, tiny_storm):
     """render_split_glows draws several (table, sources) sets into one target: their sum, as drawn one by one
     (the renderer's coarse pass holds the channel sources' higher orders and the virtual sources)."""
     from fastpath.glow import render_split_glows
     cam = tiny_storm.scene.camera
     W, H = 48, 36
-    rng = np.random.default_rng(2)
-    colour = np.zeros((H, W, 4))
-    colour[..., 3] = rng.uniform(0.0, 1.0, (H, W))
-    depth = rng.uniform(1.0, 9.0, (H, W)) * (1.0 - colour[..., 3])
-    t1 = build_table(tiny_storm.air, 1.5, 32, 32)
-    t2 = build_table(tiny_storm.air, 1.5, 32, 32, "quadratic")
-    pos = tiny_storm.sources.position
-    p1, p2 = tiny_storm.sources.intensity, rng.uniform(0.1, 1.0, pos.shape)
-    a = _split_glow(gl_ctx, t1, cam, pos, p1, W, H, colour, depth, 1)
-    b = _split_glow(gl_ctx, t2, cam, pos[::2], p2[::2], W, H, colour, depth, 1)
-    ct = gl_ctx.texture((W, H), 4, data=colour.astype(np.float32).tobytes(), dtype="f4")
-    d4 = np.zeros((H, W, 4), np.float32)
-    d4[..., 0] = depth
-    dt = gl_ctx.texture((W, H), 4, data=d4.tobytes(), dtype="f4")
-    try:
-        both = render_split_glows(gl_ctx, [(t1, pos, p1, None), (t2, pos[::2], p2[::2], None)], cam, W, H, (ct, dt))
-    finally:
-        ct.release()
-        dt.release()
+    colour, depth = random_cloud(W, H, 2)
+    one, two = two_passes(tiny_storm, 2)
+    a = _split_glow(gl_ctx, one[0][0], cam, *one[0][1:3], W, H, colour, depth, 1)
+    b = _split_glow(gl_ctx, two[0][0], cam, *two[0][1:3], W, H, colour, depth, 1)
+    with cloud_textures(gl_ctx, colour, depth) as cloud:
+        both = render_split_glows(gl_ctx, one + two, cam, W, H, cloud)
     assert a.max() > 0 and b.max() > 0
     np.testing.assert_allclose(both, a + b, rtol=1e-5, atol=1e-9 * (a + b).max())
 
@@ -121,29 +146,12 @@ def test_the_gpu_upsample_of_a_coarse_pass_is_its_numpy_oracle(gl_ctx, tiny_stor
     """render_glow_frame (fine passes + coarse passes upsampled on the GPU, one read-back) equals
     render_split_glows of the fine passes + upsample of the coarse ones drawn at coarse_size, sizes that s
     does not divide included (the edges' clamp). Measured on llvmpipe: 6e-8 of the peak at most."""
-    from fastpath.glow import coarse_size, render_glow_frame, render_split_glows, upsample
+    from fastpath.glow import render_glow_frame
     cam = tiny_storm.scene.camera
-    rng = np.random.default_rng(11)
-    colour = np.zeros((H, W, 4))
-    colour[..., 3] = rng.uniform(0.0, 1.0, (H, W))
-    depth = rng.uniform(1.0, 9.0, (H, W)) * (1.0 - colour[..., 3])
-    t1 = build_table(tiny_storm.air, 1.5, 32, 32)
-    t2 = build_table(tiny_storm.air, 1.5, 32, 32, "quadratic")
-    pos = tiny_storm.sources.position
-    p1, p2 = tiny_storm.sources.intensity, rng.uniform(0.1, 1.0, pos.shape)
-    fine, coarse = [(t1, pos, p1, None)], [(t2, pos[::2], p2[::2], None)]
-    ct = gl_ctx.texture((W, H), 4, data=colour.astype(np.float32).tobytes(), dtype="f4")
-    d4 = np.zeros((H, W, 4), np.float32)
-    d4[..., 0] = depth
-    dt = gl_ctx.texture((W, H), 4, data=d4.tobytes(), dtype="f4")
-    try:
-        got = render_glow_frame(gl_ctx, fine, coarse, cam, W, H, (ct, dt), s)
-        cw, ch = coarse_size(W, H, s)
-        want = (render_split_glows(gl_ctx, fine, cam, W, H, (ct, dt))
-                + upsample(render_split_glows(gl_ctx, coarse, cam, cw, ch, (ct, dt), s, "test_coarse"), W, H, s))
-    finally:
-        ct.release()
-        dt.release()
+    fine, coarse = two_passes(tiny_storm, 11)
+    with cloud_textures(gl_ctx, *random_cloud(W, H, 11)) as cloud:
+        got = render_glow_frame(gl_ctx, fine, coarse, cam, W, H, cloud, s)
+        want = glow_frame_oracle(gl_ctx, fine, coarse, cam, W, H, cloud, s)
     assert want.max() > 0
     np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-6 * want.max())
 

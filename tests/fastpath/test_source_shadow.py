@@ -13,6 +13,8 @@ from fastpath.source_shadow import (ShadowMaps, build_shadow_maps, exact_mean_vi
                                     octahedral_decode, octahedral_directions, octahedral_encode, sample_maps,
                                     solid_angle_shadowed)
 
+from .test_glow_gl import cloud_textures, glow_frame_oracle, random_cloud
+
 Z0, Z1, SIGMA = 1.0, 3.0, 2.0
 BOUNDS = (np.array([-50.0, -50.0, Z0]), np.array([50.0, 50.0, Z1]))
 
@@ -207,7 +209,7 @@ def test_splats_sharing_a_program_each_draw_with_their_own_camera_and_table(gl_c
     99.8 % of the pixels off, by up to 106 %); the renderer's tiny frame at 180 px, 2.2 % of its peak at a pixel)."""
     from dataclasses import replace
 
-    from fastpath.glow import ShadowedGlow, coarse_size, render_glow_frame, render_split_glows, upsample
+    from fastpath.glow import ShadowedGlow, render_glow_frame
     from fastpath.glow_table import build_table
     W, H, s = 64, 48, 4
     cam = replace(tiny_storm.scene.camera, width=W, height=H)
@@ -216,22 +218,10 @@ def test_splats_sharing_a_program_each_draw_with_their_own_camera_and_table(gl_c
     bounds = (np.array([-5.0, -5.0, 1.0]), np.array([5.0, 5.0, 3.0]))
     maps = build_shadow_maps(pos, bounds, slab_depth, 0.3, size=32, segments=32)
     t_fine, t_coarse = build_table(tiny_storm.air, 15.0, 64, 64), build_table(tiny_storm.air, 6.0, 64, 64)
-    rng = np.random.default_rng(3)
-    colour = np.zeros((H, W, 4), np.float32)
-    colour[..., 3] = rng.uniform(0.3, 1.0, (H, W))
-    depth = np.zeros((H, W, 4), np.float32)
-    depth[..., 0] = rng.uniform(1.0, 9.0, (H, W)) * (1.0 - colour[..., 3])
-    ct = gl_ctx.texture((W, H), 4, data=colour.tobytes(), dtype="f4")
-    dt = gl_ctx.texture((W, H), 4, data=depth.tobytes(), dtype="f4")
     fine = [(t_fine, pos, power, ShadowedGlow(maps, 2))]
     coarse = [(t_coarse, pos, 0.5 * power, ShadowedGlow(maps, 1))]
-    try:
-        got = render_glow_frame(gl_ctx, fine, coarse, cam, W, H, (ct, dt), s)
-        cw, ch = coarse_size(W, H, s)
-        want = (render_split_glows(gl_ctx, fine, cam, W, H, (ct, dt))
-                + upsample(render_split_glows(gl_ctx, coarse, cam, cw, ch, (ct, dt), s, "test_coarse"), W, H, s))
-    finally:
-        ct.release()
-        dt.release()
+    with cloud_textures(gl_ctx, *random_cloud(W, H, 3, t_min=0.3)) as cloud:
+        got = render_glow_frame(gl_ctx, fine, coarse, cam, W, H, cloud, s)
+        want = glow_frame_oracle(gl_ctx, fine, coarse, cam, W, H, cloud, s)
     assert want.max() > 0
     np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-6 * want.max())
