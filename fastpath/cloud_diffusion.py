@@ -126,9 +126,10 @@ class DiffusionSettings:
     'centre' (ω φ_d / 4π at its centre)."""
     air_sources: int = 16
     """Point sources for the light leaving the cloud into the air's glow (:func:`virtual_sources`), in
-    [0, 1024] (0: none; the cloud then lights only the eye; 16, 32 and 64 gave the three studies' mean
-    0.1082, 0.1083 and 0.1081, and each costs a glow splat over the coarse pass). With them each point
-    source's glow keeps only the light the cloud does not capture (Ω_k, :func:`captured_solid_angle`)."""
+    [0, 1024] (0: none; the cloud then lights only the eye; 16, 32 and 64 gave the three studies' mean,
+    on the references before the present ones, 0.1082, 0.1083 and 0.1081, and each costs a glow splat over
+    the coarse pass). With them each point source's glow keeps only the light the cloud does not capture
+    (Ω_k, :func:`captured_solid_angle`)."""
     air_buildup: bool = False
     """With the transport glow (``glow_ms``): the point sources light the cloud with the air's buildup factor
     (:class:`fastpath.glow_transport.AirBuildup`), the light the air scatters on the way included, in the
