@@ -109,8 +109,8 @@ def test_noise_floor_of_the_mean_relative_error():
 
 def test_a_masks_mean_relative_error_and_its_complements_make_the_whole():
     """mean_rel_error and its noise floor over a mask and over its complement, weighted by their pixel counts,
-    give the whole image's (the relative floor stays the whole image's max); a noisier region's floor is its own
-    noise; a mask of the wrong shape is refused, an empty one gives NaN."""
+    give the whole image's (the relative floor stays the whole image's max); a region with 4× the noise has 4×
+    the floor (measured 3.98); a mask of the wrong shape is refused, an empty one gives NaN."""
     from experiments.metrics import mean_rel_error, mean_rel_error_noise_floor
     rng = np.random.default_rng(9)
     mu = 2.0
