@@ -88,9 +88,10 @@ def face_of(d: np.ndarray) -> np.ndarray:
 
 
 def air_light(storm: Storm, sun_ms=None, n_directions: int = N_DIRECTIONS, n_heights: int = N_HEIGHTS,
-              n_steps: int = N_STEPS) -> AirLight:
-    """:class:`AirLight` of the module docstring (``sun_ms``: the sunlight's higher orders in the air, a
-    :class:`fastpath.sky_transport.SunSource`, or None)."""
+              n_steps: int = N_STEPS, table=None, shadow=None) -> AirLight:
+    """:class:`AirLight` of the module docstring (``sun_ms``: the air's higher orders, a
+    :class:`fastpath.sky_transport.SunSource`, or None; ``table``, ``shadow``: the sky's table and the cloud's
+    shadow on the sunlight, as :func:`fastpath.sky.air_radiance` takes them)."""
     if n_directions < 6 or n_heights < 1:
         raise ValueError(f"air light: n_directions = {n_directions} (at least 6), n_heights = {n_heights} (at least 1)")
     from .cloud_diffusion import fibonacci_directions
@@ -102,7 +103,7 @@ def air_light(storm: Storm, sun_ms=None, n_directions: int = N_DIRECTIONS, n_hei
     L = np.zeros((n_heights, 6, 3))
     for a, za in enumerate(z):
         x = np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), za])
-        rad = air_radiance(storm, x, d, n_steps, sun_ms)
+        rad = air_radiance(storm, x, d, n_steps, sun_ms, table=table, shadow=shadow)
         for f in range(6):
             L[a, f] = rad[face == f].mean(axis=0)
     return AirLight(z=z, L=L, omega=4.0 * np.pi * counts / n_directions)

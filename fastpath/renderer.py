@@ -128,6 +128,7 @@ class FastRenderer:
         self._sun_tau: dict[tuple, np.ndarray] = {}
         self._sun_ms: dict[str, object] = {}
         self._air_lights: dict[str, tuple] = {}
+        self._sky_inputs: dict[str, tuple] = {}
         self._diffusion_grids: dict[tuple, object] = {}
         self._leaf_sigma: dict[str, tuple] = {}
         self._diffusion: dict[tuple, tuple] = {}
@@ -374,11 +375,13 @@ class FastRenderer:
                 # the sky pass is split at the cloud's mean depth like the glow: the sunlit air between the
                 # eye and the cloud arrives whole (fastpath.sky)
                 sun_ms = self._sky_sun_ms(storm, sky_ms, times)
+                sky_table, sun_shadow = self.sky_inputs(storm, times)
                 glow_only = glow
 
                 def glow(cloud_tex):
                     t1 = time.perf_counter()
-                    split_sky["sky"] = render_sky(ctx, storm, cam, w, h, sun_ms=sun_ms, cloud=cloud_tex)
+                    split_sky["sky"] = render_sky(ctx, storm, cam, w, h, sun_ms=sun_ms, cloud=cloud_tex,
+                                                  table=sky_table, shadow=sun_shadow)
                     ctx.finish()
                     times["sky"] = time.perf_counter() - t1
                     return split_sky["sky"] if glow_only is None else glow_only(cloud_tex) + split_sky["sky"]
@@ -434,8 +437,9 @@ class FastRenderer:
             layers["sky"] = split_sky["sky"]  # in the view already
         elif has_sky_pass(storm):
             sun_ms = self._sky_sun_ms(storm, sky_ms, times)
+            sky_table, sun_shadow = self.sky_inputs(storm, times)
             t0 = time.perf_counter()
-            layers["sky"] = render_sky(ctx, storm, cam, w, h, sun_ms=sun_ms)
+            layers["sky"] = render_sky(ctx, storm, cam, w, h, sun_ms=sun_ms, table=sky_table, shadow=sun_shadow)
             layers["view"] = layers["view"] + layers["sky"]
             ctx.finish()
             times["sky"] = time.perf_counter() - t0
@@ -462,6 +466,21 @@ class FastRenderer:
             return None
         sun_ms, times["sky_ms_table"] = self.sun_ms(storm)
         return sun_ms
+
+    def sky_inputs(self, storm: Storm, times: dict | None = None):
+        """(:class:`fastpath.sky_light.SkyTable`, :class:`fastpath.sun_shadow.SunShadowMap` or None) of the sky
+        pass, made once per storm's physics (the shadow map with a sun and a cloud; ``times["sky_tables"]``: the
+        time it took, 0 when cached)."""
+        from .sky_light import sky_table
+        from .sun_shadow import sun_shadow_map
+        key = storm.physical_hash
+        t0 = time.perf_counter()
+        if key not in self._sky_inputs:
+            shadow = sun_shadow_map(storm) if storm.scene.sun.enabled and storm.n_metaballs else None
+            self._sky_inputs = {key: (sky_table(storm), shadow)}
+        if times is not None:
+            times["sky_tables"] = time.perf_counter() - t0
+        return self._sky_inputs[key]
 
     def sun_ms(self, storm: Storm):
         """The sunlight's higher orders in the air (:func:`fastpath.sky_transport.sun_source`, cached per
@@ -597,7 +616,8 @@ class FastRenderer:
             t0 = time.perf_counter()
             sun_ms = self.sun_ms(storm)[0] if storm.scene.sun.enabled else None
             kernel, _ = self.kernel(storm, "raymarch")
-            self._air_lights = {key: (air_light(storm, sun_ms),
+            table, shadow = self.sky_inputs(storm)
+            self._air_lights = {key: (air_light(storm, sun_ms, table=table, shadow=shadow),
                                       air_light_depths(storm, tree.leaves.centres, kernel.optical_depth_pairs))}
             times["air_light"] = time.perf_counter() - t0
         return self._air_lights[key]

@@ -4,14 +4,15 @@ With a bounded atmosphere (:mod:`scene.atmosphere`) each pixel ray o + t e
 crosses the air for t ∈ [0, t_end) (t_end: the ground or the air box) and
 gets, W km⁻² sr⁻¹,
 
-    L = ∫₀^t_end e^{−σ_t t} [σ_s p_air(ω_s · e) E_s(x_t) + σ_s L_sky a(x_t)] dt + L_sky e^{−σ_t t_e} [no ground]
+    L = ∫₀^t_end e^{−σ_t t} [σ_s p_air(ω_s · e) E_s(x_t) e^{−τ_c(x_t)} + L_sky K(x_t, e)] dt + L_sky e^{−σ_t t_e} [no ground]
 
 by the midpoint rule in ``n_steps`` steps. E_s(x) = E_s,0 e^{−σ_t ℓ(x, ω_s)}
-is exact for the model; the sky's in-scattering is approximated:
-a(x) is the mean of e^{−σ_t ℓ(x, ω)} over the six axis directions (0 toward a
-ground), as if the air's phase function were isotropic and the sky's light
-arrived from those six. Not modelled, and measured against the reference
-instead: the cloud's shadow on the air, and the ground's light in the air.
+is exact for the model; e^{−τ_c} is the cloud's shadow, from the deep shadow
+map of :mod:`fastpath.sun_shadow` (``shadow``; none without it); K is the
+sky's in-scattering, from the table of :mod:`fastpath.sky_light` (``table``;
+the box's horizontal centre stands for every x). Not modelled, and measured
+against the reference instead: the cloud's shadow on the sky's light, and
+the ground's light in the air.
 With the cloud's textures of the view pass (``cloud``; :mod:`fastpath.cloud_view`)
 the pass splits each ray where the glow splits it, at the cloud's mean
 extinction depth t̄: the air nearer than t̄ arrives whole, the air beyond it
@@ -38,12 +39,11 @@ from scene.optics import phase_hg, phase_rayleigh
 
 from .gl_util import check, float_target, read_rgb, set_camera
 from .shaders import program
+from .sky_light import SkyTable, sky_table
+from .sun_shadow import SunShadowMap
 
 N_STEPS = 64
 """Midpoint steps along each pixel's air segment."""
-
-_AXES = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=np.float64)
-
 
 def has_sky_pass(storm: Storm) -> bool:
     """Whether the scene has a sun or a sky for this pass to render."""
@@ -57,12 +57,14 @@ def _segment_ends(storm: Storm, eye: np.ndarray, d: np.ndarray) -> tuple[np.ndar
 
 
 def air_radiance(storm: Storm, origin: np.ndarray, d: np.ndarray, n_steps: int = N_STEPS, sun_ms=None,
-                 split: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+                 split: tuple[np.ndarray, np.ndarray] | None = None, table: SkyTable | None = None,
+                 shadow: SunShadowMap | None = None) -> np.ndarray:
     """(..., 3) radiance arriving at ``origin`` from the unit directions ``d`` (..., 3) by the formula above,
     W km⁻² sr⁻¹, float64: the air's in-scattering along origin + t d to the ground or the air box, and the sky
-    beyond. ``sun_ms`` (a :class:`fastpath.sky_transport.SunSource`) adds the sunlight's higher orders to the
+    beyond. ``sun_ms`` (a :class:`fastpath.sky_transport.SunSource`) adds the air's higher orders to the
     in-scattering; ``split`` = (t̄, T_c), (...) each, splits each ray at the cloud as the GL pass with
-    ``cloud`` does (t̄ ignored where T_c > 0.999999)."""
+    ``cloud`` does (t̄ ignored where T_c > 0.999999); ``table``: the sky's K (made here if None);
+    ``shadow``: the cloud's shadow on the sunlight."""
     sc = storm.scene
     air = storm.air
     d = np.asarray(d, dtype=np.float64)
@@ -76,7 +78,8 @@ def air_radiance(storm: Storm, origin: np.ndarray, d: np.ndarray, n_steps: int =
     sky = np.asarray(sc.atmosphere.sky_radiance)
     c = d @ sun_dir
     sp = (air.sigma_s_rayleigh * phase_rayleigh(c)[..., None] + air.sigma_s_haze * phase_hg(c, air.haze_g)[..., None])
-    axes = _AXES[:5] if sc.ground.enabled else _AXES
+    if table is None:
+        table = sky_table(storm)
     dt = tend / n_steps
     Tc, tbar = np.ones(dt.shape), np.full(dt.shape, np.inf)
     if split is not None:
@@ -88,30 +91,67 @@ def air_radiance(storm: Storm, origin: np.ndarray, d: np.ndarray, n_steps: int =
         t = (i + 0.5) * dt
         x = origin + t[..., None] * d
         E = sun_E * np.exp(-sig * exit_distance(lo, hi, x, sun_dir)[..., None])
-        a = sum(np.exp(-sig * exit_distance(lo, hi, x, w)[..., None]) for w in axes) / 6.0
+        if shadow is not None:
+            E = E * shadow.transmittance(x)[..., None]
+        K = table.lookup(x[..., 2], np.broadcast_to(d[..., 2], x.shape[:-1]))
         ms = sun_ms(x[..., 2]) if sun_ms is not None else 0.0
         near = np.clip((tbar - i * dt) / dt, 0.0, 1.0)
-        acc += (near + (1 - near) * Tc)[..., None] * np.exp(-sig * t[..., None]) * (sp * E + air.sigma_s * sky * a + ms)
+        acc += (near + (1 - near) * Tc)[..., None] * np.exp(-sig * t[..., None]) * (sp * E + sky * K + ms)
     bg = np.where((tg >= te)[..., None], Tc[..., None] * sky * np.exp(-sig * te[..., None]), 0.0)
     return acc * dt[..., None] + bg
 
 
 def sky_oracle(storm: Storm, cam: CameraSpec, width: int, height: int, n_steps: int = N_STEPS,
-               sun_ms=None, split: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+               sun_ms=None, split: tuple[np.ndarray, np.ndarray] | None = None, table: SkyTable | None = None,
+               shadow: SunShadowMap | None = None) -> np.ndarray:
     """(H, W, 3) radiance of the formula above at the pixel centres, W km⁻² sr⁻¹, float32 (:func:`air_radiance`
     from the eye; ``split``: (t̄, T_c), (H, W) each)."""
     d = pixel_directions(replace(cam, width=width, height=height))
-    return air_radiance(storm, cam.position, d, n_steps, sun_ms, split).astype(np.float32)
+    return air_radiance(storm, cam.position, d, n_steps, sun_ms, split, table, shadow).astype(np.float32)
+
+
+_TEXTURES: dict[tuple[int, int], tuple[object, moderngl.Texture | moderngl.Texture3D]] = {}
+"""GL textures of sky tables and shadow maps, per (context, object): uploaded once, kept while the object is."""
+
+
+def _texture(ctx: moderngl.Context, obj):
+    """The texture of a :class:`SkyTable` (n_mu × n_z RGB32F, nearest: the shader interpolates) or of a
+    :class:`SunShadowMap` (n_u × n_v × n_w R32F, trilinear, clamped to its edges)."""
+    key = (id(ctx), id(obj))
+    hit = _TEXTURES.get(key)
+    if hit is not None and hit[0] is obj:
+        return hit[1]
+    if isinstance(obj, SkyTable):
+        K = np.ascontiguousarray(obj.K, dtype=np.float32)   # rows z, texels μ
+        tex = ctx.texture((K.shape[1], K.shape[0]), 3, data=K.tobytes(), dtype="f4")
+        tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+    else:
+        n_w, n_v, n_u = obj.shape
+        tex = ctx.texture3d((n_u, n_v, n_w), 1, data=np.ascontiguousarray(obj.tau, dtype=np.float32).tobytes(),
+                            dtype="f4")
+        tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
+    tex.repeat_x = tex.repeat_y = False
+    if hasattr(tex, "repeat_z"):
+        tex.repeat_z = False
+    for k in [k for k, (o, _) in _TEXTURES.items() if k[0] == id(ctx) and type(o) is type(obj)]:
+        _TEXTURES.pop(k)[1].release()     # one of each kind per context: the renderer's current storm
+    _TEXTURES[key] = (obj, tex)
+    return tex
 
 
 def render_sky(ctx: moderngl.Context, storm: Storm, cam: CameraSpec, width: int, height: int,
-               n_steps: int = N_STEPS, sun_ms=None, cloud: tuple | None = None) -> np.ndarray:
+               n_steps: int = N_STEPS, sun_ms=None, cloud: tuple | None = None, table: SkyTable | None = None,
+               shadow: SunShadowMap | None = None) -> np.ndarray:
     """The GL pass of :func:`sky_oracle`: (H, W, 3) float32 (``sun_ms``: its shells go to the shader as a uniform
     array, ``N_Z`` of them; ``cloud``: the (colour, depth) textures of the cloud's view pass at this
-    resolution, :mod:`fastpath.cloud_view`, split each ray at the cloud)."""
+    resolution, :mod:`fastpath.cloud_view`, split each ray at the cloud; ``table``, ``shadow``: as the oracle's,
+    uploaded once per object)."""
     sc = storm.scene
     air = storm.air
-    defines = {"N_STEPS": int(n_steps), "SUN_MS": int(sun_ms is not None), "CLOUD_SPLIT": int(cloud is not None)}
+    if table is None:
+        table = sky_table(storm)
+    defines = {"N_STEPS": int(n_steps), "SUN_MS": int(sun_ms is not None), "CLOUD_SPLIT": int(cloud is not None),
+               "SUN_SHADOW": int(shadow is not None)}
     if sun_ms is not None:
         defines["N_Z"] = len(sun_ms.J)
     prog = program(ctx, vertex="fullscreen.vert", fragment="sky.frag", defines=defines)
@@ -131,6 +171,16 @@ def render_sky(ctx: moderngl.Context, storm: Storm, cam: CameraSpec, width: int,
         prog["has_ground"].value = int(g.enabled)
         prog["ground_h"].value = float(g.height)
         prog["ground_extent"].value = float(g.extent)
+        prog["sky_K"].value = 3
+        prog["sky_z"].value = (float(table.z[0]), float(table.z[-1]))
+        _texture(ctx, table).use(3)
+        if shadow is not None:
+            prog["sun_tau"].value = 4
+            for name, v in zip(("sh_u", "sh_v", "sh_w"), shadow.axes):
+                prog[name].value = tuple(float(x) for x in v)
+            prog["sh_origin"].value = tuple(float(x) for x in shadow.origin)
+            prog["sh_h"].value = float(shadow.h)
+            _texture(ctx, shadow).use(4)
         if cloud is not None:
             prog["cloud_colour"].value = 1
             prog["cloud_depth"].value = 2

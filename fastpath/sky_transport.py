@@ -1,7 +1,8 @@
-"""The sun's multiple scattering in a bounded atmosphere (beyond the paper; the sunset of Fig. 6e,f).
+"""The sun's and the sky's multiple scattering in a bounded atmosphere (beyond the paper; the sunset of Fig. 6e,f).
 
-The sky pass (:mod:`fastpath.sky`) integrates the sun's *single* scattering
-σ_s p_air E_s(x) along each pixel. The air also scatters that light again:
+The sky pass (:mod:`fastpath.sky`) integrates the sun's and the sky's *single*
+scattering along each pixel (σ_s p_air E_s(x), and L_sky K of
+:mod:`fastpath.sky_light`). The air also scatters that light again:
 in the box of :mod:`scene.atmosphere`, whose horizontal extent (hundreds of
 km) dwarfs its height, the sunlight's higher orders depend to first order on
 the altitude z alone. :func:`sun_source` estimates their emission once per
@@ -16,12 +17,20 @@ pass's single scattering already):
     J̄_{≥2}(z) = (1/4π) ω_a Σ w E_s,0 sin(el) / (N Δz),          W km⁻³ sr⁻¹,
 
 the direction-averaged source (isotropic: the higher orders are close to
-it; measured against the reference instead). The pass adds
+it; measured against the reference instead). The sky's light is tallied the
+same way (``sky``): photons enter through the top, and through an open
+bottom (no ground), with cosine-distributed directions, carrying π L_sky per
+unit area each way; its first collisions are the pass's L_sky K. The pass adds
 ∫ e^{−σ_t t} J̄_{≥2}(z(t)) dt along each pixel, with the same midpoint steps.
 
+On fig6e's air alone (no cloud, no stroke; 45×30 against a 1024-spp hybrid
+reference) the sky's higher orders took the image from 0.98 / 0.92 (G/B) of
+the reference to 1.00 / 0.98; red, where the sun's orders dominate, reads
+1.07 either way.
+
 Not modelled: the cloud in the photons' way (its shadow, and the sunlight
-it reflects into the air), the sky's own light scattered more than once, and
-the box's walls (a photon is never lost sideways).
+it reflects into the air), and the box's walls (a photon is never lost
+sideways).
 """
 
 from __future__ import annotations
@@ -37,12 +46,12 @@ from .photons import russian_roulette, sample_phase_direction
 
 @dataclass(frozen=True)
 class SunSource:
-    """J̄_{≥2}(z) per channel on altitude shells."""
+    """J̄_{≥2}(z) per channel on altitude shells: the sunlight's and the skylight's orders ≥ 2."""
 
     z_edges: np.ndarray
     """(n_z + 1,) shell edges, km (the air box's bottom to its top)."""
     J: np.ndarray
-    """(n_z, 3) the direction-averaged emission of the sunlight's orders ≥ 2, W km⁻³ sr⁻¹."""
+    """(n_z, 3) the direction-averaged emission of the orders ≥ 2, W km⁻³ sr⁻¹."""
     stderr: np.ndarray
     """(n_z, 3) its standard error (8 batches of photons)."""
 
@@ -53,18 +62,31 @@ class SunSource:
         return np.stack([np.interp(z, c, self.J[:, k]) for k in range(3)], axis=-1)
 
 
-def _slab_channel(sigma_t: float, albedo: float, rayleigh_fraction: float, g: float, sun_dir: np.ndarray,
+def _cosine_directions(rng: np.random.Generator, n: int, up: bool) -> np.ndarray:
+    """(n, 3) directions cosine-distributed about +z (``up``) or −z: a uniform radiance's flux through a plane."""
+    u1, u2 = rng.random(n), rng.random(n)
+    r, phi = np.sqrt(u1), 2.0 * np.pi * u2
+    return np.stack([r * np.cos(phi), r * np.sin(phi), (1.0 if up else -1.0) * np.sqrt(1.0 - u1)], axis=1)
+
+
+def _slab_channel(sigma_t: float, albedo: float, rayleigh_fraction: float, g: float, entry,
                   bottom: float, top: float, ground_albedo: float | None, n_z: int, photons: int, seed: int,
                   first_order: bool) -> tuple[np.ndarray, np.ndarray]:
-    """Σ w per shell, per unit (E_s,0 sin el / N): (mean, standard error) over 8 batches, (n_z,) each."""
+    """Σ w per shell, per unit (incident flux per unit area / N): (mean, standard error) over 8 batches, (n_z,)
+    each. ``entry``: the unit direction of the sun's photons (through the top), or "top" / "bottom" for the sky's
+    (cosine-distributed, through that face)."""
     rng = np.random.default_rng(seed)
     batches = 8
     per = max(1, photons // batches)
     tallies = np.zeros((batches, n_z))
     dz = (top - bottom) / n_z
     for b in range(batches):
-        z = np.full(per, float(top))
-        d = np.tile(-np.asarray(sun_dir, dtype=np.float64), (per, 1))
+        if isinstance(entry, str):
+            z = np.full(per, float(top if entry == "top" else bottom))
+            d = _cosine_directions(rng, per, up=entry == "bottom")
+        else:
+            z = np.full(per, float(top))
+            d = np.tile(np.asarray(entry, dtype=np.float64), (per, 1))
         w = np.ones(per)
         fresh = np.ones(per, dtype=bool)             # not yet scattered (nor reflected)
         while len(w):
@@ -74,10 +96,7 @@ def _slab_channel(sigma_t: float, albedo: float, rayleigh_fraction: float, g: fl
             # a Lambertian ground at the bottom reflects (weight × ρ, a cosine direction up): those photons fly
             # again next round, without a collision now; through the top (or an open bottom) they leave
             k = np.flatnonzero(ground)
-            u1, u2 = rng.random(len(k)), rng.random(len(k))
-            r, phi = np.sqrt(u1), 2.0 * np.pi * u2
-            bounced = (np.full(len(k), bottom),
-                       np.stack([r * np.cos(phi), r * np.sin(phi), np.sqrt(1.0 - u1)], axis=1),
+            bounced = (np.full(len(k), bottom), _cosine_directions(rng, len(k), up=True),
                        w[k] * (ground_albedo if ground_albedo is not None else 0.0), np.zeros(len(k), dtype=bool))
             hit = ~below & (zn <= top)
             zc, dc, wc, fc = zn[hit], d[hit], w[hit], fresh[hit]
@@ -96,9 +115,10 @@ def _slab_channel(sigma_t: float, albedo: float, rayleigh_fraction: float, g: fl
 
 
 def sun_source(storm: Storm, n_z: int = 64, photons: int = 100_000, seed: int = 0,
-               first_order: bool = False) -> SunSource:
-    """J̄_{≥2}(z) of the storm's sun in its bounded air (``first_order``: the first collisions instead, the
-    single scattering's direction average σ_s E_s(z) / 4π: the check of the normalisation)."""
+               first_order: bool = False, sky: bool = True) -> SunSource:
+    """J̄_{≥2}(z) of the storm's sun, and of its sky (``sky``, where ``atmosphere.sky_radiance`` > 0), in its
+    bounded air (``first_order``: the first collisions instead, the single scattering's direction averages
+    σ_s E_s(z) / 4π and σ_s L_sky ∫ e^{−σ_t ℓ} dω / 4π: the checks of the normalisation)."""
     sc = storm.scene
     if not (sc.atmosphere.bounded and sc.sun.enabled):
         raise ValueError("sun_source needs atmosphere.bounded = true and sun.enabled = true")
@@ -111,17 +131,27 @@ def sun_source(storm: Storm, n_z: int = 64, photons: int = 100_000, seed: int = 
     if sc.ground.enabled:
         bottom = float(sc.ground.height)
     sun_dir = np.asarray(sc.sun.direction(), dtype=np.float64)
+    L_sky = np.asarray(sc.atmosphere.sky_radiance, dtype=np.float64) if sky else np.zeros(3)
+    # (entry, incident flux per unit horizontal area per channel, seed offset): the sun through the top, the sky
+    # through the top and, with no ground to hide it, through the bottom
+    entries = [(-sun_dir, np.asarray(sc.sun.irradiance) * sun_dir[2], 0)]
+    if L_sky.max() > 0.0:
+        entries.append(("top", np.pi * L_sky, 1))
+        if ground is None:
+            entries.append(("bottom", np.pi * L_sky, 2))
     edges = np.linspace(bottom, top, n_z + 1)
     dz = (top - bottom) / n_z
     J = np.zeros((n_z, 3))
-    err = np.zeros((n_z, 3))
+    var = np.zeros((n_z, 3))
     for c in range(3):
         st, ss = float(air.sigma_t[c]), float(air.sigma_s[c])
         if st <= 0.0:
             continue
         ga = None if ground is None else float(ground[c])
-        m, e = _slab_channel(st, ss / st, float(air.rayleigh_fraction[c]), float(air.haze_g), sun_dir,
-                             bottom, top, ga, n_z, photons, seed + 7919 * c, first_order)
-        k = (ss / st) * sc.sun.irradiance[c] * sun_dir[2] / (4.0 * np.pi * dz)
-        J[:, c], err[:, c] = m * k, e * k
-    return SunSource(edges, J, err)
+        for entry, flux, off in entries:
+            m, e = _slab_channel(st, ss / st, float(air.rayleigh_fraction[c]), float(air.haze_g), entry,
+                                 bottom, top, ga, n_z, photons, seed + 7919 * c + 104729 * off, first_order)
+            k = (ss / st) * flux[c] / (4.0 * np.pi * dz)
+            J[:, c] += m * k
+            var[:, c] += (e * k) ** 2
+    return SunSource(edges, J, np.sqrt(var))

@@ -3,6 +3,8 @@
 // ray's air segment [0, t_end) (t_end: the ground or the air box), plus the sky seen through the air.
 // CLOUD_SPLIT 1: the cloud attenuates the air behind it, as it does the glow (fastpath.cloud_view): the air
 // nearer than its mean extinction depth t̄ arrives whole, the air beyond it and the sky times T_c.
+// SUN_SHADOW 1: the sunlight on the air through the cloud's deep shadow map (fastpath.sun_shadow).
+// The sky's in-scattering K(z, μ) comes from its table (fastpath.sky_light), bilinear as SkyTable.lookup.
 #include "camera.glsl"
 #include "air_box.glsl"
 #ifndef N_STEPS
@@ -34,6 +36,27 @@ vec3 sun_ms(float z) {
     return mix(ms_sun[i], ms_sun[i + 1], f - float(i));
 }
 #endif
+uniform sampler2D sky_K;   // texel (μ node, z node): K, km⁻¹
+uniform vec2 sky_z;        // the table's first and last node altitudes, km
+#ifndef SUN_SHADOW
+#define SUN_SHADOW 0
+#endif
+#if SUN_SHADOW
+uniform sampler3D sun_tau; // τ_c at the map's nodes, trilinear, clamped to the edges
+uniform vec3 sh_u;
+uniform vec3 sh_v;
+uniform vec3 sh_w;         // −ω_s
+uniform vec3 sh_origin;
+uniform float sh_h;
+// e^{−τ_c(x)}: 0 optical depth outside the map across the light (SunShadowMap.lookup)
+float sun_shadow(vec3 x) {
+    vec3 r = x - sh_origin;
+    vec3 g = vec3(dot(r, sh_u), dot(r, sh_v), dot(r, sh_w)) / sh_h;
+    vec3 n = vec3(textureSize(sun_tau, 0));
+    if (g.x < -0.5 || g.x > n.x - 0.5 || g.y < -0.5 || g.y > n.y - 0.5) return 1.0;
+    return exp(-texture(sun_tau, (clamp(g, vec3(0.0), n - 1.0) + 0.5) / n).r);
+}
+#endif
 #ifndef CLOUD_SPLIT
 #define CLOUD_SPLIT 0
 #endif
@@ -43,16 +66,18 @@ uniform sampler2D cloud_depth;    // r: Σ d_j (T before j − T after j), km
 #endif
 out vec4 frag;
 
-// a(x): the mean over the six axis directions of the air's transmittance to the sky (0 toward a ground)
-vec3 sky_share(vec3 x) {
-    vec3 a = vec3(0.0);
-    for (int i = 0; i < 3; ++i) {
-        vec3 w = vec3(0.0);
-        w[i] = 1.0;
-        a += exp(-sigma_t * exit_dist(x, w));
-        if (i < 2 || has_ground == 0) a += exp(-sigma_t * exit_dist(x, -w));
-    }
-    return a / 6.0;
+// K(z, μ) between the table's nodes
+vec3 sky_inscatter(float z, float mu) {
+    ivec2 n = textureSize(sky_K, 0);
+    float fz = clamp((z - sky_z.x) / (sky_z.y - sky_z.x), 0.0, 1.0) * float(n.y - 1);
+    float fm = clamp((mu + 1.0) * 0.5, 0.0, 1.0) * float(n.x - 1);
+    int iz = min(int(fz), n.y - 2);
+    int im = min(int(fm), n.x - 2);
+    float az = fz - float(iz);
+    float am = fm - float(im);
+    vec3 a = mix(texelFetch(sky_K, ivec2(im, iz), 0).rgb, texelFetch(sky_K, ivec2(im + 1, iz), 0).rgb, am);
+    vec3 b = mix(texelFetch(sky_K, ivec2(im, iz + 1), 0).rgb, texelFetch(sky_K, ivec2(im + 1, iz + 1), 0).rgb, am);
+    return mix(a, b, az);
 }
 
 void main() {
@@ -71,7 +96,6 @@ void main() {
     // (scene.optics, the same phase functions both renderers use)
     vec3 sp = sigma_s_r * (0.05968310365946075 * (1.0 + c * c))
             + sigma_s_m * (0.07957747154594767 * (1.0 - haze_g * haze_g) / (den * sqrt(den)));
-    vec3 sig_s = sigma_s_r + sigma_s_m;
     float dt = tend / float(N_STEPS);
     float Tc = 1.0;
     float tbar = 1e30;
@@ -87,7 +111,11 @@ void main() {
         // the step's share nearer than t̄ arrives whole, the rest times T_c
         float near = clamp((tbar - float(i) * dt) / dt, 0.0, 1.0);
         vec3 x = cam_eye + t * e;
-        vec3 inscatter = sp * sun_E * exp(-sigma_t * exit_dist(x, sun_dir)) + sig_s * sky * sky_share(x);
+        vec3 sun = sun_E * exp(-sigma_t * exit_dist(x, sun_dir));
+#if SUN_SHADOW
+        sun *= sun_shadow(x);
+#endif
+        vec3 inscatter = sp * sun + sky * sky_inscatter(x.z, e.z);
 #if SUN_MS
         inscatter += sun_ms(x.z);
 #endif

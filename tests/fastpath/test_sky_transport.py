@@ -19,14 +19,52 @@ def _first_order_exact(storm, src):
             / (k * (e[1:, None] - e[:-1, None])))
 
 
+def _first_order_sky_exact(storm, src):
+    """σ_s L_sky/(4π) ∫ e^{−σ_t ℓ} dω = ½ σ_s L_sky [E₂(σ_t(top − z)) + E₂(σ_t(z − bottom))] (an open slab),
+    averaged over each shell with ∫ E₂ = −E₃."""
+    from scipy.special import expn
+    e = src.z_edges[:, None]
+    top, bottom = e[-1], e[0]
+    s = storm.air.sigma_t
+    up = expn(3, s * (top - e[1:])) - expn(3, s * (top - e[:-1]))
+    down = expn(3, s * (e[:-1] - bottom)) - expn(3, s * (e[1:] - bottom))
+    return 0.5 * storm.air.sigma_s * np.asarray(storm.scene.atmosphere.sky_radiance) * (up + down) / (s * (e[1:] - e[:-1]))
+
+
 def test_first_collisions_are_the_single_scattering_of_the_slab(tiny_scene):
     from fastpath.sky_transport import sun_source
     st = scene.build_storm(scene.with_overrides(tiny_scene, {**SUNSET, "sun.elevation_deg": 30.0}))
-    src = sun_source(st, n_z=16, photons=200_000, first_order=True)
+    src = sun_source(st, n_z=16, photons=200_000, first_order=True, sky=False)
     want = _first_order_exact(st, src)
     z = (src.J - want) / src.stderr
     assert np.all(np.abs(z) < 5.0), np.abs(z).max()  # measured 2.9
     np.testing.assert_allclose(src.J, want, rtol=0.06)  # measured 4.0 % (the lowest shell, fewest photons)
+
+
+def test_the_skys_first_collisions_are_its_single_scattering(tiny_scene):
+    """The sky's photons (cosine-distributed through the top and the open bottom) against the slab's closed form:
+    the normalisation π L_sky per unit area each way."""
+    from fastpath.sky_transport import sun_source
+    st = scene.build_storm(scene.with_overrides(tiny_scene, {**SUNSET, "sun.elevation_deg": 30.0}))
+    both = sun_source(st, n_z=16, photons=200_000, first_order=True)
+    sun = sun_source(st, n_z=16, photons=200_000, first_order=True, sky=False)
+    sky = both.J - sun.J          # the sun's photons have the same seeds either way
+    want = _first_order_sky_exact(st, both)
+    z = (sky - want) / np.sqrt(np.maximum(both.stderr ** 2 - sun.stderr ** 2, 1e-300))
+    assert np.all(np.abs(z) < 5.0), np.abs(z).max()  # measured 2.7
+    np.testing.assert_allclose(sky, want, rtol=0.05)  # measured 2.8 %
+
+
+def test_the_skys_higher_orders_add_most_in_blue(tiny_scene):
+    from fastpath.sky_transport import sun_source
+    st = scene.build_storm(scene.with_overrides(tiny_scene, SUNSET))
+    both, sun = sun_source(st, photons=50_000), sun_source(st, photons=50_000, sky=False)
+    extra = (both.J - sun.J).sum(axis=0)
+    assert np.all(extra > 0) and extra[2] > extra[1] > extra[0]
+    # over the sky's own single scattering: the bluer, the more it scatters again
+    single = _first_order_sky_exact(st, both).sum(axis=0)
+    ratio = extra / single
+    assert ratio[2] > ratio[1] > ratio[0]  # measured 0.28 / 0.50 / 0.71
 
 
 def test_higher_orders_are_positive_and_largest_where_the_direct_sun_is_weakest(tiny_scene):
