@@ -141,19 +141,28 @@ class GlowSplat:
     With ``shadow`` (:class:`ShadowedGlow`), each source's glow is multiplied by its V̄ per pixel
     (:mod:`fastpath.source_shadow`). With ``normals`` (K, 3), each source is a patch of cloud faces of that
     outward normal (the diffusion's virtual sources), and its glow is multiplied per pixel by the ray's mean
-    of its exitant profile (:func:`exitant_profile_factor`, ``EXITANT_PROFILE`` in the shader).
+    of its exitant profile (:func:`exitant_profile_factor`, ``EXITANT_PROFILE`` in the shader). With
+    ``air_box`` = (lo, hi), a bounded atmosphere's box (:func:`scene.atmosphere.air_box`), the air ends where
+    the pixel's ray leaves it: the glow beyond, which the table would count, is taken off by one more lookup
+    (``AIR_BOX`` in the shader; :func:`fastpath.glow_table.glow_between_lookup` from 0 to the exit is its oracle).
+    V̄ still averages the cloud's shadow over the table's whole window along the ray, the air beyond the box
+    included. On fig6e at 45×30 the box took 0.6–0.9 % of the single-scattering glow's light off the image
+    and 3–6 % off its top rows, where the rays leave the air 12 km up within the window.
     """
 
     def __init__(self, ctx: moderngl.Context, table: GlowTable, cam: CameraSpec, lights: np.ndarray,
                  intensity: np.ndarray, width: int, height: int, cloud: tuple | None = None, cloud_scale: int = 1,
-                 shadow: ShadowedGlow | None = None, normals: np.ndarray | None = None):
+                 shadow: ShadowedGlow | None = None, normals: np.ndarray | None = None,
+                 air_box: tuple[np.ndarray, np.ndarray] | None = None):
         self.ctx = ctx
         self.cloud = cloud
         n = len(lights)
         if normals is not None and shadow is not None:
             raise ValueError("a glow is either shadowed (channel sources) or has emitter normals (virtual sources)")
         defines = {**_table_defines(table), "CLOUD_SPLIT": int(cloud is not None), "CLOUD_SCALE": int(cloud_scale),
-                   "DIRECT_SHADOW": int(shadow is not None), "EXITANT_PROFILE": int(normals is not None)}
+                   "DIRECT_SHADOW": int(shadow is not None), "EXITANT_PROFILE": int(normals is not None),
+                   "AIR_BOX": int(air_box is not None)}
+        self.air_box = air_box
         self.tex = _table_texture(ctx, table)
         self.prog = program(ctx, vertex="glow_splat.vert", geometry="glow_splat.geom", fragment="glow_splat.frag",
                             defines=defines)
@@ -234,6 +243,9 @@ class GlowSplat:
         ctx = self.ctx
         set_camera(self.prog, self._camera, *self._size)
         _table_uniforms(self.prog, self.tex, self._table)
+        if self.air_box is not None:
+            self.prog["box_lo"].value = tuple(float(x) for x in self.air_box[0])
+            self.prog["box_hi"].value = tuple(float(x) for x in self.air_box[1])
         if self.cloud is not None:
             self.prog["cloud_colour"].value = 1
             self.prog["cloud_depth"].value = 2
@@ -255,17 +267,20 @@ class GlowSplat:
 
 
 def render_glow(ctx: moderngl.Context, table: GlowTable, cam: CameraSpec, lights: np.ndarray,
-                intensity: np.ndarray, width: int, height: int, method: str = "splat") -> np.ndarray:
-    """(height, width, 3) glow radiance, W km⁻² sr⁻¹."""
+                intensity: np.ndarray, width: int, height: int, method: str = "splat",
+                air_box: tuple | None = None) -> np.ndarray:
+    """(height, width, 3) glow radiance, W km⁻² sr⁻¹ (``air_box``: see :class:`GlowSplat`; the splat method)."""
     if method not in METHODS:
         raise ValueError(f"method = {method!r}: must be one of {METHODS}")
+    if air_box is not None and method != "splat":
+        raise ValueError(f"method = {method!r}: a bounded atmosphere's glow (air_box) needs method = 'splat'")
     _, fbo = float_target(ctx, width, height, "glow")
     fbo.use()
     fbo.clear(0.0, 0.0, 0.0, 0.0)
     n = len(lights)
     if method == "splat":
         if n:
-            splat = GlowSplat(ctx, table, cam, lights, intensity, width, height)
+            splat = GlowSplat(ctx, table, cam, lights, intensity, width, height, air_box=air_box)
             try:
                 splat.draw()
             finally:
@@ -307,18 +322,20 @@ def render_glow_sun(ctx: moderngl.Context, table, cam: CameraSpec, lights: np.nd
 
 def render_split_glow(ctx: moderngl.Context, table: GlowTable, cam: CameraSpec, lights: np.ndarray,
                       intensity: np.ndarray, width: int, height: int, cloud: tuple, cloud_scale: int = 1,
-                      name: str = "glow", shadow: ShadowedGlow | None = None) -> np.ndarray:
-    """(height, width, 3) glow radiance split at the cloud (:class:`GlowSplat` with ``cloud``, ``cloud_scale``
-    and ``shadow``), W km⁻² sr⁻¹, into the pooled target ``name``."""
+                      name: str = "glow", shadow: ShadowedGlow | None = None,
+                      air_box: tuple | None = None) -> np.ndarray:
+    """(height, width, 3) glow radiance split at the cloud (:class:`GlowSplat` with ``cloud``, ``cloud_scale``,
+    ``shadow`` and ``air_box``), W km⁻² sr⁻¹, into the pooled target ``name``."""
     return render_split_glows(ctx, [(table, lights, intensity, shadow)], cam, width, height, cloud, cloud_scale,
-                              name)
+                              name, air_box)
 
 
 def render_split_glows(ctx: moderngl.Context, passes: list[tuple], cam: CameraSpec, width: int, height: int,
-                       cloud: tuple, cloud_scale: int = 1, name: str = "glow") -> np.ndarray:
+                       cloud: tuple, cloud_scale: int = 1, name: str = "glow",
+                       air_box: tuple | None = None) -> np.ndarray:
     """The sum of :func:`render_split_glow` over ``passes`` of (table, lights, intensity, shadow or None[, normals
-    or None]), in one target and one read-back (``normals``: see :class:`GlowSplat`)."""
-    with _splats(ctx, passes, cam, width, height, cloud, cloud_scale) as splats:
+    or None]), in one target and one read-back (``normals``, ``air_box``: see :class:`GlowSplat`)."""
+    with _splats(ctx, passes, cam, width, height, cloud, cloud_scale, air_box) as splats:
         _, fbo = _draw_splats(ctx, splats, width, height, name)
         out = read_rgb(fbo, width, height)
         check(ctx, "glow pass (split at the cloud)")
@@ -326,16 +343,18 @@ def render_split_glows(ctx: moderngl.Context, passes: list[tuple], cam: CameraSp
 
 
 def render_glow_frame(ctx: moderngl.Context, fine: list[tuple], coarse: list[tuple], cam: CameraSpec, width: int,
-                      height: int, cloud: tuple, scale: int, name: str = "glow") -> np.ndarray:
+                      height: int, cloud: tuple, scale: int, name: str = "glow",
+                      air_box: tuple | None = None) -> np.ndarray:
     """(height, width, 3) W km⁻² sr⁻¹: the ``fine`` passes (as :func:`render_split_glows`) plus the ``coarse``
     ones drawn at 1/``scale`` (:func:`coarse_size`, ``cloud_scale`` = ``scale``) and added bilinearly
     upsampled, all on the GPU with one read-back (``upsample_add.frag``; :func:`upsample` is its oracle:
-    the sum equals ``render_split_glows(fine) + upsample(render_split_glows(coarse))``)."""
+    the sum equals ``render_split_glows(fine) + upsample(render_split_glows(coarse))``; ``air_box``: see
+    :class:`GlowSplat`)."""
     if not coarse or scale == 1:
-        return render_split_glows(ctx, fine + coarse, cam, width, height, cloud, 1, name)
+        return render_split_glows(ctx, fine + coarse, cam, width, height, cloud, 1, name, air_box)
     cw, ch = coarse_size(width, height, scale)
-    with _splats(ctx, coarse, cam, cw, ch, cloud, scale) as coarse_splats, \
-            _splats(ctx, fine, cam, width, height, cloud, 1) as fine_splats:
+    with _splats(ctx, coarse, cam, cw, ch, cloud, scale, air_box) as coarse_splats, \
+            _splats(ctx, fine, cam, width, height, cloud, 1, air_box) as fine_splats:
         c_tex, _ = _draw_splats(ctx, coarse_splats, cw, ch, name + "_coarse")
         _, fbo = _draw_splats(ctx, fine_splats, width, height, name)
         fbo.use()
@@ -360,13 +379,14 @@ def render_glow_frame(ctx: moderngl.Context, fine: list[tuple], coarse: list[tup
 
 @contextmanager
 def _splats(ctx: moderngl.Context, passes: list[tuple], cam: CameraSpec, width: int, height: int, cloud: tuple,
-            cloud_scale: int):
+            cloud_scale: int, air_box: tuple | None = None):
     """The :class:`GlowSplat` of each (table, lights, intensity, shadow[, normals]) pass, released on exit."""
     splats = []
     try:
         for table, lights, intensity, shadow, *rest in passes:
             splats.append(GlowSplat(ctx, table, cam, lights, intensity, width, height, cloud=cloud,
-                                    cloud_scale=cloud_scale, shadow=shadow, normals=rest[0] if rest else None))
+                                    cloud_scale=cloud_scale, shadow=shadow, normals=rest[0] if rest else None,
+                                    air_box=air_box))
         yield splats
     finally:
         for splat in splats:

@@ -7,8 +7,10 @@ Layers (radiance W km⁻² sr⁻¹ at 675/520/460 nm, (H, W, 3), row 0 at the to
   :mod:`fastpath.cloud_view`), each source's glow scaled by the cloud's
   transmittance between it and the eye (beyond the paper, whose table ignores
   the cloud: a source inside the cloud lights little of the air outside);
-  without a cloud it is the glow alone; with a ground, plus ``ground``. This
-  is what the Mitsuba reference sees.
+  without a cloud it is the glow alone; with a ground, plus ``ground``. In
+  a bounded atmosphere the glow ends where the pixel's ray leaves the air
+  (:class:`fastpath.glow.GlowSplat`'s ``air_box``). This is what the Mitsuba
+  reference sees.
 * ``strokes`` — the channels (§3), each segment attenuated by the air and by
   the cloud between it and the eye.
 * ``ground`` — with a ground (Fig. 7's terrain): its Lambertian radiance from
@@ -34,6 +36,7 @@ import moderngl
 import numpy as np
 
 from scene import Storm
+from scene.atmosphere import air_box
 
 from .cloud_light import LightTransport, light_cloud
 from .cloud_textures import chord_texture, density_volume
@@ -369,7 +372,7 @@ class FastRenderer:
                 def glow(cloud_tex):
                     # smooth light (the higher orders, the virtual sources) on coarse passes, upsampled on the GPU
                     return render_glow_frame(ctx, [(tab, g_pos, g_int, shadow)], coarse_passes, cam, w, h,
-                                             cloud_tex, v_scale)
+                                             cloud_tex, v_scale, air_box=air_box(storm.scene))
             split_sky: dict = {}
             if has_sky_pass(storm):
                 # the sky pass is split at the cloud's mean depth like the glow: the sunlit air between the
@@ -634,4 +637,4 @@ class FastRenderer:
         src = storm.sources
         if glow_model == "sun2005":
             return render_glow_sun(self.ctx, tab, cam, src.position, src.intensity, w, h)
-        return render_glow(self.ctx, tab, cam, src.position, src.intensity, w, h)
+        return render_glow(self.ctx, tab, cam, src.position, src.intensity, w, h, air_box=air_box(storm.scene))

@@ -14,6 +14,12 @@
 #ifndef CLOUD_SCALE
 #define CLOUD_SCALE 1   // the cloud's textures have CLOUD_SCALE× this target's resolution (a coarse glow pass)
 #endif
+#ifndef AIR_BOX
+#define AIR_BOX 0   // 1: the air ends at the box [box_lo, box_hi] (a bounded atmosphere): no glow beyond it
+#endif
+#if AIR_BOX
+#include "air_box.glsl"
+#endif
 #ifndef EXITANT_PROFILE
 #define EXITANT_PROFILE 0   // 1: a virtual source on cloud faces of normal g_normal (glow_common.glsl)
 #endif
@@ -50,18 +56,27 @@ void main() {
 #define GLOW_ALL(e, r, p) glow_term(e, r, p)
 #define GLOW_BEYOND(e, r, p, t) glow_beyond(e, r, p, t)
 #endif
+    // G(a), the glow beyond eye distance a: the air's glow is G(0) − G(t_end), t_end where the ray leaves the air
+#if AIR_BOX
+    float tend = exit_dist(cam_eye, e);
+    vec3 g_end = GLOW_BEYOND(e, g_rel, g_power, tend);
+#else
+    float tend = 1e30;
+    vec3 g_end = vec3(0.0);
+#endif
 #if CLOUD_SPLIT
     ivec2 px = min(ivec2(gl_FragCoord.xy) * CLOUD_SCALE + CLOUD_SCALE / 2, textureSize(cloud_colour, 0) - 1);
     float Tc = texelFetch(cloud_colour, px, 0).a;
     float D = texelFetch(cloud_depth, px, 0).r;
     if (Tc > 0.999999) {
-        frag = vec4(GLOW_ALL(e, g_rel, g_power), 0.0);
+        frag = vec4(GLOW_ALL(e, g_rel, g_power) - g_end, 0.0);
     } else {
-        // [0, t̄) + T_c [t̄, ∞) = the whole glow − (1 − T_c) × the glow beyond t̄ (one more lookup)
-        float tbar = D / (1.0 - Tc);
-        frag = vec4(GLOW_ALL(e, g_rel, g_power) - (1.0 - Tc) * GLOW_BEYOND(e, g_rel, g_power, tbar), 0.0);
+        // [0, t̄) + T_c [t̄, t_end) = G(0) − (1 − T_c) G(t̄) − T_c G(t_end) (one more lookup; t̄ ≤ t_end)
+        float tbar = min(D / (1.0 - Tc), tend);
+        frag = vec4(GLOW_ALL(e, g_rel, g_power) - (1.0 - Tc) * GLOW_BEYOND(e, g_rel, g_power, tbar) - Tc * g_end,
+                    0.0);
     }
 #else
-    frag = vec4(GLOW_ALL(e, g_rel, g_power), 0.0);
+    frag = vec4(GLOW_ALL(e, g_rel, g_power) - g_end, 0.0);
 #endif
 }

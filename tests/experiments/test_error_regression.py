@@ -37,16 +37,17 @@ BOUNDS = {
     "tiny-ms-single": {"rel_mse": (7.9814, 8.2), "away": (0.0007, 0.002), "cloud": (0.0098, 0.014)},
     "fig5-ms-single": {"rel_mse": (0.0666, 0.072), "away": (0.0017, 0.003), "cloud": (0.0145, 0.019)},
     # fig6e re-measured 2026-12-14 after the sky pass's exact sky light, its higher orders and the cloud's
-    # shadow on the sunlit air (fastpath.sky_light, sky_transport, sun_shadow): single scattering away from
-    # the channel 0.0086 → 0.0091 and in the cloud 0.0365 → 0.0393 (a too-dark sky had hidden the glow's excess)
-    "fig6e-ms-single": {"rel_mse": (0.1690, 0.18), "away": (0.0091, 0.011), "cloud": (0.0393, 0.045)},
+    # shadow on the sunlit air (fastpath.sky_light, sky_transport, sun_shadow) and the glow's end at the air
+    # box (fastpath.glow.GlowSplat's air_box): single scattering in the cloud 0.0365 → 0.0392 (a too-dark
+    # sky had hidden some of the glow's excess there)
+    "fig6e-ms-single": {"rel_mse": (0.1689, 0.18), "away": (0.0084, 0.011), "cloud": (0.0392, 0.045)},
     # (re-stored 2026-12-14 with 2, 3 and 4 times the samples: 65536, 49152 and 4096 spp)
     "tiny-ms": {"mean_rel_error": (0.0907, 0.096), "mean_rel_error_pooled4": (0.0645, 0.070),
                 "rel_mse": (1.3562, 1.385), "away": (0.0022, 0.004), "cloud": (0.0055, 0.008)},
     "fig5-ms": {"mean_rel_error": (0.0938, 0.099), "mean_rel_error_pooled4": (0.0722, 0.078),
                 "rel_mse": (0.0163, 0.020), "away": (0.0037, 0.006), "cloud": (-0.0003, 0.003)},
-    "fig6e-ms": {"mean_rel_error": (0.0925, 0.097), "mean_rel_error_pooled4": (0.0813, 0.086),
-                 "rel_mse": (0.2941, 0.31), "away": (0.0301, 0.034), "cloud": (0.0763, 0.082)},
+    "fig6e-ms": {"mean_rel_error": (0.0910, 0.096), "mean_rel_error_pooled4": (0.0805, 0.086),
+                 "rel_mse": (0.2941, 0.31), "away": (0.0300, 0.034), "cloud": (0.0763, 0.082)},
 }
 
 

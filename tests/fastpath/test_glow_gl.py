@@ -212,3 +212,70 @@ def test_gl_glow_of_sources_with_normals_is_the_isotropic_glow_times_the_profile
         dt.release()
     assert want.max() > 0
     np.testing.assert_allclose(got, want, rtol=3e-4, atol=1e-7 * want.max())
+
+
+def _low_sky(tiny_scene):
+    """tiny without its cloud in a bounded atmosphere whose top (2.5 km) and bottom (−0.1 km) cut through the glow's window."""
+    import scene
+    return scene.build_storm(scene.with_overrides(tiny_scene, {"atmosphere.bounded": True, "atmosphere.top": 2.5,
+                                                               "atmosphere.bottom": -0.1, "atmosphere.extent": 50.0,
+                                                               "cloud.generator": "none"}))
+
+
+def test_the_glow_ends_where_the_air_ends(gl_ctx, tiny_scene):
+    """With ``air_box`` each source's glow is the table's from the eye to where the pixel's ray leaves the air
+    (:func:`glow_between_lookup` from 0 to that exit): less than the whole window where the ray leaves it early,
+    the same where it does not."""
+    from fastpath.glow_table import glow_between_lookup
+    from scene.atmosphere import air_box, exit_distance
+    st = _low_sky(tiny_scene)
+    cam = st.scene.camera
+    eye = np.asarray(cam.position)
+    tab = build_table(st.air, 1.5, 64, 48)
+    pos, power = st.sources.position, st.sources.intensity
+    box = air_box(st.scene)
+    got = render_glow(gl_ctx, tab, cam, pos, power, cam.width, cam.height, air_box=box)
+    d = pixel_directions(cam)
+    tend = exit_distance(*box, np.broadcast_to(eye, d.shape), d)
+    want = sum(glow_between_lookup(tab, eye, d, x, p, 0.0, tend) for x, p in zip(pos, power))
+    whole = glow_lookup(tab, eye, d, pos, power)
+    lit = want > 1e-6 * want.max()
+    np.testing.assert_allclose(got[lit], want[lit], rtol=1e-4)
+    cut = whole.sum(-1) > 1.01 * want.sum(-1)
+    assert cut.mean() > 0.05 and (~cut).mean() > 0.5    # measured 0.091 of the pixels lose over 1 %
+    assert np.all(want <= whole * (1 + 1e-9))
+
+
+def test_the_glow_split_at_the_cloud_ends_where_the_air_ends(gl_ctx, tiny_scene):
+    """Split at the cloud as well: [0, t̄') whole and T_c [t̄', t_end), t̄' = min(t̄, t_end)."""
+    from fastpath.glow import render_split_glow
+    from fastpath.glow_table import glow_between_lookup
+    from scene.atmosphere import air_box, exit_distance
+    st = _low_sky(tiny_scene)
+    cam = st.scene.camera
+    eye = np.asarray(cam.position)
+    W, H = cam.width, cam.height
+    tab = build_table(st.air, 1.5, 64, 48)
+    pos, power = st.sources.position, st.sources.intensity
+    box = air_box(st.scene)
+    colour, depth = random_cloud(W, H, 7)
+    with cloud_textures(gl_ctx, colour, depth) as cloud:
+        got = render_split_glow(gl_ctx, tab, cam, pos, power, W, H, cloud, 1, "test_box", air_box=box)
+    d = pixel_directions(cam)
+    tend = exit_distance(*box, np.broadcast_to(eye, d.shape), d)
+    Tc = colour[::-1, :, 3].astype(np.float32)            # GL rows to the image's
+    one_minus = (1 - Tc).astype(np.float32)
+    tbar = np.minimum((depth[::-1].astype(np.float32) / one_minus).astype(np.float64), tend)
+    want = sum(glow_between_lookup(tab, eye, d, x, p, 0.0, tbar)
+               + Tc[..., None] * glow_between_lookup(tab, eye, d, x, p, tbar, tend) for x, p in zip(pos, power))
+    lit = want > 1e-6 * want.max()
+    np.testing.assert_allclose(got[lit], want[lit], rtol=1e-3)
+
+
+def test_a_bounded_glow_needs_the_splat_method(gl_ctx, tiny_scene):
+    from scene.atmosphere import air_box
+    st = _low_sky(tiny_scene)
+    tab = build_table(st.air, 1.5, 16, 16)
+    with pytest.raises(ValueError, match="needs method = 'splat'"):
+        render_glow(gl_ctx, tab, st.scene.camera, st.sources.position, st.sources.intensity, 8, 6,
+                    method="fullscreen", air_box=air_box(st.scene))
