@@ -45,6 +45,7 @@ from .sun_shadow import SunShadowMap
 N_STEPS = 64
 """Midpoint steps along each pixel's air segment."""
 
+
 def has_sky_pass(storm: Storm) -> bool:
     """Whether the scene has a sun or a sky for this pass to render."""
     sc = storm.scene
@@ -115,7 +116,7 @@ _TEXTURES: dict[tuple[int, int], tuple[object, moderngl.Texture | moderngl.Textu
 
 
 def _texture(ctx: moderngl.Context, obj):
-    """The texture of a :class:`SkyTable` (n_mu × n_z RGB32F, nearest: the shader interpolates) or of a
+    """The texture of a :class:`SkyTable` (n_mu × n_z RGB32F, bilinear, clamped to its edges) or of a
     :class:`SunShadowMap` (n_u × n_v × n_w R32F, trilinear, clamped to its edges)."""
     key = (id(ctx), id(obj))
     hit = _TEXTURES.get(key)
@@ -124,7 +125,7 @@ def _texture(ctx: moderngl.Context, obj):
     if isinstance(obj, SkyTable):
         K = np.ascontiguousarray(obj.K, dtype=np.float32)   # rows z, texels μ
         tex = ctx.texture((K.shape[1], K.shape[0]), 3, data=K.tobytes(), dtype="f4")
-        tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
     else:
         n_w, n_v, n_u = obj.shape
         tex = ctx.texture3d((n_u, n_v, n_w), 1, data=np.ascontiguousarray(obj.tau, dtype=np.float32).tobytes(),

@@ -53,7 +53,8 @@ float sun_shadow(vec3 x) {
     vec3 r = x - sh_origin;
     vec3 g = vec3(dot(r, sh_u), dot(r, sh_v), dot(r, sh_w)) / sh_h;
     vec3 n = vec3(textureSize(sun_tau, 0));
-    if (g.x < -0.5 || g.x > n.x - 0.5 || g.y < -0.5 || g.y > n.y - 0.5) return 1.0;
+    // across the light outside the map, or on the sun's side of it (node 0 holds τ = 0): no fetch
+    if (g.x < -0.5 || g.x > n.x - 0.5 || g.y < -0.5 || g.y > n.y - 0.5 || g.z <= 0.0) return 1.0;
     return exp(-texture(sun_tau, (clamp(g, vec3(0.0), n - 1.0) + 0.5) / n).r);
 }
 #endif
@@ -66,18 +67,11 @@ uniform sampler2D cloud_depth;    // r: Σ d_j (T before j − T after j), km
 #endif
 out vec4 frag;
 
-// K(z, μ) between the table's nodes
+// K(z, μ) between the table's nodes: the texture's bilinear filter, node i at texel centre i (clamped at the ends)
 vec3 sky_inscatter(float z, float mu) {
-    ivec2 n = textureSize(sky_K, 0);
-    float fz = clamp((z - sky_z.x) / (sky_z.y - sky_z.x), 0.0, 1.0) * float(n.y - 1);
-    float fm = clamp((mu + 1.0) * 0.5, 0.0, 1.0) * float(n.x - 1);
-    int iz = min(int(fz), n.y - 2);
-    int im = min(int(fm), n.x - 2);
-    float az = fz - float(iz);
-    float am = fm - float(im);
-    vec3 a = mix(texelFetch(sky_K, ivec2(im, iz), 0).rgb, texelFetch(sky_K, ivec2(im + 1, iz), 0).rgb, am);
-    vec3 b = mix(texelFetch(sky_K, ivec2(im, iz + 1), 0).rgb, texelFetch(sky_K, ivec2(im + 1, iz + 1), 0).rgb, am);
-    return mix(a, b, az);
+    vec2 n = vec2(textureSize(sky_K, 0));
+    vec2 f = vec2(clamp((mu + 1.0) * 0.5, 0.0, 1.0), clamp((z - sky_z.x) / (sky_z.y - sky_z.x), 0.0, 1.0)) * (n - 1.0);
+    return texture(sky_K, (f + 0.5) / n).rgb;
 }
 
 void main() {
