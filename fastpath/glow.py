@@ -143,8 +143,10 @@ class GlowSplat:
     outward normal (the diffusion's virtual sources), and its glow is multiplied per pixel by the ray's mean
     of its exitant profile (:func:`exitant_profile_factor`, ``EXITANT_PROFILE`` in the shader). With
     ``air_box`` = (lo, hi), a bounded atmosphere's box (:func:`scene.atmosphere.air_box`), the air ends where
-    the pixel's ray leaves it: the glow beyond, which the table would count, is taken off by one more lookup
-    (``AIR_BOX`` in the shader; :func:`fastpath.glow_table.glow_between_lookup` from 0 to the exit is its oracle).
+    the pixel's ray leaves it, and with ``ground`` = (height, extent), an opaque ground square
+    (:class:`scene.spec.GroundSpec`), where it meets the ground: the glow beyond, which the table would count,
+    is taken off by one more lookup (``AIR_BOX``, ``GROUND_END`` in the shader;
+    :func:`fastpath.glow_table.glow_between_lookup` from 0 to that end is its oracle).
     V̄ still averages the cloud's shadow over the table's whole window along the ray, the air beyond the box
     included. On fig6e at 45×30 the box took 0.6–0.9 % of the single-scattering glow's light off the image
     and 3–6 % off its top rows, where the rays leave the air 12 km up within the window.
@@ -153,7 +155,7 @@ class GlowSplat:
     def __init__(self, ctx: moderngl.Context, table: GlowTable, cam: CameraSpec, lights: np.ndarray,
                  intensity: np.ndarray, width: int, height: int, cloud: tuple | None = None, cloud_scale: int = 1,
                  shadow: ShadowedGlow | None = None, normals: np.ndarray | None = None,
-                 air_box: tuple[np.ndarray, np.ndarray] | None = None):
+                 air_box: tuple[np.ndarray, np.ndarray] | None = None, ground: tuple[float, float] | None = None):
         self.ctx = ctx
         self.cloud = cloud
         n = len(lights)
@@ -161,8 +163,8 @@ class GlowSplat:
             raise ValueError("a glow is either shadowed (channel sources) or has emitter normals (virtual sources)")
         defines = {**_table_defines(table), "CLOUD_SPLIT": int(cloud is not None), "CLOUD_SCALE": int(cloud_scale),
                    "DIRECT_SHADOW": int(shadow is not None), "EXITANT_PROFILE": int(normals is not None),
-                   "AIR_BOX": int(air_box is not None)}
-        self.air_box = air_box
+                   "AIR_BOX": int(air_box is not None), "GROUND_END": int(ground is not None)}
+        self.air_box, self.ground = air_box, ground
         self.tex = _table_texture(ctx, table)
         self.prog = program(ctx, vertex="glow_splat.vert", geometry="glow_splat.geom", fragment="glow_splat.frag",
                             defines=defines)
@@ -246,6 +248,9 @@ class GlowSplat:
         if self.air_box is not None:
             self.prog["box_lo"].value = tuple(float(x) for x in self.air_box[0])
             self.prog["box_hi"].value = tuple(float(x) for x in self.air_box[1])
+        if self.ground is not None:
+            self.prog["ground_h"].value = float(self.ground[0])
+            self.prog["ground_extent"].value = float(self.ground[1])
         if self.cloud is not None:
             self.prog["cloud_colour"].value = 1
             self.prog["cloud_depth"].value = 2
@@ -268,19 +273,20 @@ class GlowSplat:
 
 def render_glow(ctx: moderngl.Context, table: GlowTable, cam: CameraSpec, lights: np.ndarray,
                 intensity: np.ndarray, width: int, height: int, method: str = "splat",
-                air_box: tuple | None = None) -> np.ndarray:
-    """(height, width, 3) glow radiance, W km⁻² sr⁻¹ (``air_box``: see :class:`GlowSplat`; the splat method)."""
+                air_box: tuple | None = None, ground: tuple | None = None) -> np.ndarray:
+    """(height, width, 3) glow radiance, W km⁻² sr⁻¹ (``air_box``, ``ground``: see :class:`GlowSplat`; the splat
+    method)."""
     if method not in METHODS:
         raise ValueError(f"method = {method!r}: must be one of {METHODS}")
-    if air_box is not None and method != "splat":
-        raise ValueError(f"method = {method!r}: a bounded atmosphere's glow (air_box) needs method = 'splat'")
+    if (air_box is not None or ground is not None) and method != "splat":
+        raise ValueError(f"method = {method!r}: a glow that ends at the air box or the ground needs method = 'splat'")
     _, fbo = float_target(ctx, width, height, "glow")
     fbo.use()
     fbo.clear(0.0, 0.0, 0.0, 0.0)
     n = len(lights)
     if method == "splat":
         if n:
-            splat = GlowSplat(ctx, table, cam, lights, intensity, width, height, air_box=air_box)
+            splat = GlowSplat(ctx, table, cam, lights, intensity, width, height, air_box=air_box, ground=ground)
             try:
                 splat.draw()
             finally:
@@ -323,19 +329,19 @@ def render_glow_sun(ctx: moderngl.Context, table, cam: CameraSpec, lights: np.nd
 def render_split_glow(ctx: moderngl.Context, table: GlowTable, cam: CameraSpec, lights: np.ndarray,
                       intensity: np.ndarray, width: int, height: int, cloud: tuple, cloud_scale: int = 1,
                       name: str = "glow", shadow: ShadowedGlow | None = None,
-                      air_box: tuple | None = None) -> np.ndarray:
+                      air_box: tuple | None = None, ground: tuple | None = None) -> np.ndarray:
     """(height, width, 3) glow radiance split at the cloud (:class:`GlowSplat` with ``cloud``, ``cloud_scale``,
-    ``shadow`` and ``air_box``), W km⁻² sr⁻¹, into the pooled target ``name``."""
+    ``shadow``, ``air_box`` and ``ground``), W km⁻² sr⁻¹, into the pooled target ``name``."""
     return render_split_glows(ctx, [(table, lights, intensity, shadow)], cam, width, height, cloud, cloud_scale,
-                              name, air_box)
+                              name, air_box, ground)
 
 
 def render_split_glows(ctx: moderngl.Context, passes: list[tuple], cam: CameraSpec, width: int, height: int,
                        cloud: tuple, cloud_scale: int = 1, name: str = "glow",
-                       air_box: tuple | None = None) -> np.ndarray:
+                       air_box: tuple | None = None, ground: tuple | None = None) -> np.ndarray:
     """The sum of :func:`render_split_glow` over ``passes`` of (table, lights, intensity, shadow or None[, normals
-    or None]), in one target and one read-back (``normals``, ``air_box``: see :class:`GlowSplat`)."""
-    with _splats(ctx, passes, cam, width, height, cloud, cloud_scale, air_box) as splats:
+    or None]), in one target and one read-back (``normals``, ``air_box``, ``ground``: see :class:`GlowSplat`)."""
+    with _splats(ctx, passes, cam, width, height, cloud, cloud_scale, air_box, ground) as splats:
         _, fbo = _draw_splats(ctx, splats, width, height, name)
         out = read_rgb(fbo, width, height)
         check(ctx, "glow pass (split at the cloud)")
@@ -344,17 +350,17 @@ def render_split_glows(ctx: moderngl.Context, passes: list[tuple], cam: CameraSp
 
 def render_glow_frame(ctx: moderngl.Context, fine: list[tuple], coarse: list[tuple], cam: CameraSpec, width: int,
                       height: int, cloud: tuple, scale: int, name: str = "glow",
-                      air_box: tuple | None = None) -> np.ndarray:
+                      air_box: tuple | None = None, ground: tuple | None = None) -> np.ndarray:
     """(height, width, 3) W km⁻² sr⁻¹: the ``fine`` passes (as :func:`render_split_glows`) plus the ``coarse``
     ones drawn at 1/``scale`` (:func:`coarse_size`, ``cloud_scale`` = ``scale``) and added bilinearly
     upsampled, all on the GPU with one read-back (``upsample_add.frag``; :func:`upsample` is its oracle:
-    the sum equals ``render_split_glows(fine) + upsample(render_split_glows(coarse))``; ``air_box``: see
-    :class:`GlowSplat`)."""
+    the sum equals ``render_split_glows(fine) + upsample(render_split_glows(coarse))``; ``air_box``, ``ground``:
+    see :class:`GlowSplat`)."""
     if not coarse or scale == 1:
-        return render_split_glows(ctx, fine + coarse, cam, width, height, cloud, 1, name, air_box)
+        return render_split_glows(ctx, fine + coarse, cam, width, height, cloud, 1, name, air_box, ground)
     cw, ch = coarse_size(width, height, scale)
-    with _splats(ctx, coarse, cam, cw, ch, cloud, scale, air_box) as coarse_splats, \
-            _splats(ctx, fine, cam, width, height, cloud, 1, air_box) as fine_splats:
+    with _splats(ctx, coarse, cam, cw, ch, cloud, scale, air_box, ground) as coarse_splats, \
+            _splats(ctx, fine, cam, width, height, cloud, 1, air_box, ground) as fine_splats:
         c_tex, _ = _draw_splats(ctx, coarse_splats, cw, ch, name + "_coarse")
         _, fbo = _draw_splats(ctx, fine_splats, width, height, name)
         fbo.use()
@@ -379,14 +385,14 @@ def render_glow_frame(ctx: moderngl.Context, fine: list[tuple], coarse: list[tup
 
 @contextmanager
 def _splats(ctx: moderngl.Context, passes: list[tuple], cam: CameraSpec, width: int, height: int, cloud: tuple,
-            cloud_scale: int, air_box: tuple | None = None):
+            cloud_scale: int, air_box: tuple | None = None, ground: tuple | None = None):
     """The :class:`GlowSplat` of each (table, lights, intensity, shadow[, normals]) pass, released on exit."""
     splats = []
     try:
         for table, lights, intensity, shadow, *rest in passes:
             splats.append(GlowSplat(ctx, table, cam, lights, intensity, width, height, cloud=cloud,
                                     cloud_scale=cloud_scale, shadow=shadow, normals=rest[0] if rest else None,
-                                    air_box=air_box))
+                                    air_box=air_box, ground=ground))
         yield splats
     finally:
         for splat in splats:

@@ -14,9 +14,9 @@ traces every shadow ray through the cloud). With a bounded atmosphere the sun
 adds (ρ_g / π) cos θ_s E_s(x) (no cloud shadow: v_s = 1, the approximation)
 and the sky ρ_g L_sky e^{−σ_t ℓ(x, +z)} (its irradiance π L_sky, with the
 zenith's transmittance). The renderer multiplies L_g by the
-cloud's transmittance in front of each pixel. Not modelled here, and measured
-against the reference instead: the glow's integral still runs past the
-ground, and the ground's light scattered by the air.
+cloud's transmittance in front of each pixel, and the glow's rays end at the
+ground (:class:`fastpath.glow.GlowSplat`'s ``ground``). Not modelled here, and
+measured against the reference instead: the ground's light scattered by the air.
 
 :func:`ground_oracle` is the same sum in NumPy at the pixel centres.
 """

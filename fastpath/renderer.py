@@ -8,8 +8,9 @@ Layers (radiance W km⁻² sr⁻¹ at 675/520/460 nm, (H, W, 3), row 0 at the to
   transmittance between it and the eye (beyond the paper, whose table ignores
   the cloud: a source inside the cloud lights little of the air outside);
   without a cloud it is the glow alone; with a ground, plus ``ground``. In
-  a bounded atmosphere the glow ends where the pixel's ray leaves the air
-  (:class:`fastpath.glow.GlowSplat`'s ``air_box``). This is what the Mitsuba
+  a bounded atmosphere the glow ends where the pixel's ray leaves the air,
+  and with a ground where it meets the ground (:class:`fastpath.glow.GlowSplat`'s
+  ``air_box``, ``ground``). This is what the Mitsuba
   reference sees.
 * ``strokes`` — the channels (§3), each segment attenuated by the air and by
   the cloud between it and the eye.
@@ -91,6 +92,12 @@ class Frame:
     """GL renderer, table and cloud settings: for the sidecar."""
     cloud: np.ndarray | None = None
     """(H, W, 3) the cloud's billboards (or impostors) alone, before the glow: a by-product of the view pass."""
+
+
+def ground_end(sc) -> tuple[float, float] | None:
+    """(height, extent) of the scene's ground, where the glow's rays end (:class:`fastpath.glow.GlowSplat`), or
+    None without one."""
+    return (float(sc.ground.height), float(sc.ground.extent)) if sc.ground.enabled else None
 
 
 def _eye_optical_depth(storm: Storm, eye: np.ndarray, points: np.ndarray, step: float) -> np.ndarray:
@@ -372,7 +379,8 @@ class FastRenderer:
                 def glow(cloud_tex):
                     # smooth light (the higher orders, the virtual sources) on coarse passes, upsampled on the GPU
                     return render_glow_frame(ctx, [(tab, g_pos, g_int, shadow)], coarse_passes, cam, w, h,
-                                             cloud_tex, v_scale, air_box=air_box(storm.scene))
+                                             cloud_tex, v_scale, air_box=air_box(storm.scene),
+                                             ground=ground_end(storm.scene))
             split_sky: dict = {}
             if has_sky_pass(storm):
                 # the sky pass is split at the cloud's mean depth like the glow: the sunlit air between the
@@ -637,4 +645,5 @@ class FastRenderer:
         src = storm.sources
         if glow_model == "sun2005":
             return render_glow_sun(self.ctx, tab, cam, src.position, src.intensity, w, h)
-        return render_glow(self.ctx, tab, cam, src.position, src.intensity, w, h, air_box=air_box(storm.scene))
+        return render_glow(self.ctx, tab, cam, src.position, src.intensity, w, h, air_box=air_box(storm.scene),
+                           ground=ground_end(storm.scene))

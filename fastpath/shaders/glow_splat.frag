@@ -17,8 +17,15 @@
 #ifndef AIR_BOX
 #define AIR_BOX 0   // 1: the air ends at the box [box_lo, box_hi] (a bounded atmosphere): no glow beyond it
 #endif
+#ifndef GROUND_END
+#define GROUND_END 0   // 1: the ray ends at the opaque ground square z = ground_h, |x|, |y| <= ground_extent
+#endif
 #if AIR_BOX
 #include "air_box.glsl"
+#endif
+#if GROUND_END
+uniform float ground_h;
+uniform float ground_extent;
 #endif
 #ifndef EXITANT_PROFILE
 #define EXITANT_PROFILE 0   // 1: a virtual source on cloud faces of normal g_normal (glow_common.glsl)
@@ -57,11 +64,21 @@ void main() {
 #define GLOW_BEYOND(e, r, p, t) glow_beyond(e, r, p, t)
 #endif
     // G(a), the glow beyond eye distance a: the air's glow is G(0) − G(t_end), t_end where the ray leaves the air
-#if AIR_BOX
-    float tend = exit_dist(cam_eye, e);
-    vec3 g_end = GLOW_BEYOND(e, g_rel, g_power, tend);
-#else
+    // or meets the ground
     float tend = 1e30;
+#if AIR_BOX
+    tend = exit_dist(cam_eye, e);
+#endif
+#if GROUND_END
+    if (e.z < 0.0) {
+        float tg = (ground_h - cam_eye.z) / e.z;
+        vec3 xg = cam_eye + tg * e;
+        if (tg > 0.0 && abs(xg.x) <= ground_extent && abs(xg.y) <= ground_extent) tend = min(tend, tg);
+    }
+#endif
+#if AIR_BOX || GROUND_END
+    vec3 g_end = tend < 1e29 ? GLOW_BEYOND(e, g_rel, g_power, tend) : vec3(0.0);
+#else
     vec3 g_end = vec3(0.0);
 #endif
 #if CLOUD_SPLIT

@@ -279,3 +279,29 @@ def test_a_bounded_glow_needs_the_splat_method(gl_ctx, tiny_scene):
     with pytest.raises(ValueError, match="needs method = 'splat'"):
         render_glow(gl_ctx, tab, st.scene.camera, st.sources.position, st.sources.intensity, 8, 6,
                     method="fullscreen", air_box=air_box(st.scene))
+
+
+def test_the_glow_ends_at_the_ground(gl_ctx, tiny_scene):
+    """With ``ground`` each source's glow is the table's from the eye to where the pixel's ray meets the ground
+    square (the ground is opaque: the reference sees no air beyond it); rays that miss it keep their glow."""
+    import scene
+    from fastpath.glow_table import glow_between_lookup
+    from scene.atmosphere import ground_distance
+    st = scene.build_storm(scene.with_overrides(tiny_scene, {"ground.enabled": True, "ground.height": 0.0,
+                                                             "ground.extent": 20.0, "camera.look_at": [0.0, 0.0, 0.8]}))
+    cam = st.scene.camera
+    eye = np.asarray(cam.position)
+    tab = build_table(st.air, 1.5, 64, 48)
+    pos, power = st.sources.position, st.sources.intensity
+    g = st.scene.ground
+    got = render_glow(gl_ctx, tab, cam, pos, power, cam.width, cam.height, ground=(g.height, g.extent))
+    d = pixel_directions(cam)
+    tg = ground_distance(g, eye, d)
+    want = sum(glow_between_lookup(tab, eye, d, x, p, 0.0, np.minimum(tg, 1e30)) for x, p in zip(pos, power))
+    whole = glow_lookup(tab, eye, d, pos, power)
+    lit = want > 1e-6 * want.max()
+    np.testing.assert_allclose(got[lit], want[lit], rtol=1e-4)
+    assert np.all(np.abs(got[~lit]) <= 1e-5 * want.max())
+    hit = np.isfinite(tg)
+    cut = whole.sum(-1) > 1.01 * want.sum(-1)
+    assert not np.any(cut & ~hit) and cut.mean() > 0.03  # measured 0.066 (of the 46 % that see the ground)
