@@ -19,9 +19,10 @@ Its mean over e is σ_s/(4π) ∫ e^{−σ_t ℓ} dω, for a slab ½ σ_s [E₂(
 
 It replaced an average over the six axis directions, as if the phase were
 isotropic and the sky's light arrived along the axes only: on fig6e's air
-alone (no cloud, no stroke; 45×30, against the single-scattering reference)
-that sky was 4.5 % (G) and 10 % (B) dark over the image, 40 % in the rows
-below the horizon; the table is within 0.4 % over the image.
+alone (no cloud, no stroke; 45×30, against the single-scattering reference,
+``tests/experiments/test_sky_vs_reference.py``) that sky was 4.5 % (G) and
+10 % (B) dark over the image, 40 % in blue just below the horizon; the table
+is within 0.4 % over the image.
 """
 
 from __future__ import annotations

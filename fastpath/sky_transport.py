@@ -24,9 +24,9 @@ unit area each way; its first collisions are the pass's L_sky K. The pass adds
 ∫ e^{−σ_t t} J̄_{≥2}(z(t)) dt along each pixel, with the same midpoint steps.
 
 On fig6e's air alone (no cloud, no stroke; 45×30 against a 1024-spp hybrid
-reference) the sky's higher orders took the image from 0.98 / 0.92 (G/B) of
-the reference to 1.00 / 0.98; red, where the sun's orders dominate, reads
-1.07 either way.
+reference, ``tests/experiments/test_sky_vs_reference.py``) the sky's higher
+orders took the image from 0.98 / 0.92 (G/B) of the reference to 1.00 / 0.98;
+red, where the sun's orders dominate, reads 1.07 either way.
 
 Not modelled: the cloud in the photons' way (its shadow, and the sunlight
 it reflects into the air), and the box's walls (a photon is never lost

@@ -2,8 +2,9 @@
 
 Fixtures:
 
-* ``tiny_scene`` / ``fig5_scene`` — the presets ``experiments/scenes/tiny.toml``
-  and ``fig5.toml`` as :class:`scene.Scene` (session scope).
+* ``tiny_scene`` / ``fig5_scene`` / ``fig6e_scene`` — the presets
+  ``experiments/scenes/tiny.toml``, ``fig5.toml`` and ``fig6e.toml`` (the sunset)
+  as :class:`scene.Scene` (session scope).
 * ``tiny_storm`` — ``tiny_scene`` resolved by :func:`scene.build_storm`.
 * ``require_backends`` — True when a missing backend must fail the run instead
   of skipping it: set by the README's test command (``TESTBED_REQUIRE_BACKENDS=1``,
@@ -40,6 +41,11 @@ def tiny_scene() -> scene.Scene:
 @pytest.fixture(scope="session")
 def fig5_scene() -> scene.Scene:
     return scene.load(SCENES / "fig5.toml")
+
+
+@pytest.fixture(scope="session")
+def fig6e_scene() -> scene.Scene:
+    return scene.load(SCENES / "fig6e.toml")
 
 
 @pytest.fixture(scope="session")
