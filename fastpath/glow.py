@@ -148,8 +148,9 @@ class GlowSplat:
     is taken off by one more lookup (``AIR_BOX``, ``GROUND_END`` in the shader;
     :func:`fastpath.glow_table.glow_between_lookup` from 0 to that end is its oracle).
     V̄ still averages the cloud's shadow over the table's whole window along the ray, the air beyond the box
-    included. On fig6e at 45×30 the box took 0.6–0.9 % of the single-scattering glow's light off the image
-    and 3–6 % off its top rows, where the rays leave the air 12 km up within the window.
+    included. On fig6e at 45×30 (T = 15 km; a quadrature of its glow without the cloud) the box takes light
+    worth 0.6–0.9 % of the single-scattering reference's image off the glow, 3–6 % in its top rows, whose rays
+    leave the air 12 km up within the window.
     """
 
     def __init__(self, ctx: moderngl.Context, table: GlowTable, cam: CameraSpec, lights: np.ndarray,

@@ -9,9 +9,8 @@ Layers (radiance W km⁻² sr⁻¹ at 675/520/460 nm, (H, W, 3), row 0 at the to
   the cloud: a source inside the cloud lights little of the air outside);
   without a cloud it is the glow alone; with a ground, plus ``ground``. In
   a bounded atmosphere the glow ends where the pixel's ray leaves the air,
-  and with a ground where it meets the ground (:class:`fastpath.glow.GlowSplat`'s
-  ``air_box``, ``ground``). This is what the Mitsuba
-  reference sees.
+  and with a ground where it meets the ground (``air_box`` and ``ground`` of
+  :class:`fastpath.glow.GlowSplat`). This is what the Mitsuba reference sees.
 * ``strokes`` — the channels (§3), each segment attenuated by the air and by
   the cloud between it and the eye.
 * ``ground`` — with a ground (Fig. 7's terrain): its Lambertian radiance from
@@ -481,7 +480,7 @@ class FastRenderer:
     def sky_inputs(self, storm: Storm, times: dict | None = None):
         """(:class:`fastpath.sky_light.SkyTable`, :class:`fastpath.sun_shadow.SunShadowMap` or None) of the sky
         pass, made once per storm's physics (the shadow map with a sun and a cloud; ``times["sky_tables"]``: the
-        time it took, 0 when cached)."""
+        time it took, next to nothing when cached)."""
         from .sky_light import sky_table
         from .sun_shadow import sun_shadow_map
         key = storm.physical_hash

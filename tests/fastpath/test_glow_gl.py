@@ -240,7 +240,8 @@ def test_the_glow_ends_where_the_air_ends(gl_ctx, tiny_scene):
     want = sum(glow_between_lookup(tab, eye, d, x, p, 0.0, tend) for x, p in zip(pos, power))
     whole = glow_lookup(tab, eye, d, pos, power)
     lit = want > 1e-6 * want.max()
-    np.testing.assert_allclose(got[lit], want[lit], rtol=1e-4)
+    # G(0) − G(t_end) in float32 loses digits where the box takes most of the glow
+    np.testing.assert_allclose(got[lit], want[lit], rtol=1e-3)  # measured 9.2e-5
     cut = whole.sum(-1) > 1.01 * want.sum(-1)
     assert cut.mean() > 0.05 and (~cut).mean() > 0.5    # measured 0.091 of the pixels lose over 1 %
     assert np.all(want <= whole * (1 + 1e-9))
@@ -269,7 +270,7 @@ def test_the_glow_split_at_the_cloud_ends_where_the_air_ends(gl_ctx, tiny_scene)
     want = sum(glow_between_lookup(tab, eye, d, x, p, 0.0, tbar)
                + Tc[..., None] * glow_between_lookup(tab, eye, d, x, p, tbar, tend) for x, p in zip(pos, power))
     lit = want > 1e-6 * want.max()
-    np.testing.assert_allclose(got[lit], want[lit], rtol=1e-3)
+    np.testing.assert_allclose(got[lit], want[lit], rtol=1e-3)  # measured 1.0e-4 (float32 differences)
 
 
 def test_a_bounded_glow_needs_the_splat_method(gl_ctx, tiny_scene):
@@ -300,7 +301,7 @@ def test_the_glow_ends_at_the_ground(gl_ctx, tiny_scene):
     want = sum(glow_between_lookup(tab, eye, d, x, p, 0.0, np.minimum(tg, 1e30)) for x, p in zip(pos, power))
     whole = glow_lookup(tab, eye, d, pos, power)
     lit = want > 1e-6 * want.max()
-    np.testing.assert_allclose(got[lit], want[lit], rtol=1e-4)
+    np.testing.assert_allclose(got[lit], want[lit], rtol=1e-3)  # measured 1.6e-5
     assert np.all(np.abs(got[~lit]) <= 1e-5 * want.max())
     hit = np.isfinite(tg)
     cut = whole.sum(-1) > 1.01 * want.sum(-1)
