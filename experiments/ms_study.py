@@ -24,7 +24,7 @@ error over the cloud's pixels and over the clear air apart (with the
 reference's noise floor of each), and against the single-scattering
 reference as well. The frame time with and without the
 approximation is the median of ``--repeats`` warm frames at ``--timing-width``
-(the paper's 720), measured in one run: the issue's budget is 1.5×; the
+(the paper's 720), measured in one run with the models in turn (round robin): the issue's budget is 1.5×; the
 diffusion's solve, once per lighting, is timed apart.
 
 Writes ``results/ms-study/SCENE/study.json`` (the resolved scene beside it);
@@ -151,15 +151,19 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
         rows.append(row)
     timing = {}
     th = max(1, round(timing_width * s.camera.height / s.camera.width))
-    for name, kw in (("single", {}), ("octaves", {"octaves": default}), ("transport", ms_model("transport")),
-                     ("diffusion", ms_model("diffusion"))):
+    models = (("single", {}), ("octaves", {"octaves": default}), ("transport", ms_model("transport")),
+              ("diffusion", ms_model("diffusion")))
+    for _, kw in models:
         r.render(storm, timing_width, th, **kw)  # warm (the tables and the diffusion's solve are cached per storm)
-        ts = []
-        for _ in range(repeats):
+    # round robin: each repeat renders every model once, so a drift of the machine's speed falls on all of
+    # them alike and not on the one timed last
+    ts = {name: [] for name, _ in models}
+    for _ in range(repeats):
+        for name, kw in models:
             t0 = time.perf_counter()
             r.render(storm, timing_width, th, **kw)
-            ts.append(time.perf_counter() - t0)
-        timing[name] = float(np.median(ts))
+            ts[name].append(time.perf_counter() - t0)
+    timing.update({name: float(np.median(v)) for name, v in ts.items()})
     # the transport table's one-off precompute (the photon Monte Carlo and the θ quadrature; cached per storm)
     from fastpath.glow_transport import build_transport_table, source_slab
     t0 = time.perf_counter()
