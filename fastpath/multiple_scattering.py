@@ -74,12 +74,16 @@ all with T = 15 km and the hybrid reference: tiny 32×24 at 65536 spp (floor
 0.047) / fig5 24×16 at 49152 spp (floor 0.067) / fig6e 45×30 at 4096 spp
 (floor 0.045); the references are stored in tests/references):
 
-* ``transport``: 0.158 (0.175) / 0.116 (0.092) / 0.133 (0.111), mean 0.136 (0.126);
-* ``diffusion``: 0.091 (0.065) / 0.094 (0.072) / 0.102 (0.093), mean 0.096 (0.077);
-  brightness 1.01–1.03 / 0.91–0.94 / 0.95–1.06; fig6e's cloud pixels 0.273 (floor 0.089), its clear air
-  0.063 (0.035);
-* ``diffusion-cloud``: 0.090 (0.059) / 0.094 (0.072) / 0.122 (0.113), mean 0.102 (0.081):
+* ``transport``: 0.158 (0.175) / 0.116 (0.092) / 0.130 (0.107), mean 0.135 (0.125);
+* ``diffusion``: 0.091 (0.065) / 0.094 (0.072) / 0.091 (0.080), mean 0.092 (0.072);
+  brightness 1.01–1.03 / 0.91–0.94 / 0.97–1.06; fig6e's cloud pixels 0.272 (floor 0.089), its clear air
+  0.050 (0.035);
+* ``diffusion-cloud``: 0.090 (0.059) / 0.094 (0.072) / 0.111 (0.101), mean 0.098 (0.077):
   the diffusion's look of the cloud.
+
+(fig6e's numbers since the sky pass's exact sky light, its higher orders, the cloud's shadow on the
+sunlit air and the glow's end at the air box: :mod:`fastpath.sky`; ``diffusion`` read 0.102 (0.093)
+before.)
 
 ``diffusion`` has the lowest mean and is the default. Its glow of each
 channel source is split: the single scattering takes the cloud's shadow from
@@ -92,18 +96,18 @@ ablations (:func:`ms_ablation`, the summary's ``ablations``), on the same
 references:
 
 * ``diffusion-unshadowed`` (every order of the channel's glow isotropic):
-  0.091 (0.079) / 0.133 (0.142) / 0.133 (0.115), mean 0.119 (0.112);
+  0.091 (0.079) / 0.133 (0.142) / 0.129 (0.108), mean 0.118 (0.109);
 * ``diffusion-isotropic-higher-orders`` (the higher orders by 1 − Ω_k / 4π
-  everywhere): 0.084 (0.071) / 0.123 (0.130) / 0.103 (0.094), mean 0.103
-  (0.098);
+  everywhere): 0.084 (0.071) / 0.123 (0.130) / 0.093 (0.082), mean 0.100
+  (0.094);
 * ``diffusion-isotropic-air-sources`` (the virtual sources' light in every
-  direction): 0.075 (0.057) / 0.126 (0.097) / 0.100 (0.085), mean 0.100
-  (0.080);
+  direction): 0.075 (0.057) / 0.126 (0.097) / 0.098 (0.079), mean 0.099
+  (0.078);
 * ``diffusion-buildup`` (the cloud lit with the air's buildup factor,
   :class:`fastpath.glow_transport.AirBuildup`: the light the air scatters on
   the way to the cloud, 1.34× the direct light at 1 km in fig5's air):
-  0.116 (0.082) / 0.102 (0.069) / 0.104 (0.093), mean 0.108 (0.081). It
-  brightens every scene by 2–7 % and is left off.
+  0.116 (0.082) / 0.102 (0.069) / 0.093 (0.080), mean 0.104 (0.077). It
+  brightens every scene by 1–7 % and is left off.
 
 The model as it stood before the last three parts (isotropic higher orders,
 isotropic virtual sources on a grid of bins, their glow scaled by their
@@ -116,8 +120,8 @@ split at the cloud's depth, :mod:`fastpath.sky`), the sunlit air's light on
 the cloud (:mod:`fastpath.air_light`) and the loss of the glow's higher
 orders through the top of a bounded atmosphere
 (:func:`fastpath.glow_transport.source_slab`). Its frame at the paper's
-720 px costs ×1.37 on tiny, ×1.17 on fig5 and ×1.15 on fig6e (the studies'
-``timing``; at 180 px fig6e ×1.50, fig5 ×1.22); its solve and the sources'
+720 px costs ×1.30 on tiny, ×1.23 on fig5 and ×1.19 on fig6e (the studies'
+``timing``, the models in turn; at 180 px fig6e ×1.43–1.46); its solve and the sources'
 shadow maps, once per lighting, 0.04 s (tiny) to 1.3 s (fig5, fig6e).
 """
 
