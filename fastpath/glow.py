@@ -145,7 +145,8 @@ class GlowSplat:
     ``air_box`` = (lo, hi), a bounded atmosphere's box (:func:`scene.atmosphere.air_box`), the air ends where
     the pixel's ray leaves it, and with ``ground`` = (height, extent), an opaque ground square
     (:class:`scene.spec.GroundSpec`), where it meets the ground: the glow beyond, which the table would count,
-    is taken off by one more lookup (``AIR_BOX``, ``GROUND_END`` in the shader;
+    is taken off by one more lookup of the table of Eq. (5), seen from the ray's end and attenuated to the
+    eye (``AIR_BOX``, ``GROUND_END`` in the shader;
     :func:`fastpath.glow_table.glow_between_lookup` from 0 to that end is its oracle).
     V̄ still averages the cloud's shadow over the table's whole window along the ray, the air beyond the box
     included. On fig6e at 45×30 (T = 15 km; a quadrature of its glow without the cloud) the box takes light

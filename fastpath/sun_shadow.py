@@ -6,9 +6,13 @@ that light: the air behind it, seen from the sun, gets
 
     E_s(x) e^{−τ_c(x)},     τ_c(x) = ∫₀^∞ σ_t,c(x + s ω_s) ds                  # Eq. (10), parallel light
 
-(σ_t,c = κ_c ρ_c, km⁻¹). The reference has this shadow; without it the clear
-air above fig6e's cloud came out 6–17 % too bright in single scattering.
-τ_c(x) is tabulated once per storm in the sun's frame: a regular grid of
+(σ_t,c = κ_c ρ_c, km⁻¹). The reference has this shadow. On fig6e at 45×30 it
+took the single-scattering image's mean relative error against its reference
+from 0.112 to 0.106 (a scratch run, with the sky pass's earlier six-axis sky);
+in the multiple-scattering image it moved the error by less than 0.001.
+τ_c(x) is tabulated once per storm in the sun's frame, a deep shadow map
+(Lokovic & Veach, "Deep Shadow Maps", SIGGRAPH 2000, storing optical depth
+rather than their transmittance functions): a regular grid of
 ``h``-spaced nodes (u, v) across the light and depth nodes s along its travel
 direction −ω_s, covering the cloud's bounds (:meth:`scene.field.LatticeField.bounds`),
 holding the optical depth from the sun's side of the bounds to each node by
@@ -99,7 +103,7 @@ def sun_frame(sun_dir: np.ndarray) -> np.ndarray:
 
 def sun_shadow_map(storm: Storm, h: float | None = None) -> SunShadowMap:
     """The storm's :class:`SunShadowMap` (``h`` km; default: the metaball lattice's finest spacing or half a
-    metaball's radius, whichever is smaller: fig6e 0.075 km, 5.8 M nodes, built in about 1.5 s).
+    metaball's radius, whichever is smaller: fig6e 0.075 km, 5.9 M nodes, built in 0.9 s here).
 
     Raises ValueError without a sun, for h ≤ 0, or when the map would exceed :data:`MAX_NODES`."""
     sc = storm.scene
