@@ -7,6 +7,7 @@ Library code raises; only this module turns :class:`scene.SceneError` and
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 import tomllib
@@ -18,11 +19,21 @@ import numpy as np
 import scene
 
 from scene.atomic import write_json
+from . import cliargs as A
 from .errors import UserError
 from .presets import load_scene, preset_names
 from .provenance import REPO, provenance
 
-RESULTS = REPO / "results"
+
+
+def results_root() -> Path:
+    """Where a verb writes by default: ``$TESTBED_RESULTS``, else the repository's ``results/``."""
+    return Path(os.environ.get("TESTBED_RESULTS", REPO / "results"))
+
+
+def out_dir(args, default: Path) -> Path:
+    """The verb's output directory: ``--out`` (checked before any work) or ``default``."""
+    return A.out_dir("--out", args.out) if args.out else default
 
 
 def parse_overrides(items: list[str]) -> dict:
@@ -49,7 +60,17 @@ def resolve(args) -> scene.Scene:
         value = getattr(args, flag, None)
         if value is not None:
             overrides[field] = {"on": True, "off": False}.get(value, value)
-    return scene.with_overrides(s, overrides) if overrides else s
+    s = scene.with_overrides(s, overrides) if overrides else s
+    preflight(s)
+    return s
+
+
+def preflight(s: scene.Scene) -> None:
+    """Refuse, before any work, a cloud grid or glow table that would not fit in memory."""
+    from scene.memory import check_cloud, check_table
+    if s.cloud.generator == "thundercloud":
+        check_cloud(s.cloud.resolution)
+    check_table(s.render.table_size, s.render.table_size)
 
 
 def cmd_scene(args) -> int:
@@ -59,7 +80,7 @@ def cmd_scene(args) -> int:
     t0 = time.perf_counter()
     storm = scene.build_storm(s)
     t_build = time.perf_counter() - t0
-    out = Path(args.out) if args.out else RESULTS / "scene" / s.name
+    out = out_dir(args, results_root() / "scene" / s.name)
     summary = storm.summary()
     print(f"scene {s.name} [{storm.hash}]")
     for k in ("strokes", "segments", "branch_levels", "stroke_length_km", "point_sources", "source_spacing_km",
@@ -83,12 +104,17 @@ def cmd_scene(args) -> int:
 
 
 def _resolution(args, s: scene.Scene) -> tuple[int, int]:
+    """The verb's image size (``--width``/``--height``, the aspect kept), refused when it would not fit."""
+    from scene.memory import check_frame
     w = args.width or s.camera.width
     h = args.height or (s.camera.height if not args.width else max(1, round(w * s.camera.height / s.camera.width)))
+    if h > scene.spec.MAX_PIXELS:
+        raise UserError(f"--width {w}: the camera's aspect makes the height {h}, above {scene.spec.MAX_PIXELS}")
+    check_frame(w, h, field="--width" if args.width else "camera.width")
     return w, h
 
 
-def render_fastpath(args, s: scene.Scene) -> int:
+def render_fastpath(args, s: scene.Scene, out: Path) -> int:
     from fastpath.context import GLContextError
     from fastpath.renderer import FastRenderer
     from scene.exr import write_exr
@@ -108,7 +134,6 @@ def render_fastpath(args, s: scene.Scene) -> int:
         ms = ms_model(args.multiple_scattering)
     frame = renderer.render(storm, w, h, spacing=args.table_spacing, glow_model=args.glow,
                             extra_layers=args.extra_layers, **ms)
-    out = Path(args.out) if args.out else RESULTS / "render" / s.name / "fastpath.exr"
     write_exr(out, frame.composite, metadata={"scene_hash": storm.hash})
     for name, layer in frame.layers.items():
         write_exr(out.with_name(f"{out.stem}.{name}.exr"), layer, metadata={"scene_hash": storm.hash, "layer": name})
@@ -131,7 +156,7 @@ def executor_args(sp) -> None:
                          "(pip install '.[ray]')")
     sp.add_argument("--address", help="--executor ray: the cluster's address (auto, ray://HOST:10001) or 'local' "
                                       "for an in-process instance")
-    sp.add_argument("--workers", type=int, help="local: processes (default: the machine's cores); ray local: CPUs")
+    sp.add_argument("--workers", type=A.workers, help="local: processes (default: the machine's cores); ray local: CPUs")
 
 
 @contextmanager
@@ -149,7 +174,10 @@ def executor_of(args, default_workers: int | None = None):
 def cmd_render(args) -> int:
     s = resolve(args)
     if args.renderer == "fastpath":
-        return render_fastpath(args, s)
+        out = (A.out_file("--out", args.out, (".exr",)) if args.out
+               else results_root() / "render" / s.name / "fastpath.exr")
+        return render_fastpath(args, s, out)
+    out = A.out_file("--out", args.out, (".exr", ".json")) if args.out else None
     from groundtruth.backend import BackendError
     from groundtruth.reference import ReferenceSettings, reference
 
@@ -176,9 +204,8 @@ def cmd_render(args) -> int:
                 if rse["pixels"] else "")
     print(f"reference {ref.sidecar['key']}: {ref.sidecar['spp']} spp in {ref.sidecar['wall_time_s']:.1f} s "
           f"({ref.sidecar['variant']}){rse_text}, cached at {ref.path}")
-    if args.out:
+    if out is not None:
         from scene.exr import write_exr
-        out = Path(args.out)
         if out.suffix != ".json":  # a .json --out records the reference without its (large) images
             write_exr(out, ref.mean, {"variance": ref.variance}, metadata={"key": ref.sidecar["key"]})
         write_json(out.with_suffix(".json"), {**ref.sidecar, "rel_std_error": rse, "provenance": provenance()})
@@ -190,7 +217,7 @@ def cmd_noise(args) -> int:
     from .noise import run
     s = resolve(args)
     w, h = _resolution(args, s)
-    out = Path(args.out) if args.out else RESULTS / "groundtruth-noise" / s.name
+    out = out_dir(args, results_root() / "groundtruth-noise" / s.name)
     run(s, args.spp, args.ref_spp, w, h, args.scattering, out, passes=args.passes, integrator=args.integrator,
         ref_integrator=args.ref_integrator)
     print(f"wrote {out / 'noise.json'}")
@@ -202,7 +229,7 @@ def cmd_bench(args) -> int:
 
     from .bench import run
     s = resolve(args)
-    out = Path(args.out) if args.out else RESULTS / "bench" / s.name
+    out = out_dir(args, results_root() / "bench" / s.name)
     if args.equal_error:
         from .equal_error import run as run_equal
         w = args.width
@@ -226,7 +253,7 @@ def cmd_bench(args) -> int:
 def cmd_glow_study(args) -> int:
     from .glow_study import run
     s = resolve(args)
-    out = Path(args.out) if args.out else RESULTS / "glow-study" / s.name
+    out = out_dir(args, results_root() / "glow-study" / s.name)
     res = run(s, out, args.width)
     for r in res["table"]:
         print(f"  {r['spacing']:9s} {r['size']:4d}²  max rel. error {r['max_rel_error']:.2e}  "
@@ -259,7 +286,7 @@ def cmd_cloud_study(args) -> int:
     from .cloud_study import run
     s = resolve(args)
     w, h = _resolution(args, s)
-    out = Path(args.out) if args.out else RESULTS / "cloud-study" / s.name
+    out = out_dir(args, results_root() / "cloud-study" / s.name)
     with user_errors():
         run(s, out, w, h, args.ref_spp, args.ref_passes, args.render_reference, args.scene, force=args.force,
             device=args.gl_device)
@@ -271,7 +298,7 @@ def cmd_compare(args) -> int:
     from .compare import run
     s = resolve(args)
     w, h = _resolution(args, s)
-    out = Path(args.out) if args.out else RESULTS / "compare" / s.name
+    out = out_dir(args, results_root() / "compare" / s.name)
     spp = {"single": args.spp_single, "multiple": args.spp_multiple}
     with user_errors(ValueError):  # ReferenceSettings: spp and passes
         with executor_of(args) as ex:
@@ -284,7 +311,7 @@ def cmd_compare(args) -> int:
 def cmd_executor_bench(args) -> int:
     from .executor_bench import run
     s = resolve(args)
-    out = Path(args.out) if args.out else RESULTS / "executors" / s.name
+    out = out_dir(args, results_root() / "executors" / s.name)
     with user_errors(ValueError, RuntimeError, ImportError):
         res = run(s, out, args.workers, args.ref_spp, args.ref_passes, args.width, args.values, args.sweep_ref_spp,
                   args.scene)
@@ -298,7 +325,7 @@ def cmd_ms_study(args) -> int:
     from .ms_study import run
     s = resolve(args)
     w, h = _resolution(args, s)
-    out = Path(args.out) if args.out else RESULTS / "ms-study" / s.name
+    out = out_dir(args, results_root() / "ms-study" / s.name)
     with user_errors(ValueError):
         run(s, out, w, h, args.spp_multiple, args.spp_single, args.integrator, args.render_reference, args.scene,
             args.grid, args.timing_width, args.repeats, args.force, device=args.gl_device, glow_grid=args.glow_grid,
@@ -309,8 +336,8 @@ def cmd_ms_study(args) -> int:
 
 def cmd_ms_summary(args) -> int:
     from .ms_summary import run
-    root = RESULTS / "ms-study"
-    out = Path(args.out) if args.out else root / "summary.json"
+    root = results_root() / "ms-study"
+    out = A.out_file("--out", args.out, (".json",)) if args.out else root / "summary.json"
     with user_errors(ValueError, FileNotFoundError):
         res = run(root, args.studies, out)
     print(f"chosen cloud octaves {res['chosen']['octaves']}; wrote {out}")
@@ -320,7 +347,7 @@ def cmd_ms_summary(args) -> int:
 def cmd_animate(args) -> int:
     from .animate import run
     s = resolve(args)
-    out = Path(args.out) if args.out else RESULTS / "animate" / s.name
+    out = out_dir(args, results_root() / "animate" / s.name)
     with user_errors(ValueError):  # a scene without a camera path, tolerances out of range
         imp = None
         if args.c_dist is not None or args.c_ang is not None:
@@ -343,7 +370,7 @@ def cmd_impostors(args) -> int:
     s = resolve(args)
     w = args.width or s.camera.width
     h = args.height or round(w * s.camera.height / s.camera.width)
-    out = Path(args.out) if args.out else RESULTS / "impostors" / s.name
+    out = out_dir(args, results_root() / "impostors" / s.name)
     with user_errors(ValueError):  # tolerances out of range, a scene without a camera path
         res = run(s, out, w, h, args.c_dist, args.c_ang, args.crossfade, frames=args.frames, force=args.force,
                   device=args.gl_device)
@@ -358,7 +385,7 @@ def cmd_sweep(args) -> int:
     from .sweep import run
     s = resolve(args)
     w, h = _resolution(args, s)
-    out = Path(args.out) if args.out else RESULTS / "sweep" / s.name / args.param
+    out = out_dir(args, results_root() / "sweep" / s.name / args.param)
     with user_errors(ValueError):  # an unknown or not-yet-sweepable parameter, a value out of range
         with executor_of(args) as ex:
             run(s, args.param, args.values, out, w, h, args.ref_spp, args.ref_passes, args.render_reference,
@@ -379,21 +406,22 @@ def cmd_store_references(args) -> int:
 def cmd_figures(args) -> int:
     from .figures import run
     spp = {"single": args.spp_single, "multiple": args.spp_multiple}
+    out = out_dir(args, results_root() / "figures")
     with user_errors(ValueError):  # an unknown figure, bad spp
         with executor_of(args) as ex:
-            res = run(args.which, Path(args.out) if args.out else RESULTS / "figures", args.width, spp,
+            res = run(args.which, out, args.width, spp,
                       args.render_reference, repeats=args.repeats, force=args.force, device=args.gl_device,
                       timing_width=args.timing_width, flight_width=args.flight_width, executor=ex)
     for fig, r in res.items():
         for row in r["table"]:
             print(f"{fig}: {row['quantity']}: paper {row['paper']}, ours {row['ours']}")
-    print(f"wrote {', '.join(str((Path(args.out) if args.out else RESULTS / 'figures') / f / 'figure.json') for f in res)}")
+    print(f"wrote {', '.join(str(out / f / 'figure.json') for f in res)}")
     return 0
 
 
 def cmd_report(args) -> int:
     from .report import run
-    out = run(Path(args.results) if args.results else RESULTS)
+    out = run(A.in_dir("--results", args.results) if args.results else results_root())
     print(f"report: {out}")
     return 0
 
@@ -403,7 +431,7 @@ def default_steps() -> list[list[str]]:
     place."""
     return [["scene", "fig5"], ["render", "fig5", "--renderer", "fastpath"],
             # its own directory, redone every time (force): the default job always renders what it reports
-            ["figures", "fig5", "--out", str(RESULTS / "default" / "figures"), "--width", "90",
+            ["figures", "fig5", "--out", str(results_root() / "default" / "figures"), "--width", "90",
              "--spp-single", "1024", "--spp-multiple", "16", "--render-reference", "--force"],
             ["report"]]
 
@@ -427,7 +455,7 @@ def cmd_list(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m experiments", description=__doc__.splitlines()[0])
+    p = A.Parser(prog="python -m experiments", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="verb", required=True)
 
     def scene_arg(sp):
@@ -438,7 +466,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("scene", help="print a scene's summary and write a preview of its strokes and cloud")
     scene_arg(sp)
     sp.add_argument("--out", help="output directory (default results/scene/NAME)")
-    sp.add_argument("--preview-width", type=int, default=240, help="width of the preview's camera panel rays")
+    sp.add_argument("--preview-width", type=A.pixels, default=240, help="width of the preview's camera panel rays")
     sp.set_defaults(func=cmd_scene)
 
     sp = sub.add_parser("render", help="render a scene with one renderer")
@@ -447,11 +475,11 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", help="write the image (EXR, with a variance layer) and a JSON sidecar here (a .json path: the sidecar only)")
     sp.add_argument("--scattering", choices=("single", "multiple"), default="single",
                     help="groundtruth: single (volpath max_depth 2) or multiple scattering")
-    sp.add_argument("--spp", type=int, help="groundtruth: total samples per pixel (default: the scene's render.spp)")
-    sp.add_argument("--passes", type=int, default=4, help="groundtruth: independent resumable passes")
-    sp.add_argument("--seed", type=int, help="groundtruth: base seed (default: the scene's render.seed)")
-    sp.add_argument("--width", type=int, help="image width (default: the camera's; height keeps the aspect)")
-    sp.add_argument("--height", type=int, help="image height")
+    sp.add_argument("--spp", type=A.spp, help="groundtruth: total samples per pixel (default: the scene's render.spp)")
+    sp.add_argument("--passes", type=A.passes, default=4, help="groundtruth: independent resumable passes")
+    sp.add_argument("--seed", type=A.seed, help="groundtruth: base seed (default: the scene's render.seed)")
+    sp.add_argument("--width", type=A.pixels, help="image width (default: the camera's; height keeps the aspect)")
+    sp.add_argument("--height", type=A.pixels, help="image height")
     sp.add_argument("--variant", default="auto", help="groundtruth: auto, cuda_ad_rgb, llvm_ad_rgb, scalar_rgb")
     sp.add_argument("--integrator", default="volpath", choices=("volpath", "equiangular"),
                     help="groundtruth: Mitsuba's stock volpath, or equiangular sampling toward the point lights")
@@ -461,7 +489,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="fastpath: EGL device (auto: NVIDIA if present, else llvmpipe)")
     sp.add_argument("--table-spacing", default="uniform", choices=("uniform", "quadratic"),
                     help="fastpath: node spacing of the glow table in v")
-    sp.add_argument("--epsilon", type=float, help="fastpath: tolerance ε of Eq. 12 (default: the scene's render.epsilon)")
+    sp.add_argument("--epsilon", type=A.number(0, 1e12), help="fastpath: tolerance ε of Eq. 12 (default: the scene's render.epsilon)")
     sp.add_argument("--transmittance", choices=("splat", "raymarch"),
                     help="fastpath: light-to-metaball transmittance kernel (default: the scene's)")
     sp.add_argument("--lod", choices=("on", "off"), help="fastpath: the octree level of detail (default: the scene's)")
@@ -481,12 +509,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("noise", help="relative RMSE and time of the Mitsuba reference against spp")
     scene_arg(sp)
-    sp.add_argument("--spp", type=int, nargs="+", default=[16, 64, 256])
-    sp.add_argument("--ref-spp", type=int, default=1024, help="spp of the independent comparison render")
-    sp.add_argument("--passes", type=int, default=4, help="passes of the comparison render")
+    sp.add_argument("--spp", type=A.spp, nargs="+", default=[16, 64, 256])
+    sp.add_argument("--ref-spp", type=A.spp, default=1024, help="spp of the independent comparison render")
+    sp.add_argument("--passes", type=A.passes, default=4, help="passes of the comparison render")
     sp.add_argument("--scattering", nargs="+", choices=("single", "multiple"), default=["single", "multiple"])
-    sp.add_argument("--width", type=int, default=180)
-    sp.add_argument("--height", type=int)
+    sp.add_argument("--width", type=A.pixels, default=180)
+    sp.add_argument("--height", type=A.pixels)
     sp.add_argument("--integrator", default="volpath", choices=("volpath", "equiangular"))
     sp.add_argument("--ref-integrator", choices=("volpath", "equiangular"),
                     help="integrator of the comparison render (default: the same)")
@@ -496,39 +524,39 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("bench", help="time the fast path's stages (medians) and write JSON")
     sp.add_argument("scene", nargs="?", default="fig5")
     sp.add_argument("--set", action="append", metavar="FIELD=VALUE")
-    sp.add_argument("--sources", type=int, nargs="+", default=[50, 500], help="point-source counts for the glow")
-    sp.add_argument("--repeats", type=int, default=5)
+    sp.add_argument("--sources", type=A.sources, nargs="+", default=[50, 500], help="point-source counts for the glow")
+    sp.add_argument("--repeats", type=A.repeats, default=5)
     sp.add_argument("--frame-kernels", nargs="*", default=["raymarch", "splat"], choices=("raymarch", "splat"),
                     help="transmittance kernels of the whole-frame benchmark (none: skip it)")
-    sp.add_argument("--frame-repeats", type=int, default=3, help="frames per kernel with LOD (a third without)")
+    sp.add_argument("--frame-repeats", type=A.repeats, default=3, help="frames per kernel with LOD (a third without)")
     sp.add_argument("--scaling", action="store_true",
                     help="also time frames against the number of metaballs and of point sources")
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
     sp.add_argument("--out", help="output directory (default results/bench/NAME)")
     sp.add_argument("--equal-error", action="store_true",
                     help="instead: Mitsuba's time to the fast path's error and to 1%% RMSE (equal-error.json)")
-    sp.add_argument("--width", type=int, default=180, help="--equal-error: image width")
-    sp.add_argument("--ref-spp", type=int, default=1024, help="--equal-error: single-scattering reference spp")
-    sp.add_argument("--probe-spp", type=int, nargs=4, default=[64, 16, 64, 16],
+    sp.add_argument("--width", type=A.pixels, default=180, help="--equal-error: image width")
+    sp.add_argument("--ref-spp", type=A.spp, default=1024, help="--equal-error: single-scattering reference spp")
+    sp.add_argument("--probe-spp", type=A.spp, nargs=4, default=[64, 16, 64, 16],
                     metavar=("EQ_SINGLE", "EQ_MULTIPLE", "VOLPATH_SINGLE", "VOLPATH_MULTIPLE"),
                     help="--equal-error: spp of each probe")
-    sp.add_argument("--probe-passes", type=int, default=4, help="--equal-error: passes per probe")
+    sp.add_argument("--probe-passes", type=A.passes, default=4, help="--equal-error: passes per probe")
     sp.add_argument("--scattering", nargs="+", default=["single", "multiple"], choices=("single", "multiple"))
     sp.add_argument("--render-reference", action="store_true", help="--equal-error: render missing references")
     sp.set_defaults(func=cmd_bench)
 
     sp = sub.add_parser("glow-study", help="glow table accuracy vs size/spacing and what the truncation T keeps")
     scene_arg(sp)
-    sp.add_argument("--width", type=int, default=120, help="image width of the comparison")
+    sp.add_argument("--width", type=A.pixels, default=120, help="image width of the comparison")
     sp.add_argument("--out", help="output directory (default results/glow-study/NAME)")
     sp.set_defaults(func=cmd_glow_study)
 
     sp = sub.add_parser("cloud-study", help="the fast path's clouds (kernels, LOD, diagnostics) against the reference")
     scene_arg(sp)
-    sp.add_argument("--width", type=int, default=180)
-    sp.add_argument("--height", type=int)
-    sp.add_argument("--ref-spp", type=int, default=1024, help="spp of the equiangular single-scattering reference")
-    sp.add_argument("--ref-passes", type=int, default=16)
+    sp.add_argument("--width", type=A.pixels, default=180)
+    sp.add_argument("--height", type=A.pixels)
+    sp.add_argument("--ref-spp", type=A.spp, default=1024, help="spp of the equiangular single-scattering reference")
+    sp.add_argument("--ref-passes", type=A.passes, default=16)
     sp.add_argument("--render-reference", action="store_true", help="render the reference if it is not cached")
     sp.add_argument("--force", action="store_true", help="redo rows that are already written")
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
@@ -537,12 +565,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("compare", help="the fast path against the Mitsuba reference (single and multiple scattering)")
     scene_arg(sp)
-    sp.add_argument("--width", type=int, default=180)
-    sp.add_argument("--height", type=int)
+    sp.add_argument("--width", type=A.pixels, default=180)
+    sp.add_argument("--height", type=A.pixels)
     sp.add_argument("--scattering", nargs="+", choices=("single", "multiple"), default=["single", "multiple"])
-    sp.add_argument("--spp-single", type=int, default=1024, help="spp of the single-scattering reference (equiangular)")
-    sp.add_argument("--spp-multiple", type=int, default=64, help="spp of the multiple-scattering reference (volpath)")
-    sp.add_argument("--passes", type=int, default=16, help="reference passes (a divisor of both spp)")
+    sp.add_argument("--spp-single", type=A.spp, default=1024, help="spp of the single-scattering reference (equiangular)")
+    sp.add_argument("--spp-multiple", type=A.spp, default=64, help="spp of the multiple-scattering reference (volpath)")
+    sp.add_argument("--passes", type=A.passes, default=16, help="reference passes (a divisor of both spp)")
     sp.add_argument("--render-reference", action="store_true", help="render a reference that is not cached")
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
     sp.add_argument("--out", help="output directory (default results/compare/NAME)")
@@ -552,22 +580,22 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("executor-bench", help="speed-up of a reference render and an ε sweep with 1 vs N local "
                                                "Ray workers (pip install '.[ray]')")
     scene_arg(sp)
-    sp.add_argument("--workers", type=int, nargs="+", default=[1, 2])
-    sp.add_argument("--width", type=int, default=180)
-    sp.add_argument("--ref-spp", type=int, default=64)
-    sp.add_argument("--ref-passes", type=int, default=8)
-    sp.add_argument("--values", type=float, nargs="+", default=[0.0, 0.2, 1.0, 5.0], help="the sweep's ε values")
-    sp.add_argument("--sweep-ref-spp", type=int, default=1024, help="spp of the sweep's (cached) reference")
+    sp.add_argument("--workers", type=A.workers, nargs="+", default=[1, 2])
+    sp.add_argument("--width", type=A.pixels, default=180)
+    sp.add_argument("--ref-spp", type=A.spp, default=64)
+    sp.add_argument("--ref-passes", type=A.passes, default=8)
+    sp.add_argument("--values", type=A.number(0, 1e12), nargs="+", default=[0.0, 0.2, 1.0, 5.0], help="the sweep's ε values")
+    sp.add_argument("--sweep-ref-spp", type=A.spp, default=1024, help="spp of the sweep's (cached) reference")
     sp.add_argument("--out", help="output directory (default results/executors/NAME)")
     sp.set_defaults(func=cmd_executor_bench)
 
     sp = sub.add_parser("ms-study", help="the fast path's multiple-scattering models (octaves, transport, "
                                         "diffusion) against the multiple-scattering reference")
     scene_arg(sp)
-    sp.add_argument("--width", type=int, default=64)
-    sp.add_argument("--height", type=int)
-    sp.add_argument("--spp-multiple", type=int, default=256, help="spp of the multiple-scattering reference")
-    sp.add_argument("--spp-single", type=int, default=1024, help="spp of the single-scattering reference")
+    sp.add_argument("--width", type=A.pixels, default=64)
+    sp.add_argument("--height", type=A.pixels)
+    sp.add_argument("--spp-multiple", type=A.spp, default=256, help="spp of the multiple-scattering reference")
+    sp.add_argument("--spp-single", type=A.spp, default=1024, help="spp of the single-scattering reference")
     sp.add_argument("--integrator", choices=("volpath", "equiangular"), default="equiangular",
                     help="the multiple-scattering reference's integrator")
     sp.add_argument("--sampling", choices=("product", "directed", "hybrid"), default="product",
@@ -575,8 +603,8 @@ def build_parser() -> argparse.ArgumentParser:
                          "through the cloud, groundtruth.light_tracing)")
     sp.add_argument("--grid", action="store_true", help="also every octave setting of the grid (N, a, b, c)")
     sp.add_argument("--glow-grid", action="store_true", help="also the octave sum on the air's glow, over its grid")
-    sp.add_argument("--timing-width", type=int, default=720, help="width of the timed frames")
-    sp.add_argument("--repeats", type=int, default=3)
+    sp.add_argument("--timing-width", type=A.pixels, default=720, help="width of the timed frames")
+    sp.add_argument("--repeats", type=A.repeats, default=3)
     sp.add_argument("--render-reference", action="store_true", help="render a reference that is not cached")
     sp.add_argument("--force", action="store_true", help="redo a finished study")
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
@@ -592,12 +620,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("animate", help="fast-path frames along the scene's camera path ([animation] key frames)")
     scene_arg(sp)
-    sp.add_argument("--frames", type=int, help="number of frames (default: the scene's animation.frames)")
-    sp.add_argument("--width", type=int, help="frame width (default: the camera's)")
-    sp.add_argument("--height", type=int, help="frame height")
+    sp.add_argument("--frames", type=A.frames, help="number of frames (default: the scene's animation.frames)")
+    sp.add_argument("--width", type=A.pixels, help="frame width (default: the camera's)")
+    sp.add_argument("--height", type=A.pixels, help="frame height")
     sp.add_argument("--force", action="store_true", help="render again the frames already written")
-    sp.add_argument("--c-dist", type=float, help="draw with impostors: Eq. 13 tolerance in (0, 1) (paper 0.1)")
-    sp.add_argument("--c-ang", type=float, help="draw with impostors: angular tolerance, degrees (paper 5)")
+    sp.add_argument("--c-dist", type=A.number(0, 1, lo_open=True, hi_open=True), help="draw with impostors: Eq. 13 tolerance in (0, 1) (paper 0.1)")
+    sp.add_argument("--c-ang", type=A.number(0, 180), help="draw with impostors: angular tolerance, degrees (paper 5)")
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
     sp.add_argument("--out", help="output directory (default results/animate/NAME)")
     executor_args(sp)
@@ -606,12 +634,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("impostors", help="the camera path with and without hierarchical impostors (§4.3): time, "
                         "error, popping, over C_dist × C_ang × crossfade")
     scene_arg(sp)
-    sp.add_argument("--c-dist", type=float, nargs="+", default=[0.1], help="Eq. 13 tolerances, in (0, 1)")
-    sp.add_argument("--c-ang", type=float, nargs="+", default=[5.0], help="angular tolerances, degrees")
-    sp.add_argument("--crossfade", type=int, nargs="+", default=[0], help="crossfade lengths, frames (0: none)")
-    sp.add_argument("--frames", type=int, help="number of frames (default: the scene's animation.frames)")
-    sp.add_argument("--width", type=int, help="frame width (default: the camera's)")
-    sp.add_argument("--height", type=int)
+    sp.add_argument("--c-dist", type=A.number(0, 1, lo_open=True, hi_open=True), nargs="+", default=[0.1], help="Eq. 13 tolerances, in (0, 1)")
+    sp.add_argument("--c-ang", type=A.number(0, 180), nargs="+", default=[5.0], help="angular tolerances, degrees")
+    sp.add_argument("--crossfade", type=A.integer(0, 1000), nargs="+", default=[0], help="crossfade lengths, frames (0: none)")
+    sp.add_argument("--frames", type=A.frames, help="number of frames (default: the scene's animation.frames)")
+    sp.add_argument("--width", type=A.pixels, help="frame width (default: the camera's)")
+    sp.add_argument("--height", type=A.pixels)
     sp.add_argument("--force", action="store_true", help="redo points already written")
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
     sp.add_argument("--out", help="output directory (default results/impostors/NAME)")
@@ -620,11 +648,11 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("sweep", help="fast-path error and time over one render parameter, against one reference")
     scene_arg(sp)
     sp.add_argument("--param", required=True, help="epsilon, table_size or truncation")
-    sp.add_argument("--values", nargs="+", required=True, type=float, help="the parameter's values")
-    sp.add_argument("--width", type=int, default=180)
-    sp.add_argument("--height", type=int)
-    sp.add_argument("--ref-spp", type=int, default=1024)
-    sp.add_argument("--ref-passes", type=int, default=16)
+    sp.add_argument("--values", nargs="+", required=True, type=A.number(-1e12, 1e12), help="the parameter's values")
+    sp.add_argument("--width", type=A.pixels, default=180)
+    sp.add_argument("--height", type=A.pixels)
+    sp.add_argument("--ref-spp", type=A.spp, default=1024)
+    sp.add_argument("--ref-passes", type=A.passes, default=16)
     sp.add_argument("--render-reference", action="store_true", help="render the reference if it is not cached")
     sp.add_argument("--force", action="store_true", help="redo values already written")
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
@@ -639,13 +667,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("figures", help="the paper's figures (Fig. 5, 6, 7, the §4.3 fly-through) beside Mitsuba")
     sp.add_argument("which", nargs="*", default=["all"], help="fig5 fig6 fig7 impostors, or all (default)")
-    sp.add_argument("--width", type=int, default=180, help="width of the image panels (the fig5 timing is 720×480)")
-    sp.add_argument("--spp-single", type=int, default=1024, help="equiangular single-scattering reference spp")
-    sp.add_argument("--spp-multiple", type=int, default=64, help="volpath multiple-scattering reference spp")
+    sp.add_argument("--width", type=A.pixels, default=180, help="width of the image panels (the fig5 timing is 720×480)")
+    sp.add_argument("--spp-single", type=A.spp, default=1024, help="equiangular single-scattering reference spp")
+    sp.add_argument("--spp-multiple", type=A.spp, default=64, help="volpath multiple-scattering reference spp")
     sp.add_argument("--render-reference", action="store_true", help="render references that are not cached")
-    sp.add_argument("--repeats", type=int, default=3, help="warm frames per fig5 timing (median)")
-    sp.add_argument("--timing-width", type=int, default=720, help="width of the fig5 LOD timing (paper: 720)")
-    sp.add_argument("--flight-width", type=int, default=360, help="width of the fig7 flight simulation's frames")
+    sp.add_argument("--repeats", type=A.repeats, default=3, help="warm frames per fig5 timing (median)")
+    sp.add_argument("--timing-width", type=A.pixels, default=720, help="width of the fig5 LOD timing (paper: 720)")
+    sp.add_argument("--flight-width", type=A.pixels, default=360, help="width of the fig7 flight simulation's frames")
     sp.add_argument("--force", action="store_true", help="redo rows already written")
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
     sp.add_argument("--out", help="output directory (default results/figures)")

@@ -61,6 +61,11 @@ def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[st
     from groundtruth.reference import ReferenceSettings, reference
 
     storm = scene.build_storm(s)
+    refs = {}  # first: a missing reference stops the run before anything is rendered or written
+    for mode in scatterings:
+        st = ReferenceSettings(scattering=mode, spp=spp[mode], passes=passes, width=width, height=height,
+                               integrator=INTEGRATOR[mode])
+        refs[mode] = reference(storm, st, scene_ref=scene_ref, allow_render=render_reference, executor=executor)
     r = FastRenderer(device=device)
     r.render(storm, width, height)  # warm: precomputations and shader compilation
     frame = r.render(storm, width, height)
@@ -79,9 +84,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[st
            "fastpath": {"times_s": frame.times, "info": frame.info}, "modes": {}}
     panels = []
     for mode in scatterings:
-        st = ReferenceSettings(scattering=mode, spp=spp[mode], passes=passes, width=width, height=height,
-                               integrator=INTEGRATOR[mode])
-        ref = reference(storm, st, scene_ref=scene_ref, allow_render=render_reference, executor=executor)
+        ref = refs[mode]
         m = ref.mean.astype(np.float64)
         exp = exposure_of(m)
         row = {"reference": ref.summary(),

@@ -55,26 +55,21 @@ def run(s: scene.Scene, param: str, values: list, out: Path, width: int, height:
     if param not in PARAMS:
         raise ValueError(f"--param {param}: must be one of {', '.join(PARAMS)}")
     field, kind, paper = PARAMS[param]
+    scenes = [_with_value(s, param, field, kind, value) for value in values]  # all checked before any work
     storm0 = scene.build_storm(s)
     ref = reference(storm0, ReferenceSettings(scattering="single", spp=ref_spp, passes=passes, width=width,
                                               height=height, integrator="equiangular"),
                     scene_ref=scene_ref, allow_render=render_reference, executor=executor)
     m, var = ref.mean.astype(np.float64), ref.variance
     pts = out / "points"
-    pts.mkdir(parents=True, exist_ok=True)
     rows = []
     tasks, value_of = [], {}
     t_start = time.perf_counter()
-    for raw in values:
-        value = kind(raw)
+    for value, sv in scenes:
         path = pts / f"{param}={value:g}.json"
         if path.exists() and not force:
             rows.append(json.loads(path.read_text()))
             continue
-        try:
-            sv = scene.with_overrides(s, {field: value})
-        except scene.SceneError as e:
-            raise ValueError(str(e)) from None
         tasks.append(Task(f"{param}={value:g}", fastpath_point, (scene.dumps(sv), width, height, device)))
         value_of[tasks[-1].key] = value
     ex = executor if executor is not None else InlineExecutor()
@@ -103,6 +98,18 @@ def run(s: scene.Scene, param: str, values: list, out: Path, width: int, height:
     scene.save(s, out / "scene.toml")
     _plot(out / "sweep.png", param, paper, rows)
     return res
+
+
+def _with_value(s: scene.Scene, param: str, field: str, kind: type, value: float) -> tuple[float, scene.Scene]:
+    """(value, the scene with it), checked as its field is (an integer field takes no fraction)."""
+    if kind is int:
+        if value != int(value):
+            raise ValueError(f"--values {value:g}: {param} ({field}) must be an integer")
+        value = int(value)
+    try:
+        return value, scene.with_overrides(s, {field: value})
+    except scene.SceneError as e:
+        raise ValueError(f"--values {value:g}: {e}") from None
 
 
 def pareto(times: list[float], errors: list[float]) -> list[int]:

@@ -52,11 +52,13 @@ def _table_uniforms(prog, tex, table: GlowTable) -> None:
     prog["T"].value = float(table.T)
     prog["sigma_t"].value = tuple(float(x) for x in table.sigma_t)
     prog["table"].value = 0
+    if "decay" in prog:  # the GLSL compiler drops it from a program that never reads the table
+        prog["decay"].value = tuple(float(x) for x in table.kappa())
     tex.use(0)
 
 
 def _table_texture(ctx: moderngl.Context, table: GlowTable) -> moderngl.Texture:
-    """The table J as an RGBA32F texture, read with texelFetch (see the module docstring)."""
+    """The table's values J e^{κ d} as an RGBA32F texture, read with texelFetch (see the module docstring)."""
     J = np.zeros(table.J.shape[:2] + (4,), dtype=np.float32)
     J[..., :3] = table.J
     tex = ctx.texture((table.n_u, table.n_v), 4, data=J.tobytes(), dtype="f4")

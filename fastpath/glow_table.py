@@ -39,6 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from scene.memory import check_table
 from scene.optics import AirOptics
 
 SPACINGS = ("uniform", "quadratic")
@@ -49,13 +50,20 @@ class GlowTable:
     """J(u_eye, v, λ) = v · I_l on a node grid."""
 
     J: np.ndarray
-    """(n_v, n_u, 3) float64, km⁻¹ sr⁻¹ · km … i.e. v·I_l in sr⁻¹ km⁻¹ (I_l is sr⁻¹ km⁻²)."""
+    """(n_v, n_u, 3) float64: the nodes' values of J e^{κ d} (J = v·I_l in sr⁻¹ km⁻¹, I_l in sr⁻¹ km⁻²;
+    κ = :attr:`decay`), what the lookup interpolates. :meth:`plain` is J itself."""
     T: float
     """Truncation distance, km."""
     spacing: str
     """'uniform' or 'quadratic' node spacing in v."""
     sigma_t: np.ndarray
     """Air extinction (3,), km⁻¹, for the attenuation in front of the window."""
+    decay: np.ndarray | None = None
+    """κ (3,), km⁻¹: the table holds J e^{κ d}, interpolated between nodes and multiplied by e^{−κ d} at the
+    pixel, d = √(u² + v²) the eye–source distance. κ = σ_t takes out the direct path's attenuation
+    e^{−σ_t d} (every scattered path is at least d long), the factor of J that varies fastest in dense air,
+    over a mean free path however fine the nodes are in km; None is κ = 0, plain J (a table of higher
+    orders, which decay more slowly)."""
 
     @property
     def n_u(self) -> int:
@@ -72,6 +80,17 @@ class GlowTable:
         x = np.linspace(0.0, 1.0, self.n_v)
         return self.T * (x if self.spacing == "uniform" else x * x)
 
+    def kappa(self) -> np.ndarray:
+        """κ (3,), km⁻¹ (zeros for ``decay`` None)."""
+        return np.zeros(3) if self.decay is None else np.asarray(self.decay, dtype=np.float64)
+
+    def plain(self) -> np.ndarray:
+        """J = v·I_l on the nodes, (n_v, n_u, 3) (it may underflow where the table's values do not)."""
+        if self.decay is None:
+            return self.J
+        d = np.hypot(self.u_nodes()[None, :], self.v_nodes()[:, None])
+        return self.J * np.exp(-d[..., None] * self.kappa())
+
     def coords(self, u, v):
         """Continuous node coordinates (fu, fv) of table points (u, v)."""
         fu = (np.asarray(u) + self.T) / (2.0 * self.T) * (self.n_u - 1)
@@ -82,9 +101,12 @@ class GlowTable:
 
 def build_table(air: AirOptics, T: float, n_u: int = 128, n_v: int = 128, spacing: str = "uniform",
                 n_theta: int = 96) -> GlowTable:
-    """Precompute J = v · I_l (Eq. 5) on the node grid by Gauss–Legendre quadrature in θ."""
+    """Precompute J = v · I_l (Eq. 5) on the node grid by Gauss–Legendre quadrature in θ, stored as
+    J e^{σ_t d} (:attr:`GlowTable.decay`; the attenuation in excess of the direct path's is integrated, so
+    neither factor under- or overflows)."""
     if spacing not in SPACINGS:
         raise ValueError(f"spacing = {spacing!r}: must be one of {SPACINGS}")
+    check_table(n_u, n_v)
     tmp = GlowTable(np.zeros((n_v, n_u, 3)), T, spacing, air.sigma_t)
     u = tmp.u_nodes()
     v = tmp.v_nodes()
@@ -95,19 +117,31 @@ def build_table(air: AirOptics, T: float, n_u: int = 128, n_v: int = 128, spacin
     full = 0.5 * np.pi * np.einsum("nc,n->c", air.scattering_phase(-np.sin(theta)), w)
     theta_h = 0.25 * np.pi * (x + 1.0)  # (0, π/2)
     half = 0.25 * np.pi * np.einsum("nc,n->c", air.scattering_phase(-np.sin(theta_h)), w)
-    J[0] = np.where((u < 0)[:, None], np.exp(np.minimum(u, 0.0)[:, None] * air.sigma_t) * full, 0.0)
+    J[0] = np.where((u < 0)[:, None], full, 0.0)  # J e^{σ_t d} with d = |u|: e^{σ_t u} full e^{σ_t |u|}
     J[0, u == 0.0] = half
-    vv = v[1:, None]  # (n_v − 1, 1)
+    rows = max(1, ROW_BLOCK_NODES // (n_u * n_theta))  # rows per block: the peak memory stays bounded
+    for r0 in range(1, n_v, rows):
+        J[r0:r0 + rows] = _rows(air, T, u, v[r0:r0 + rows, None], x, w)
+    sigma_t = np.asarray(air.sigma_t, dtype=np.float64)
+    return GlowTable(J, T, spacing, sigma_t, decay=sigma_t)
+
+
+ROW_BLOCK_NODES = 1 << 20
+"""Quadrature nodes (v, u, θ) evaluated at once by :func:`build_table`."""
+
+
+def _rows(air: AirOptics, T: float, u: np.ndarray, vv: np.ndarray, x: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Rows v > 0 of J (Eq. 5 with u = v tan θ): (len(vv), n_u, 3)."""
     th_a = np.arctan2(u[None, :], vv)
     th_b = np.arctan2(T, vv) * np.ones_like(th_a)
     mid = 0.5 * (th_a + th_b)
     hw = 0.5 * (th_b - th_a)
-    th = mid[..., None] + hw[..., None] * x  # (n_v − 1, n_u, n_theta)
+    th = mid[..., None] + hw[..., None] * x  # (rows, n_u, n_theta)
     path = vv[..., None] * (1.0 / np.cos(th) + np.tan(th)) - u[None, :, None]  # s + t along the path
-    att = np.exp(-path[..., None] * air.sigma_t)  # (…, n_theta, 3)
+    excess = path - np.hypot(u[None, :], vv)[..., None]  # ≥ 0: no scattered path is shorter than d
+    att = np.exp(-excess[..., None] * air.sigma_t)  # (…, n_theta, 3)
     f = air.scattering_phase(-np.sin(th)) * att
-    J[1:] = np.einsum("abnc,n->abc", f, w) * hw[..., None]
-    return GlowTable(J, T, spacing, np.asarray(air.sigma_t, dtype=np.float64))
+    return np.einsum("abnc,n->abc", f, w) * hw[..., None]
 
 
 def local_coords(origin: np.ndarray, dirs: np.ndarray, light: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -124,7 +158,8 @@ V_MIN = 1e-7
 
 
 def bilinear(table: GlowTable, u, v) -> np.ndarray:
-    """J at (u, v) by bilinear interpolation between nodes (the lookup the shader performs), (..., 3)."""
+    """J at (u, v): e^{−κ d} times the bilinear interpolation of J e^{κ d} between nodes (the lookup the
+    shader performs), (..., 3)."""
     fu, fv = table.coords(u, v)
     fu = np.clip(fu, 0.0, table.n_u - 1)
     fv = np.clip(fv, 0.0, table.n_v - 1)
@@ -133,8 +168,9 @@ def bilinear(table: GlowTable, u, v) -> np.ndarray:
     au = (fu - iu)[..., None]
     av = (fv - iv)[..., None]
     J = table.J
-    return ((1 - av) * ((1 - au) * J[iv, iu] + au * J[iv, iu + 1])
-            + av * ((1 - au) * J[iv + 1, iu] + au * J[iv + 1, iu + 1]))
+    scaled = ((1 - av) * ((1 - au) * J[iv, iu] + au * J[iv, iu + 1])
+              + av * ((1 - au) * J[iv + 1, iu] + au * J[iv + 1, iu + 1]))
+    return scaled * np.exp(-np.hypot(u, v)[..., None] * table.kappa())
 
 
 def glow_lookup(table: GlowTable, origin: np.ndarray, dirs: np.ndarray, lights: np.ndarray,
@@ -185,5 +221,5 @@ def build_octave_table(air: AirOptics, T: float, octaves, n_u: int = 128, n_v: i
     The lookup is linear in J, so one table holds the whole sum and a frame costs what the paper's does.
     Only the attenuation in front of the window (an eye farther than T before it) keeps octave 0's σ_t:
     make T cover the scene."""
-    J = sum(build_table(octave_air(air, i, octaves), T, n_u, n_v, spacing).J for i in range(octaves.n))
+    J = sum(build_table(octave_air(air, i, octaves), T, n_u, n_v, spacing).plain() for i in range(octaves.n))
     return GlowTable(J, T, spacing, np.asarray(air.sigma_t, dtype=np.float64))

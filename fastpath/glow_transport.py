@@ -69,7 +69,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scene.atomic import write_via
+from scene.integrity import read_checked, write_checked
 from scene.cache import cache_dir
 from scene.optics import AirOptics, phase_hg, phase_rayleigh
 
@@ -343,7 +343,7 @@ def build_transport_table(air: AirOptics, T: float, n_u: int = 128, n_v: int = 1
     sec = 1.0 / np.cos(th)
     s = v[..., None] * sec
     mu = -np.sin(th)
-    J = base.J.copy()
+    J = base.plain().copy()
     for c, fn in enumerate(fns):
         if fn is None:
             continue
@@ -353,7 +353,7 @@ def build_transport_table(air: AirOptics, T: float, n_u: int = 128, n_v: int = 1
     return GlowTable(J, T, spacing, base.sigma_t)
 
 
-CACHE_VERSION = 3
+CACHE_VERSION = 4
 """Part of the table cache's key: raise it when the Monte Carlo or the quadrature changes (3: the file holds
 the :class:`AirBuildup` of the same photons)."""
 
@@ -379,10 +379,9 @@ def cached_transport(air: AirOptics, T: float, n_u: int = 128, n_v: int = 128, s
             "settings": list(settings.key()), "slab": None if slab is None else [float(x) for x in slab]}
     key = hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()[:20]
     path = cache_dir("tables") / f"glow-transport-{key}.npz"
-    if path.is_file():
-        with np.load(path) as f:
-            return (GlowTable(f["J"], float(f["T"]), str(f["spacing"]), f["sigma_t"]),
-                    AirBuildup(f["buildup_sigma_t"], f["buildup_tau"], f["buildup_factor"], f["emission_cos"]), True)
+    cached = read_checked(path, _read_transport, {"key": key})
+    if cached is not None:
+        return (*cached, True)
     fns = air_source_functions(air, T, settings, slab)
     tab = build_transport_table(air, T, n_u, n_v, spacing, settings, functions=fns)
     bup = air_buildup(air, fns)
@@ -391,5 +390,11 @@ def cached_transport(air: AirOptics, T: float, n_u: int = 128, n_v: int = 128, s
         with open(p, "wb") as fh:
             np.savez(fh, J=tab.J, T=tab.T, spacing=tab.spacing, sigma_t=tab.sigma_t, buildup_sigma_t=bup.sigma_t,
                      buildup_tau=bup.tau, buildup_factor=bup.factor, emission_cos=bup.emission_cos)
-    write_via(path, write)
+    write_checked(path, write, {"key": key})
     return tab, bup, False
+
+
+def _read_transport(path) -> tuple[GlowTable, AirBuildup]:
+    with np.load(path) as f:
+        return (GlowTable(f["J"], float(f["T"]), str(f["spacing"]), f["sigma_t"]),
+                AirBuildup(f["buildup_sigma_t"], f["buildup_tau"], f["buildup_factor"], f["emission_cos"]))

@@ -37,6 +37,7 @@ import numpy as np
 
 from scene import Storm
 from scene.atmosphere import air_box
+from scene.memory import check_frame
 
 from .cloud_light import LightTransport, light_cloud
 from .cloud_textures import chord_texture, density_volume
@@ -263,6 +264,7 @@ class FastRenderer:
             raise ValueError(f"epsilon = {epsilon}: must be >= 0")
         cam = camera or storm.scene.camera
         w, h = width or cam.width, height or cam.height
+        check_frame(w, h)
         eye = np.asarray(cam.position, dtype=np.float64)
         ctx = self.ctx
         times: dict[str, float] = {}
@@ -466,7 +468,7 @@ class FastRenderer:
             return hit[2]
         if (table.T, table.n_u, table.n_v, table.spacing) != (single.T, single.n_u, single.n_v, single.spacing):
             raise ValueError("a glow table and its single scattering must share T, nodes and spacing")
-        rest = GlowTable(J=table.J - single.J, T=table.T, spacing=table.spacing, sigma_t=table.sigma_t)
+        rest = GlowTable(J=table.plain() - single.plain(), T=table.T, spacing=table.spacing, sigma_t=table.sigma_t)
         self._rest_tables[(id(table), id(single))] = (table, single, rest)
         return rest
 

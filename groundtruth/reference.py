@@ -33,7 +33,10 @@ import numpy as np
 from scene import Storm
 from scene.atomic import write_json
 from scene.cache import cache_dir
-from scene.exr import read_exr, write_exr
+from scene.exr import read_exr, read_exr_metadata, write_exr
+from scene.hashing import file_digest
+from scene.integrity import file_lock, log, quarantine
+from scene.memory import check_reference
 
 REPO = Path(__file__).resolve().parent.parent
 INTEGRATORS = ("volpath", "equiangular")
@@ -168,6 +171,8 @@ class Reference:
     variance: np.ndarray
     sidecar: dict
     path: Path
+    passes_rendered: int = 0
+    """Passes this process rendered to make it (0: read from the cache or the stored references)."""
 
     def summary(self) -> dict:
         """What a result records of the reference it was measured against (key, spp, integrator, time, variant)."""
@@ -181,8 +186,94 @@ class Reference:
 
 
 def load_reference(path: Path) -> Reference:
+    """The merged reference in folder ``path`` as it is (no verification: :func:`reference` verifies)."""
     mean, layers = read_exr(path / "mean.exr")
     return Reference(mean, layers["variance"], json.loads((path / "sidecar.json").read_text()), path)
+
+
+def _image_problem(image: np.ndarray, layer: np.ndarray | None, settings: ReferenceSettings, what: str) -> str | None:
+    """Why a reference's image and its second layer (variance or second moment) cannot be right, or None."""
+    shape = (settings.height, settings.width, 3)
+    if image.shape != shape or layer is None or layer.shape != shape:
+        return f"{what} has shape {image.shape}, not {shape} with its second layer"
+    if not (np.all(np.isfinite(image)) and np.all(np.isfinite(layer))):
+        return f"{what} holds non-finite values"
+    if np.any(layer < 0):
+        return f"{what} holds a negative variance or second moment"
+    return None
+
+
+def _load_merged(where: Path, key: str, settings: ReferenceSettings, writable: bool) -> Reference | None:
+    """The merged reference in ``where`` if it is there and verifies against its sidecar's checksum, key and
+    settings. A damaged or foreign one is reported; in the (writable) cache it is moved aside."""
+    mean_path, side_path = where / "mean.exr", where / "sidecar.json"
+    if not (mean_path.is_file() and side_path.is_file()):
+        return None
+    try:
+        sidecar = json.loads(side_path.read_text())
+        digest = (sidecar.get("checksums") or {}).get("mean.exr")
+        if sidecar.get("key") != key:
+            problem = f"made for {sidecar.get('key')!r}"
+        elif digest is not None and digest != file_digest(mean_path):
+            problem = "checksum mismatch"
+        else:
+            mean, layers = read_exr(mean_path)
+            problem = _image_problem(mean, layers.get("variance"), settings, "mean.exr")
+    except Exception as e:  # noqa: BLE001 - a file that does not parse is a damaged entry
+        problem = f"unreadable ({type(e).__name__}: {e})"
+    if problem is None:
+        ref = Reference(mean, layers["variance"], sidecar, where)
+        if digest is None and writable:  # written before checksums: verified above, its checksum adopted now
+            write_json(side_path, {**sidecar, "checksums": {"mean.exr": file_digest(mean_path)}})
+        return ref
+    if writable:
+        quarantine([mean_path, side_path], problem)
+    else:
+        log.warning("%s: %s; not used", mean_path, problem)
+    return None
+
+
+def _pass_paths(root: Path, p: int) -> tuple[Path, Path]:
+    return root / "passes" / f"pass-{p:04d}.exr", root / "passes" / f"pass-{p:04d}.json"
+
+
+def _load_pass(root: Path, key: str, settings: ReferenceSettings, p: int) -> tuple[dict, np.ndarray, np.ndarray] | None:
+    """Pass ``p``'s (sidecar, m1, m2) if its image is there and verifies: its checksum, index, seed and spp,
+    its key in the image header. A damaged or foreign pass is moved aside (and rendered again)."""
+    exr, side = _pass_paths(root, p)
+    if not exr.is_file():
+        return None
+    seed, spp = settings.seed * 1000 + p, settings.spp // settings.passes
+    try:
+        meta = json.loads(side.read_text())
+        header = read_exr_metadata(exr)
+        if (meta.get("index", p), meta.get("seed"), meta.get("spp")) != (p, seed, spp):
+            problem = f"is pass {meta.get('index')} (seed {meta.get('seed')}, {meta.get('spp')} spp), not pass {p}"
+        elif header and (header.get("key"), header.get("index"), header.get("seed")) != (key, p, seed):
+            problem = f"its image is pass {header.get('index')} of {header.get('key')!r}"
+        elif meta.get("sha256") is not None and meta["sha256"] != file_digest(exr):
+            problem = "checksum mismatch"
+        else:
+            m1, layers = read_exr(exr)
+            problem = _image_problem(m1, layers.get("m2"), settings, exr.name)
+    except Exception as e:  # noqa: BLE001 - a file that does not parse is a damaged pass
+        problem = f"unreadable ({type(e).__name__}: {e})"
+    if problem is not None:
+        quarantine([exr, side], problem)
+        return None
+    if meta.get("sha256") is None:  # written before checksums: verified above, its checksum adopted now
+        meta = {**meta, "index": p, "sha256": file_digest(exr)}
+        write_json(side, meta)
+    return meta, m1.astype(np.float64), layers["m2"].astype(np.float64)
+
+
+def _write_pass(root: Path, key: str, p: int, res: dict) -> None:
+    """Pass ``p``'s image (its key, index and seed in the header), then its sidecar with the image's checksum."""
+    exr, side = _pass_paths(root, p)
+    write_exr(exr, res["m1"], {"m2": res["m2"]}, metadata={"key": key, "index": p, "seed": res["seed"]})
+    write_json(side, {"index": p, "spp": res["spp"], "seed": res["seed"], "seconds": res["seconds"],
+                      "setup_s": res["setup_s"], "sha256": file_digest(exr),
+                      **{k: res[k] for k in GRID_FIELDS}})
 
 
 def _git_commit() -> str:
@@ -203,12 +294,29 @@ def reference(storm: Storm, settings: ReferenceSettings, *, scene_ref: str | Non
     None renders them in this process."""
     key = settings.key(storm.physical_hash)
     root = cache_root() / key
-    for where in (root, STORED / key):
-        if (where / "mean.exr").is_file() and (where / "sidecar.json").is_file():
-            return load_reference(where)
+    ref = _load_merged(root, key, settings, writable=True) or _load_merged(STORED / key, key, settings, writable=False)
+    if ref is not None:
+        return ref
     if not allow_render:
         raise MissingReference(key, make_command(scene_ref or f"<{storm.scene.name}.toml>", settings))
-    return _render(storm, settings, root, progress, executor)
+    check_reference(settings.width, settings.height, field="width")
+    with file_lock(cache_root() / ".locks" / f"{key}.lock", f"reference {key}"):
+        ref = _load_merged(root, key, settings, writable=True)  # made by a process this one waited for
+        if ref is not None:
+            return ref
+        try:
+            return _render(storm, settings, root, progress, executor)
+        finally:
+            _remove_empty(root)
+
+
+def _remove_empty(root: Path) -> None:
+    """Remove the reference's folders if a failed render left them empty."""
+    for d in (root / "passes", root):
+        try:
+            d.rmdir()
+        except OSError:
+            pass
 
 
 _WORKER: dict = {}
@@ -295,9 +403,9 @@ def _render(storm: Storm, settings: ReferenceSettings, root: Path, progress: boo
 
     from .backend import describe
     t_start = time.perf_counter()
-    (root / "passes").mkdir(parents=True, exist_ok=True)
-    pending = [p for p in range(settings.passes) if not (root / "passes" / f"pass-{p:04d}.exr").is_file()]
-    meta_path = root / "passes" / "grid.json"
+    key = settings.key(storm.physical_hash)
+    done = {p: _load_pass(root, key, settings, p) for p in range(settings.passes)}
+    pending = [p for p, got in done.items() if got is None]
     if pending:
         text = dumps(storm.scene)
         tasks = [PassTask(f"{settings.key(storm.physical_hash)}/pass-{p:04d}", render_pass,
@@ -311,24 +419,18 @@ def _render(storm: Storm, settings: ReferenceSettings, root: Path, progress: boo
         for task, res in run:
             p = task.args[2]
             setup += res["setup_s"]
-            write_json(root / "passes" / f"pass-{p:04d}.json",
-                       {"spp": res["spp"], "seed": res["seed"], "seconds": res["seconds"], "setup_s": res["setup_s"]})
-            write_exr(root / "passes" / f"pass-{p:04d}.exr", res["m1"], {"m2": res["m2"]})  # last: marks it done
-            if not meta_path.is_file():
-                write_json(meta_path, {k: res[k] for k in ("grid_factor", "grid_error", "grid_shape", "variant")})
+            _write_pass(root, key, p, res)
+            done[p] = _load_pass(root, key, settings, p)  # the merge reads what was written
+            if done[p] is None:
+                raise RuntimeError(f"pass {p} of {key} did not verify after it was written")
             bar.update(1)
         bar.close()
-    counts, m1s, m2s, times, setups = [], [], [], [], []
-    for p in range(settings.passes):
-        m1, layers = read_exr(root / "passes" / f"pass-{p:04d}.exr")
-        meta = json.loads((root / "passes" / f"pass-{p:04d}.json").read_text())
-        m1s.append(m1.astype(np.float64))
-        m2s.append(layers["m2"].astype(np.float64))
-        counts.append(meta["spp"])
-        times.append(meta["seconds"])
-        setups.append(meta.get("setup_s", 0.0))
-    grid = json.loads(meta_path.read_text()) if meta_path.is_file() else {}
-    mean, var = merge_passes(counts, m1s, m2s)
+    metas = [done[p][0] for p in range(settings.passes)]
+    counts = [m["spp"] for m in metas]
+    times = [m["seconds"] for m in metas]
+    setups = [m.get("setup_s", 0.0) for m in metas]
+    grid = _grid_info(root, metas[0])
+    mean, var = merge_passes(counts, [done[p][1] for p in done], [done[p][2] for p in done])
     sidecar = {
         "scene": storm.scene.name, "scene_hash": storm.hash, "physical_hash": storm.physical_hash,
         "key": settings.key(storm.physical_hash),
@@ -344,5 +446,20 @@ def _render(storm: Storm, settings: ReferenceSettings, root: Path, progress: boo
         "rel_std_error": rel_std_error(mean, var),
     }
     write_exr(root / "mean.exr", mean, {"variance": var}, metadata={"key": sidecar["key"]})
+    sidecar["checksums"] = {"mean.exr": file_digest(root / "mean.exr")}
     write_json(root / "sidecar.json", sidecar)
-    return Reference(mean.astype(np.float32), var.astype(np.float32), sidecar, root)
+    return Reference(mean.astype(np.float32), var.astype(np.float32), sidecar, root, passes_rendered=len(pending))
+
+
+GRID_FIELDS = ("grid_factor", "grid_error", "grid_shape", "variant")
+"""What a pass records of the medium grid and the Mitsuba variant it was rendered with."""
+
+
+def _grid_info(root: Path, first: dict) -> dict:
+    """The medium grid's fields from the first pass's sidecar (older passes: ``passes/grid.json``)."""
+    if all(k in first for k in GRID_FIELDS):
+        return {k: first[k] for k in GRID_FIELDS}
+    try:
+        return json.loads((root / "passes" / "grid.json").read_text())
+    except (OSError, ValueError):
+        return {}

@@ -19,6 +19,7 @@ import numpy as np
 from scipy import ndimage
 
 from .errors import SceneError
+from .memory import check_cloud
 from .spec import CloudSpec
 
 EMPTY_THRESHOLD = 1e-3
@@ -70,6 +71,14 @@ def thundercloud(spec: CloudSpec) -> np.ndarray:
     return dens.astype(np.float32)
 
 
+def _npy_shape(path: str) -> tuple[int, ...]:
+    """The array shape in a .npy file's header (nothing else is read)."""
+    try:
+        return np.load(path, mmap_mode="r", allow_pickle=False).shape
+    except (OSError, ValueError) as e:
+        raise SceneError("cloud.path", path, f"must be a readable .npy array ({e})") from None
+
+
 def load_grid(path: str) -> np.ndarray:
     """A density grid from a .npy file: 3-D, finite, non-negative."""
     try:
@@ -78,7 +87,9 @@ def load_grid(path: str) -> np.ndarray:
         raise SceneError("cloud.path", path, f"must be a readable .npy array ({e})") from None
     if a.ndim != 3 or min(a.shape) < 1:
         raise SceneError("cloud.path", path, f"must hold a 3-D array (nx, ny, nz); got shape {a.shape}")
-    if not np.issubdtype(a.dtype, np.number) or not np.all(np.isfinite(a)):
+    if not (np.issubdtype(a.dtype, np.floating) or np.issubdtype(a.dtype, np.integer)):
+        raise SceneError("cloud.path", path, f"must hold real numbers (float or integer); got dtype {a.dtype}")
+    if not np.all(np.isfinite(a)):
         raise SceneError("cloud.path", path, "must hold finite numbers")
     if np.any(a < 0):
         raise SceneError("cloud.path", path, f"densities must be >= 0; minimum is {float(a.min()):g}")
@@ -86,9 +97,12 @@ def load_grid(path: str) -> np.ndarray:
 
 
 def density_grid(spec: CloudSpec) -> np.ndarray:
-    """The cloud's voxel densities as specified (zeros for generator 'none')."""
+    """The cloud's voxel densities as specified (zeros for generator 'none'), refused before it is made
+    when it would not fit in memory (:func:`scene.memory.check_cloud`)."""
     if spec.generator == "thundercloud":
+        check_cloud(spec.resolution)
         return thundercloud(spec)
     if spec.generator == "file":
+        check_cloud(_npy_shape(spec.path), field="cloud.path")
         return load_grid(spec.path)
     return np.zeros(spec.resolution, dtype=np.float32)

@@ -37,3 +37,10 @@ def read_exr(path: str | os.PathLike) -> tuple[np.ndarray, dict[str, np.ndarray]
         image = np.asarray(ch["RGB"].pixels, dtype=np.float32)
         layers = {k[:-4]: np.asarray(v.pixels, dtype=np.float32) for k, v in ch.items() if k.endswith(".RGB")}
     return image, layers
+
+
+def read_exr_metadata(path: str | os.PathLike) -> dict:
+    """The JSON metadata :func:`write_exr` put in the header ({} when there is none)."""
+    with OpenEXR.File(str(path), header_only=True) as f:
+        text = f.header().get("testbed")
+    return json.loads(text) if text else {}

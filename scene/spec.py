@@ -16,12 +16,20 @@ range; :mod:`scene.tomlio` prefixes the path (``strokes[0].ratio``).
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 
 from . import validate as V
 from .errors import SceneError
 
 Vec3 = tuple[float, float, float]
+
+MAX_PIXELS = 16384
+"""Largest image side, pixels (the GL limit of the fast path's framebuffers)."""
+MAX_SPP = 1 << 20
+"""Most samples per pixel of a reference."""
+MAX_REFERENCE_SEED = (2**32 - 1000) // 1000
+"""Largest base seed of a reference: pass p renders with seed · 1000 + p, a 32-bit unsigned seed."""
 
 
 def _set(obj, name, value):
@@ -41,17 +49,17 @@ class CameraSpec:
     fov_deg: float = 45.0
     """Vertical field of view, degrees, in (0, 180)."""
     width: int = 720
-    """Image width in pixels, in [1, 16384]."""
+    """Image width in pixels, in [1, MAX_PIXELS = 16384]."""
     height: int = 480
-    """Image height in pixels, in [1, 16384]."""
+    """Image height in pixels, in [1, MAX_PIXELS = 16384]."""
 
     def __post_init__(self):
         _set(self, "position", V.vec("position", self.position))
         _set(self, "look_at", V.vec("look_at", self.look_at))
         _set(self, "up", V.nonzero_vec("up", self.up))
         V.in_range("fov_deg", self.fov_deg, 0.0, 180.0, lo_open=True, hi_open=True)
-        V.positive_int("width", self.width, 1, 16384)
-        V.positive_int("height", self.height, 1, 16384)
+        V.positive_int("width", self.width, 1, MAX_PIXELS)
+        V.positive_int("height", self.height, 1, MAX_PIXELS)
         d = [a - b for a, b in zip(self.look_at, self.position)]
         n = math.sqrt(sum(x * x for x in d))
         if n < 1e-9:
@@ -242,6 +250,8 @@ class CloudSpec:
         V.one_of("generator", self.generator, CLOUD_GENERATORS)
         if self.generator == "file" and not self.path:
             raise SceneError("path", self.path, "must name a .npy file when generator = 'file'")
+        if self.generator == "file" and not os.path.isfile(self.path):
+            raise SceneError("path", self.path, "must be an existing .npy file (relative to the scene file)")
         V.positive_int("seed", self.seed, 0, 2**31 - 1)
         if not isinstance(self.resolution, (tuple, list)) or len(self.resolution) != 3:
             raise SceneError("resolution", self.resolution, "must be a list of 3 integers")
@@ -391,9 +401,9 @@ class RenderSpec:
     c_ang_deg: float = 5.0
     """C_ang: impostor re-render angle, degrees (paper §4.3: 5), in [0, 180]."""
     spp: int = 64
-    """Samples per pixel of the reference renders, in [1, 1048576]."""
+    """Samples per pixel of the reference renders, in [1, MAX_SPP = 1048576]."""
     seed: int = 0
-    """Base seed of the reference renders, in [0, 2³¹)."""
+    """Base seed of the reference renders, in [0, MAX_REFERENCE_SEED = 4294966]."""
 
     def __post_init__(self):
         V.positive_int("table_size", self.table_size, 8, 4096)
@@ -404,8 +414,8 @@ class RenderSpec:
         V.one_of("transmittance", self.transmittance, TRANSMITTANCE_KERNELS)
         V.in_range("c_dist", self.c_dist, 0.0, 10.0)
         V.in_range("c_ang_deg", self.c_ang_deg, 0.0, 180.0)
-        V.positive_int("spp", self.spp, 1, 1 << 20)
-        V.positive_int("seed", self.seed, 0, 2**31 - 1)
+        V.positive_int("spp", self.spp, 1, MAX_SPP)
+        V.positive_int("seed", self.seed, 0, MAX_REFERENCE_SEED)
 
 
 @dataclass(frozen=True)

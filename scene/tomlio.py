@@ -146,8 +146,12 @@ def with_overrides(scene: Scene, overrides: dict[str, Any]) -> Scene:
     for key, value in overrides.items():
         parts = key.split(".")
         node = data
-        for p in parts[:-1]:
+        for i, p in enumerate(parts[:-1]):
             if p.isdigit() and isinstance(node, list):
+                if int(p) >= len(node):
+                    where = ".".join(parts[:i]) or key
+                    raise SceneError(key, value, f"index {p} out of range: {where} has {len(node)} entries "
+                                                 f"(0 to {len(node) - 1})")
                 node = node[int(p)]
             elif isinstance(node, dict) and p in node:
                 node = node[p]

@@ -7,6 +7,7 @@
 #endif
 uniform float T;
 uniform vec3 sigma_t;
+uniform vec3 decay;       // κ: the table holds J e^{κ d} (fastpath.glow_table.GlowTable.decay)
 uniform sampler2D table;  // RGBA32F (n_u, n_v); read with texelFetch and interpolated here in float32
 
 vec3 table_J(float u, float v) {
@@ -25,7 +26,8 @@ vec3 table_J(float u, float v) {
     vec3 j10 = texelFetch(table, ivec2(iu + 1, iv), 0).rgb;
     vec3 j01 = texelFetch(table, ivec2(iu, iv + 1), 0).rgb;
     vec3 j11 = texelFetch(table, ivec2(iu + 1, iv + 1), 0).rgb;
-    return (1.0 - av) * ((1.0 - au) * j00 + au * j10) + av * ((1.0 - au) * j01 + au * j11);
+    vec3 scaled = (1.0 - av) * ((1.0 - au) * j00 + au * j10) + av * ((1.0 - au) * j01 + au * j11);
+    return scaled * exp(-decay * sqrt(u * u + v * v));
 }
 
 vec3 glow_term(vec3 e, vec3 rel, vec3 power) {

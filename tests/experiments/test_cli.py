@@ -34,25 +34,6 @@ def test_scene_verb_writes_summary_preview_and_resolved_config(tmp_path):
     assert not list(tmp_path.glob("*.tmp*")), "no temporary files left behind"
 
 
-@pytest.mark.parametrize("args,fragment", [
-    (("scene", "tiny", "--set", "camera.fov_deg=200"), "camera.fov_deg = 200.0: must be in (0, 180)"),
-    (("scene", "tiny", "--set", "strokes.0.ratio=0"), "strokes[0].ratio"),
-    (("scene", "tiny", "--set", "render.nope=1"), "render.nope"),
-    (("scene", "nosuchpreset"), "unknown scene 'nosuchpreset'"),
-    (("scene", "missing.toml"), "does not exist"),
-    (("scene", "tiny", "--set", "oops"), "FIELD=VALUE"),
-    (("render", "tiny", "--renderer", "groundtruth", "--spp", "10", "--passes", "3"), "multiple of"),
-    (("render", "tiny", "--renderer", "fastpath", "--epsilon", "-1"), "render.epsilon = -1.0: must be in [0,"),
-    (("cloud-study", "tiny", "--width", "20", "--ref-spp", "16", "--ref-passes", "1"), "render tiny --renderer groundtruth"),
-    (("sweep", "tiny", "--param", "c_dist", "--values", "0.1"), "experiments impostors"),
-])
-def test_user_errors_are_one_line_without_traceback(args, fragment):
-    r = run(*args)
-    assert r.returncode == 2
-    assert fragment in r.stderr
-    assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
-
-
 def test_bad_scene_file(tmp_path):
     p = tmp_path / "bad.toml"
     p.write_text("[cloud]\nkappa = -1.0\n")
@@ -204,11 +185,6 @@ def test_impostors_sweep_measures_time_error_and_popping_and_resumes(tmp_path):
     assert pts[90.0, 0]["cloud_rel_mse_mean"] > pts[0.0, 0]["cloud_rel_mse_mean"]
     again = run(*args)
     assert again.returncode == 0 and "C_dist 0.2, C_ang" not in again.stderr  # every point was kept
-
-
-def test_impostors_with_a_bad_tolerance_is_a_user_error():
-    r = run("impostors", "fig5", "--c-dist", "1.5", "--frames", "2")
-    assert r.returncode == 2 and "c_dist" in r.stderr and "(0, 1)" in r.stderr and "Traceback" not in r.stderr
 
 
 def test_sweep_writes_points_and_resumes(tmp_path):

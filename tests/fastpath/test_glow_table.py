@@ -30,24 +30,28 @@ def eq5(u_eye, v, c):
 def test_table_nodes_match_adaptive_quadrature_of_eq5(spacing):
     tab = build_table(AIR, T, 17, 9, spacing)
     u, v = tab.u_nodes(), tab.v_nodes()
+    J = tab.plain()
     for j in range(1, tab.n_v):
         for i in range(0, tab.n_u, 3):
             for c in range(3):
-                assert tab.J[j, i, c] == pytest.approx(eq5(u[i], v[j], c), rel=1e-7, abs=1e-12)
+                assert J[j, i, c] == pytest.approx(eq5(u[i], v[j], c), rel=1e-7, abs=1e-12)
+    d = np.hypot(u[None, :], v[:, None])
+    np.testing.assert_allclose(tab.J, J * np.exp(d[..., None] * AIR.sigma_t), rtol=1e-12)  # what is stored
 
 
 def test_v_zero_row_is_the_small_v_limit():
     tab = build_table(AIR, T, 33, 9)
     u = tab.u_nodes()
+    J = tab.plain()
     for c in range(3):
         limit, _ = integrate.quad(lambda th: AIR.scattering_phase(-math.sin(th))[c], -math.pi / 2, math.pi / 2)
         for i in (0, 5, 12, 15):  # u < 0: the ray meets the source after the eye
-            assert tab.J[0, i, c] == pytest.approx(math.exp(AIR.sigma_t[c] * u[i]) * limit, rel=1e-9)
-    assert np.all(tab.J[0, u > 0] == 0)
+            assert J[0, i, c] == pytest.approx(math.exp(AIR.sigma_t[c] * u[i]) * limit, rel=1e-9)
+    assert np.all(J[0, u > 0] == 0)
     # Continuity: J at a tiny v approaches the v = 0 row.
     fine = build_table(AIR, T, 33, 4097, "quadratic")
     assert fine.v_nodes()[1] < 1e-6
-    np.testing.assert_allclose(fine.J[1, u < -0.1], fine.J[0, u < -0.1], rtol=1e-4)
+    np.testing.assert_allclose(fine.plain()[1, u < -0.1], fine.plain()[0, u < -0.1], rtol=1e-4)
 
 
 def _scene(n_sources=10, width=48, height=36):

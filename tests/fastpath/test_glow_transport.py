@@ -103,7 +103,7 @@ def test_table_adds_the_ray_integral_of_the_higher_orders(tiny_storm):
     fns = air_source_functions(air, T, FAST)
     tab = build_transport_table(air, T, 33, 33, settings=FAST, functions=fns)
     base = build_table(air, T, 33, 33)
-    ms = tab.J - base.J
+    ms = tab.J - base.plain()
     assert np.all(ms[0] == 0.0)                          # v = 0: the higher orders' integrand is finite
     assert np.all(ms >= 0.0) and ms.max() > 0.0
     u_nodes, v_nodes = tab.u_nodes(), tab.v_nodes()

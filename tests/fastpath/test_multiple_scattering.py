@@ -62,14 +62,14 @@ def test_octave_glow_table_is_the_sum_of_its_octaves(tiny_storm):
     air = tiny_storm.air
     o = OctaveSettings(n=3, a=0.3, b=0.5, c=0.2)
     tab = build_octave_table(air, 5.0, o, 16, 16)
-    parts = [build_table(octave_air(air, i, o), 5.0, 16, 16).J for i in range(3)]
+    parts = [build_table(octave_air(air, i, o), 5.0, 16, 16).plain() for i in range(3)]
     np.testing.assert_allclose(tab.J, sum(parts), rtol=1e-12)
     a2 = octave_air(air, 2, o)
     np.testing.assert_allclose(a2.sigma_t, air.sigma_t * 0.09)
     np.testing.assert_allclose(a2.sigma_s, air.sigma_s * 0.25)
     assert a2.haze_g == pytest.approx(air.haze_g * 0.04)
     np.testing.assert_allclose(build_octave_table(air, 5.0, OctaveSettings(n=1), 16, 16).J,
-                               build_table(air, 5.0, 16, 16).J)
+                               build_table(air, 5.0, 16, 16).plain())
 
 
 def test_octaves_in_the_frame(gl_ctx, tiny_storm):
