@@ -120,6 +120,11 @@ def render_fastpath(args, s: scene.Scene, out: Path) -> int:
     from scene.exr import write_exr
 
     w, h = _resolution(args, s)
+    if args.glow == "sun2005":
+        from fastpath.glow_sun import check_haze_g
+        from scene.optics import air_optics
+        if (air_optics(s.air).sigma_s_haze > 0).any():
+            check_haze_g(s.air.haze_g)
     if args.multiple_scattering != "none":  # the air's higher orders reach past the paper's T
         from fastpath.multiple_scattering import ms_truncation
         s = scene.with_overrides(s, {"render.truncation": ms_truncation(s.render.truncation)})
@@ -259,10 +264,11 @@ def cmd_glow_study(args) -> int:
         print(f"  {r['spacing']:9s} {r['size']:4d}²  max rel. error {r['max_rel_error']:.2e}  "
               f"mean {r['mean_rel_error']:.2e}  precompute {r['precompute_s'] * 1e3:.0f} ms")
     for r in res["sun2005"]:
-        print(f"  sun2005 K = {r['K']:2d}  vs uncut: max rel. error {r['max_rel_error_vs_uncut']:.2e}  "
-              f"mean {r['mean_rel_error_vs_uncut']:.2e}")
+        print(f"  sun2005 n_xi = {r['n_xi']:4d}{' (default)' if r['default'] else ''}  vs uncut: max rel. error "
+              f"{r['max_rel_error_vs_uncut']:.2e}  mean {r['mean_rel_error_vs_uncut']:.2e}")
     for r in res["truncation"]:
         print(f"  T = {r['T_km']:5.1f} km keeps {np.round(r['kept_fraction'], 3).tolist()} of the uncut glow")
+    print(f"  T = {res['T_keeping_99_percent_km']:.3g} km keeps 99 % (the scene's T is {s.render.truncation:g} km)")
     print(f"wrote {out / 'study.json'}")
     return 0
 

@@ -54,6 +54,22 @@ def ssim_tonemapped(reference: np.ndarray, test: np.ndarray, exposure: float) ->
     return float(structural_similarity(a, b, channel_axis=2, data_range=1.0, win_size=win))
 
 
+def truncation_check(storm: scene.Storm, share: float = 0.99) -> dict:
+    """What the scene's T keeps of the uncut single-scattered glow, with a warning on stderr when it is less
+    than ``share`` (that part of the fast path's error is the paper's truncation, Eq. 5)."""
+    from .truncation import kept_fraction, truncation_keeping
+    T = storm.scene.render.truncation
+    kept = kept_fraction(storm, T)
+    out = {"T_km": T, "kept_fraction": kept.tolist(), "share": share, "T_keeping_share_km": None}
+    if np.all(kept >= share):
+        return out
+    out["T_keeping_share_km"] = truncation_keeping(storm, share)
+    print(f"warning: render.truncation = {T:g} km keeps {100 * kept.min():.1f}–{100 * kept.max():.1f} % of the "
+          f"single-scattered glow; {100 * share:g} % needs T ≥ {out['T_keeping_share_km']:.3g} km "
+          f"(python -m experiments glow-study)", file=sys.stderr)
+    return out
+
+
 def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[str], spp: dict[str, int],
         passes: int, render_reference: bool, scene_ref: str, device: str = "auto", executor=None) -> dict:
     """``executor`` (:mod:`experiments.executors`) renders missing references' passes as tasks (None: here)."""
@@ -66,6 +82,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[st
         st = ReferenceSettings(scattering=mode, spp=spp[mode], passes=passes, width=width, height=height,
                                integrator=INTEGRATOR[mode])
         refs[mode] = reference(storm, st, scene_ref=scene_ref, allow_render=render_reference, executor=executor)
+    truncation = truncation_check(storm)
     r = FastRenderer(device=device)
     r.render(storm, width, height)  # warm: precomputations and shader compilation
     frame = r.render(storm, width, height)
@@ -80,7 +97,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[st
     fast_ms = ms_frame.layers["view"]
     out.mkdir(parents=True, exist_ok=True)
     write_exr(out / "fastpath.exr", fast, metadata={"scene_hash": storm.hash, "layer": "view"})
-    res = {"scene": s.name, "scene_hash": storm.hash, "resolution": [width, height],
+    res = {"scene": s.name, "scene_hash": storm.hash, "resolution": [width, height], "truncation": truncation,
            "fastpath": {"times_s": frame.times, "info": frame.info}, "modes": {}}
     panels = []
     for mode in scatterings:

@@ -7,10 +7,11 @@
    spacings; pixels within 1 px of a source's projection excluded. Writes the
    error-vs-size plot and the relative-error map at the scene's table size.
 2. The density-independent whole-ray table (:mod:`fastpath.glow_sun`, beyond
-   the paper) against the *uncut* quadrature, for phase-polynomial degrees K.
+   the paper) against the *uncut* quadrature, for its resolution n_xi in ξ.
 3. Truncation: the fraction of the uncut single-scattering glow (what the
    Mitsuba reference computes) that the window |u| ≤ T, v ≤ T keeps, for
-   several T — the part of the fast path's error that T explains.
+   several T — the part of the fast path's error that T explains — and the
+   T that keeps 99 % of it for the scene at hand.
 
 Output: ``results/glow-study/<scene>/study.json`` and PNG plots.
 """
@@ -34,6 +35,8 @@ from scene.quadrature import single_scattering_point_lights  # noqa: E402
 from .provenance import provenance  # noqa: E402
 
 SIZES = (32, 64, 128, 256, 512)
+KEEP = 0.99
+"""The share of the uncut glow whose truncation T the study reports (:func:`experiments.truncation.truncation_keeping`)."""
 SPACINGS = ("uniform", "quadratic")
 
 
@@ -70,17 +73,20 @@ def run(s: scene.Scene, out: Path, width: int, truncations=(0.5, 1.5, 5.0, 15.0,
             if n == s.render.table_size:
                 maps[spacing] = np.where(mask, rel, np.nan)
     uncut = single_scattering_point_lights(o, d, src.position, src.intensity, storm.air)
-    from fastpath.glow_sun import build_sun_table, sun_lookup
+    from fastpath.glow_sun import MAX_XI_NODES, build_sun_table, sun_lookup, xi_nodes
     sun_rows = []
-    for K in (2, 6, 12):
+    n_default = xi_nodes(storm.air.haze_g)
+    for n_xi in sorted({128, n_default, min(2 * n_default, MAX_XI_NODES)}):
         t0 = time.perf_counter()
-        st = build_sun_table(storm.air, K)
+        st = build_sun_table(storm.air, n_xi=n_xi)
         t_tab = time.perf_counter() - t0
         got = sun_lookup(st, o, d, src.position, src.intensity)
         rel = np.abs(got - uncut).max(axis=-1) / uncut.max(axis=-1).clip(1e-300)
-        sun_rows.append({"K": K, "size": list(st.G.shape[1:]), "precompute_s": t_tab,
-                         "mean_rel_error_vs_uncut": float(rel[mask].mean()),
+        sun_rows.append({"n_xi": n_xi, "default": n_xi == n_default, "size": list(st.G.shape[1:]),
+                         "precompute_s": t_tab, "mean_rel_error_vs_uncut": float(rel[mask].mean()),
                          "max_rel_error_vs_uncut": float(rel[mask].max())})
+    from .truncation import truncation_keeping
+    T_99 = truncation_keeping(storm, KEEP)
     trunc_rows = []
     for Tt in truncations:
         cut = direct if Tt == T else single_scattering_point_lights(o, d, src.position, src.intensity, storm.air,
@@ -120,6 +126,7 @@ def run(s: scene.Scene, out: Path, width: int, truncations=(0.5, 1.5, 5.0, 15.0,
     _save(fig, out / "truncation.png")
     result = {"scene": s.name, "scene_hash": storm.hash, "resolution": [width, h], "truncation_km": T,
               "direct_quadrature_s": t_direct, "pixels_compared": int(mask.sum()), "table": rows, "sun2005": sun_rows,
-              "truncation": trunc_rows, "provenance": provenance()}
+              "truncation": trunc_rows, f"T_keeping_{round(KEEP * 100)}_percent_km": T_99,
+              "provenance": provenance()}
     write_json(out / "study.json", result)
     return result

@@ -279,7 +279,7 @@ class FastRenderer:
         if glow_model == "sun2005":
             tab = build_sun_table(storm.air)
             times["table"] = time.perf_counter() - t0
-            info.update(sun_table=list(tab.G.shape), phase_degree=tab.K)
+            info.update(sun_table=list(tab.G.shape))
         else:
             tab, times["table"] = self.table(storm, spacing, glow_ms)
             info.update(table_size=tab.n_u, truncation_km=tab.T, table_spacing=tab.spacing)

@@ -65,6 +65,9 @@ def test_compare_writes_metrics_and_panels_against_a_stored_reference(tmp_path):
     assert 0.0 < m["ssim_tonemapped"] < 1.0
     assert set(m["metrics"]) >= {"rel_mse", "rel_mse_debiased", "rmse", "mean_rel_error", "flip_hdr", "mean_ratio"}
     assert (tmp_path / "compare.png").is_file() and (tmp_path / "scene.toml").is_file()
+    # tiny's T = 1.5 km keeps about 31 % of the whole ray's glow: compare says so, and which T keeps 99 %
+    assert "warning: render.truncation = 1.5 km keeps" in r.stderr
+    assert max(res["truncation"]["kept_fraction"]) < 0.5 and res["truncation"]["T_keeping_share_km"] > 5.0
 
 
 def test_ms_study_measures_the_models_against_its_reference(tmp_path):

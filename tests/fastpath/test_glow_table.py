@@ -91,3 +91,33 @@ def test_truncation_is_what_separates_the_table_from_the_uncut_integral():
     cut = single_scattering_point_lights(o, d, src.position, src.intensity, storm.air, truncation=T)
     np.testing.assert_allclose(huge, uncut, rtol=1e-9)
     assert np.all(cut <= uncut * (1 + 1e-12)) and cut.sum() < uncut.sum()
+
+
+def _haze(beta: float, density: float = 1.0) -> scene.Storm:
+    """Issue #27's cloud-free scene: one stroke 4 km from the camera, T = 15 km, 32×24."""
+    s = scene.Scene(camera=scene.CameraSpec(position=(0.0, -4.0, 1.0), look_at=(0.0, 0.0, 2.4), width=32, height=24),
+                    air=scene.AirSpec(haze_beta_550=beta, density=density), cloud=scene.CloudSpec(generator="none"),
+                    strokes=(scene.StrokeSpec(start=(0.2, 0.0, 2.2), target=(0.6, -0.3, 0.0), seed=1,
+                                              segment_length=0.2),),
+                    sources=scene.SourcesSpec(count=10), render=scene.RenderSpec(truncation=15.0))
+    return scene.build_storm(s)
+
+
+@pytest.mark.parametrize("beta,density,spacing,bound", [
+    (2.0, 1.0, "uniform", 3e-3),      # measured 1.7e-3 (plain J: 2.4e-2)
+    (100.0, 1.0, "uniform", 8e-3),    # σ_t ≈ 100 km⁻¹; measured 6.4e-3
+    (100.0, 1.0, "quadratic", 3e-3),  # measured 1.8e-3
+    (0.0, 1.0, "uniform", 3e-4),      # clear Rayleigh air
+])
+def test_the_table_follows_dense_air(beta, density, spacing, bound):
+    """J e^{σ_t d} is what is interpolated: in haze whose mean free path is a fraction of the node spacing the
+    lookup still matches the truncated quadrature of Eq. 5, per pixel and over the image."""
+    storm = _haze(beta, density)
+    cam, src, T = storm.scene.camera, storm.sources, storm.scene.render.truncation
+    d, o = pixel_directions(cam), np.asarray(cam.position)
+    ref = single_scattering_point_lights(o, d, src.position, src.intensity, storm.air, truncation=T)
+    got = glow_lookup(build_table(storm.air, T, 128, 128, spacing), o, d, src.position, src.intensity)
+    m = far_from_points(cam, src.position, 3.0)
+    rel = got[m] / ref[m] - 1.0
+    assert np.all(np.isfinite(got))
+    assert np.abs(rel).mean(axis=0).max() < bound and np.abs(got[m].sum(0) / ref[m].sum(0) - 1).max() < bound
