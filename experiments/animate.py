@@ -17,7 +17,6 @@ atomically.
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
@@ -25,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 import scene
+from scene.integrity import read_json
 from scene.atomic import write_json, write_via
 from scene.camera import camera_path
 from scene.colour_space import to_display
@@ -67,7 +67,7 @@ def run(s: scene.Scene, out: Path, frames: int | None = None, force: bool = Fals
     storm = scene.build_storm(s)
     out.mkdir(parents=True, exist_ok=True)
     index = out / "frames.json"
-    done = json.loads(index.read_text())["frames"] if index.exists() and not force else []
+    done = (read_json(index) or {}).get("frames", []) if not force else []
     done = {f["frame"]: f for f in done if (out / f["exr"]).is_file()}
     rows = dict(done)
     t_all = time.perf_counter()

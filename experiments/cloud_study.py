@@ -27,7 +27,6 @@ run resumes, a finished one does nothing (``--force`` redoes it).
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
@@ -35,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 import scene
+from scene.integrity import read_json
 from scene.atomic import write_json
 from scene.exr import write_exr
 
@@ -75,7 +75,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, ref_spp: int, ref_pa
     rows = {}
     for name, overrides, cloud in variants(s):
         path = rows_dir / (name.replace(" ", "_").replace("=", "") + ".json")
-        old = json.loads(path.read_text()) if path.exists() and not force else None
+        old = read_json(path) if not force else None
         if old is not None and old.get("reference_key") == ref.sidecar.get("key"):  # measured against this one
             rows[name] = old
             print(f"{name}: done before ({path.name})", file=sys.stderr)
@@ -146,7 +146,8 @@ def lod_sweep(s: scene.Scene, width: int, height: int, path: Path, renderer, for
 
     Resumable: finished ε values are kept in ``path`` (rewritten atomically after each one)."""
     storm = scene.build_storm(scene.with_overrides(s, {"render.transmittance": kernel}))
-    done = {} if force or not path.exists() else {e["epsilon"]: e for e in json.loads(path.read_text())["points"]}
+    prev = None if force else read_json(path)
+    done = {e["epsilon"]: e for e in prev["points"]} if prev else {}
     renderer.render(storm, width, height, lod=False)  # warm
     ref = renderer.render(storm, width, height, lod=False)
     t_ref = sum(ref.times.get(k, 0.0) for k in LIGHTING_STAGES)

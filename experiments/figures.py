@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 import scene
+from scene.integrity import read_json
 from scene.atomic import write_json, write_via
 from scene.colour_space import to_display
 from scene.exr import write_exr
@@ -158,8 +159,9 @@ def run(which: list[str], out_root: Path, width: int, spp: dict, render_referenc
             res["not_reproduced"].update({k: v for k, v in NOT_REPRODUCED.items() if k.startswith("fig6")})
         for name in names:
             path = out / "rows" / f"{name}.json"
-            if path.exists() and not force:
-                res["rows"].append(json.loads(path.read_text()))
+            row = read_json(path) if not force else None
+            if row is not None:
+                res["rows"].append(row)
                 continue
             if renderer is None:
                 renderer = FastRenderer(device=device)
@@ -171,8 +173,9 @@ def run(which: list[str], out_root: Path, width: int, spp: dict, render_referenc
             print(f"{fig}: {name} done in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
         if fig == "fig5":
             tpath = out / "rows" / f"timing-{timing_width}.json"
-            if tpath.exists() and not force:
-                res["timing"] = json.loads(tpath.read_text())
+            timing = read_json(tpath) if not force else None
+            if timing is not None:
+                res["timing"] = timing
             else:
                 if renderer is None:
                     renderer = FastRenderer(device=device)

@@ -27,7 +27,6 @@ resumes, a finished one does nothing (``--force`` redoes it).
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
@@ -35,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 import scene
+from scene.integrity import read_json
 from scene.atomic import write_json, write_via
 from scene.camera import camera_path
 
@@ -136,7 +136,9 @@ def run(s: scene.Scene, out: Path, width: int, height: int, c_dists: list[float]
                   f"(cloud alone {row['cloud_popping_mean']:.2e})", file=sys.stderr)
     # the summary holds every point of the directory (earlier invocations' too: each row carries its own times)
     for f in sorted(pts.glob("*.json")):
-        rows.append(json.loads(f.read_text()))
+        row = read_json(f)
+        if row is not None:
+            rows.append(row)
     rows.sort(key=lambda p: (p["c_dist"], p["c_ang"], p["crossfade_frames"]))
     res = {"scene": s.name, "resolution": [width, height], "frames": len(cams), "paper": PAPER, "points": rows,
            "note": "speedup = time without / with impostors, the frames of both rendered alternately in one run",

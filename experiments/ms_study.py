@@ -35,7 +35,6 @@ with ``--force``.
 from __future__ import annotations
 
 import itertools
-import json
 import sys
 import time
 from pathlib import Path
@@ -43,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 import scene
+from scene.integrity import read_json
 from scene.atomic import write_json
 
 from .metrics import (away_from_channel, mean_ratio, mean_rel_error, mean_rel_error_noise_floor, pool, region,
@@ -98,9 +98,10 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
     from groundtruth.reference import ReferenceSettings, reference, split_halves
 
     path = out / "study.json"
-    if path.exists() and not force:
+    done = read_json(path) if not force else None
+    if done is not None:
         print(f"{path} exists (--force redoes it)", file=sys.stderr)
-        return json.loads(path.read_text())
+        return done
     storm = scene.build_storm(s)
     refs = {}
     for mode, spp, integ, samp in (("multiple", spp_multiple, integrator, sampling),

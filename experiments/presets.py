@@ -21,7 +21,7 @@ def scene_path(name_or_path: str) -> Path:
     p = Path(name_or_path)
     if p.suffix == ".toml" or p.exists():
         if not p.is_file():
-            raise UserError(f"scene file {p} does not exist")
+            raise UserError(f"scene file {p} {'is not a file' if p.exists() else 'does not exist'}")
         return p
     preset = SCENES_DIR / f"{name_or_path}.toml"
     if not preset.is_file():

@@ -17,7 +17,6 @@ Pareto front, the paper's value marked.
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
@@ -25,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 import scene
+from scene.integrity import read_json
 from scene.atomic import write_json, write_via
 
 from .cloud_study import LIGHTING_STAGES
@@ -67,8 +67,9 @@ def run(s: scene.Scene, param: str, values: list, out: Path, width: int, height:
     t_start = time.perf_counter()
     for value, sv in scenes:
         path = pts / f"{param}={value:g}.json"
-        if path.exists() and not force:
-            rows.append(json.loads(path.read_text()))
+        row = read_json(path) if not force else None
+        if row is not None:
+            rows.append(row)
             continue
         tasks.append(Task(f"{param}={value:g}", fastpath_point, (scene.dumps(sv), width, height, device)))
         value_of[tasks[-1].key] = value

@@ -43,6 +43,16 @@ from scene.memory import check_table
 from scene.optics import AirOptics
 
 SPACINGS = ("uniform", "quadratic")
+OPTICALLY_THICK = 100.0
+"""σ_t T (the largest channel's) above which the spacing 'auto' is quadratic: where the window spans a hundred
+mean free paths, what is left of J after e^{−σ_t d} changes near v = 0 on scales below a uniform node step."""
+
+
+def resolve_spacing(spacing: str, air: AirOptics, T: float) -> str:
+    """'auto' → 'uniform' (the paper's) for an optically thin window, 'quadratic' for a thick one; others as given."""
+    if spacing != "auto":
+        return spacing
+    return "quadratic" if float(np.max(air.sigma_t)) * T > OPTICALLY_THICK else "uniform"
 
 
 @dataclass(frozen=True)

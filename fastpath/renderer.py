@@ -47,7 +47,7 @@ from .gl_util import check, float_target, read_rgb
 from .glow import (HIGHER_ORDER_SHADOW_MIN_WIDTH, HIGHER_ORDER_SHADOW_SCALE, SHADOW_MIN_WIDTH, SHADOW_SCALE,
                    ShadowedGlow, coarse_scale, coarse_size, render_glow, render_glow_frame, render_glow_sun)
 from .glow_sun import build_sun_table
-from .glow_table import GlowTable, build_octave_table, build_table
+from .glow_table import GlowTable, build_octave_table, build_table, resolve_spacing
 from .glow_transport import AirBuildup, TransportSettings, cached_transport, source_slab
 from .ground import render_ground
 from .source_shadow import diffuse_shadow_maps
@@ -148,13 +148,14 @@ class FastRenderer:
         """A cache of impostor textures for an animation at this image height (pass it to every frame)."""
         return ImpostorCache(self.ctx, settings, auto_texture_size(settings, cam, height))
 
-    def table(self, storm: Storm, spacing: str = "uniform", ms: "OctaveSettings | TransportSettings | None" = None
+    def table(self, storm: Storm, spacing: str = "auto", ms: "OctaveSettings | TransportSettings | None" = None
               ) -> tuple[GlowTable, float]:
         """The glow table for the storm's air and settings (cached), and its precompute time. ``ms``, the air's
         multiple scattering in the same table: :class:`OctaveSettings`, the octave sum
         (:func:`fastpath.glow_table.build_octave_table`), or :class:`TransportSettings`, the point source's
         radiative transfer (:func:`fastpath.glow_transport.build_transport_table`); None: single scattering."""
         r = storm.scene.render
+        spacing = resolve_spacing(spacing, storm.air, r.truncation)
         slab = source_slab(storm) if isinstance(ms, TransportSettings) else None
         key = self._table_key(storm, spacing, ms)
         if key in self._tables:
@@ -181,6 +182,7 @@ class FastRenderer:
     def buildup(self, storm: Storm, spacing: str, ms: TransportSettings) -> tuple["AirBuildup", float]:
         """The air's buildup factor from the photons of the transport table (:meth:`table`, cached with it), and
         the time it took to make (the table's, when it was not made yet)."""
+        spacing = resolve_spacing(spacing, storm.air, storm.scene.render.truncation)
         key = self._table_key(storm, spacing, ms)
         dt = 0.0
         if key not in self._buildups:
@@ -220,7 +222,7 @@ class FastRenderer:
         return k, time.perf_counter() - t0
 
     def render(self, storm: Storm, width: int | None = None, height: int | None = None,
-               spacing: str = "uniform", glow_model: str = "table", transmittance: str | None = None,
+               spacing: str = "auto", glow_model: str = "table", transmittance: str | None = None,
                epsilon: float | None = None, lod: bool | None = None, extra_layers: bool = False,
                camera=None, reuse_lighting: bool = False, impostors: ImpostorCache | None = None,
                octaves: OctaveSettings | None = None,
@@ -257,6 +259,7 @@ class FastRenderer:
             raise ValueError("octaves and diffusion's eye_emission are two models of the cloud's look: give one "
                              "(diffusion with eye_emission=False lights only the air)")
         rs = storm.scene.render
+        spacing = resolve_spacing(spacing, storm.air, rs.truncation)
         transmittance = rs.transmittance if transmittance is None else transmittance
         epsilon = rs.epsilon if epsilon is None else epsilon
         lod = rs.lod if lod is None else lod

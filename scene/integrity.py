@@ -74,6 +74,20 @@ def read_checked(path: Path, reader: Callable[[Path], Any], meta: dict | None = 
     return None
 
 
+def read_json(path: Path) -> Any | None:
+    """A resumable run's JSON row: its content, or None when it is absent or does not parse (a damaged row is
+    moved aside, so that the run makes it again)."""
+    path = Path(path)
+    if not path.is_file():
+        return None
+    import json
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        quarantine([path], f"unreadable ({type(e).__name__}: {e})")
+        return None
+
+
 @contextmanager
 def file_lock(path: Path, what: str) -> Iterator[None]:
     """Hold an exclusive lock on ``path`` (created if absent) for the block; report when it must wait."""

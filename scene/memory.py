@@ -14,7 +14,7 @@ import os
 
 from .errors import SceneError
 
-CLOUD_BYTES_PER_VOXEL = 400
+CLOUD_BYTES_PER_VOXEL = 200
 """Peak of :func:`scene.build_storm` per voxel of the cloud grid (noise, field, metaballs, octree input)."""
 TABLE_BYTES_PER_NODE = 64
 """Peak of a glow table per (u, v) node: three wavelengths in float64 and the float32 texture (its

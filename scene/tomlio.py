@@ -120,7 +120,14 @@ def load(path: str | os.PathLike) -> Scene:
     path = Path(path)
     if not path.is_file():
         raise SceneError("<scene file>", str(path), "must be an existing .toml file")
-    return loads(path.read_text(), base_dir=path.parent)
+    try:
+        return loads(path.read_text(), base_dir=path.parent)
+    except SceneError as e:
+        if e.field == "<toml>":
+            raise SceneError("<scene file>", str(path), e.allowed) from None
+        raise
+    except UnicodeDecodeError:
+        raise SceneError("<scene file>", str(path), "is not a UTF-8 TOML text") from None
 
 
 def dumps(scene: Scene) -> str:

@@ -110,6 +110,10 @@ def _hand_cases():
         (["impostors", "tiny", "--crossfade", "-1"], "--crossfade"),
         (["animate", "tiny", "--c-dist", "1"], "--c-dist"),
         (["nosuchverb"], "nosuchverb"),
+        (["store-references", "nope"], "store-references nope"),
+        (["figures", "nope"], "figure 'nope'"),
+        (["scene", "{file}"], "is not valid TOML"),
+        (["scene", "{tmp}/complex.npy"], "complex.npy"),
     ]
 
 

@@ -121,3 +121,12 @@ def test_the_table_follows_dense_air(beta, density, spacing, bound):
     rel = got[m] / ref[m] - 1.0
     assert np.all(np.isfinite(got))
     assert np.abs(rel).mean(axis=0).max() < bound and np.abs(got[m].sum(0) / ref[m].sum(0) - 1).max() < bound
+
+
+def test_auto_spacing_is_the_papers_unless_the_window_is_thick():
+    from fastpath.glow_table import OPTICALLY_THICK, resolve_spacing
+    thin, thick = _haze(0.3).air, _haze(100.0).air
+    assert resolve_spacing("auto", thin, 15.0) == "uniform"        # σ_t T ≈ 6: every preset's regime
+    assert resolve_spacing("auto", thick, 15.0) == "quadratic"     # σ_t T ≈ 1800
+    assert max(thin.sigma_t) * 15.0 < OPTICALLY_THICK < max(thick.sigma_t) * 15.0
+    assert resolve_spacing("uniform", thick, 15.0) == "uniform"

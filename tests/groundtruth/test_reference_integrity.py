@@ -140,3 +140,15 @@ def test_two_processes_render_one_reference_once(tmp_path):
     res = [json.loads(o.strip().splitlines()[-1]) for o, _ in outs]
     assert sorted(r["rendered"] for r in res) == [0, 4]
     assert res[0]["sum"] == res[1]["sum"]
+
+
+def test_a_damaged_resume_row_is_moved_aside_and_made_again(tmp_path, caplog):
+    from scene.atomic import write_json
+    from scene.integrity import read_json
+    row = tmp_path / "points" / "epsilon=0.2.json"
+    write_json(row, {"value": 0.2})
+    assert read_json(row) == {"value": 0.2} and read_json(tmp_path / "absent.json") is None
+    _truncate(row)
+    with caplog.at_level("WARNING", logger="testbed"):
+        assert read_json(row) is None
+    assert not row.exists() and list((row.parent / "corrupt").iterdir()) and "unreadable" in caplog.text
