@@ -86,7 +86,7 @@ def run(root: Path, studies: list[str], out: Path) -> dict:
     for name in studies:
         path = root / name / "study.json"
         if not path.is_file():
-            raise FileNotFoundError(f"{path} is missing: run the ms-study of its README row with --grid first")
+            raise FileNotFoundError(f"{path} is missing: run the ms-study of its row in docs/results.md with --grid first")
         data[name] = json.loads(path.read_text())
     rows = {name: _transport_rows(d) for name, d in data.items()}
     common = set.intersection(*(set(r) for r in rows.values()))

@@ -288,7 +288,7 @@ def _ms_study(results: Path) -> str:
     if rows:
         parts.append(_table(["study", "reference", "fast path", "mean rel err", "4×4-pooled", "floor (ref noise)",
                              "rel MSE less noise", "Σt/Σr"], rows))
-        parts.append("<p>Each row's command is in its <code>study.json</code> (<code>command</code>); the README "
+        parts.append("<p>Each row's command is in its <code>study.json</code> (<code>command</code>); docs/results.md "
                      "lists them.</p>")
     summary = _load(results / "ms-study" / "summary.json")
     if summary:

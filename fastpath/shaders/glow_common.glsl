@@ -10,7 +10,9 @@ uniform vec3 sigma_t;
 uniform vec3 decay;       // κ: the table holds J e^{κ d} (fastpath.glow_table.GlowTable.decay)
 uniform sampler2D table;  // RGBA32F (n_u, n_v); read with texelFetch and interpolated here in float32
 
-vec3 table_J(float u, float v) {
+// J e^{κ d} at (u, v), bilinear between nodes; table_J multiplies by e^{−κ d}, which glow_term and
+// glow_beyond fold into the attenuation they already exponentiate.
+vec3 table_scaled(float u, float v) {
     ivec2 n = textureSize(table, 0);
     float fu = clamp((u + T) / (2.0 * T) * float(n.x - 1), 0.0, float(n.x - 1));
     float x = clamp(v / T, 0.0, 1.0);
@@ -26,8 +28,11 @@ vec3 table_J(float u, float v) {
     vec3 j10 = texelFetch(table, ivec2(iu + 1, iv), 0).rgb;
     vec3 j01 = texelFetch(table, ivec2(iu, iv + 1), 0).rgb;
     vec3 j11 = texelFetch(table, ivec2(iu + 1, iv + 1), 0).rgb;
-    vec3 scaled = (1.0 - av) * ((1.0 - au) * j00 + au * j10) + av * ((1.0 - au) * j01 + au * j11);
-    return scaled * exp(-decay * sqrt(u * u + v * v));
+    return (1.0 - av) * ((1.0 - au) * j00 + au * j10) + av * ((1.0 - au) * j01 + au * j11);
+}
+
+vec3 table_J(float u, float v) {
+    return table_scaled(u, v) * exp(-decay * sqrt(u * u + v * v));
 }
 
 vec3 glow_term(vec3 e, vec3 rel, vec3 power) {
@@ -35,8 +40,9 @@ vec3 glow_term(vec3 e, vec3 rel, vec3 power) {
     float v = length(cross(e, rel));      // Eq. (7), without the cancellation of √(d² − u²)
     if (v >= T) return vec3(0.0);
     float uc = max(u, -T);
-    vec3 att = exp(-(uc - u) * sigma_t);  // air between the eye and the window |u| ≤ T
-    return power * att * table_J(uc, v) / max(v, V_MIN);
+    // air between the eye and the window |u| ≤ T, and the table's e^{−κ d}
+    vec3 att = exp(-(uc - u) * sigma_t - decay * sqrt(uc * uc + v * v));
+    return power * att * table_scaled(uc, v) / max(v, V_MIN);
 }
 
 // The glow of one source from eye-ray distances beyond ta only: with u = u_eye + t and the table's
@@ -48,7 +54,7 @@ vec3 glow_beyond(vec3 e, vec3 rel, vec3 power, float ta) {
     if (v >= T) return vec3(0.0);
     float a = clamp(u + ta, -T, T);
     if (a >= T) return vec3(0.0);
-    return power * exp(-(a - u) * sigma_t) * table_J(a, v) / max(v, V_MIN);
+    return power * exp(-(a - u) * sigma_t - decay * sqrt(a * a + v * v)) * table_scaled(a, v) / max(v, V_MIN);
 }
 
 // fastpath.glow.exitant_profile_factor (its NumPy oracle): the ray's mean of the exitant profile
