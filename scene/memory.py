@@ -51,12 +51,14 @@ def require(field: str, value: object, count: float, bytes_per: float, what: str
     """Raise :class:`MemoryEstimateError` unless ``count`` elements of ``bytes_per`` bytes fit.
 
     ``fits(limit)`` phrases the largest setting that would fit, given the element count that fits."""
-    budget = HEADROOM * available_bytes()
+    free = available_bytes()
+    budget = HEADROOM * free
     need = count * bytes_per
     if need > budget:
         limit = budget / bytes_per
-        raise MemoryEstimateError(field, value, f"needs about {_gb(need)} for {what}, more than the "
-                                                f"{_gb(budget)} this machine has free; {fits.format(limit=limit)}")
+        raise MemoryEstimateError(field, value, f"needs about {_gb(need)} for {what}, more than the {_gb(budget)} "
+                                                f"one request may take ({HEADROOM:.0%} of the {_gb(free)} free); "
+                                                f"{fits.format(limit=limit)}")
 
 
 def check_cloud(resolution: tuple[int, int, int], field: str = "cloud.resolution") -> None:
