@@ -496,9 +496,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="groundtruth equiangular: the product sampler (default), directed, the hybrid with light tracing, or the first estimator")
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"),
                     help="fastpath: EGL device (auto: NVIDIA if present, else llvmpipe)")
-    sp.add_argument("--table-spacing", default="auto", choices=("auto", "uniform", "quadratic"),
-                    help="fastpath: node spacing of the glow table in v (auto: the paper's uniform, quadratic where "
-                         "the window is optically thick, fastpath.glow_table.resolve_spacing)")
+    sp.add_argument("--table-spacing", default="auto", choices=("auto", "uniform", "quadratic", "geometric"),
+                    help="fastpath: node spacing of the glow table (auto: the paper's uniform, geometric where the "
+                         "window is optically thick, fastpath.glow_table.resolve_spacing)")
     sp.add_argument("--epsilon", type=A.number(0, 1e12), help="fastpath: tolerance ε of Eq. 12 (default: the scene's render.epsilon)")
     sp.add_argument("--transmittance", choices=("splat", "raymarch"),
                     help="fastpath: light-to-metaball transmittance kernel (default: the scene's)")

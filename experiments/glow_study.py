@@ -37,7 +37,7 @@ from .provenance import provenance  # noqa: E402
 SIZES = (32, 64, 128, 256, 512)
 KEEP = 0.99
 """The share of the uncut glow whose truncation T the study reports (:func:`experiments.truncation.truncation_keeping`)."""
-SPACINGS = ("uniform", "quadratic")
+SPACINGS = ("uniform", "quadratic", "geometric")
 
 
 def _save(fig, path):
@@ -95,7 +95,7 @@ def run(s: scene.Scene, out: Path, width: int, truncations=(0.5, 1.5, 5.0, 15.0,
 
     out.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(figsize=(6, 4))
-    for spacing, mk in zip(SPACINGS, ("o-", "s--")):
+    for spacing, mk in zip(SPACINGS, ("o-", "s--", "^:")):
         rr = [r for r in rows if r["spacing"] == spacing]
         ax.loglog([r["size"] for r in rr], [r["max_rel_error"] for r in rr], mk, label=f"{spacing}: max")
         ax.loglog([r["size"] for r in rr], [r["mean_rel_error"] for r in rr], mk, alpha=0.5, label=f"{spacing}: mean")

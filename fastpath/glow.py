@@ -38,7 +38,7 @@ import numpy as np
 from scene import CameraSpec
 
 from .gl_util import check, float_target, fullscreen_lights_pass, read_rgb, set_camera
-from .glow_table import V_MIN, GlowTable
+from .glow_table import GEOMETRIC_A, V_MIN, GlowTable
 from .shaders import program
 from .source_shadow import NODES, PIECES
 
@@ -67,7 +67,8 @@ def _table_texture(ctx: moderngl.Context, table: GlowTable) -> moderngl.Texture:
 
 
 def _table_defines(table: GlowTable) -> dict:
-    return {"V_MIN": f"{V_MIN:e}", "QUADRATIC_V": int(table.spacing == "quadratic")}
+    return {"V_MIN": f"{V_MIN:e}", "QUADRATIC_V": int(table.spacing == "quadratic"),
+            "GEOMETRIC": int(table.spacing == "geometric"), "GEOMETRIC_A": f"{GEOMETRIC_A:.1f}"}
 
 
 SHADOW_SCALE = 8

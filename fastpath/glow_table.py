@@ -29,8 +29,11 @@ I_l(−T). :func:`scene.quadrature.single_scattering_point_lights` with
 uncut integral the Mitsuba reference computes.
 
 Nodes: u_i = −T + 2T i/(n_u − 1); v_j = T (j/(n_v − 1)) (``uniform``, the paper)
-or T (j/(n_v − 1))² (``quadratic``, dense near v = 0 where J changes fastest).
-Lookups interpolate J bilinearly between nodes.
+or T (j/(n_v − 1))² (``quadratic``, dense near v = 0 where J changes fastest);
+``geometric``: u = T sinh(a x)/sinh(a), v = T sinh(a y)/sinh(a) on uniform x, y, a
+step proportional to the distance from the source (an eye near a source, or a
+window of many mean free paths). Lookups interpolate J e^{σ_t d} bilinearly
+between nodes (:attr:`GlowTable.decay`).
 """
 
 from __future__ import annotations
@@ -42,17 +45,20 @@ import numpy as np
 from scene.memory import check_table
 from scene.optics import AirOptics
 
-SPACINGS = ("uniform", "quadratic")
+SPACINGS = ("uniform", "quadratic", "geometric")
+GEOMETRIC_A = 5.0
+"""a of the 'geometric' nodes u = T sinh(a x) / sinh(a), v = T sinh(a y) / sinh(a): a step about a · 2/(n − 1)
+of the distance from the source away from it, T a / sinh(a) · 2/(n − 1) at it."""
 OPTICALLY_THICK = 100.0
-"""σ_t T (the largest channel's) above which the spacing 'auto' is quadratic: where the window spans a hundred
-mean free paths, what is left of J after e^{−σ_t d} changes near v = 0 on scales below a uniform node step."""
+"""σ_t T (the largest channel's) above which the spacing 'auto' is geometric: where the window spans a hundred
+mean free paths, what is left of J after e^{−σ_t d} changes near the source on scales below a uniform node step."""
 
 
 def resolve_spacing(spacing: str, air: AirOptics, T: float) -> str:
-    """'auto' → 'uniform' (the paper's) for an optically thin window, 'quadratic' for a thick one; others as given."""
+    """'auto' → 'uniform' (the paper's) for an optically thin window, 'geometric' for a thick one; others as given."""
     if spacing != "auto":
         return spacing
-    return "quadratic" if float(np.max(air.sigma_t)) * T > OPTICALLY_THICK else "uniform"
+    return "geometric" if float(np.max(air.sigma_t)) * T > OPTICALLY_THICK else "uniform"
 
 
 @dataclass(frozen=True)
@@ -65,7 +71,7 @@ class GlowTable:
     T: float
     """Truncation distance, km."""
     spacing: str
-    """'uniform' or 'quadratic' node spacing in v."""
+    """The nodes' spacing: 'uniform', 'quadratic' (in v) or 'geometric' (in u and v)."""
     sigma_t: np.ndarray
     """Air extinction (3,), km⁻¹, for the attenuation in front of the window."""
     decay: np.ndarray | None = None
@@ -84,10 +90,14 @@ class GlowTable:
         return self.J.shape[0]
 
     def u_nodes(self) -> np.ndarray:
+        if self.spacing == "geometric":
+            return self.T * np.sinh(GEOMETRIC_A * np.linspace(-1.0, 1.0, self.n_u)) / np.sinh(GEOMETRIC_A)
         return np.linspace(-self.T, self.T, self.n_u)
 
     def v_nodes(self) -> np.ndarray:
         x = np.linspace(0.0, 1.0, self.n_v)
+        if self.spacing == "geometric":
+            return self.T * np.sinh(GEOMETRIC_A * x) / np.sinh(GEOMETRIC_A)
         return self.T * (x if self.spacing == "uniform" else x * x)
 
     def kappa(self) -> np.ndarray:
@@ -103,6 +113,11 @@ class GlowTable:
 
     def coords(self, u, v):
         """Continuous node coordinates (fu, fv) of table points (u, v)."""
+        if self.spacing == "geometric":
+            s_a = np.sinh(GEOMETRIC_A)
+            xu = np.arcsinh(np.clip(np.asarray(u) / self.T, -1.0, 1.0) * s_a) / GEOMETRIC_A
+            xv = np.arcsinh(np.clip(np.asarray(v) / self.T, 0.0, 1.0) * s_a) / GEOMETRIC_A
+            return (xu + 1.0) * 0.5 * (self.n_u - 1), xv * (self.n_v - 1)
         fu = (np.asarray(u) + self.T) / (2.0 * self.T) * (self.n_u - 1)
         x = np.clip(np.asarray(v) / self.T, 0.0, 1.0)
         fv = (x if self.spacing == "uniform" else np.sqrt(x)) * (self.n_v - 1)

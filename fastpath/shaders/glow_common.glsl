@@ -5,6 +5,12 @@
 #ifndef QUADRATIC_V
 #define QUADRATIC_V 0
 #endif
+#ifndef GEOMETRIC
+#define GEOMETRIC 0
+#endif
+#ifndef GEOMETRIC_A
+#define GEOMETRIC_A 5.0
+#endif
 uniform float T;
 uniform vec3 sigma_t;
 uniform vec3 decay;       // κ: the table holds J e^{κ d} (fastpath.glow_table.GlowTable.decay)
@@ -14,10 +20,18 @@ uniform sampler2D table;  // RGBA32F (n_u, n_v); read with texelFetch and interp
 // glow_beyond fold into the attenuation they already exponentiate.
 vec3 table_scaled(float u, float v) {
     ivec2 n = textureSize(table, 0);
+#if GEOMETRIC
+    // u = T sinh(a x) / sinh(a), x ∈ [−1, 1]; v = T sinh(a y) / sinh(a), y ∈ [0, 1] (fastpath.glow_table)
+    float s_a = sinh(GEOMETRIC_A);
+    float fu = clamp((asinh(clamp(u / T, -1.0, 1.0) * s_a) / GEOMETRIC_A + 1.0) * 0.5 * float(n.x - 1),
+                     0.0, float(n.x - 1));
+    float x = asinh(clamp(v / T, 0.0, 1.0) * s_a) / GEOMETRIC_A;
+#else
     float fu = clamp((u + T) / (2.0 * T) * float(n.x - 1), 0.0, float(n.x - 1));
     float x = clamp(v / T, 0.0, 1.0);
 #if QUADRATIC_V
     x = sqrt(x);
+#endif
 #endif
     float fv = clamp(x * float(n.y - 1), 0.0, float(n.y - 1));
     int iu = min(int(floor(fu)), n.x - 2);

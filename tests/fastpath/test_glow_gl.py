@@ -11,7 +11,7 @@ from scene.camera import pixel_directions
 
 
 @pytest.mark.parametrize("method", ["splat", "fullscreen"])
-@pytest.mark.parametrize("spacing,n_sources", [("uniform", 10), ("quadratic", 10), ("uniform", 500)])
+@pytest.mark.parametrize("spacing,n_sources", [("uniform", 10), ("quadratic", 10), ("geometric", 10), ("uniform", 500)])
 def test_gl_glow_equals_numpy_oracle(gl_ctx, tiny_storm, spacing, n_sources, method):
     cam = tiny_storm.scene.camera
     rng = np.random.default_rng(n_sources)

@@ -26,7 +26,7 @@ def eq5(u_eye, v, c):
     return v * val
 
 
-@pytest.mark.parametrize("spacing", ["uniform", "quadratic"])
+@pytest.mark.parametrize("spacing", ["uniform", "quadratic", "geometric"])
 def test_table_nodes_match_adaptive_quadrature_of_eq5(spacing):
     tab = build_table(AIR, T, 17, 9, spacing)
     u, v = tab.u_nodes(), tab.v_nodes()
@@ -65,7 +65,7 @@ def _scene(n_sources=10, width=48, height=36):
     return scene.build_storm(s)
 
 
-@pytest.mark.parametrize("spacing", ["uniform", "quadratic"])
+@pytest.mark.parametrize("spacing", ["uniform", "quadratic", "geometric"])
 def test_lookup_matches_direct_quadrature_within_half_a_percent(spacing):
     storm = _scene()
     cam = storm.scene.camera
@@ -107,6 +107,7 @@ def _haze(beta: float, density: float = 1.0) -> scene.Storm:
     (2.0, 1.0, "uniform", 3e-3),      # measured 1.7e-3 (plain J: 2.4e-2)
     (100.0, 1.0, "uniform", 8e-3),    # σ_t ≈ 100 km⁻¹; measured 6.4e-3
     (100.0, 1.0, "quadratic", 3e-3),  # measured 1.8e-3
+    (100.0, 1.0, "geometric", 3e-3),  # measured 2.2e-3
     (0.0, 1.0, "uniform", 3e-4),      # clear Rayleigh air
 ])
 def test_the_table_follows_dense_air(beta, density, spacing, bound):
@@ -127,6 +128,30 @@ def test_auto_spacing_is_the_papers_unless_the_window_is_thick():
     from fastpath.glow_table import OPTICALLY_THICK, resolve_spacing
     thin, thick = _haze(0.3).air, _haze(100.0).air
     assert resolve_spacing("auto", thin, 15.0) == "uniform"        # σ_t T ≈ 6: every preset's regime
-    assert resolve_spacing("auto", thick, 15.0) == "quadratic"     # σ_t T ≈ 1800
+    assert resolve_spacing("auto", thick, 15.0) == "geometric"     # σ_t T ≈ 1800
     assert max(thin.sigma_t) * 15.0 < OPTICALLY_THICK < max(thick.sigma_t) * 15.0
     assert resolve_spacing("uniform", thick, 15.0) == "uniform"
+
+
+@pytest.mark.parametrize("beta,bound", [(0.3, 2e-3), (100.0, 5e-3)])  # measured 5e-4 and 2.8e-3 (uniform: 1.8 %, 16 %)
+def test_geometric_nodes_follow_an_eye_near_the_source(beta, bound):
+    """A camera 0.5 km from the stroke with T = 15 km: a uniform node step (0.24 km in u) is half the eye's
+    distance; the geometric step is proportional to it."""
+    s = _haze(beta).scene
+    storm = scene.build_storm(scene.with_overrides(s, {"camera.position": [0.0, -0.5, 1.0]}))
+    cam, src, T = storm.scene.camera, storm.sources, storm.scene.render.truncation
+    d, o = pixel_directions(cam), np.asarray(cam.position)
+    ref = single_scattering_point_lights(o, d, src.position, src.intensity, storm.air, truncation=T)
+    got = glow_lookup(build_table(storm.air, T, 128, 128, "geometric"), o, d, src.position, src.intensity)
+    m = far_from_points(cam, src.position, 3.0)
+    rel = got[m] / ref[m] - 1.0
+    assert np.abs(rel).mean(axis=0).max() < bound and np.abs(got[m].sum(0) / ref[m].sum(0) - 1).max() < bound
+
+
+def test_geometric_nodes_and_coordinates_agree():
+    tab = build_table(AIR, T, 33, 17, "geometric")
+    u, v = tab.u_nodes(), tab.v_nodes()
+    assert u[0] == -T and u[-1] == pytest.approx(T) and u[16] == 0.0 and v[0] == 0.0
+    fu, fv = tab.coords(u[None, :], v[:, None])
+    np.testing.assert_allclose(fu, np.broadcast_to(np.arange(33), fu.shape), atol=1e-9)
+    np.testing.assert_allclose(fv, np.broadcast_to(np.arange(17)[:, None], fv.shape), atol=1e-9)
