@@ -55,7 +55,7 @@ def _haze_storm(g: float):
                                pytest.param(0.95, marks=pytest.mark.slow), G_MAX])
 def test_whole_ray_glow_is_exact_in_the_phase_up_to_the_supported_g(g):
     """The haze's lobe as its own layer: at the edges of the supported range the glow matches a fine
-    quadrature of Eq. 2 (a degree-12 polynomial phase was 43 % too bright at g = 0.95)."""
+    quadrature of Eq. 2 (a polynomial phase cannot follow such a lobe)."""
     storm = _haze_storm(g)
     cam, src = storm.scene.camera, storm.sources
     d, o = pixel_directions(cam), np.asarray(cam.position)
