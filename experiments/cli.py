@@ -358,9 +358,9 @@ def cmd_animate(args) -> int:
         imp = None
         if args.c_dist is not None or args.c_ang is not None:
             from fastpath.impostors import ImpostorSettings
-            d = ImpostorSettings()
-            imp = ImpostorSettings(c_dist=d.c_dist if args.c_dist is None else args.c_dist,
-                                   c_ang=d.c_ang if args.c_ang is None else args.c_ang)
+            r = s.render  # the flags are aliases of render.c_dist and render.c_ang_deg
+            imp = ImpostorSettings(c_dist=r.c_dist if args.c_dist is None else args.c_dist,
+                                   c_ang=r.c_ang_deg if args.c_ang is None else args.c_ang)
         if imp is not None and args.executor != "local":
             raise ValueError("--c-dist/--c-ang: frames with impostors depend on the frames before them and are "
                              "rendered in this process; leave --executor out")
@@ -378,7 +378,9 @@ def cmd_impostors(args) -> int:
     h = args.height or round(w * s.camera.height / s.camera.width)
     out = out_dir(args, results_root() / "impostors" / s.name)
     with user_errors(ValueError):  # tolerances out of range, a scene without a camera path
-        res = run(s, out, w, h, args.c_dist, args.c_ang, args.crossfade, frames=args.frames, force=args.force,
+        c_dist = args.c_dist or [s.render.c_dist]  # the flags are aliases of render.c_dist and render.c_ang_deg
+        c_ang = args.c_ang or [s.render.c_ang_deg]
+        res = run(s, out, w, h, c_dist, c_ang, args.crossfade, frames=args.frames, force=args.force,
                   device=args.gl_device)
     for row in res["points"]:
         print(f"C_dist {row['c_dist']:g} C_ang {row['c_ang']:g} crossfade {row['crossfade_frames']}: "
@@ -634,8 +636,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--width", type=A.pixels, help="frame width (default: the camera's)")
     sp.add_argument("--height", type=A.pixels, help="frame height")
     sp.add_argument("--force", action="store_true", help="render again the frames already written")
-    sp.add_argument("--c-dist", type=A.number(0, 1, lo_open=True, hi_open=True), help="draw with impostors: Eq. 13 tolerance in (0, 1) (paper 0.1)")
-    sp.add_argument("--c-ang", type=A.number(0, 180), help="draw with impostors: angular tolerance, degrees (paper 5)")
+    sp.add_argument("--c-dist", type=A.number(0, 1, lo_open=True, hi_open=True),
+                    help="draw with impostors: Eq. 13 tolerance in (0, 1) (paper 0.1; alone, --c-ang is the scene's "
+                         "render.c_ang_deg)")
+    sp.add_argument("--c-ang", type=A.number(0, 180),
+                    help="draw with impostors: angular tolerance, degrees (paper 5; alone, --c-dist is the scene's "
+                         "render.c_dist)")
     sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
     sp.add_argument("--out", help="output directory (default results/animate/NAME)")
     executor_args(sp)
@@ -644,8 +650,10 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("impostors", help="the camera path with and without hierarchical impostors (§4.3): time, "
                         "error, popping, over C_dist × C_ang × crossfade")
     scene_arg(sp)
-    sp.add_argument("--c-dist", type=A.number(0, 1, lo_open=True, hi_open=True), nargs="+", default=[0.1], help="Eq. 13 tolerances, in (0, 1)")
-    sp.add_argument("--c-ang", type=A.number(0, 180), nargs="+", default=[5.0], help="angular tolerances, degrees")
+    sp.add_argument("--c-dist", type=A.number(0, 1, lo_open=True, hi_open=True), nargs="+",
+                    help="Eq. 13 tolerances, in (0, 1) (default: the scene's render.c_dist)")
+    sp.add_argument("--c-ang", type=A.number(0, 180), nargs="+",
+                    help="angular tolerances, degrees (default: the scene's render.c_ang_deg)")
     sp.add_argument("--crossfade", type=A.integer(0, 1000), nargs="+", default=[0], help="crossfade lengths, frames (0: none)")
     sp.add_argument("--frames", type=A.frames, help="number of frames (default: the scene's animation.frames)")
     sp.add_argument("--width", type=A.pixels, help="frame width (default: the camera's)")

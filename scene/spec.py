@@ -397,9 +397,10 @@ class RenderSpec:
     transmittance: str = "splat"
     """Light-to-metaball transmittance kernel: 'splat' (the paper's cube) or 'raymarch'."""
     c_dist: float = 0.1
-    """C_dist of Eq. 13 for hierarchical impostors (paper §4.3: 0.1), in [0, 10]."""
+    """C_dist of Eq. 13 for hierarchical impostors (paper §4.3: 0.1), in (0, 1); ``--c-dist`` of ``impostors`` and
+    ``animate`` is its alias."""
     c_ang_deg: float = 5.0
-    """C_ang: impostor re-render angle, degrees (paper §4.3: 5), in [0, 180]."""
+    """C_ang: impostor re-render angle, degrees (paper §4.3: 5), in [0, 180]; ``--c-ang`` is its alias."""
     spp: int = 64
     """Samples per pixel of the reference renders, in [1, MAX_SPP = 1048576]."""
     seed: int = 0
@@ -412,7 +413,7 @@ class RenderSpec:
         if not isinstance(self.lod, bool):
             raise SceneError("lod", self.lod, "must be true or false")
         V.one_of("transmittance", self.transmittance, TRANSMITTANCE_KERNELS)
-        V.in_range("c_dist", self.c_dist, 0.0, 10.0)
+        V.in_range("c_dist", self.c_dist, 0.0, 1.0, lo_open=True, hi_open=True)
         V.in_range("c_ang_deg", self.c_ang_deg, 0.0, 180.0)
         V.positive_int("spp", self.spp, 1, MAX_SPP)
         V.positive_int("seed", self.seed, 0, MAX_REFERENCE_SEED)

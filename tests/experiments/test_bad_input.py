@@ -86,6 +86,7 @@ def _hand_cases():
         (["scene", "tiny", "--set", "render.seed=-1"], "render.seed"),
         (["scene", "tiny", "--set", "render.seed=4294967"], "render.seed"),
         (["scene", "tiny", "--set", "render.spp=0"], "render.spp"),
+        (["impostors", "fig5", "--set", "render.c_dist=1.5"], "render.c_dist"),
         (["scene", "tiny", "--set", "cloud.resolution=[2, 2]"], "cloud.resolution"),
         (["scene", "tiny", "--set", "cloud.resolution=[1024, 1024, 1024]"], "cloud.resolution"),
         (["scene", "tiny", "--set", "cloud.generator='file'"], "cloud.path"),

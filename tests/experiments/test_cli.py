@@ -173,10 +173,11 @@ def test_animate_without_a_path_is_a_user_error():
 def test_impostors_sweep_measures_time_error_and_popping_and_resumes(tmp_path):
     keys = "[{position=[0.0,-8.0,0.8],look_at=[0.0,0.0,2.4]},{position=[6.0,-5.0,0.8],look_at=[0.0,0.0,2.4]}]"
     args = ("impostors", "tiny", "--set", f"animation.keyframes={keys}", "--frames", "4", "--width", "32",
-            "--c-dist", "0.2", "--c-ang", "0", "90", "--crossfade", "0", "2", "--out", str(tmp_path))
+            "--set", "render.c_dist=0.2", "--c-ang", "0", "90", "--crossfade", "0", "2", "--out", str(tmp_path))
     r = run(*args)
     assert r.returncode == 0, r.stderr
     res = json.loads((tmp_path / "impostors.json").read_text())
+    assert {p["c_dist"] for p in res["points"]} == {0.2}  # --c-dist is an alias of the scene's render.c_dist
     pts = {(p["c_ang"], p["crossfade_frames"]): p for p in res["points"]}
     assert len(pts) == 4 and (tmp_path / "impostors.png").is_file()
     # C_ang 0 re-renders every texture every frame; C_ang 90 makes them once on this path

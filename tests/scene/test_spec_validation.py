@@ -53,7 +53,7 @@ BAD = [
     ("render.truncation", 0.0, "(0, 1000]"),
     ("render.epsilon", -0.1, "[0, 1e+12]"),
     ("render.transmittance", "exact", "one of"),
-    ("render.c_dist", -1.0, "[0, 10]"),
+    ("render.c_dist", -1.0, "(0, 1)"),
     ("render.c_ang_deg", 200.0, "[0, 180]"),
     ("render.spp", 0, "integer"),
     ("render.lod", "yes", "true or false"),
