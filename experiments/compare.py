@@ -57,13 +57,14 @@ def ssim_tonemapped(reference: np.ndarray, test: np.ndarray, exposure: float) ->
 def truncation_check(storm: scene.Storm, share: float = 0.99) -> dict:
     """What the scene's T keeps of the uncut single-scattered glow, with a warning on stderr when it is less
     than ``share`` (that part of the fast path's error is the paper's truncation, Eq. 5)."""
-    from .truncation import kept_fraction, truncation_keeping
+    from .truncation import glow_sum, kept_fraction, truncation_keeping
     T = storm.scene.render.truncation
-    kept = kept_fraction(storm, T)
+    uncut = glow_sum(storm)
+    kept = kept_fraction(storm, T, uncut=uncut)
     out = {"T_km": T, "kept_fraction": kept.tolist(), "share": share, "T_keeping_share_km": None}
     if np.all(kept >= share):
         return out
-    out["T_keeping_share_km"] = truncation_keeping(storm, share)
+    out["T_keeping_share_km"] = truncation_keeping(storm, share, uncut=uncut)
     print(f"warning: render.truncation = {T:g} km keeps {100 * kept.min():.1f}–{100 * kept.max():.1f} % of the "
           f"single-scattered glow; {100 * share:g} % needs T ≥ {out['T_keeping_share_km']:.3g} km "
           f"(python -m experiments glow-study)", file=sys.stderr)

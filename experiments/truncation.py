@@ -28,23 +28,26 @@ def _rays(storm: scene.Storm, width: int) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(probe.position, dtype=np.float64), pixel_directions(probe)
 
 
-def kept_fraction(storm: scene.Storm, T: float, width: int = PROBE_WIDTH, uncut: np.ndarray | None = None) -> np.ndarray:
-    """(3,) the share of the uncut single-scattered glow that the window of half-width T (km) keeps."""
+def glow_sum(storm: scene.Storm, T: float | None = None, width: int = PROBE_WIDTH) -> np.ndarray:
+    """(3,) the image sum of the single-scattered glow on the probe grid, truncated at T (None: whole rays)."""
     o, d = _rays(storm, width)
     src = storm.sources
-    if uncut is None:
-        uncut = single_scattering_point_lights(o, d, src.position, src.intensity, storm.air).sum(axis=(0, 1))
-    cut = single_scattering_point_lights(o, d, src.position, src.intensity, storm.air, truncation=T)
-    return cut.sum(axis=(0, 1)) / np.maximum(uncut, 1e-300)
+    return single_scattering_point_lights(o, d, src.position, src.intensity, storm.air,
+                                          truncation=T).sum(axis=(0, 1))
+
+
+def kept_fraction(storm: scene.Storm, T: float, width: int = PROBE_WIDTH, uncut: np.ndarray | None = None) -> np.ndarray:
+    """(3,) the share of the uncut single-scattered glow that the window of half-width T (km) keeps
+    (``uncut``: :func:`glow_sum` of whole rays, when the caller has it)."""
+    uncut = glow_sum(storm, None, width) if uncut is None else uncut
+    return glow_sum(storm, T, width) / np.maximum(uncut, 1e-300)
 
 
 def truncation_keeping(storm: scene.Storm, share: float = 0.99, width: int = PROBE_WIDTH, rel_tol: float = 0.02,
-                       T_max: float = 1000.0) -> float:
+                       T_max: float = 1000.0, uncut: np.ndarray | None = None) -> float:
     """The smallest T (km, to ``rel_tol``) whose window keeps ``share`` of the uncut glow in every channel,
     by bisection in log T over (0, T_max]; ``inf`` when even ``T_max`` keeps less."""
-    o, d = _rays(storm, width)
-    src = storm.sources
-    uncut = single_scattering_point_lights(o, d, src.position, src.intensity, storm.air).sum(axis=(0, 1))
+    uncut = glow_sum(storm, None, width) if uncut is None else uncut
     if not np.all(uncut > 0):
         return 0.0  # no glow to keep
     ok = lambda T: bool(np.all(kept_fraction(storm, T, width, uncut) >= share))  # noqa: E731

@@ -10,6 +10,7 @@ same entry: the second waits, then finds the first one's result.
 from __future__ import annotations
 
 import fcntl
+import json
 import logging
 import os
 import time
@@ -58,7 +59,6 @@ def read_checked(path: Path, reader: Callable[[Path], Any], meta: dict | None = 
         return None
     problem = None
     try:
-        import json
         side = json.loads(checksum_path(path).read_text())
         if any(side.get(k) != v for k, v in (meta or {}).items()):
             problem = "made for other settings"
@@ -80,7 +80,6 @@ def read_json(path: Path) -> Any | None:
     path = Path(path)
     if not path.is_file():
         return None
-    import json
     try:
         return json.loads(path.read_text())
     except (OSError, ValueError) as e:
