@@ -1,4 +1,5 @@
-"""Experiment runners and the command line (``python -m experiments``).
+"""Experiment runners and the command line (``python -m experiments``; :mod:`experiments.cli`, one module per
+verb in :mod:`experiments.verbs`).
 
 Imports both renderers (``fastpath``, ``groundtruth``) and the shared ``scene``.
 """

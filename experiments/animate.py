@@ -51,7 +51,7 @@ def _write_gif(path: Path, pngs: list[Path], fps: float) -> None:
 
 def run(s: scene.Scene, out: Path, frames: int | None = None, force: bool = False, device: str = "auto",
         width: int | None = None, height: int | None = None, impostors=None, executor=None) -> dict:
-    """``impostors``: :class:`fastpath.impostors.ImpostorSettings` to draw the cloud with the hierarchical
+    """``impostors``: :class:`scene.ImpostorSettings` to draw the cloud with the hierarchical
     impostors of §4.3 (None: every leaf). A resumed run starts a new texture cache at its first frame.
     ``executor`` (:mod:`experiments.executors`) renders the frames as tasks (None: in this process);
     frames with impostors depend on the frames before them and are always rendered here, in order."""
@@ -71,12 +71,11 @@ def run(s: scene.Scene, out: Path, frames: int | None = None, force: bool = Fals
     done = {f["frame"]: f for f in done if (out / f["exr"]).is_file()}
     rows = dict(done)
     t_all = time.perf_counter()
-    text = scene.dumps(s)
     if impostors is not None:
         results = _with_impostors(s, storm, cams, flashes, done, width, height, device, impostors)
         executor = None
     else:
-        tasks = [Task(f"frame-{i:04d}", animation_frame, (text, i, width, height, device))
+        tasks = [Task(f"frame-{i:04d}", animation_frame, (s, i, width, height, device))
                  for i in range(len(cams)) if i not in done]
         results = (executor or InlineExecutor()).run(tasks)
     fresh = []

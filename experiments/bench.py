@@ -56,17 +56,18 @@ def bench_frames(storm, w: int, h: int, kernels: list[str], repeats: int, device
     from fastpath.renderer import FastRenderer
 
     r = FastRenderer(ctx=ctx)
-    first = r.render(storm, w, h, transmittance=kernels[0])  # precomputations and shader compilation
+    first = r.render(scene.with_fastpath(storm, transmittance=kernels[0]), w, h)  # precomputations, shaders
     pre = {k: first.times.get(k, 0.0) for k in ("table", "octree")}
     out = {"precompute_s": pre, "kernels": {}}
     for kern in kernels:
         t0 = time.perf_counter()
-        r.render(storm, w, h, transmittance=kern)  # warm: this kernel's volume / shaders
+        r.render(scene.with_fastpath(storm, transmittance=kern), w, h)  # warm: this kernel's volume / shaders
         pre_k = time.perf_counter() - t0
         rows = {}
         for lod in (True, False):
             n = repeats if lod else max(1, repeats // 3)
-            frames = [r.render(storm, w, h, transmittance=kern, lod=lod) for _ in range(n)]
+            st = scene.with_fastpath(storm, transmittance=kern, lod=lod)
+            frames = [r.render(st, w, h) for _ in range(n)]
             stages = {k: statistics.median(f.times[k] for f in frames) for k in frames[0].times}
             stages["lighting"] = statistics.median(sum(f.times.get(k, 0.0) for k in LIGHTING) for f in frames)
             rows["lod" if lod else "no_lod"] = {"median_s": stages, "repeats": n, "cut_total": frames[0].info.get("cut_total"),
@@ -87,12 +88,12 @@ def bench_scaling(s: scene.Scene, w: int, h: int, grid_factors: list[float], sou
     from fastpath.renderer import FastRenderer
 
     def frames(sc):
-        storm = scene.build_storm(sc)
+        storm = scene.with_fastpath(scene.build_storm(sc), transmittance="raymarch")
         r = FastRenderer(ctx=ctx)
         t0 = time.perf_counter()
-        r.render(storm, w, h, transmittance="raymarch")  # precomputations (density volume) and shaders
+        r.render(storm, w, h)  # precomputations (density volume) and shaders
         first = time.perf_counter() - t0
-        fs = [r.render(storm, w, h, transmittance="raymarch") for _ in range(repeats)]
+        fs = [r.render(storm, w, h) for _ in range(repeats)]
         med = {k: statistics.median(f.times[k] for f in fs) for k in fs[0].times}
         return {"metaballs": storm.n_metaballs, "point_sources": len(storm.sources), "first_frame_s": first,
                 "median_s": med, "cut_total": fs[0].info.get("cut_total"), "repeats": repeats}
@@ -116,16 +117,16 @@ def run(s: scene.Scene, out: Path, source_counts: list[int], repeats: int = 5, d
         fullscreen_max: int = 500, frame_kernels: tuple[str, ...] = ("raymarch", "splat"), frame_repeats: int = 3,
         scaling: bool = False, grid_factors: tuple[float, ...] = (0.25, 0.5, 1.0, 1.5),
         scaling_sources: tuple[int, ...] = (5, 50, 500, 5000)) -> dict:
-    from fastpath.context import create_context, renderer_info
-    from fastpath.glow import render_glow
-    from fastpath.glow_table import build_table
-    from fastpath.strokes import render_strokes
+    from fastpath.core.context import create_context, renderer_info
+    from fastpath.paper.glow import render_glow
+    from fastpath.paper.glow_table import build_table
+    from fastpath.paper.strokes import render_strokes
 
     storm = scene.build_storm(s)
     ctx = create_context(device)
     cam = s.camera
     w, h = cam.width, cam.height
-    r = s.render
+    r = s.fastpath
     res = {"scene": s.name, "scene_hash": storm.hash, "resolution": [w, h], "gl": renderer_info(ctx),
            "stages": {}}
     res["stages"]["table"] = {"table_size": r.table_size, "truncation_km": r.truncation,

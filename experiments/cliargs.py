@@ -1,7 +1,7 @@
 """Typed command-line values and output paths, checked before any work starts.
 
 A flag that aliases a scene field takes that field's range from :mod:`scene.spec`
-(``--width`` is ``camera.width``, ``--seed`` is ``render.seed``), so one value has
+(``--width`` is ``camera.width``, ``--seed`` is ``reference.seed``), so one value has
 one allowed range wherever it is given. A bad value ends the run with one line
 naming the flag and its range, and exit code 2 (:class:`Parser`).
 """
@@ -21,9 +21,9 @@ from .errors import UserError
 PIXELS = (1, spec.MAX_PIXELS)
 """Image width or height in pixels: ``camera.width`` / ``camera.height``."""
 SPP = (1, spec.MAX_SPP)
-"""Samples per pixel of a reference: ``render.spp``."""
+"""Samples per pixel of a reference: ``reference.spp``."""
 SEED = (0, spec.MAX_REFERENCE_SEED)
-"""Base seed of a reference: ``render.seed`` (pass p uses seed · 1000 + p, a 32-bit seed)."""
+"""Base seed of a reference: ``reference.seed`` (pass p uses seed · 1000 + p, a 32-bit seed)."""
 PASSES = (1, 1000)
 """Independent passes of a reference (the seed scheme gives each a distinct seed below 1000)."""
 WORKERS = (1, 1024)
@@ -36,12 +36,21 @@ SOURCES = (1, 1_000_000)
 """Point sources of the glow benchmark."""
 
 
+class _DefaultsFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows an option's default in ``--help``, except an unset one (None, False: the help says what then)."""
+
+    def _get_help_string(self, action):
+        if action.default is None or action.default is False:
+            return action.help
+        return super()._get_help_string(action)
+
+
 class Parser(argparse.ArgumentParser):
     """argparse with a one-line error (``error: --width: 0: must be an integer in [1, 16384]``, exit 2)
     and the defaults shown in ``--help``."""
 
     def __init__(self, *args, **kwargs):
-        kwargs.setdefault("formatter_class", argparse.ArgumentDefaultsHelpFormatter)
+        kwargs.setdefault("formatter_class", _DefaultsFormatter)
         super().__init__(*args, **kwargs)
 
     def error(self, message: str):
@@ -134,3 +143,39 @@ def in_dir(flag: str, text: str) -> Path:
     if not path.is_dir():
         raise UserError(f"{flag} {text}: must be an existing directory")
     return path
+
+
+FIELD_ALIASES = "field_aliases"
+"""The namespace attribute in which :func:`alias` records which flag sets which scene field."""
+
+
+def alias(parser: argparse.ArgumentParser, flag: str, field: str, help: str, **kwargs) -> None:
+    """Add ``flag`` as an alias of the scene field ``field`` (e.g. ``--epsilon`` of ``fastpath.epsilon``): it
+    defaults to the scene's value, and the verb folds it into the scene (``experiments.verbs.common.resolve``), so the
+    TOML written beside a result records it. ``field`` 'fragment:ms-{}' applies the named fragment
+    ``ms-<value>`` instead (:func:`scene.with_fragment`)."""
+    action = parser.add_argument(flag, default=argparse.SUPPRESS, help=f"{help} (sets {field.replace('{}', 'VALUE')}; "
+                                                          "default: the scene's)", **kwargs)
+    table = dict(parser.get_default(FIELD_ALIASES) or {})
+    table[action.dest] = field
+    parser.set_defaults(**{FIELD_ALIASES: table})
+
+
+class _Former(argparse.Action):
+    """A former spelling of an option: sets the new option's ``dests`` and is not shown in ``--help``."""
+
+    def __init__(self, option_strings, dest, dests=(), **kwargs):
+        self.dests = dests
+        super().__init__(option_strings, dest, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        for d in self.dests:
+            setattr(namespace, d, values)
+
+
+def former(parser: argparse.ArgumentParser, flag: str, dests: str | tuple[str, ...], **kwargs) -> None:
+    """Accept ``flag``, a former spelling, as the option(s) ``dests`` (the commands results recorded still run),
+    without listing it in ``--help``."""
+    parser.add_argument(flag, action=_Former, dest=f"_former_{flag[2:].replace('-', '_')}",
+                        dests=(dests,) if isinstance(dests, str) else dests, default=argparse.SUPPRESS,
+                        help=argparse.SUPPRESS, **kwargs)

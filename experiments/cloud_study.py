@@ -45,23 +45,24 @@ LIGHTING_STAGES = ("cloud_lod", "cloud_transmittance", "cloud_gather")
 
 
 
-def variants(s: scene.Scene) -> list[tuple[str, dict, dict]]:
-    """(name, scene overrides, renderer settings) of every row."""
-    eps = s.render.epsilon
+def variants(s: scene.Scene) -> list[tuple[str, dict]]:
+    """(name, scene overrides) of every row."""
+    eps = s.fastpath.epsilon
     rows = []
     for kern in ("raymarch", "splat"):
-        rows.append((f"{kern} lod eps={eps:g}", {"render.transmittance": kern, "render.lod": True}, {}))
-        rows.append((f"{kern} no-lod", {"render.transmittance": kern, "render.lod": False}, {}))
-    rows.append(("raymarch lod T=15", {"render.transmittance": "raymarch", "render.truncation": 15.0}, {}))
+        rows.append((f"{kern} lod eps={eps:g}", {"fastpath.transmittance": kern, "fastpath.lod": True}))
+        rows.append((f"{kern} no-lod", {"fastpath.transmittance": kern, "fastpath.lod": False}))
+    rows.append(("raymarch lod T=15", {"fastpath.transmittance": "raymarch", "fastpath.truncation": 15.0}))
     for face in (64, 256):
-        rows.append((f"splat lod face={face}", {"render.transmittance": "splat"}, {"face_size": face}))
+        rows.append((f"splat lod face={face}", {"fastpath.transmittance": "splat",
+                                                "fastpath.kernels.face_size": face}))
     return rows
 
 
 def run(s: scene.Scene, out: Path, width: int, height: int, ref_spp: int, ref_passes: int,
         render_reference: bool, scene_ref: str, force: bool = False, device: str = "auto") -> dict:
-    from fastpath.renderer import CloudSettings, FastRenderer
-    from groundtruth.reference import ReferenceSettings, reference
+    from fastpath.renderer import FastRenderer
+    from .references import ReferenceSettings, reference
 
     storm = scene.build_storm(s)
     settings = ReferenceSettings(scattering="single", spp=ref_spp, passes=ref_passes, width=width, height=height,
@@ -71,9 +72,10 @@ def run(s: scene.Scene, out: Path, width: int, height: int, ref_spp: int, ref_pa
     away = away_from_channel(s, storm, width, height)
     rows_dir = out / "rows"
     rows_dir.mkdir(parents=True, exist_ok=True)
-    renderers: dict[tuple, FastRenderer] = {}
+    r = FastRenderer(device=device)
+    warmed = set()
     rows = {}
-    for name, overrides, cloud in variants(s):
+    for name, overrides in variants(s):
         path = rows_dir / (name.replace(" ", "_").replace("=", "") + ".json")
         old = read_json(path) if not force else None
         if old is not None and old.get("reference_key") == ref.sidecar.get("key"):  # measured against this one
@@ -82,19 +84,15 @@ def run(s: scene.Scene, out: Path, width: int, height: int, ref_spp: int, ref_pa
             continue
         sv = scene.with_overrides(s, overrides)
         st = scene.build_storm(sv)
-        key = tuple(sorted(cloud.items()))
-        if key not in renderers:  # one GL context for all (objects of one context are not valid in another)
-            ctx = next(iter(renderers.values())).ctx if renderers else None
-            renderers[key] = FastRenderer(ctx=ctx, device=device, cloud=CloudSettings(**cloud))
-        r = renderers[key]
-        warm = (st.scene.render.transmittance, st.scene.render.truncation)
-        if warm not in getattr(r, "_warmed", set()):  # shader compilation, the density volume, the table
+        f = st.scene.fastpath
+        warm = (f.transmittance, f.truncation, f.kernels)
+        if warm not in warmed:  # shader compilation, the density volume, the table
             r.render(st, width, height)
-            r._warmed = getattr(r, "_warmed", set()) | {warm}
+            warmed.add(warm)
         frame = r.render(st, width, height, extra_layers=True)
         v = frame.layers["view"]
         inside = frame.layers["transmittance"][..., 0] < 0.5
-        row = {"variant": name, "overrides": overrides, "cloud_settings": cloud, "reference_key": ref.sidecar.get("key"),
+        row = {"variant": name, "overrides": overrides, "reference_key": ref.sidecar.get("key"),
                "metrics": all_metrics(m, v, var), "cloud_pixels": region(m, var, v, inside),
                "clear_pixels": region(m, var, v, ~inside),
                "away_from_channel": region(m, var, v, away),
@@ -107,9 +105,9 @@ def run(s: scene.Scene, out: Path, width: int, height: int, ref_spp: int, ref_pa
             "glow_split_at_cloud_depth": {"rel_mse": row["metrics"]["rel_mse"], "cloud_pixels": row["cloud_pixels"]},
             "glow_in_front": {"rel_mse": rel_mse(m, g + c), "cloud_pixels": region(m, var, g + c, inside)},
             "glow_behind": {"rel_mse": rel_mse(m, g * T + c), "cloud_pixels": region(m, var, g * T + c, inside)}}
-        if overrides.get("render.lod", True) and sv.render.epsilon > 0:
+        if overrides.get("fastpath.lod", True) and sv.fastpath.epsilon > 0:
             t0 = time.perf_counter()
-            full = r.render(st, width, height, lod=False)
+            full = r.render(scene.with_fastpath(st, lod=False), width, height)
             row["vs_no_lod"] = {"rel_mse": rel_mse(full.layers["view"], v),
                                 "lighting_speedup": sum(full.times.get(k, 0.0) for k in LIGHTING_STAGES) / row["lighting_s"],
                                 "no_lod_lighting_s": sum(full.times.get(k, 0.0) for k in LIGHTING_STAGES),
@@ -124,7 +122,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, ref_spp: int, ref_pa
               f"ratio {np.round(mm['mean_ratio'], 3).tolist()}, frame {frame.times['total']:.2f} s"
               + (f", LOD ×{row['vs_no_lod']['lighting_speedup']:.1f} at rel MSE {row['vs_no_lod']['rel_mse']:.2e}"
                  if "vs_no_lod" in row else ""), file=sys.stderr)
-    sweep = lod_sweep(s, width, height, out / "lod-sweep.json", renderers.get(()) or FastRenderer(device=device),
+    sweep = lod_sweep(s, width, height, out / "lod-sweep.json", r,
                       force=force)
     write_exr(out / "reference.exr", m, {"variance": var}, metadata={"key": ref.sidecar["key"]})
     summary = {"scene": s.name, "scene_hash": storm.hash, "resolution": [width, height],
@@ -145,18 +143,19 @@ def lod_sweep(s: scene.Scene, width: int, height: int, path: Path, renderer, for
     """ε against ε = 0 in one run: relative MSE of the view, cuts, and the cloud-lighting speed-up.
 
     Resumable: finished ε values are kept in ``path`` (rewritten atomically after each one)."""
-    storm = scene.build_storm(scene.with_overrides(s, {"render.transmittance": kernel}))
+    storm = scene.build_storm(scene.with_overrides(s, {"fastpath.transmittance": kernel}))
     prev = None if force else read_json(path)
     done = {e["epsilon"]: e for e in prev["points"]} if prev else {}
-    renderer.render(storm, width, height, lod=False)  # warm
-    ref = renderer.render(storm, width, height, lod=False)
+    no_lod = scene.with_fastpath(storm, lod=False)
+    renderer.render(no_lod, width, height)  # warm
+    ref = renderer.render(no_lod, width, height)
     t_ref = sum(ref.times.get(k, 0.0) for k in LIGHTING_STAGES)
     points = []
     for eps in epsilons:
         if eps in done:
             points.append(done[eps])
             continue
-        f = renderer.render(storm, width, height, epsilon=eps, lod=True)
+        f = renderer.render(scene.with_fastpath(storm, epsilon=eps, lod=True), width, height)
         t = sum(f.times.get(k, 0.0) for k in LIGHTING_STAGES)
         points.append({"epsilon": eps, "rel_mse_vs_no_lod": rel_mse(ref.layers["view"], f.layers["view"]),
                        "lighting_s": t, "no_lod_lighting_s": t_ref, "lighting_speedup": t_ref / t,

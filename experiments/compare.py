@@ -17,7 +17,7 @@ with point lights has infinite variance, and at a few dozen spp its
 multiple-scattering image is mostly noise. Writes ``compare.json``, the resolved ``scene.toml``, the fast
 path's EXR and PNG panels (fast, reference, log₂ ratio, FLIP map). Each mode
 also measures the fast path with the octave approximation of multiple
-scattering (:mod:`fastpath.multiple_scattering`, cloud and glow: beyond the
+scattering (:mod:`fastpath.beyond.multiple_scattering`, cloud and glow: beyond the
 paper) as ``ms_approximation``, with its frame time over the plain frame's.
 """
 
@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 import scene
+from scene.tomlio import to_dict
 from scene.atomic import write_json, write_via
 from scene.colour_space import to_display
 from scene.exr import write_exr
@@ -58,14 +59,14 @@ def truncation_check(storm: scene.Storm, share: float = 0.99) -> dict:
     """What the scene's T keeps of the uncut single-scattered glow, with a warning on stderr when it is less
     than ``share`` (that part of the fast path's error is the paper's truncation, Eq. 5)."""
     from .truncation import glow_sum, kept_fraction, truncation_keeping
-    T = storm.scene.render.truncation
+    T = storm.scene.fastpath.truncation
     uncut = glow_sum(storm)
     kept = kept_fraction(storm, T, uncut=uncut)
     out = {"T_km": T, "kept_fraction": kept.tolist(), "share": share, "T_keeping_share_km": None}
     if np.all(kept >= share):
         return out
     out["T_keeping_share_km"] = truncation_keeping(storm, share, uncut=uncut)
-    print(f"warning: render.truncation = {T:g} km keeps {100 * kept.min():.1f}–{100 * kept.max():.1f} % of the "
+    print(f"warning: fastpath.truncation = {T:g} km keeps {100 * kept.min():.1f}–{100 * kept.max():.1f} % of the "
           f"single-scattered glow; {100 * share:g} % needs T ≥ {out['T_keeping_share_km']:.3g} km "
           f"(python -m experiments glow-study)", file=sys.stderr)
     return out
@@ -75,7 +76,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[st
         passes: int, render_reference: bool, scene_ref: str, device: str = "auto", executor=None) -> dict:
     """``executor`` (:mod:`experiments.executors`) renders missing references' passes as tasks (None: here)."""
     from fastpath.renderer import FastRenderer
-    from groundtruth.reference import ReferenceSettings, reference
+    from .references import ReferenceSettings, reference
 
     storm = scene.build_storm(s)
     refs = {}  # first: a missing reference stops the run before anything is rendered or written
@@ -89,12 +90,12 @@ def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[st
     frame = r.render(storm, width, height)
     fast = frame.layers["view"]
     # beyond the paper: the fast path's multiple-scattering approximation (cloud and glow)
-    from fastpath.multiple_scattering import DEFAULT_MS_MODEL, describe, ms_model, ms_truncation
-    ms_kw = ms_model(DEFAULT_MS_MODEL)
-    ms_T = ms_truncation(s.render.truncation)
-    ms_storm = scene.with_render(storm, {"render.truncation": ms_T})  # same physics, same reference
-    r.render(ms_storm, width, height, **ms_kw)  # warm: its table
-    ms_frame = r.render(ms_storm, width, height, **ms_kw)
+    from scene.settings import DEFAULT_MS_MODEL
+    ms = scene.multiple_scattering_model(DEFAULT_MS_MODEL)
+    ms_storm = scene.with_fastpath(storm, multiple_scattering=ms)  # same physics, same reference
+    ms_T = ms_storm.scene.fastpath.table_truncation
+    r.render(ms_storm, width, height)  # warm: its table
+    ms_frame = r.render(ms_storm, width, height)
     fast_ms = ms_frame.layers["view"]
     out.mkdir(parents=True, exist_ok=True)
     write_exr(out / "fastpath.exr", fast, metadata={"scene_hash": storm.hash, "layer": "view"})
@@ -108,7 +109,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[st
         row = {"reference": ref.summary(),
                "metrics": all_metrics(m, fast, ref.variance), "ssim_tonemapped": ssim_tonemapped(m, fast, exp),
                "exposure": exp}
-        row["ms_approximation"] = {"model": DEFAULT_MS_MODEL, **describe(ms_kw), "truncation_km": ms_T,
+        row["ms_approximation"] = {"model": DEFAULT_MS_MODEL, "settings": to_dict(ms), "truncation_km": ms_T,
                                    "metrics": all_metrics(m, fast_ms, ref.variance),
                                    "frame_s": ms_frame.times["total"],
                                    "frame_ratio_over_single": ms_frame.times["total"] / frame.times["total"]}

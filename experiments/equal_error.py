@@ -55,7 +55,7 @@ def variance_constant(variance_of_mean: np.ndarray, n: int, norm: np.ndarray) ->
 def run(s: scene.Scene, out: Path, width: int, height: int, ref_spp: int, probe_spp: dict, passes: int,
         scatterings: list[str], render_reference: bool, scene_ref: str, device: str = "auto") -> dict:
     from fastpath.renderer import FastRenderer
-    from groundtruth.reference import ReferenceSettings, reference
+    from .references import ReferenceSettings, reference
 
     storm = scene.build_storm(s)
     r = FastRenderer(device=device)

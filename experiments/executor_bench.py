@@ -30,7 +30,7 @@ def run(s: scene.Scene, out: Path, workers: list[int], ref_spp: int, ref_passes:
         sweep_values: list[float], sweep_ref_spp: int, scene_ref: str) -> dict:
     import ray
 
-    from groundtruth.reference import ReferenceSettings, reference
+    from .references import ReferenceSettings, reference
     from scene.exr import read_exr
 
     from . import sweep

@@ -50,22 +50,13 @@ class Task:
     """Whether the task can use a GPU (a Ray worker with one gets it)."""
 
 
-def _threads(n: int) -> None:
-    """Limit Dr.Jit's LLVM thread pool in a worker (the pool's workers share the machine's cores)."""
-    os.environ["TESTBED_WORKER_THREADS"] = str(n)
-
-
-def worker_threads() -> int | None:
-    """The thread count a worker should give Dr.Jit (None: its default, all cores)."""
-    v = os.environ.get("TESTBED_WORKER_THREADS")
-    return int(v) if v else None
-
-
 class InlineExecutor:
     """Runs tasks here, in order."""
 
     name = "inline"
     workers = 1
+    threads = None
+    """Threads a task may give Dr.Jit (None: its default, all cores)."""
 
     def run(self, tasks: list[Task]) -> Iterator[tuple[Task, Any]]:
         for t in tasks:
@@ -78,10 +69,6 @@ class InlineExecutor:
         pass
 
 
-def _init_worker(threads: int) -> None:
-    _threads(threads)
-
-
 class LocalExecutor:
     """A pool of ``workers`` spawned processes; a task whose worker dies is retried in a fresh pool."""
 
@@ -91,13 +78,13 @@ class LocalExecutor:
         cores = os.cpu_count() or 1
         self.workers = max(1, min(workers or cores, 256))
         self.threads = max(1, cores // self.workers)
+        """Threads a task may give Dr.Jit: the pool's workers share the machine's cores."""
         self.retries = retries
         self._pool = None
 
     def _new_pool(self):
         import multiprocessing as mp
-        return ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"), initializer=_init_worker,
-                                   initargs=(self.threads,))
+        return ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"))
 
     def run(self, tasks: list[Task]) -> Iterator[tuple[Task, Any]]:
         """Yields (task, result) as tasks complete (not in order)."""
@@ -138,6 +125,8 @@ class RayExecutor:
     instance with ``workers`` CPUs)."""
 
     name = "ray"
+    threads = 1
+    """Threads a task gives Dr.Jit: one per Ray CPU."""
 
     def __init__(self, address: str = "local", workers: int | None = None, retries: int = 2):
         try:
@@ -182,7 +171,6 @@ _REMOTE = None
 
 
 def _call(fn, args):
-    _threads(1)
     return fn(*args)
 
 

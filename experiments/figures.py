@@ -21,7 +21,7 @@ Each scene row holds the fast path's image and the Mitsuba single-scattering
 figure's width, all tone-mapped with one exposure (the single-scattering
 reference's), with the metrics of :func:`experiments.metrics.all_metrics`, and
 the fast path with the octave approximation of multiple scattering beside it
-(``fastpath_ms``; beyond the paper, :mod:`fastpath.multiple_scattering`).
+(``fastpath_ms``; beyond the paper, :mod:`fastpath.beyond.multiple_scattering`).
 References come from the cache (or the stored test references); a missing one
 is rendered with ``--render-reference``, otherwise its panel says which
 command makes it. Rows are files (``rows/SCENE.json``): a killed run
@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 import scene
+from scene.tomlio import to_dict
 from scene.integrity import read_json
 from scene.atomic import write_json, write_via
 from scene.colour_space import to_display
@@ -64,7 +65,7 @@ NOT_REPRODUCED: dict[str, str] = {}
 
 
 def _reference(storm, mode: str, spp: int, width: int, height: int, render: bool, scene_ref: str, executor=None):
-    from groundtruth.reference import MissingReference, ReferenceSettings, reference
+    from .references import MissingReference, ReferenceSettings, reference
     st = ReferenceSettings(scattering=mode, spp=spp, passes=min(16, spp), width=width, height=height,
                            integrator=INTEGRATOR[mode])
     try:
@@ -84,16 +85,16 @@ def _scene_row(name: str, out: Path, width: int, spp: dict, render_reference: bo
     row = {"scene": name, "scene_hash": storm.hash, "resolution": [width, height],
            "fastpath": {"times_s": frame.times, "info": frame.info}, "references": {}}
     # beyond the paper: the fast path's multiple-scattering approximation (cloud and glow), one more column
-    from fastpath.multiple_scattering import DEFAULT_MS_MODEL, describe, ms_model, ms_truncation
-    ms_kw = ms_model(DEFAULT_MS_MODEL)
-    ms_T = ms_truncation(s.render.truncation)
-    ms_storm = scene.with_render(storm, {"render.truncation": ms_T})  # same physics, same reference
-    renderer.render(ms_storm, width, height, **ms_kw)  # warm: its table
-    fms = renderer.render(ms_storm, width, height, **ms_kw)
+    from scene.settings import DEFAULT_MS_MODEL
+    ms = scene.multiple_scattering_model(DEFAULT_MS_MODEL)
+    ms_storm = scene.with_fastpath(storm, multiple_scattering=ms)  # same physics, same reference
+    ms_T = ms_storm.scene.fastpath.table_truncation
+    renderer.render(ms_storm, width, height)  # warm: its table
+    fms = renderer.render(ms_storm, width, height)
     images["fastpath_ms"] = fms.composite.astype(np.float64)
-    row["fastpath_ms"] = {"times_s": fms.times, "model": DEFAULT_MS_MODEL, **describe(ms_kw), "truncation_km": ms_T}
+    row["fastpath_ms"] = {"times_s": fms.times, "model": DEFAULT_MS_MODEL, "settings": to_dict(ms), "truncation_km": ms_T}
     if lod_off:
-        f2 = renderer.render(storm, width, height, lod=False)
+        f2 = renderer.render(scene.with_fastpath(storm, lod=False), width, height)
         images["fastpath_no_lod"] = f2.composite.astype(np.float64)
         row["fastpath_no_lod"] = {"times_s": f2.times}
     for mode in ("single", "multiple"):
@@ -122,8 +123,9 @@ def _fig5_timing(renderer, repeats: int, width: int) -> dict:
     w, h = width, round(width * s.camera.height / s.camera.width)
     out = {}
     for label, lod in (("with_octree", True), ("without_octree", False)):
-        renderer.render(storm, w, h, lod=lod)  # warm
-        ts = [renderer.render(storm, w, h, lod=lod).times for _ in range(repeats)]
+        st = scene.with_fastpath(storm, lod=lod)
+        renderer.render(st, w, h)  # warm
+        ts = [renderer.render(st, w, h).times for _ in range(repeats)]
         tot = sorted(t["total"] for t in ts)
         out[label] = {"median_s": tot[len(tot) // 2], "all_s": tot,
                       "lighting_median_s": float(np.median([t.get("cloud_lod", 0) + t.get("cloud_transmittance", 0)

@@ -1,12 +1,12 @@
 """``glow-study``: how accurate is the glow table, and how much light does the truncation T drop?
 
 1. Table accuracy: the fast path's lookup (the NumPy oracle of the GL pass,
-   :func:`fastpath.glow_table.glow_lookup`) against direct quadrature of the
+   :func:`fastpath.paper.glow_table.glow_lookup`) against direct quadrature of the
    same truncated integral (:func:`scene.quadrature.single_scattering_point_lights`
    with ``truncation=T``) per pixel, for table sizes 32…512 and both v
    spacings; pixels within 1 px of a source's projection excluded. Writes the
    error-vs-size plot and the relative-error map at the scene's table size.
-2. The density-independent whole-ray table (:mod:`fastpath.glow_sun`, beyond
+2. The density-independent whole-ray table (:mod:`fastpath.beyond.glow_sun`, beyond
    the paper) against the *uncut* quadrature, for its resolution n_xi in ξ.
 3. Truncation: the fraction of the uncut single-scattering glow (what the
    Mitsuba reference computes) that the window |u| ≤ T, v ≤ T keeps, for
@@ -46,14 +46,14 @@ def _save(fig, path):
 
 
 def run(s: scene.Scene, out: Path, width: int, truncations=(0.5, 1.5, 5.0, 15.0, 50.0)) -> dict:
-    from fastpath.glow_table import build_table, glow_lookup
+    from fastpath.paper.glow_table import build_table, glow_lookup
 
     storm = scene.build_storm(s)
     h = max(1, round(width * s.camera.height / s.camera.width))
     cam = scene.CameraSpec(**{**s.camera.__dict__, "width": width, "height": h})
     d, o = pixel_directions(cam), np.asarray(cam.position)
     src = storm.sources
-    T = s.render.truncation
+    T = s.fastpath.truncation
     t0 = time.perf_counter()
     direct = single_scattering_point_lights(o, d, src.position, src.intensity, storm.air, truncation=T)
     t_direct = time.perf_counter() - t0
@@ -70,10 +70,10 @@ def run(s: scene.Scene, out: Path, width: int, truncations=(0.5, 1.5, 5.0, 15.0,
             rows.append({"spacing": spacing, "size": n, "precompute_s": t_tab,
                          "mean_rel_error": float(rel[mask].mean()), "max_rel_error": float(rel[mask].max()),
                          "p99_rel_error": float(np.percentile(rel[mask], 99))})
-            if n == s.render.table_size:
+            if n == s.fastpath.table_size:
                 maps[spacing] = np.where(mask, rel, np.nan)
     uncut = single_scattering_point_lights(o, d, src.position, src.intensity, storm.air)
-    from fastpath.glow_sun import MAX_XI_NODES, build_sun_table, sun_lookup, xi_nodes
+    from fastpath.beyond.glow_sun import MAX_XI_NODES, build_sun_table, sun_lookup, xi_nodes
     sun_rows = []
     n_default = xi_nodes(storm.air.haze_g)
     for n_xi in sorted({128, n_default, min(2 * n_default, MAX_XI_NODES)}):
@@ -100,7 +100,7 @@ def run(s: scene.Scene, out: Path, width: int, truncations=(0.5, 1.5, 5.0, 15.0,
         ax.loglog([r["size"] for r in rr], [r["max_rel_error"] for r in rr], mk, label=f"{spacing}: max")
         ax.loglog([r["size"] for r in rr], [r["mean_rel_error"] for r in rr], mk, alpha=0.5, label=f"{spacing}: mean")
     ax.axhline(5e-3, color="r", lw=0.8, label="0.5 % target")
-    ax.axvline(s.render.table_size, color="k", lw=0.8, ls=":", label="paper: 128")
+    ax.axvline(s.fastpath.table_size, color="k", lw=0.8, ls=":", label="paper: 128")
     ax.set_xlabel("table size n (n × n)")
     ax.set_ylabel("relative error vs direct quadrature")
     ax.set_title(f"{s.name}: glow table lookup error ({width}×{h})")
@@ -110,7 +110,7 @@ def run(s: scene.Scene, out: Path, width: int, truncations=(0.5, 1.5, 5.0, 15.0,
     fig, axes = plt.subplots(1, len(maps), figsize=(5 * len(maps), 3.4))
     for ax, (spacing, m) in zip(np.atleast_1d(axes), maps.items()):
         im = ax.imshow(np.log10(m), cmap="magma")
-        ax.set_title(f"log10 rel. error, {spacing}, n = {s.render.table_size}")
+        ax.set_title(f"log10 rel. error, {spacing}, n = {s.fastpath.table_size}")
         fig.colorbar(im, ax=ax)
     fig.tight_layout()
     _save(fig, out / "error_map.png")

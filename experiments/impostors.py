@@ -3,7 +3,7 @@
 For the scene's camera path (``[animation]``), every (C_dist, C_ang,
 crossfade) point renders each frame twice with one warm renderer, alternating
 per frame: without impostors (every leaf a billboard, the reference) and with
-the impostors of :mod:`fastpath.impostors` — so the two times of a point are
+the impostors of :mod:`fastpath.paper.impostors` — so the two times of a point are
 measured under the same load. The lightning does not move, so both use
 the same cloud lighting, computed once (``reuse_lighting``: the cuts and
 optical depths do not depend on the eye; the phase toward the eye, which
@@ -79,20 +79,20 @@ def _key(c_dist: float, c_ang: float, fade: int) -> str:
 
 def run(s: scene.Scene, out: Path, width: int, height: int, c_dists: list[float], c_angs: list[float],
         fades: list[int], frames: int | None = None, force: bool = False, device: str = "auto") -> dict:
-    from fastpath.impostors import ImpostorSettings
+    from scene.settings import ImpostorSettings
     from fastpath.renderer import FastRenderer
 
     if frames is not None:
         s = scene.with_overrides(s, {"animation.frames": frames})
     if not s.animation.keyframes:
         raise ValueError(f"scene {s.name!r} has no camera path: give [[animation.keyframes]] (at least two)")
-    settings = [ImpostorSettings(c_dist=float(c), c_ang=float(a), crossfade_frames=int(k))
+    settings = [ImpostorSettings(enabled=True, c_dist=float(c), c_ang_deg=float(a), crossfade_frames=int(k))
                 for c in c_dists for a in c_angs for k in fades]  # validates every value first
     cams = camera_path(s)
     storm = scene.build_storm(s)
     pts = out / "points"
     pts.mkdir(parents=True, exist_ok=True)
-    todo = [st for st in settings if force or not (pts / f"{_key(st.c_dist, st.c_ang, st.crossfade_frames)}.json").exists()]
+    todo = [st for st in settings if force or not (pts / f"{_key(st.c_dist, st.c_ang_deg, st.crossfade_frames)}.json").exists()]
     rows = []
     if todo:
         r = FastRenderer(device=device)
@@ -114,7 +114,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, c_dists: list[float]
             flip = [flip_hdr(a[0], b[0])[0] for a, b in zip(ref, test)]
             pop = popping([a[0] for a in ref], [b[0] for b in test])
             pop_cloud = popping([a[1] for a in ref], [b[1] for b in test])
-            row = {"c_dist": st.c_dist, "c_ang": st.c_ang, "crossfade_frames": st.crossfade_frames,
+            row = {"c_dist": st.c_dist, "c_ang": st.c_ang_deg, "crossfade_frames": st.crossfade_frames,
                    "texture_size": cache.size, "time_without_s": t_ref, "time_with_s": t_imp, "wall_s": wall,
                    "speedup": t_ref / t_imp, "rel_mse_mean": float(np.mean(err)), "rel_mse_max": float(np.max(err)),
                    "cloud_rel_mse_mean": float(np.mean(err_cloud)), "cloud_rel_mse_max": float(np.max(err_cloud)),
@@ -129,8 +129,8 @@ def run(s: scene.Scene, out: Path, width: int, height: int, c_dists: list[float]
                        "leaves_direct": [x["impostors"]["leaves_direct"] for x in test_rows],
                        "time_with_s": [x["times_s"]["total"] for x in test_rows],
                        "time_without_s": [x["times_s"]["total"] for x in ref_rows]}}
-            write_json(pts / f"{_key(st.c_dist, st.c_ang, st.crossfade_frames)}.json", row)
-            print(f"C_dist {st.c_dist:g}, C_ang {st.c_ang:g}, crossfade {st.crossfade_frames}: {t_imp:.2f} s "
+            write_json(pts / f"{_key(st.c_dist, st.c_ang_deg, st.crossfade_frames)}.json", row)
+            print(f"C_dist {st.c_dist:g}, C_ang {st.c_ang_deg:g}, crossfade {st.crossfade_frames}: {t_imp:.2f} s "
                   f"(×{row['speedup']:.2f}), rel MSE mean {row['rel_mse_mean']:.2e} max {row['rel_mse_max']:.2e} "
                   f"(cloud alone {row['cloud_rel_mse_mean']:.2e}), popping mean {row['popping_mean']:.2e} "
                   f"(cloud alone {row['cloud_popping_mean']:.2e})", file=sys.stderr)

@@ -5,17 +5,17 @@ stock ``volpath`` or the equiangular integrator at all orders, ``--sampling``
 its estimator: ``hybrid`` light-traces the paths through the cloud) and the
 single-scattering one, at a reduced resolution; the fast path without the
 approximation (the paper's single scattering); with the cloud's octave sum
-(:mod:`fastpath.multiple_scattering`) at the default parameters; with the
-glow's radiative-transfer table (:mod:`fastpath.glow_transport`), alone and
+(:mod:`fastpath.beyond.multiple_scattering`) at the default parameters; with the
+glow's radiative-transfer table (:mod:`fastpath.beyond.glow_transport`), alone and
 with the cloud's octaves (the ``transport`` model); with ``--grid`` the
 cloud's octaves over a grid of (N, a, b, c), each with the transport glow;
 with ``--glow-grid`` the octave sum applied to the air's glow instead
-(:func:`fastpath.glow_table.build_octave_table`); and the named models with
+(:func:`fastpath.paper.glow_table.build_octave_table`); and the named models with
 the cloud's diffusion (``diffusion``, ``diffusion-cloud``; rows with ``model``
-and the solve's record, :mod:`fastpath.cloud_diffusion`) and their ablations
-(:data:`fastpath.multiple_scattering.ABLATIONS`: rows with ``ablation``). Both glow models are one
+and the solve's record, :mod:`fastpath.beyond.cloud_diffusion`) and their ablations
+(:data:`scene.settings.ABLATIONS`: rows with ``ablation``). Both glow models are one
 table, no per-frame cost; give the table a truncation T that covers the
-scene, e.g. ``--set render.truncation=15``. Per row (metrics of
+scene, e.g. ``--set fastpath.truncation=15``. Per row (metrics of
 :mod:`experiments.metrics`, ``(reference, test)``, radiance at the three
 wavelength samples): relative MSE (raw and less the reference's noise),
 mean relative error, the same on 4×4-pooled images (which divides the
@@ -35,6 +35,7 @@ with ``--force``.
 from __future__ import annotations
 
 import itertools
+from dataclasses import replace
 import sys
 import time
 from pathlib import Path
@@ -89,13 +90,49 @@ def _floor(ref, halves, cloud=None) -> dict:
     return out
 
 
+def octave_row(octaves, glow, sky: bool):
+    """The settings of a row of the grid: the cloud's ``octaves`` (None: none), the glow's ``glow``
+    (:class:`scene.settings.OctaveSettings`, :class:`scene.settings.TransportSettings` or None) and the sky's
+    higher orders, at the scene's T."""
+    from scene.settings import MultipleScatteringSettings, OctaveSettings
+    kw = {"cloud": "octaves" if octaves else "none", "sky": sky,
+          "glow": "none" if glow is None else "octaves" if isinstance(glow, OctaveSettings) else "transport"}
+    if octaves:
+        kw["octaves"] = octaves
+    if isinstance(glow, OctaveSettings):
+        kw["glow_octaves"] = glow
+    elif glow is not None:
+        kw["transport"] = glow
+    return MultipleScatteringSettings(**kw)
+
+
+def study_model(name: str, sky: bool):
+    """A named model (or ablation) as the study renders it: at the scene's T, the sky's higher orders only
+    under a sun (``sky``)."""
+    ms = scene.multiple_scattering_model(name)
+    return replace(ms, min_truncation_km=0.0, sky=ms.sky and sky)
+
+
+def describe(ms) -> dict:
+    """A row's record of its settings (the keys ``ms-summary`` and the report read)."""
+    from fastpath.beyond.multiple_scattering import describe_one
+    glow = {"octaves": ms.glow_octaves, "transport": ms.transport}.get(ms.glow)
+    out = {"octaves": vars(ms.octaves).copy() if ms.cloud == "octaves" else None, "glow_ms": describe_one(glow),
+           "sky_ms": ms.sky}
+    if ms.solves_diffusion:
+        out["diffusion"] = describe_one(ms.diffusion, ms.cloud == "diffusion",
+                                        ms.diffusion.air_sources if ms.cloud_lights_air else 0)
+    return out
+
+
 def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, spp_single: int, integrator: str,
         render_reference: bool, scene_ref: str, grid: bool, timing_width: int, repeats: int, force: bool,
         device: str = "auto", glow_grid: bool = False, sampling: str = "product") -> dict:
-    from fastpath.glow_transport import TransportSettings
-    from fastpath.multiple_scattering import ABLATIONS, CLOUD_OCTAVES, OctaveSettings, describe_one, ms_ablation, ms_model
     from fastpath.renderer import FastRenderer
-    from groundtruth.reference import ReferenceSettings, reference, split_halves
+    from scene.settings import ABLATIONS, CLOUD_OCTAVES, OctaveSettings, TransportSettings
+    from groundtruth.reference import split_halves
+
+    from .references import ReferenceSettings, reference
 
     path = out / "study.json"
     done = read_json(path) if not force else None
@@ -130,45 +167,43 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
              + [(o, transport, sky) for o in cloud_grid if o.key() != CLOUD_OCTAVES.key()]
              + [(None, transport, False), (CLOUD_OCTAVES, transport, False)]
              + ([(CLOUD_OCTAVES, transport, True)] if sky else []))
-    settings = [({"octaves": o, "glow_ms": go, "sky_ms": sk}, None) for o, go, sk in pairs]
-    # the models with the cloud's diffusion (fastpath.cloud_diffusion), by name
-    settings += [(ms_model(name), name) for name in ("diffusion", "diffusion-cloud")]
-    settings += [(ms_ablation(name), name) for name in ABLATIONS]  # rows with ``ablation``: a part left out
+    settings = [(octave_row(o, go, sk), None) for o, go, sk in pairs]
+    # the models with the cloud's diffusion (fastpath.beyond.cloud_diffusion), by name
+    settings += [(study_model(name, sky), name) for name in ("diffusion", "diffusion-cloud") + ABLATIONS]
     rows = []
-    for kw, name in settings:
-        kw = {k: v for k, v in kw.items() if k != "sky_ms" or sky}
-        frame = r.render(storm, width, height, **kw)
+    for ms, name in settings:
+        frame = r.render(scene.with_fastpath(storm, multiple_scattering=ms), width, height)
         img = frame.layers["view"].astype(np.float64)
-        row = {"octaves": vars(kw["octaves"]).copy() if kw.get("octaves") else None,
-               "glow_ms": describe_one(kw.get("glow_ms")), "sky_ms": bool(kw.get("sky_ms")),
+        row = {**describe(ms),
                "vs_multiple": _metrics(m_ref, m_var, img), "vs_single": _metrics(s_ref, s_var, img),
                "vs_multiple_away_from_channel": region(m_ref, m_var, img, away),
                "vs_multiple_mean_rel_error_by_region": _by_region(m_ref, img, cloud)}
         if name:
-            row.update(model=name, diffusion=describe_one(kw["diffusion"]),
-                       diffusion_solve=frame.info.get("cloud_diffusion_solve"))
+            row.update(model=name, diffusion_solve=frame.info.get("cloud_diffusion_solve"))
             if name in ABLATIONS:
                 row["ablation"] = True
         rows.append(row)
     timing = {}
     th = max(1, round(timing_width * s.camera.height / s.camera.width))
-    models = (("single", {}), ("octaves", {"octaves": default}), ("transport", ms_model("transport")),
-              ("diffusion", ms_model("diffusion")))
-    for _, kw in models:
-        r.render(storm, timing_width, th, **kw)  # warm (the tables and the diffusion's solve are cached per storm)
+    models = [(name, scene.with_fastpath(storm, multiple_scattering=ms)) for name, ms in
+              (("single", octave_row(None, None, False)), ("octaves", octave_row(default, None, False)),
+               ("transport", study_model("transport", True)), ("diffusion", study_model("diffusion", True)))]
+    for _, st in models:
+        r.render(st, timing_width, th)  # warm (the tables and the diffusion's solve are cached per storm)
     # round robin: each repeat renders every model once, so a drift of the machine's speed falls on all of
     # them alike and not on the one timed last
     ts = {name: [] for name, _ in models}
     for _ in range(repeats):
-        for name, kw in models:
+        for name, st in models:
             t0 = time.perf_counter()
-            r.render(storm, timing_width, th, **kw)
+            r.render(st, timing_width, th)
             ts[name].append(time.perf_counter() - t0)
     timing.update({name: float(np.median(v)) for name, v in ts.items()})
     # the transport table's one-off precompute (the photon Monte Carlo and the θ quadrature; cached per storm)
-    from fastpath.glow_transport import build_transport_table, source_slab
+    from fastpath.beyond.glow_transport import build_transport_table, source_slab
     t0 = time.perf_counter()
-    build_transport_table(storm.air, s.render.truncation, s.render.table_size, s.render.table_size, "uniform", transport,
+    f = s.fastpath
+    build_transport_table(storm.air, f.truncation, f.table_size, f.table_size, "uniform", transport,
                           slab=source_slab(storm))
     timing["transport_table_precompute_s"] = time.perf_counter() - t0
     timing["ratio_transport_over_single"] = timing["transport"] / timing["single"]
@@ -176,9 +211,9 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
     timing["ratio_diffusion_over_single"] = timing["diffusion"] / timing["single"]
     # the diffusion's solve (once per lighting: the cuts' reduced light, the captured power, the solve)
     r2 = FastRenderer(r.ctx)
-    r2.render(storm, timing_width, th, **ms_model("transport"))  # the tables and the cuts, not timed here
+    r2.render(models[2][1], timing_width, th)  # the tables and the cuts, not timed here
     t0 = time.perf_counter()
-    f = r2.render(storm, timing_width, th, **ms_model("diffusion"))
+    f = r2.render(models[3][1], timing_width, th)
     timing["diffusion_first_frame_s"] = time.perf_counter() - t0
     # (a scene without a cloud has no solve)
     timing["diffusion_solve_s"] = (f.info.get("cloud_diffusion_solve") or {}).get("solve_s", 0.0)
@@ -195,7 +230,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
            "multiple_over_single_brightness": (m_ref.sum(axis=(0, 1)) / s_ref.sum(axis=(0, 1))).tolist(),
            "default": vars(default).copy(), "rows": rows, "best_by_rel_mse_debiased": best,
            "best_by_mean_rel_error": min(rows, key=lambda row: row["vs_multiple"]["mean_rel_error"]),
-           "best_glow_by_mean_rel_error": best_glow, "truncation_km": s.render.truncation,
+           "best_glow_by_mean_rel_error": best_glow, "truncation_km": s.fastpath.truncation,
            "timing": {"width": timing_width, "repeats": repeats, **timing},
            "command": "python -m " + " ".join(["experiments"] + sys.argv[1:]), "provenance": provenance()}
     out.mkdir(parents=True, exist_ok=True)

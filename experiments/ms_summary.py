@@ -5,12 +5,12 @@ with the air's radiative-transfer glow (and, under a sun, the sunlight's
 higher orders) against that scene's multiple-scattering reference. This
 verb lines the studies up, setting by setting, and picks the one with the
 lowest mean over the scenes of the mean relative error (keeping the code's current one unless the best
-beats it by more than :data:`MARGIN`): the rule behind :data:`fastpath.multiple_scattering.CLOUD_OCTAVES`.
+beats it by more than :data:`MARGIN`): the rule behind :data:`scene.settings.CLOUD_OCTAVES`.
 Each scene's floor (the mean relative error of the reference's own noise) is listed beside it.
 
 It also lines up the named models (single scattering, ``transport``, ``diffusion``, ``diffusion-cloud``),
 mean and 4×4-pooled mean relative error per scene: the measurement behind
-:data:`fastpath.multiple_scattering.DEFAULT_MS_MODEL`.
+:data:`scene.settings.DEFAULT_MS_MODEL`.
 
 Writes ``results/ms-study/summary.json``.
 """
@@ -26,14 +26,13 @@ from scene.atomic import write_json
 from .provenance import provenance
 
 STUDIES = ("tiny-T15-32x24-65536spp-hybrid", "fig5-24x16-49152spp-hybrid", "fig6e-T15-45x30-4096spp-hybrid")
-"""The default studies: the lowest-noise reference of each of tiny, fig5 and the sunset (floors 0.047,
-0.067, 0.045), all three with the glow table's T = 15 km (:data:`fastpath.multiple_scattering.MS_TRUNCATION_KM`,
-as ``compare`` and ``figures`` render them). Each is the hybrid estimator (:mod:`groundtruth.light_tracing`;
-on tiny at 8192 spp its floor was 0.066, the path tracer's 0.085 at 16384 spp; on fig6e the path tracer's
-0.073 at 1024 spp). On fig5, whose noise is in the air's own paths, 45×30 pixels at 4096 spp (the path
-tracer, 30 min) left a floor of 0.129, too high to tell 10 % from 15 %: its study takes 24×16 pixels. The
-references before these had a half, a third and a quarter of the samples (32768, 16384, 1024 spp; floors
-0.055, 0.083, 0.066), and their studies stay beside them; these were resumed from them (the same seeds)."""
+"""The default studies: the lowest-noise reference of each of tiny, fig5 and the sunset, all three with the
+glow table's T = 15 km (``min_truncation_km`` of the ``ms-*`` fragments, as ``compare`` and ``figures``
+render them), each with the hybrid estimator (:mod:`groundtruth.estimators.light_tracing`: a lower noise floor per sample
+than the path tracer's). fig5's noise is in the air's own paths, so its study takes 24×16 pixels, where a
+floor low enough to rank the models is affordable. Each was resumed from the reference before it (the same
+seeds), whose study stays beside it. Their floors are each study's ``reference_noise`` and the summary's
+(results/ms-study/, docs/method.md)."""
 
 
 def _transport_rows(study: dict) -> dict[tuple, dict]:
@@ -52,7 +51,7 @@ def _transport_rows(study: dict) -> dict[tuple, dict]:
 def model_rows(study: dict) -> dict[str, dict]:
     """The named models' rows of a study: 'single' (the paper), 'transport' (the full model's row of the
     grid), and the rows ``ms-study`` names ('diffusion', 'diffusion-cloud', and the ablations of
-    :data:`fastpath.multiple_scattering.ABLATIONS`)."""
+    :data:`scene.settings.ABLATIONS`)."""
     out = {}
     for r in study["rows"]:
         if r.get("model"):
@@ -60,17 +59,16 @@ def model_rows(study: dict) -> dict[str, dict]:
         elif r["octaves"] is None and r["glow_ms"] is None:
             out.setdefault("single", r)
     t = _transport_rows(study)
-    from fastpath.multiple_scattering import CLOUD_OCTAVES
+    from scene.settings import CLOUD_OCTAVES
     if CLOUD_OCTAVES.key() in t:
         out["transport"] = t[CLOUD_OCTAVES.key()]
     return out
 
 
 MARGIN = 0.005
-"""A grid setting or a model replaces the code's current one (:data:`~fastpath.multiple_scattering.CLOUD_OCTAVES`,
-:data:`~fastpath.multiple_scattering.DEFAULT_MS_MODEL`) only if its mean over the scenes is lower by more than
-this: below it the references do not rank them (when the hybrid references replaced two of the three, the
-grid's order among settings within 0.003 of each other changed), and a default that flips on noise would
+"""A grid setting or a model replaces the code's current one (:data:`~scene.settings.CLOUD_OCTAVES`,
+:data:`~scene.settings.DEFAULT_MS_MODEL`) only if its mean over the scenes is lower by more than
+this: below it the references' noise can reorder them, and a default that flips on noise would
 change every figure for nothing. The summary records the grid's best beside what it keeps."""
 
 
@@ -98,7 +96,7 @@ def run(root: Path, studies: list[str], out: Path) -> dict:
         table.append({"octaves": dict(zip(("n", "a", "b", "c"), key)), "mean_rel_error": mre,
                       "mean_over_scenes": sum(mre.values()) / len(mre)})
     table.sort(key=lambda t: t["mean_over_scenes"])
-    from fastpath.multiple_scattering import ABLATIONS, CLOUD_OCTAVES, DEFAULT_MS_MODEL
+    from scene.settings import ABLATIONS, CLOUD_OCTAVES, DEFAULT_MS_MODEL
     per = {name: model_rows(d) for name, d in data.items()}
 
     def summarise(names) -> dict:

@@ -48,9 +48,9 @@ def rel_rmse_estimated(mean: np.ndarray, var: np.ndarray, mask: np.ndarray | Non
     return float(np.sqrt(np.mean(var)) / max(np.mean(mean), 1e-30))
 
 
-def run(s: scene.Scene, spps: list[int], ref_spp: int, width: int, height: int, modes: list[str], out: Path,
+def run(s: scene.Scene, spps: list[int], ref_spp: int | dict, width: int, height: int, modes: list[str], out: Path,
         passes: int = 1, integrator: str = "volpath", ref_integrator: str | None = None) -> dict:
-    from groundtruth.reference import ReferenceSettings, reference
+    from .references import ReferenceSettings, reference
 
     from scene.camera import far_from_points
     storm = scene.build_storm(s)
@@ -59,7 +59,8 @@ def run(s: scene.Scene, spps: list[int], ref_spp: int, width: int, height: int, 
     rows = []
     best = {}
     for mode in modes:
-        ref_set = ReferenceSettings(scattering=mode, spp=ref_spp, passes=max(1, min(passes, ref_spp)),
+        mode_spp = ref_spp[mode] if isinstance(ref_spp, dict) else ref_spp
+        ref_set = ReferenceSettings(scattering=mode, spp=mode_spp, passes=max(1, min(passes, mode_spp)),
                                     seed=1, width=width, height=height, integrator=ref_integrator or integrator)
         ref = reference(storm, ref_set)
         best[mode] = ref.mean
@@ -79,7 +80,7 @@ def run(s: scene.Scene, spps: list[int], ref_spp: int, width: int, height: int, 
                   f"rel. RMSE {rows[-1]['rel_rmse_measured']:.3f} (estimated {rows[-1]['rel_rmse_estimated']:.3f}); "
                   f"> 2 px from sources {rows[-1]['rel_rmse_measured_away']:.3f} "
                   f"(estimated {rows[-1]['rel_rmse_estimated_away']:.3f})")
-        rows.append({"scattering": mode, "spp": ref_spp, "render_s": ref.sidecar["wall_time_s"], "role": "reference",
+        rows.append({"scattering": mode, "spp": mode_spp, "render_s": ref.sidecar["wall_time_s"], "role": "reference",
                      "integrator": ref_set.integrator,
                      "rel_rmse_estimated": rel_rmse_estimated(ref.mean, ref.variance),
                      "rel_rmse_estimated_away": rel_rmse_estimated(ref.mean, ref.variance, away)})

@@ -50,7 +50,7 @@ class Case:
     sampling: str = "product"
     """The equiangular integrator's estimator (:class:`groundtruth.reference.ReferenceSettings`)."""
     model: str | None = None
-    """The fast path's multiple-scattering model (:func:`fastpath.multiple_scattering.ms_model`) measured
+    """The fast path's multiple-scattering model (:func:`scene.multiple_scattering_model`) measured
     against the reference; None: the paper's single scattering."""
     keep_passes: bool = False
     """Store the reference's passes too, so its noise floor (split halves) can be measured from the store."""
@@ -72,13 +72,13 @@ class Case:
         return self.settings().key(scene.build_storm(self.scene()).physical_hash)
 
 
-T15 = {"render.truncation": 15.0}
+T15 = {"fastpath.truncation": 15.0}
 """The glow table's truncation that covers the scenes (the fast path only: the reference key ignores it)."""
 
 CASES = (
     Case("tiny", "tiny"),
-    Case("tiny-T15", "tiny", {"render.truncation": 15.0}),
-    Case("fig5-T15", "fig5", {"render.truncation": 15.0}, width=90, spp=1024, passes=16),
+    Case("tiny-T15", "tiny", {"fastpath.truncation": 15.0}),
+    Case("fig5-T15", "fig5", {"fastpath.truncation": 15.0}, width=90, spp=1024, passes=16),
     Case("tiny-cloud-only", "tiny", {"air.density": 0.0}),
     # the references of ``ms-summary``'s three studies (experiments.ms_summary.STUDIES), multiple scattering
     # with the passes kept, and the single-scattering references beside them in those studies
@@ -95,24 +95,21 @@ CASES = (
     Case("fig6e-ms-single", "fig6e", T15, width=45, spp=1024),
 )
 """The stored cases: the paper's settings on tiny; the untruncated glow (T = 15 km), where the fast path
-is within 1e-3 of the reference away from the channel and a regression shows at once; the cloud
+is close to the reference away from the channel and a regression shows at once; the cloud
 alone (no air: no glow), where the cloud's own single scattering is the whole image; and the references
 of ``ms-summary``'s studies, where the multiple-scattering cases measure the default model
-(``diffusion``) against all orders, so a fresh clone regenerates those studies without the hour of
-path tracing (``ms-study`` finds them here) and a change to the model that moves it away from the
+(``diffusion``) against all orders, so a fresh clone regenerates those studies without their path
+tracing (``ms-study`` finds them here) and a change to the model that moves it away from the
 multiple-scattering reference fails the test."""
 
 
-STORE = Path(__file__).resolve().parent.parent / "tests" / "references"
-"""Where the stored references live (= :data:`groundtruth.reference.STORED`)."""
-
-
 def store(case: Case, render: bool = True) -> Path:
-    """Copy the case's reference (from the cache, rendered if missing and ``render``) into :data:`STORE`."""
-    from groundtruth.reference import reference
+    """Copy the case's reference (from the cache, rendered if missing and ``render``) into the stored
+    references (:func:`experiments.references.stored_root`)."""
+    from .references import reference, stored_root
 
     ref = reference(scene.build_storm(case.scene()), case.settings(), scene_ref=case.preset, allow_render=render)
-    dst = STORE / ref.sidecar["key"]
+    dst = stored_root() / ref.sidecar["key"]
     if ref.path.resolve() == dst.resolve():
         return dst  # already stored
     names = []
@@ -135,11 +132,9 @@ def measure(case: Case, renderer, reference) -> dict:
     s = case.scene()
     storm = scene.build_storm(s)
     w, h = case.width, case.height()
-    kw = {}
     if case.model:
-        from fastpath.multiple_scattering import ms_model
-        kw = ms_model(case.model)
-    frame = renderer.render(storm, w, h, **kw)
+        storm = scene.with_fastpath(storm, multiple_scattering=scene.multiple_scattering_model(case.model))
+    frame = renderer.render(storm, w, h)
     v, m, var = frame.layers["view"].astype(np.float64), reference.mean.astype(np.float64), reference.variance
     away = away_from_channel(s, storm, w, h)
     cloud = (frame.layers["transmittance"][..., 0] < 0.5) & away

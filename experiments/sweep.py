@@ -1,6 +1,6 @@
 """``sweep``: the fast path's error and time against one fixed reference, over one parameter.
 
-Parameters of the scene's ``render`` block only (``epsilon``, ``table_size``,
+Parameters of the scene's ``[fastpath]`` block only (``epsilon``, ``table_size``,
 ``truncation``): they leave the physical scene, and so the reference, as it
 is (equiangular single scattering, from the cache or ``--render-reference``).
 Every value is rendered after a warm-up of its own settings (the table and
@@ -33,8 +33,8 @@ from .metrics import all_metrics, away_from_channel, region
 from .provenance import provenance
 from .tasks import fastpath_point
 
-PARAMS = {"epsilon": ("render.epsilon", float, 0.2), "table_size": ("render.table_size", int, 128),
-          "truncation": ("render.truncation", float, 1.5)}
+PARAMS = {"epsilon": ("fastpath.epsilon", float, 0.2), "table_size": ("fastpath.table_size", int, 128),
+          "truncation": ("fastpath.truncation", float, 1.5)}
 """Sweepable parameter → (scene field, type, the paper's value)."""
 ELSEWHERE = {"c_dist": "the impostor tolerances act along a camera path: python -m experiments impostors SCENE "
                        "--c-dist ... --c-ang ...",
@@ -48,7 +48,7 @@ def run(s: scene.Scene, param: str, values: list, out: Path, width: int, height:
         render_reference: bool, scene_ref: str, force: bool = False, device: str = "auto", executor=None) -> dict:
     """``executor`` (:mod:`experiments.executors`) renders the points as tasks (None: in this process); the
     reference's passes too, when it is rendered here."""
-    from groundtruth.reference import ReferenceSettings, reference
+    from .references import ReferenceSettings, reference
 
     if param in ELSEWHERE:
         raise ValueError(f"--param {param}: {ELSEWHERE[param]}; allowed here: {', '.join(PARAMS)}")
@@ -71,11 +71,11 @@ def run(s: scene.Scene, param: str, values: list, out: Path, width: int, height:
         if row is not None:
             rows.append(row)
             continue
-        tasks.append(Task(f"{param}={value:g}", fastpath_point, (scene.dumps(sv), width, height, device)))
+        tasks.append(Task(f"{param}={value:g}", fastpath_point, (sv, width, height, device)))
         value_of[tasks[-1].key] = value
     ex = executor if executor is not None else InlineExecutor()
     for task, f in ex.run(tasks):
-        sv = scene.loads(task.args[0])
+        sv = task.args[0]
         value = value_of[task.key]
         st = scene.build_storm(sv)
         v = f["view"].astype(np.float64)

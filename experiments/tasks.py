@@ -1,4 +1,4 @@
-"""The fast path's units of work as executor tasks (:mod:`experiments.executors`): plain data in and out.
+"""The fast path's units of work as executor tasks (:mod:`experiments.executors`): scenes in, arrays out.
 
 A worker process keeps one :class:`fastpath.renderer.FastRenderer` (its GL
 context and per-storm precomputations) for all the tasks it runs.
@@ -18,11 +18,11 @@ def _renderer(device: str):
     return _RENDERERS[device]
 
 
-def fastpath_point(scene_text: str, width: int, height: int, device: str = "auto") -> dict:
+def fastpath_point(s, width: int, height: int, device: str = "auto") -> dict:
     """One sweep point: the scene rendered after a warm-up of its own settings. Returns the ``view`` and
     ``transmittance`` layers (float32 (H, W, 3)), the stage times and the frame's info."""
     import scene
-    st = scene.build_storm(scene.loads(scene_text))
+    st = scene.build_storm(s)
     r = _renderer(device)
     r.render(st, width, height)  # warm: this value's table, shaders
     f = r.render(st, width, height)
@@ -34,14 +34,13 @@ def fastpath_point(scene_text: str, width: int, height: int, device: str = "auto
 _WARM: set = set()
 
 
-def animation_frame(scene_text: str, i: int, width: int | None, height: int | None, device: str = "auto") -> dict:
+def animation_frame(s, i: int, width: int | None, height: int | None, device: str = "auto") -> dict:
     """Frame ``i`` of the scene's camera path, with the flashes lit at its time (none lit: a black frame).
     Returns the composite (float32 (H, W, 3)), the stage times, the frame's info and the lit flashes. A worker
     warms its renderer once per storm and reuses the camera-independent cloud lighting across its frames."""
     import scene
     from scene.camera import camera_path
     from scene.flashes import frame_scene, schedule
-    s = scene.loads(scene_text)
     cam = camera_path(s)[i]
     flashes = schedule(s)
     w, h = width or cam.width, height or cam.height

@@ -71,7 +71,7 @@ def resolve_variant(requested: str = "auto") -> str:
         return "scalar_rgb"
     if requested == "cuda_ad_rgb" and not has_cuda():
         raise BackendError("cuda_ad_rgb needs an NVIDIA GPU with a CUDA driver; none was found "
-                           "(use --variant llvm_ad_rgb on a CPU machine)")
+                           "(use reference.variant = llvm_ad_rgb on a CPU machine)")
     if requested == "llvm_ad_rgb" and not llvm_ok:
         raise BackendError(llvm_msg)
     return requested

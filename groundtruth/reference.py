@@ -12,7 +12,7 @@ per pixel:
 written as ``mean.exr`` (layer ``variance``) with ``sidecar.json`` (scene hash,
 spp, seed, passes, wall time, variant, versions, git commit, grid factor and
 its measured error). The cache key is (physical scene hash — the scene
-without its fast-path ``render`` settings —, scattering, integrator, spp,
+without its renderers' settings —, scattering, integrator, spp,
 resolution, seed); the cache root is ``$TESTBED_CACHE`` or ``cache/`` in
 the repository.
 """
@@ -20,8 +20,6 @@ the repository.
 from __future__ import annotations
 
 import json
-import os
-import shlex
 import subprocess
 import sys
 import time
@@ -30,73 +28,51 @@ from pathlib import Path
 
 import numpy as np
 
-from scene import Storm
+from scene import Scene, Storm
 from scene.atomic import write_json
 from scene.cache import cache_dir
 from scene.exr import read_exr, read_exr_metadata, write_exr
 from scene.hashing import file_digest
 from scene.integrity import file_lock, log, quarantine
+from scene import validate as V
 from scene.memory import check_reference
+from scene.settings import ReferenceSettings as SceneReferenceSettings
+from scene.spec import MAX_PIXELS
 
 REPO = Path(__file__).resolve().parent.parent
-INTEGRATORS = ("volpath", "equiangular")
-SAMPLINGS = ("product", "directed", "hybrid", "kulla")
-STORED = REPO / "tests" / "references"
-"""References kept in the repository (``python -m experiments store-references``)."""
 
 
 class MissingReference(LookupError):
-    """A reference is not in the cache and rendering was not allowed; ``command`` makes it."""
+    """A reference is not in the cache and rendering was not allowed; ``command``, when the caller knows it,
+    makes it."""
 
-    def __init__(self, key: str, command: str):
+    def __init__(self, key: str, command: str | None = None):
         self.key = key
         self.command = command
-        super().__init__(f"reference {key} is not cached; make it with: {command}")
+        super().__init__(f"reference {key} is not cached" + (f"; make it with: {command}" if command else ""))
 
 
 @dataclass(frozen=True)
-class ReferenceSettings:
-    """What a reference render is, besides the scene."""
+class ReferenceSettings(SceneReferenceSettings):
+    """A reference render: the scene's ``[reference]`` settings (:class:`scene.ReferenceSettings`) at an image
+    size (the verbs take it from the camera, or from their ``--width``)."""
 
-    scattering: str = "single"
-    """'single' (volpath max_depth 2, what the paper computes) or 'multiple' (max_depth −1)."""
     spp: int = 256
     """Total samples per pixel over all passes."""
-    passes: int = 4
-    """Independent passes (distinct seeds); spp must be a multiple of it."""
-    seed: int = 0
-    """Base seed; pass p uses seed · 1000 + p (so passes ≤ 1000)."""
     width: int = 64
-    """Image width in pixels (the scene camera's aspect is kept by the caller)."""
+    """Image width in pixels, in [1, MAX_PIXELS]."""
     height: int = 48
-    """Image height in pixels."""
-    integrator: str = "volpath"
-    """Mitsuba integrator: 'volpath' (stock) or 'equiangular' (:mod:`groundtruth.equiangular`)."""
-    sampling: str = "product"
-    """The equiangular integrator's estimator (ignored by volpath): 'product' (the light by the ray, θ from an
-    angle table, MIS with a tabulated free flight), 'directed' (product, and scattering directions mixed with
-    a light-directed density), 'hybrid' (directed for the point lights' all-air paths, light tracing for their
-    paths through the cloud: :mod:`groundtruth.light_tracing`; one photon per camera sample) or 'kulla' (the
-    first one: the light ∝ intensity, equiangular MIS exponential). All are unbiased; the key tells them apart
-    because a probe's variance and time differ."""
-    variant: str = "auto"
-    """Mitsuba variant: auto, cuda_ad_rgb, llvm_ad_rgb, scalar_rgb."""
-    grid_tolerance: float = 0.01
-    """Mean relative transmittance error allowed for the medium grid (groundtruth.volume.converged_cloud)."""
+    """Image height in pixels, in [1, MAX_PIXELS]."""
 
     def __post_init__(self):
-        if self.scattering not in ("single", "multiple"):
-            raise ValueError(f"scattering = {self.scattering!r}: must be 'single' or 'multiple'")
-        if self.integrator not in INTEGRATORS:
-            raise ValueError(f"integrator = {self.integrator!r}: must be one of {', '.join(INTEGRATORS)}")
-        if not 1 <= self.passes <= 1000 or self.spp < 1 or self.spp % self.passes:
-            raise ValueError(f"spp = {self.spp}, passes = {self.passes}: passes must be in [1, 1000] and spp a multiple of it")
-        if self.width < 1 or self.height < 1:
-            raise ValueError(f"resolution {self.width}x{self.height}: both must be >= 1")
-        if self.sampling not in SAMPLINGS:
-            raise ValueError(f"sampling = {self.sampling!r}: must be one of {', '.join(SAMPLINGS)}")
-        if not 0 < self.grid_tolerance < 1:
-            raise ValueError(f"grid_tolerance = {self.grid_tolerance}: must be in (0, 1)")
+        super().__post_init__()
+        V.positive_int("width", self.width, 1, MAX_PIXELS)
+        V.positive_int("height", self.height, 1, MAX_PIXELS)
+
+    @classmethod
+    def of(cls, settings: SceneReferenceSettings, width: int, height: int) -> "ReferenceSettings":
+        """The scene's settings at this image size."""
+        return cls(**asdict(settings), width=width, height=height)
 
     def estimator(self) -> str:
         """The key's integrator part: 'volpath', 'equiangular.product', or 'equiangular' (the first estimator,
@@ -112,15 +88,6 @@ class ReferenceSettings:
 
 def cache_root() -> Path:
     return cache_dir("references")
-
-
-def make_command(scene_ref: str, s: ReferenceSettings) -> str:
-    """The CLI command that renders this reference into the cache."""
-    return shlex.join(["python", "-m", "experiments", "render", scene_ref, "--renderer", "groundtruth",
-                       "--integrator", s.integrator,
-                       *(["--sampling", s.sampling] if s.integrator == "equiangular" and s.sampling != "product" else []),
-                       "--scattering", s.scattering, "--spp", str(s.spp), "--passes", str(s.passes),
-                       "--seed", str(s.seed), "--width", str(s.width), "--height", str(s.height)])
 
 
 def merge_passes(counts: list[int], m1s: list[np.ndarray], m2s: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -284,21 +251,23 @@ def _git_commit() -> str:
         return "unknown"
 
 
-def reference(storm: Storm, settings: ReferenceSettings, *, scene_ref: str | None = None,
+def reference(storm: Storm, settings: ReferenceSettings, *, stored: Path | None = None,
               allow_render: bool = True, progress: bool = True, executor=None) -> Reference:
     """The cached reference of ``storm`` under ``settings``, rendering (or resuming) it if allowed.
 
-    Looked up in the cache, then among the references stored in the repository
-    (:data:`STORED`, those of the error-regression tests, read-only). ``executor`` renders the passes as
-    tasks (any object whose ``run(tasks)`` yields (task, result) pairs, e.g. :mod:`experiments.executors`);
-    None renders them in this process."""
+    Looked up in the cache (:func:`scene.cache.cache_dir`), then in ``stored``, a folder of stored
+    references (read-only; e.g. those of the error-regression tests). ``executor`` renders the passes as
+    tasks (any object whose ``run(tasks)`` yields (task, result) pairs and whose ``threads`` is Dr.Jit's
+    thread count per task, e.g. :mod:`experiments.executors`); None renders them in this process."""
     key = settings.key(storm.physical_hash)
     root = cache_root() / key
-    ref = _load_merged(root, key, settings, writable=True) or _load_merged(STORED / key, key, settings, writable=False)
+    ref = _load_merged(root, key, settings, writable=True)
+    if ref is None and stored is not None:
+        ref = _load_merged(stored / key, key, settings, writable=False)
     if ref is not None:
         return ref
     if not allow_render:
-        raise MissingReference(key, make_command(scene_ref or f"<{storm.scene.name}.toml>", settings))
+        raise MissingReference(key)
     check_reference(settings.width, settings.height, field="width")
     with file_lock(cache_root() / ".locks" / f"{key}.lock", f"reference {key}"):
         ref = _load_merged(root, key, settings, writable=True)  # made by a process this one waited for
@@ -333,24 +302,21 @@ class PassTask:
     gpu: bool = False
 
 
-def render_pass(scene_text: str, settings: dict, p: int) -> dict:
-    """Pass ``p`` of a reference: a task of an executor (plain data in and out; the driver writes the files).
-
-    ``scene_text`` is the scene as TOML, ``settings`` a :class:`ReferenceSettings` as a dict. Returns the
+def render_pass(scene: Scene, st: ReferenceSettings, p: int, threads: int | None = None) -> dict:
+    """Pass ``p`` of a reference: a task of an executor (picklable data in and out; the driver writes the
+    files). ``threads``: Dr.Jit's thread count in this worker (None: its default, all cores). Returns the
     pass's first and second moment images (float32, (H, W, 3)), its spp, seed and seconds, and the set-up
     this worker did for it (0 when it reused the scene of an earlier pass)."""
-    from scene import build_storm, loads
+    from scene import build_storm
 
     from .backend import use_variant
-    storm = build_storm(loads(scene_text))
-    st = ReferenceSettings(**settings)
+    storm = build_storm(scene)
     variant = use_variant(st.variant)
     import drjit as dr
     import mitsuba as mi
 
     from .mitsuba_scene import render_moments, storm_scene_dict
     from .volume import converged_cloud
-    threads = os.environ.get("TESTBED_WORKER_THREADS")  # set by a process pool: its workers share the cores
     if threads:
         dr.set_thread_count(int(threads))
     key = st.key(storm.physical_hash)
@@ -368,7 +334,7 @@ def render_pass(scene_text: str, settings: dict, p: int) -> dict:
             from .equiangular import equiangular_scene
             options = {}
             if st.sampling == "hybrid":
-                from .light_tracing import near_distance
+                from .estimators.light_tracing import near_distance
                 options["near"] = near_distance(storm.scene.camera.position, vol.lo, vol.hi) if vol is not None else 0.0
             mscene, keep = equiangular_scene(storm, vol, scattering=st.scattering, width=st.width, height=st.height,
                                              spp=per_pass, seed=st.seed, sampling=st.sampling, options=options)
@@ -384,7 +350,7 @@ def render_pass(scene_text: str, settings: dict, p: int) -> dict:
     t0 = time.perf_counter()
     m1, m2 = render_moments(_WORKER["scene"], per_pass, st.seed * 1000 + p)
     if st.integrator == "equiangular" and st.sampling == "hybrid":
-        from .light_tracing import add_light_traced
+        from .estimators.light_tracing import add_light_traced
         m1, m2 = add_light_traced(_WORKER["keep"][0], storm, st.width, st.height, per_pass, st.seed * 1000 + p,
                                   m1, m2, max_depth=_WORKER["keep"][0].max_depth)
     return {"m1": m1.astype(np.float32), "m2": m2.astype(np.float32), "spp": per_pass, "seed": st.seed * 1000 + p,
@@ -399,17 +365,15 @@ def _render(storm: Storm, settings: ReferenceSettings, root: Path, progress: boo
     same float32 images in the same order."""
     from tqdm import tqdm
 
-    from scene import dumps
-
     from .backend import describe
     t_start = time.perf_counter()
     key = settings.key(storm.physical_hash)
     done = {p: _load_pass(root, key, settings, p) for p in range(settings.passes)}
     pending = [p for p, got in done.items() if got is None]
     if pending:
-        text = dumps(storm.scene)
+        threads = getattr(executor, "threads", None)
         tasks = [PassTask(f"{settings.key(storm.physical_hash)}/pass-{p:04d}", render_pass,
-                          (text, asdict(settings), p), gpu=settings.variant in ("auto", "cuda_ad_rgb"))
+                          (storm.scene, settings, p, threads), gpu=settings.variant in ("auto", "cuda_ad_rgb"))
                  for p in pending]
         run = executor.run(tasks) if executor is not None else ((t, t.fn(*t.args)) for t in tasks)
         bar = tqdm(total=settings.passes, initial=settings.passes - len(pending),

@@ -4,7 +4,9 @@ Imports no renderer, no Mitsuba, no OpenGL. Both ``fastpath`` and
 ``groundtruth`` consume it:
 
 * :mod:`scene.spec` — the frozen scene description (camera, air, cloud,
-  strokes, sources, render settings), units km, km⁻¹, W sr⁻¹;
+  strokes, sources), units km, km⁻¹, W sr⁻¹;
+* :mod:`scene.settings` — the ``[fastpath]`` and ``[reference]`` blocks: every setting that shapes a
+  result, and the named fragments (``scene/fragments/``);
 * :mod:`scene.tomlio` — strict TOML loading and saving;
 * :mod:`scene.hashing` — the stable content hash that keys cached references;
 * :mod:`scene.strokes`, :mod:`scene.sources` — Reed–Wyvill strokes and their
@@ -18,12 +20,18 @@ Imports no renderer, no Mitsuba, no OpenGL. Both ``fastpath`` and
 """
 
 from .errors import SceneError
-from .hashing import scene_hash
-from .spec import AirSpec, AnimationSpec, AtmosphereSpec, SunSpec, CameraSpec, CloudSpec, GroundSpec, KeyframeSpec, RenderSpec, Scene, SourcesSpec, StrokeSpec
-from .storm import Storm, build_storm, with_render
-from .tomlio import dumps, load, loads, save, with_overrides
+from .hashing import physical_hash, scene_hash
+from .settings import (FastpathSettings, ImpostorSettings, KernelSettings, MultipleScatteringSettings,
+                       ReferenceSettings)
+from .spec import (AirSpec, AnimationSpec, AtmosphereSpec, CameraSpec, CloudSpec, GroundSpec, KeyframeSpec, Scene,
+                   SourcesSpec, StrokeSpec, SunSpec)
+from .storm import Storm, build_storm, with_fastpath, with_settings
+from .tomlio import (dumps, load, loads, multiple_scattering_model, save, with_fragment, with_overrides)
 
 __all__ = [
-    "AirSpec", "AnimationSpec", "AtmosphereSpec", "SunSpec", "CameraSpec", "KeyframeSpec", "CloudSpec", "GroundSpec", "RenderSpec", "Scene", "SceneError", "SourcesSpec", "Storm",
-    "StrokeSpec", "build_storm", "with_render", "dumps", "load", "loads", "save", "scene_hash", "with_overrides",
+    "AirSpec", "AnimationSpec", "AtmosphereSpec", "CameraSpec", "CloudSpec", "FastpathSettings", "GroundSpec",
+    "ImpostorSettings", "KernelSettings", "KeyframeSpec", "MultipleScatteringSettings", "ReferenceSettings",
+    "Scene", "SceneError", "SourcesSpec", "Storm", "StrokeSpec", "SunSpec", "build_storm", "dumps", "load",
+    "loads", "multiple_scattering_model", "physical_hash", "save", "scene_hash", "with_fastpath",
+    "with_fragment", "with_overrides", "with_settings",
 ]

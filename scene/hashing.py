@@ -14,6 +14,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from .settings import LEGACY_RENDER, FastpathSettings, ReferenceSettings
 from .spec import Scene
 from .tomlio import to_dict
 
@@ -44,13 +45,48 @@ def canonical_json(data: dict) -> str:
     return json.dumps(_canonical(data), sort_keys=True, separators=(",", ":"))
 
 
+def _non_default(data: dict, default: dict) -> dict:
+    """The entries of ``data`` that differ from ``default`` (recursively into tables)."""
+    out = {}
+    for k, v in data.items():
+        d = default.get(k)
+        if isinstance(v, dict) and isinstance(d, dict):
+            v = _non_default(v, d)
+            if v:
+                out[k] = v
+        elif v != d:
+            out[k] = v
+    return out
+
+
+def _settings_as_hashed(data: dict) -> dict:
+    """The ``fastpath`` and ``reference`` blocks as the hash sees them: the fields of the former ``render``
+    block under ``render`` (:data:`scene.settings.LEGACY_RENDER`), the others only where they differ from
+    their defaults, so that a scene hashes as it did before the settings moved into these blocks."""
+    blocks = {"fastpath": data.pop("fastpath", {}), "reference": data.pop("reference", {})}
+    render = {}
+    for key, path in LEGACY_RENDER.items():
+        node = blocks
+        for p in path[:-1]:
+            node = node.get(p, {})
+        if path[-1] in node:
+            render[key] = node.pop(path[-1])
+    data["render"] = render
+    defaults = {"fastpath": to_dict(FastpathSettings()), "reference": to_dict(ReferenceSettings())}
+    for name, block in blocks.items():
+        rest = _non_default(block, defaults[name])
+        if rest:
+            data[name] = rest
+    return data
+
+
 def scene_hash(scene: Scene, *, exclude: tuple[str, ...] = ("name", "description")) -> str:
     """16 hex digits identifying the physical content of ``scene``.
 
     ``exclude`` lists top-level fields left out (by default the name and the
     description, which do not change any image).
     """
-    data = to_dict(scene)
+    data = _settings_as_hashed(to_dict(scene))
     for key in exclude:
         data.pop(key, None)
     if not data.get("animation", {}).get("keyframes"):
@@ -72,7 +108,8 @@ def scene_hash(scene: Scene, *, exclude: tuple[str, ...] = ("name", "description
 
 def physical_hash(scene: Scene) -> str:
     """The hash of what a physically based reference depends on: everything but name, description and
-    the ``render`` block (fast-path tunables such as ε or the table size must not invalidate references)
+    the renderers' settings (fast-path tunables such as ε or the table size must not invalidate references)
     and the ``animation`` and ``flashes`` (a frame is rendered as the scene with that frame's camera and
     strokes)."""
-    return scene_hash(scene, exclude=("name", "description", "render", "animation", "flashes"))
+    return scene_hash(scene, exclude=("name", "description", "render", "fastpath", "reference", "animation",
+                                      "flashes"))

@@ -73,7 +73,7 @@ def _cube_hint(bytes_per: float) -> str:
     return f"[{side}, {side}, {side}]"
 
 
-def check_table(n_u: int, n_v: int, field: str = "render.table_size") -> None:
+def check_table(n_u: int, n_v: int, field: str = "fastpath.table_size") -> None:
     """A glow lookup table of n_u × n_v nodes."""
     require(field, max(n_u, n_v), n_u * n_v, TABLE_BYTES_PER_NODE, f"the {n_u}×{n_v} glow table",
             "a table of at most {limit:,.0f} nodes fits (table_size ≤ " +

@@ -21,15 +21,12 @@ from dataclasses import dataclass, field
 
 from . import validate as V
 from .errors import SceneError
+from .settings import MAX_REFERENCE_SEED, MAX_SPP, FastpathSettings, ReferenceSettings  # noqa: F401 (re-exported)
 
 Vec3 = tuple[float, float, float]
 
 MAX_PIXELS = 16384
 """Largest image side, pixels (the GL limit of the fast path's framebuffers)."""
-MAX_SPP = 1 << 20
-"""Most samples per pixel of a reference."""
-MAX_REFERENCE_SEED = (2**32 - 1000) // 1000
-"""Largest base seed of a reference: pass p renders with seed · 1000 + p, a 32-bit unsigned seed."""
 
 
 def _set(obj, name, value):
@@ -379,46 +376,6 @@ class SourcesSpec:
             V.positive_int("count", self.count, 1, 100000)
 
 
-TRANSMITTANCE_KERNELS = ("splat", "raymarch")
-
-
-@dataclass(frozen=True)
-class RenderSpec:
-    """Settings of the renderers (both read what applies to them)."""
-
-    table_size: int = 128
-    """Glow lookup table resolution along u_eye and v_eye (paper §5: 128), in [8, 4096]."""
-    truncation: float = 1.5
-    """T: truncation distance of the glow integral (paper Eq. 5, §5: 1.5 km), km, in (0, 1000]."""
-    epsilon: float = 0.2
-    """ε: LOD tolerance of Eq. 12 on max_λ I_k(λ) / r², W sr⁻¹ km⁻², in [0, 1e12] (paper §5: 0.2)."""
-    lod: bool = True
-    """Use the octree level of detail for cloud lighting (paper §4.2)."""
-    transmittance: str = "splat"
-    """Light-to-metaball transmittance kernel: 'splat' (the paper's cube) or 'raymarch'."""
-    c_dist: float = 0.1
-    """C_dist of Eq. 13 for hierarchical impostors (paper §4.3: 0.1), in (0, 1); ``--c-dist`` of ``impostors`` and
-    ``animate`` is its alias."""
-    c_ang_deg: float = 5.0
-    """C_ang: impostor re-render angle, degrees (paper §4.3: 5), in [0, 180]; ``--c-ang`` is its alias."""
-    spp: int = 64
-    """Samples per pixel of the reference renders, in [1, MAX_SPP = 1048576]."""
-    seed: int = 0
-    """Base seed of the reference renders, in [0, MAX_REFERENCE_SEED = 4294966]."""
-
-    def __post_init__(self):
-        V.positive_int("table_size", self.table_size, 8, 4096)
-        V.in_range("truncation", self.truncation, 0.0, 1000.0, lo_open=True)
-        V.in_range("epsilon", self.epsilon, 0.0, 1e12)
-        if not isinstance(self.lod, bool):
-            raise SceneError("lod", self.lod, "must be true or false")
-        V.one_of("transmittance", self.transmittance, TRANSMITTANCE_KERNELS)
-        V.in_range("c_dist", self.c_dist, 0.0, 1.0, lo_open=True, hi_open=True)
-        V.in_range("c_ang_deg", self.c_ang_deg, 0.0, 180.0)
-        V.positive_int("spp", self.spp, 1, MAX_SPP)
-        V.positive_int("seed", self.seed, 0, MAX_REFERENCE_SEED)
-
-
 @dataclass(frozen=True)
 class KeyframeSpec:
     """One key frame of a camera path: where the eye is and what it looks at."""
@@ -513,8 +470,10 @@ class Scene:
     """The lightning strokes (at least one)."""
     sources: SourcesSpec = field(default_factory=SourcesSpec)
     """How point sources are placed on the strokes."""
-    render: RenderSpec = field(default_factory=RenderSpec)
-    """Renderer settings."""
+    fastpath: FastpathSettings = field(default_factory=FastpathSettings)
+    """The fast path's settings (:mod:`scene.settings`)."""
+    reference: ReferenceSettings = field(default_factory=ReferenceSettings)
+    """The reference's settings (:mod:`scene.settings`)."""
     animation: AnimationSpec = field(default_factory=AnimationSpec)
     """An optional camera path (``python -m experiments animate``)."""
     ground: GroundSpec = field(default_factory=GroundSpec)

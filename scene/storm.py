@@ -19,6 +19,7 @@ from .hashing import physical_hash, scene_hash
 from .optics import AirOptics, CloudOptics, air_optics, cloud_optics
 from .sources import PointSources, place_sources
 from .errors import SceneError
+from .settings import FastpathSettings, ReferenceSettings
 from .spec import Scene
 from .strokes import Segments, grow_strokes
 
@@ -106,14 +107,17 @@ def build_storm(scene: Scene) -> Storm:
     return _build(scene_hash(scene), scene)
 
 
-def with_render(storm: Storm, overrides: dict) -> Storm:
-    """``storm`` with its scene's ``render.*`` settings overridden (validated as from a file): the physics,
-    its arrays and ``physical_hash`` are shared, only the scene and its hash change (no rebuild)."""
+def with_settings(storm: Storm, fastpath: FastpathSettings | None = None,
+                  reference: ReferenceSettings | None = None) -> Storm:
+    """``storm`` with its scene's ``[fastpath]`` or ``[reference]`` settings replaced: the physics, its arrays
+    and ``physical_hash`` are shared, only the scene and its hash change (no rebuild)."""
     from dataclasses import replace
-
-    from .tomlio import with_overrides
-    bad = [k for k in overrides if not k.startswith("render.")]
-    if bad:
-        raise ValueError(f"with_render overrides only render.* settings, not {bad}")
-    s = with_overrides(storm.scene, overrides)
+    s = storm.scene
+    s = replace(s, fastpath=fastpath or s.fastpath, reference=reference or s.reference)
     return replace(storm, scene=s, hash=scene_hash(s))
+
+
+def with_fastpath(storm: Storm, **fields) -> Storm:
+    """``storm`` with fields of its ``[fastpath]`` settings replaced (validated), e.g. ``epsilon=0.1``."""
+    from dataclasses import replace
+    return with_settings(storm, fastpath=replace(storm.scene.fastpath, **fields))

@@ -18,6 +18,7 @@ from typing import Any
 import tomli_w
 
 from .errors import SceneError
+from .settings import LEGACY_RENDER, MultipleScatteringSettings, fragment, migrate_render_block
 from .spec import Scene
 
 _NONE = type(None)
@@ -107,6 +108,7 @@ def loads(text: str, base_dir: str | os.PathLike | None = None) -> Scene:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise SceneError("<toml>", "", f"is not valid TOML: {e}") from None
+    data = migrate_render_block(data)
     cloud = data.get("cloud")
     if base_dir is not None and isinstance(cloud, dict) and isinstance(cloud.get("path"), str) and cloud["path"]:
         p = Path(cloud["path"])
@@ -145,13 +147,15 @@ def save(scene: Scene, path: str | os.PathLike) -> None:
 
 
 def with_overrides(scene: Scene, overrides: dict[str, Any]) -> Scene:
-    """A copy of ``scene`` with dotted-path overrides, e.g. ``{"render.epsilon": 0.1}``.
+    """A copy of ``scene`` with dotted-path overrides, e.g. ``{"fastpath.epsilon": 0.1}``.
 
     Values are validated exactly as if they came from the file.
     """
     data = to_dict(scene)
     for key, value in overrides.items():
         parts = key.split(".")
+        if parts[0] == "render" and len(parts) == 2 and parts[1] in LEGACY_RENDER:
+            parts = list(LEGACY_RENDER[parts[1]])  # the former spelling, in the commands results recorded
         node = data
         for i, p in enumerate(parts[:-1]):
             if p.isdigit() and isinstance(node, list):
@@ -172,3 +176,25 @@ def with_overrides(scene: Scene, overrides: dict[str, Any]) -> Scene:
         else:
             node[last] = value
     return from_dict(Scene, data)
+
+
+def _merge(base: dict, part: dict) -> dict:
+    """``base`` with ``part``'s entries set, recursively into tables."""
+    out = dict(base)
+    for k, v in part.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def with_fragment(scene: Scene, name: str) -> Scene:
+    """A copy of ``scene`` with the named fragment of ``scene/fragments/`` applied (e.g. 'ms-diffusion':
+    :func:`scene.settings.fragment`), validated as if from the file."""
+    return from_dict(Scene, _merge(to_dict(scene), fragment(name)))
+
+
+def multiple_scattering_model(name: str) -> MultipleScatteringSettings:
+    """The fast path's named multiple-scattering model (fragment ``ms-<name>``); 'none' is the paper's single
+    scattering."""
+    if name == "none":
+        return MultipleScatteringSettings()
+    return with_fragment(Scene(), f"ms-{name}").fastpath.multiple_scattering

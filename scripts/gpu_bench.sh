@@ -17,23 +17,23 @@ nvidia-smi -L | tee "$out/gpu.txt"
 "$py" -m experiments bench fig5 --gl-device gpu --sources 50 500 5000 --frame-kernels raymarch splat \
     --out "$out/fastpath"
 # the sunset (Fig. 6e) and the multiple-scattering approximations, one frame each on the same device
-"$py" -m experiments render fig6e --renderer fastpath --gl-device gpu --out "$out/fastpath/fig6e.exr"
+"$py" -m experiments render fig6e --renderer fastpath --gl-device gpu --out "$out/fastpath/fig6e"
 "$py" -m experiments render fig6e --renderer fastpath --gl-device gpu --multiple-scattering transport \
-    --out "$out/fastpath/fig6e-transport.exr"
+    --out "$out/fastpath/fig6e-transport"
 "$py" -m experiments render fig5 --renderer fastpath --gl-device gpu --multiple-scattering octaves \
-    --out "$out/fastpath/fig5-octaves.exr"
+    --out "$out/fastpath/fig5-octaves"
 "$py" -m experiments render fig5 --renderer fastpath --gl-device gpu --multiple-scattering diffusion \
-    --out "$out/fastpath/fig5-diffusion.exr"
+    --out "$out/fastpath/fig5-diffusion"
 # the §4.3 fly-through with and without impostors (the paper's tolerances and a looser C_ang), same device
 "$py" -m experiments impostors fig5 --gl-device gpu --c-dist 0.1 --c-ang 5 20 --out "$out/impostors"
 # reference: the fig5 single-scattering equiangular reference on cuda_ad_rgb, into a private cache
 TESTBED_CACHE="$out/cache" "$py" -m experiments render fig5 --renderer groundtruth --integrator equiangular \
-    --scattering single --spp 256 --passes 4 --width 180 --variant cuda_ad_rgb --out "$out/reference/fig5.exr"
+    --scattering single --spp 256 --passes 4 --width 180 --variant cuda_ad_rgb --out "$out/reference/fig5"
 # the converged 720×480 single-scattering reference of fig5 (issue #4): time and reached standard error
 TESTBED_CACHE="$out/cache" "$py" -m experiments render fig5 --renderer groundtruth --integrator equiangular \
-    --scattering single --spp 1024 --passes 8 --width 720 --variant cuda_ad_rgb --out "$out/reference/fig5-720.exr"
+    --scattering single --spp 1024 --passes 8 --width 720 --variant cuda_ad_rgb --out "$out/reference/fig5-720"
 # the hybrid multiple-scattering reference (light tracing through the cloud) on cuda_ad_rgb
 TESTBED_CACHE="$out/cache" "$py" -m experiments render tiny --renderer groundtruth --integrator equiangular \
     --sampling hybrid --scattering multiple --spp 1024 --passes 4 --width 64 --variant cuda_ad_rgb \
-    --out "$out/reference/tiny-hybrid.exr"
+    --out "$out/reference/tiny-hybrid"
 echo "gpu_bench: wrote $out"

@@ -72,13 +72,15 @@ def _gl_context(require_backends):
     except Exception as e:  # noqa: BLE001 - any failure to create a context means "no GL here"
         _missing("a headless OpenGL 4.3 context (EGL)", f"{type(e).__name__}: {e}", require_backends)
     yield ctx
-    from fastpath.shaders import release_cache
+    from fastpath.core.programs import release_cache
     release_cache(ctx)
     ctx.release()
 
 
 @pytest.fixture
 def gl_ctx(_gl_context):
+    from fastpath.core.context import make_current
+    make_current(_gl_context)  # a test may have made another context current (e.g. fastpath.render's own)
     _gl_context.error  # clear a stale error flag left by an earlier failure
     yield _gl_context
     assert _gl_context.error == "GL_NO_ERROR"

@@ -13,7 +13,7 @@
 #endif
 uniform float T;
 uniform vec3 sigma_t;
-uniform vec3 decay;       // κ: the table holds J e^{κ d} (fastpath.glow_table.GlowTable.decay)
+uniform vec3 decay;       // κ: the table holds J e^{κ d} (fastpath.paper.glow_table.GlowTable.decay)
 uniform sampler2D table;  // RGBA32F (n_u, n_v); read with texelFetch and interpolated here in float32
 
 // J e^{κ d} at (u, v), bilinear between nodes; table_J multiplies by e^{−κ d}, which glow_term and
@@ -21,7 +21,7 @@ uniform sampler2D table;  // RGBA32F (n_u, n_v); read with texelFetch and interp
 vec3 table_scaled(float u, float v) {
     ivec2 n = textureSize(table, 0);
 #if GEOMETRIC
-    // u = T sinh(a x) / sinh(a), x ∈ [−1, 1]; v = T sinh(a y) / sinh(a), y ∈ [0, 1] (fastpath.glow_table)
+    // u = T sinh(a x) / sinh(a), x ∈ [−1, 1]; v = T sinh(a y) / sinh(a), y ∈ [0, 1] (fastpath.paper.glow_table)
     float s_a = sinh(GEOMETRIC_A);
     float fu = clamp((asinh(clamp(u / T, -1.0, 1.0) * s_a) / GEOMETRIC_A + 1.0) * 0.5 * float(n.x - 1),
                      0.0, float(n.x - 1));
@@ -71,7 +71,7 @@ vec3 glow_beyond(vec3 e, vec3 rel, vec3 power, float ta) {
     return power * exp(-(a - u) * sigma_t - decay * sqrt(a * a + v * v)) * table_scaled(a, v) / max(v, V_MIN);
 }
 
-// fastpath.glow.exitant_profile_factor (its NumPy oracle): the ray's mean of the exitant profile
+// fastpath.paper.glow.exitant_profile_factor (its NumPy oracle): the ray's mean of the exitant profile
 // f(c) = 2c (1 + 3c/2), c = n·ω > 0, of a virtual source on cloud faces of outward normal n, over the sweep
 // ω(θ') = cos θ' ŵ + sin θ' e of the directions from the source to the ray's points.
 float exitant_profile(vec3 e, vec3 rel, vec3 n) {

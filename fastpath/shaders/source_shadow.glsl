@@ -1,11 +1,11 @@
-// fastpath.source_shadow: V̄, the mean over a pixel ray's table window of the cloud's transmittance from a
+// fastpath.beyond.source_shadow: V̄, the mean over a pixel ray's table window of the cloud's transmittance from a
 // point source (its shadow map: τ_∞(ω) and the mean extinction distance d̄(ω)), weighted by the table's
 // single-scattering glow (the table J of glow_common.glsl, green): its mean at NODES quantiles of that glow.
 #ifndef NODES
-#define NODES 8      // fastpath.source_shadow.NODES: points at the glow's quantiles
+#define NODES 8      // fastpath.beyond.source_shadow.NODES: points at the glow's quantiles
 #endif
 #ifndef PIECES
-#define PIECES 16    // fastpath.source_shadow.PIECES: breaks of the glow's distribution, equal in θ
+#define PIECES 16    // fastpath.beyond.source_shadow.PIECES: breaks of the glow's distribution, equal in θ
 #endif
 uniform sampler2DArray shadow;   // RG: τ_∞(ω), d̄(ω) per source layer, octahedral, GL_LINEAR
 

@@ -21,7 +21,7 @@ def run(*args, cwd=REPO, env=None):
 
 
 def test_scene_verb_writes_summary_preview_and_resolved_config(tmp_path):
-    r = run("scene", "tiny", "--out", str(tmp_path), "--set", "render.epsilon=0.5", "--preview-width", "48")
+    r = run("scene", "tiny", "--out", str(tmp_path), "--set", "fastpath.epsilon=0.5", "--preview-width", "48")
     assert r.returncode == 0, r.stderr
     assert "point_sources" in r.stdout and "metaballs" in r.stdout
     assert (tmp_path / "preview.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -29,7 +29,7 @@ def test_scene_verb_writes_summary_preview_and_resolved_config(tmp_path):
     assert summary["summary"]["point_sources"] == 10
     assert summary["provenance"]["command"].startswith("python -m experiments scene tiny")
     resolved = scene.load(tmp_path / "scene.toml")
-    assert resolved.render.epsilon == 0.5
+    assert resolved.fastpath.epsilon == 0.5
     assert summary["summary"]["hash"] == scene.scene_hash(resolved)
     assert not list(tmp_path.glob("*.tmp*")), "no temporary files left behind"
 
@@ -42,17 +42,17 @@ def test_bad_scene_file(tmp_path):
 
 
 def test_fastpath_render_with_cloud_flags_writes_layers_and_resolved_config(tmp_path):
-    out = tmp_path / "fast.exr"
+    out = tmp_path / "fastpath.exr"  # --out is a directory: the files are named after the renderer
     r = run("render", "tiny", "--renderer", "fastpath", "--transmittance", "splat", "--lod", "off",
-            "--epsilon", "0.5", "--width", "32", "--out", str(out))
+            "--epsilon", "0.5", "--width", "32", "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr
     resolved = scene.load(out.with_suffix(".toml"))
-    assert (resolved.render.transmittance, resolved.render.lod, resolved.render.epsilon) == ("splat", False, 0.5)
+    assert (resolved.fastpath.transmittance, resolved.fastpath.lod, resolved.fastpath.epsilon) == ("splat", False, 0.5)
     side = json.loads(out.with_suffix(".json").read_text())
     assert side["transmittance"] == "splat" and side["lod"] is False and side["epsilon"] == 0.0
     assert side["cut_total"] == side["metaballs"] * side["point_sources"]
     for layer in ("view", "strokes", "transmittance"):
-        assert out.with_name(f"fast.{layer}.exr").exists()
+        assert out.with_name(f"fastpath.{layer}.exr").exists()
 
 
 def test_compare_writes_metrics_and_panels_against_a_stored_reference(tmp_path):
@@ -66,7 +66,7 @@ def test_compare_writes_metrics_and_panels_against_a_stored_reference(tmp_path):
     assert set(m["metrics"]) >= {"rel_mse", "rel_mse_debiased", "rmse", "mean_rel_error", "flip_hdr", "mean_ratio"}
     assert (tmp_path / "compare.png").is_file() and (tmp_path / "scene.toml").is_file()
     # tiny's T = 1.5 km keeps about 31 % of the whole ray's glow: compare says so, and which T keeps 99 %
-    assert "warning: render.truncation = 1.5 km keeps" in r.stderr
+    assert "warning: fastpath.truncation = 1.5 km keeps" in r.stderr
     assert max(res["truncation"]["kept_fraction"]) < 0.5 and res["truncation"]["T_keeping_share_km"] > 5.0
 
 
@@ -75,7 +75,7 @@ def test_ms_study_measures_the_models_against_its_reference(tmp_path):
     noise floor from its halves, the frame times and the table's precompute."""
     import os
     env_cache = tmp_path / "cache"
-    r = subprocess.run([sys.executable, "-m", "experiments", "ms-study", "tiny", "--set", "render.truncation=6",
+    r = subprocess.run([sys.executable, "-m", "experiments", "ms-study", "tiny", "--set", "fastpath.truncation=6",
                         "--width", "16", "--spp-multiple", "16", "--spp-single", "16", "--integrator", "equiangular",
                         "--render-reference", "--timing-width", "32", "--repeats", "1", "--out", str(tmp_path / "s")],
                        capture_output=True, text=True, cwd=REPO, timeout=300,
@@ -173,11 +173,11 @@ def test_animate_without_a_path_is_a_user_error():
 def test_impostors_sweep_measures_time_error_and_popping_and_resumes(tmp_path):
     keys = "[{position=[0.0,-8.0,0.8],look_at=[0.0,0.0,2.4]},{position=[6.0,-5.0,0.8],look_at=[0.0,0.0,2.4]}]"
     args = ("impostors", "tiny", "--set", f"animation.keyframes={keys}", "--frames", "4", "--width", "32",
-            "--set", "render.c_dist=0.2", "--c-ang", "0", "90", "--crossfade", "0", "2", "--out", str(tmp_path))
+            "--set", "fastpath.impostors.c_dist=0.2", "--c-ang", "0", "90", "--crossfade", "0", "2", "--out", str(tmp_path))
     r = run(*args)
     assert r.returncode == 0, r.stderr
     res = json.loads((tmp_path / "impostors.json").read_text())
-    assert {p["c_dist"] for p in res["points"]} == {0.2}  # --c-dist is an alias of the scene's render.c_dist
+    assert {p["c_dist"] for p in res["points"]} == {0.2}  # --c-dist is an alias of the scene's fastpath.impostors.c_dist
     pts = {(p["c_ang"], p["crossfade_frames"]): p for p in res["points"]}
     assert len(pts) == 4 and (tmp_path / "impostors.png").is_file()
     # C_ang 0 re-renders every texture every frame; C_ang 90 makes them once on this path
@@ -284,7 +284,7 @@ def test_the_default_jobs_steps_parse():
         if argv[0] in ("render", "figures"):
             assert args.executor == "local" and args.workers is None
         if argv[0] == "render":
-            assert args.multiple_scattering == "none"
+            assert getattr(args, "multiple_scattering", None) is None  # the scene's: single scattering
 
 
 def test_ms_study_without_a_cloud_has_no_diffusion_solve(tmp_path):
@@ -292,7 +292,7 @@ def test_ms_study_without_a_cloud_has_no_diffusion_solve(tmp_path):
     the missing solve record)."""
     import os
     r = subprocess.run([sys.executable, "-m", "experiments", "ms-study", "tiny", "--set", "cloud.generator=none",
-                        "--set", "render.truncation=6", "--width", "16", "--spp-multiple", "16", "--spp-single", "16",
+                        "--set", "fastpath.truncation=6", "--width", "16", "--spp-multiple", "16", "--spp-single", "16",
                         "--integrator", "equiangular", "--render-reference", "--timing-width", "32", "--repeats", "1",
                         "--out", str(tmp_path / "s")],
                        capture_output=True, text=True, cwd=REPO, timeout=300,
@@ -306,3 +306,29 @@ def test_ms_study_without_a_cloud_has_no_diffusion_solve(tmp_path):
     assert rows["diffusion"]["diffusion_solve"] is None and res["timing"]["diffusion_solve_s"] == 0.0
     reg = rows["diffusion"]["vs_multiple_mean_rel_error_by_region"]
     assert reg["cloud_pixels"] == 0 and reg["cloud"] is None and reg["clear_air"] == pytest.approx(transport)
+
+
+def test_export_mitsuba_writes_stock_xml_and_the_resolved_scene(tmp_path):
+    from experiments.cli import main
+    from groundtruth.mitsuba_xml import STOCK_PLUGINS, plugin_types
+    assert main(["export-mitsuba", "tiny", "--out", str(tmp_path), "--width", "16", "--scattering", "single"]) == 0
+    assert plugin_types(tmp_path / "scene.xml") <= set(STOCK_PLUGINS)
+    assert (tmp_path / "sigma_t.vol").read_bytes()[:3] == b"VOL"
+    assert scene.load(tmp_path / "scene.toml") == scene.load(REPO / "experiments" / "scenes" / "tiny.toml")
+
+
+def test_flags_that_alias_settings_land_in_the_resolved_scene(tmp_path):
+    """A flag that names a setting sets that field of the TOML written beside the result, and a former
+    spelling still runs (the commands results recorded)."""
+    from experiments.cli import build_parser, resolve
+    args = build_parser().parse_args(["render", "tiny", "--renderer", "groundtruth", "--spp", "32", "--passes", "8",
+                                      "--integrator", "equiangular", "--multiple-scattering", "diffusion",
+                                      "--epsilon", "0.05"])
+    s = resolve(args)
+    assert (s.reference.spp, s.reference.passes, s.reference.integrator) == (32, 8, "equiangular")
+    assert s.fastpath.epsilon == 0.05 and s.fastpath.multiple_scattering.cloud_lights_air
+    old = build_parser().parse_args(["sweep", "tiny", "--param", "epsilon", "--values", "0.1", "--ref-spp", "64",
+                                     "--ref-passes", "4"])
+    assert (old.spp_single, old.passes) == (64, 4)
+    sweep_help = build_parser()._subparsers._group_actions[0].choices["sweep"].format_help()
+    assert "--spp-single" in sweep_help and "--ref-spp" not in sweep_help  # one spelling listed

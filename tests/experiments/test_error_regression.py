@@ -10,6 +10,7 @@ command that stores them.
 
 import json
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,7 +18,8 @@ import pytest
 import experiments.regression as regression
 import groundtruth.reference as gr
 import scene
-from experiments.regression import CASES, STORE, Case
+from experiments.references import stored_root
+from experiments.regression import CASES, Case
 from groundtruth.reference import load_reference
 from scene.exr import write_exr
 
@@ -37,8 +39,8 @@ BOUNDS = {
     "tiny-ms-single": {"rel_mse": (7.9814, 8.2), "away": (0.0007, 0.002), "cloud": (0.0098, 0.014)},
     "fig5-ms-single": {"rel_mse": (0.0666, 0.072), "away": (0.0017, 0.003), "cloud": (0.0145, 0.019)},
     # fig6e re-measured 2026-12-14 after the sky pass's exact sky light, its higher orders and the cloud's
-    # shadow on the sunlit air (fastpath.sky_light, sky_transport, sun_shadow) and the glow's end at the air
-    # box (fastpath.glow.GlowSplat's air_box): single scattering in the cloud 0.0365 → 0.0392 (a too-dark
+    # shadow on the sunlit air (fastpath.beyond.sky_light, sky_transport, sun_shadow) and the glow's end at the air
+    # box (fastpath.paper.glow.GlowSplat's air_box): single scattering in the cloud 0.0365 → 0.0392 (a too-dark
     # sky had hidden some of the glow's excess there)
     "fig6e-ms-single": {"rel_mse": (0.1689, 0.18), "away": (0.0084, 0.011), "cloud": (0.0392, 0.045)},
     # (re-stored 2026-12-14 with 2, 3 and 4 times the samples: 65536, 49152 and 4096 spp)
@@ -60,7 +62,7 @@ def renderer(_gl_context):
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
 def test_fast_path_error_stays_under_its_measured_bound(case, renderer, gl_ctx):
     from experiments.regression import measure
-    path = STORE / case.key()
+    path = stored_root() / case.key()
     if not (path / "mean.exr").is_file():
         pytest.skip(f"no stored reference {case.key()}; store it with: python -m experiments store-references {case.name}")
     got = measure(case, renderer, load_reference(path))
@@ -70,17 +72,18 @@ def test_fast_path_error_stays_under_its_measured_bound(case, renderer, gl_ctx):
                                       f"(measured {measured} when stored)")
 
 
-def test_stored_references_are_where_the_reference_lookup_reads():
-    from groundtruth.reference import STORED
-    assert STORE.resolve() == STORED.resolve()
+def test_stored_references_are_located_by_the_environment_or_the_working_directory(tmp_path, monkeypatch):
+    monkeypatch.delenv("TESTBED_REFERENCES", raising=False)
+    assert stored_root() == Path.cwd() / "tests" / "references"
+    monkeypatch.setenv("TESTBED_REFERENCES", str(tmp_path))
+    assert stored_root() == tmp_path
 
 
 def test_a_case_that_keeps_its_passes_stores_them_and_the_store_gives_its_noise_floor(tmp_path, monkeypatch):
     """``store`` copies a multiple-scattering case's passes beside its mean (and its sidecar last), so the
     reference lookup finds it in the store and ``split_halves`` (the ms-study's noise floor) works there."""
     monkeypatch.setenv("TESTBED_CACHE", str(tmp_path / "cache"))
-    monkeypatch.setattr(regression, "STORE", tmp_path / "store")
-    monkeypatch.setattr(gr, "STORED", tmp_path / "store")
+    monkeypatch.setenv("TESTBED_REFERENCES", str(tmp_path / "store"))
     case = Case("t", "tiny", width=4, spp=2, passes=2, scattering="multiple", sampling="hybrid", keep_passes=True)
     key = case.key()
     src = tmp_path / "cache" / "references" / key
@@ -102,7 +105,7 @@ def test_a_case_that_keeps_its_passes_stores_them_and_the_store_gives_its_noise_
                                                                  "pass-0001.exr", "pass-0001.json"]
     assert not list(dst.rglob("*.tmp"))
     shutil.rmtree(src)  # now only the store has it
-    ref = gr.reference(scene.build_storm(case.scene()), case.settings(), allow_render=False)
+    ref = gr.reference(scene.build_storm(case.scene()), case.settings(), stored=stored_root(), allow_render=False)
     assert ref.path == dst
     a, b = gr.split_halves(ref)
     np.testing.assert_allclose(a, halves[0], rtol=1e-6)

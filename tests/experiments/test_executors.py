@@ -91,7 +91,7 @@ def test_ray_fastpath_points_equal_inline(tiny_scene, ray_executor):
     """Sweep points rendered by Ray workers are bitwise those of a local pool's worker. (Not of this process:
     a second GL context here would become current under the session's ``gl_ctx``.)"""
     from experiments.tasks import fastpath_point
-    texts = [scene.dumps(scene.with_overrides(tiny_scene, {"render.epsilon": e})) for e in (0.0, 1.0)]
+    texts = [scene.with_overrides(tiny_scene, {"fastpath.epsilon": e}) for e in (0.0, 1.0)]
     tasks = [Task(f"epsilon={i}", fastpath_point, (t, 32, 24)) for i, t in enumerate(texts)]
     local = LocalExecutor(workers=1)
     try:

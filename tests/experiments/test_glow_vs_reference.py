@@ -10,8 +10,8 @@ supersampling) as Mitsuba's box filter does.
 import numpy as np
 
 import scene
-from fastpath.glow import render_glow
-from fastpath.glow_table import build_table
+from fastpath.paper.glow import render_glow
+from fastpath.paper.glow_table import build_table
 from scene.camera import directions_at, far_from_points
 from scene.quadrature import single_scattering_point_lights
 
@@ -27,7 +27,7 @@ def _storm():
                     cloud=scene.CloudSpec(generator="none"),
                     strokes=(scene.StrokeSpec(start=(0.0, 0.0, 2.0), target=(0.4, 0.3, 0.0), seed=4,
                                               segment_length=0.3, branch_probability=0.0),),
-                    sources=scene.SourcesSpec(count=4), render=scene.RenderSpec(truncation=1.5))
+                    sources=scene.SourcesSpec(count=4), fastpath=scene.FastpathSettings(truncation=1.5))
     return scene.build_storm(s)
 
 
@@ -50,7 +50,7 @@ def test_reference_minus_fast_path_is_the_truncated_part(gl_ctx, mitsuba_variant
 
     W, H = cam.width * SS, cam.height * SS
     fine = scene.CameraSpec(**{**cam.__dict__, "width": W, "height": H})
-    tab = build_table(storm.air, storm.scene.render.truncation, 128, 128)
+    tab = build_table(storm.air, storm.scene.fastpath.truncation, 128, 128)
     fast = _box(render_glow(gl_ctx, tab, fine, src.position, src.intensity, W, H).astype(np.float64), SS)
     j, i = np.meshgrid(np.arange(H) + 0.5, np.arange(W) + 0.5, indexing="ij")
     d = directions_at(fine, i, j)

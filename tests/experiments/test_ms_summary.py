@@ -54,7 +54,7 @@ def test_the_code_holds_what_the_committed_summary_chose():
     studies and the summary must be followed by updating them (or this fails)."""
     from pathlib import Path
 
-    from fastpath.multiple_scattering import CLOUD_OCTAVES, DEFAULT_MS_MODEL
+    from scene.settings import CLOUD_OCTAVES, DEFAULT_MS_MODEL
     path = Path(__file__).resolve().parents[2] / "results" / "ms-study" / "summary.json"
     if not path.is_file():
         pytest.skip(f"{path} is missing: python -m experiments ms-summary makes it")
@@ -68,7 +68,7 @@ def test_the_code_holds_what_the_committed_summary_chose():
 def test_the_current_setting_is_kept_unless_beaten_by_more_than_the_margin(tmp_path, gain, kept):
     """A challenger better by ≤ MARGIN leaves CLOUD_OCTAVES chosen (the grid's best is recorded beside it)."""
     from experiments.ms_summary import MARGIN
-    from fastpath.multiple_scattering import CLOUD_OCTAVES
+    from scene.settings import CLOUD_OCTAVES
     assert 0.003 < MARGIN < 0.02
     cur, other = CLOUD_OCTAVES.key(), (8, 0.35, 0.5, 0.5)
     _study(tmp_path / "one", {cur: 0.20, other: 0.20 - gain})

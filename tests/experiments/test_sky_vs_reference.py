@@ -3,7 +3,7 @@
 fig6e without its cloud and with its stroke dimmed to nothing (1e-9): what is left is the sun's and the
 sky's light in the bounded air. In single scattering the pass is exact for the model but for the midpoint
 rule, the sky table's interpolation and the pixel centre standing for the pixel's footprint; with its
-higher orders (``fastpath.sky_transport``: isotropic, from a slab photon Monte Carlo) it is the model's
+higher orders (``fastpath.beyond.sky_transport``: isotropic, from a slab photon Monte Carlo) it is the model's
 approximation, measured here. Both references are small and rendered into a temporary cache.
 """
 
@@ -20,8 +20,8 @@ def _storm(fig6e):
 
 
 def _ratios(storm, settings, sun_ms=None):
-    from fastpath.sky import air_radiance
-    from fastpath.sky_light import sky_table
+    from fastpath.beyond.sky import air_radiance
+    from fastpath.beyond.sky_light import sky_table
     from groundtruth.reference import reference
     from scene.camera import pixel_directions
     ref = reference(storm, settings, progress=False).mean.astype(np.float64)
@@ -43,7 +43,7 @@ def test_the_sky_pass_is_the_single_scattering_of_the_air(mitsuba_variant, fig6e
 
 
 def test_the_air_s_higher_orders_against_all_orders(mitsuba_variant, fig6e_scene, tmp_path, monkeypatch):
-    from fastpath.sky_transport import sun_source
+    from fastpath.beyond.sky_transport import sun_source
     from groundtruth.reference import ReferenceSettings
     monkeypatch.setenv("TESTBED_CACHE", str(tmp_path))
     st = _storm(fig6e_scene)

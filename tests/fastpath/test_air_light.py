@@ -1,12 +1,12 @@
-"""The sunlit air's light on the cloud (fastpath.air_light): its bins, its S_j against the formula and a
+"""The sunlit air's light on the cloud (fastpath.beyond.air_light): its bins, its S_j against the formula and a
 closed form, its diffusion sources, and the frame that uses it."""
 
 import numpy as np
 import pytest
 
 import scene
-from fastpath.air_light import AXES, air_light, air_light_reduced, air_light_term, face_of
-from fastpath.sky import air_radiance
+from fastpath.beyond.air_light import AXES, air_light, air_light_reduced, air_light_term, face_of
+from fastpath.beyond.sky import air_radiance
 
 from .test_sky import SUNSET
 
@@ -17,7 +17,7 @@ def sunset_storm(tiny_scene):
 
 
 def test_faces_partition_the_sphere():
-    from fastpath.cloud_diffusion import fibonacci_directions
+    from fastpath.beyond.cloud_diffusion import fibonacci_directions
     np.testing.assert_array_equal(face_of(AXES), np.arange(6))
     f = face_of(fibonacci_directions(4096))
     assert np.bincount(f, minlength=6).min() > 4096 / 6 * 0.95
@@ -26,7 +26,7 @@ def test_faces_partition_the_sphere():
 def test_air_light_is_the_mean_radiance_of_each_face(sunset_storm):
     """L_f at an altitude node is the mean of the pass's integral over the face's directions, from the
     cloud's horizontal centre; Ω_f sums to 4π."""
-    from fastpath.cloud_diffusion import fibonacci_directions
+    from fastpath.beyond.cloud_diffusion import fibonacci_directions
     light = air_light(sunset_storm, n_directions=256, n_heights=3, n_steps=32)
     assert light.omega.sum() == pytest.approx(4 * np.pi)
     lo, hi = sunset_storm.field.bounds()
@@ -54,7 +54,8 @@ def test_air_light_term_of_an_isotropic_unshadowed_leaf_is_the_mean_radiance(sun
 
 def test_air_light_term_formula(sunset_storm):
     """S_j^air for one metaball against Eq. (9) written out for six parallel lights, with the octave sum."""
-    from fastpath.multiple_scattering import OctaveSettings, octave_oracle
+    from fastpath.beyond.multiple_scattering import OctaveSettings
+    from fastpath.oracles.multiple_scattering import octave_oracle
     light = air_light(sunset_storm, n_directions=128, n_heights=2, n_steps=16)
     c = np.array([[0.3, -0.2, 0.5 * (light.z[0] + light.z[1])]])
     eye = np.array([0.0, -8.0, 0.8])
@@ -83,12 +84,12 @@ def test_the_frame_lights_the_cloud_by_the_air_only_with_the_sunlights_higher_or
     """``sky_ms`` adds the air's light to the cloud (a higher order of the sun) and leaves the paper's single
     scattering as it was; the air itself is the same pass in both."""
     from fastpath.renderer import FastRenderer
-    from fastpath.multiple_scattering import CLOUD_OCTAVES
     r = FastRenderer(ctx=gl_ctx)
     # no sky beyond the air: the cloud's light from the air is then the sunlit air's alone
     st = scene.build_storm(scene.with_overrides(sunset_storm.scene, {"atmosphere.sky_radiance": [0.0, 0.0, 0.0]}))
-    plain = r.render(st, octaves=CLOUD_OCTAVES)
-    lit = r.render(st, octaves=CLOUD_OCTAVES, sky_ms=True)
+    plain = r.render(scene.with_fastpath(st, multiple_scattering=scene.MultipleScatteringSettings(cloud="octaves")))
+    lit = r.render(scene.with_fastpath(st, multiple_scattering=scene.MultipleScatteringSettings(cloud="octaves",
+                                                                                               sky=True)))
     assert "air_light" in lit.times and "air_light" not in plain.times
     opaque = lit.layers["transmittance"][..., 0] < 0.05
     assert opaque.sum() > 20

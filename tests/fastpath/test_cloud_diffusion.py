@@ -1,4 +1,4 @@
-"""The cloud's diffusion (fastpath.cloud_diffusion): closed forms, the solver against a direct solve, energy."""
+"""The cloud's diffusion (fastpath.beyond.cloud_diffusion): closed forms, the solver against a direct solve, energy."""
 
 import math
 
@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 import scene
-from fastpath import cloud_diffusion as cd
-from fastpath.cloud_light import incident_light, light_transport
-from fastpath.multiple_scattering import CLOUD_OCTAVES
+from fastpath.beyond import cloud_diffusion as cd
+from fastpath.paper.cloud_light import incident_light, light_transport
+from fastpath.oracles.cloud_diffusion import solve_oracle
+from scene.settings import DiffusionSettings
 from fastpath.renderer import FastRenderer
 
 
@@ -52,7 +53,7 @@ def test_conjugate_gradients_match_a_direct_solve_and_conserve_energy():
     Q1 = np.where(grid.inside, rng.normal(0, 0.3, (3, 3) + st.shape), 0.0)
     sol = cd.solve(grid, Q0, Q1, rtol=1e-10)
     sol.q1 = Q1
-    np.testing.assert_allclose(sol.phi, cd.solve_oracle(grid, Q0, Q1), rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(sol.phi, solve_oracle(grid, Q0, Q1), rtol=1e-7, atol=1e-9)
     # what the cloud does not absorb leaves through its boundary faces (Marshak flux + the first moment's)
     _, _, power = cd.escaping_faces(grid, sol)
     V = float(np.prod(grid.h))
@@ -204,41 +205,43 @@ def test_deposits_take_the_power_the_cloud_captures(gl_ctx, tiny_scene):
     np.testing.assert_allclose(f2, 2 * f1, rtol=1e-6, atol=1e-12 * np.abs(f1).max())
 
 
+def _ms(storm, model: str | None = None, **fields):
+    """``storm`` under a named multiple-scattering model, or under the settings ``fields``."""
+    ms = scene.multiple_scattering_model(model) if model else scene.MultipleScatteringSettings(**fields)
+    return scene.with_fastpath(storm, multiple_scattering=ms)
+
+
 @pytest.mark.parametrize("bad", [{"coarsen": 0}, {"coarsen": 9}, {"density": "mass"}, {"min_optical_size": -1.0},
                                  {"rtol": 0.5}, {"air_sources": -1}, {"air_sources": 8, "captured_directions": 0},
                                  {"captured_directions": 70000}, {"air_glow_scale": 0}, {"look": "skin"},
                                  {"direct_shadow": 1}, {"air_buildup": 1}, {"air_profile": "lambert"}])
 def test_bad_settings(bad):
-    with pytest.raises(ValueError, match="diffusion"):
-        cd.DiffusionSettings(**bad)
+    with pytest.raises(ValueError, match=list(bad)[-1]):
+        DiffusionSettings(**bad)
 
 
 def test_frames_with_the_cloud_diffusion(gl_ctx, tiny_storm):
     r = FastRenderer(gl_ctx)
     w, h = 32, 24
     single = r.render(tiny_storm, w, h).layers["view"]
-    look = r.render(tiny_storm, w, h, diffusion=cd.DiffusionSettings(air_sources=0))
+    look = r.render(_ms(tiny_storm, cloud="diffusion"), w, h)
     record = look.info["cloud_diffusion_solve"]
     assert record["unknowns"] > 100 and max(record["residual"]) < 1e-5
     assert look.layers["view"].sum() > single.sum()                     # orders ≥ 2 only add light
-    air = r.render(tiny_storm, w, h, octaves=CLOUD_OCTAVES,
-                   diffusion=cd.DiffusionSettings(eye_emission=False)).layers["view"]
-    octaves = r.render(tiny_storm, w, h, octaves=CLOUD_OCTAVES).layers["view"]
+    air = r.render(_ms(tiny_storm, cloud="octaves", cloud_lights_air=True), w, h).layers["view"]
+    octaves = r.render(_ms(tiny_storm, cloud="octaves"), w, h).layers["view"]
     assert np.all(np.isfinite(air)) and not np.allclose(air, octaves)   # the cloud lights the air
-    with pytest.raises(ValueError, match="octaves and diffusion"):
-        r.render(tiny_storm, w, h, octaves=CLOUD_OCTAVES, diffusion=cd.DiffusionSettings())
 
 
 def test_under_a_sun_the_air_takes_only_the_channel_sources_light_from_the_cloud(gl_ctx, tiny_scene):
     """The sunlight's higher orders in the air are the sky pass's: the sun feeds the diffusion's look of the
     cloud (a second solve), never its virtual sources."""
-    from fastpath.multiple_scattering import ms_model
     from tests.fastpath.test_sky import SUNSET
     sunset = scene.build_storm(scene.with_overrides(tiny_scene, SUNSET))
     night = scene.build_storm(scene.with_overrides(sunset.scene, {"sun.enabled": False,
                                                                   "atmosphere.sky_radiance": [0.0, 0.0, 0.0]}))
     r = FastRenderer(gl_ctx)
-    rec = {name: {k: r.render(s, 32, 24, **ms_model(k)).info["cloud_diffusion_solve"]
+    rec = {name: {k: r.render(_ms(s, k), 32, 24).info["cloud_diffusion_solve"]
                   for k in ("diffusion", "diffusion-cloud")} for name, s in (("sunset", sunset), ("night", night))}
     for k in ("diffusion", "diffusion-cloud"):
         np.testing.assert_allclose(rec["sunset"][k]["escaping_power_w"], rec["night"][k]["escaping_power_w"],
@@ -253,13 +256,13 @@ def test_the_diffusion_models_parts_change_the_frame_where_they_should(gl_ctx, t
     air's light; none of them touches the paper's single scattering."""
     from dataclasses import replace
 
-    from fastpath.multiple_scattering import ms_model
     r = FastRenderer(gl_ctx)
     w, h = 32, 24
-    kw = ms_model("diffusion")
-    base = r.render(tiny_storm, w, h, **kw)
+    ms = scene.multiple_scattering_model("diffusion")
+    base = r.render(_ms(tiny_storm, "diffusion"), w, h)
     T = base.layers["transmittance"][..., 0] < 0.5
-    frames = {k: r.render(tiny_storm, w, h, **{**kw, "diffusion": replace(kw["diffusion"], **v)}).layers["view"]
+    frames = {k: r.render(scene.with_fastpath(tiny_storm, multiple_scattering=replace(
+                  ms, diffusion=replace(ms.diffusion, **v))), w, h).layers["view"]
               for k, v in (("buildup", {"air_buildup": True}), ("iso_air", {"air_profile": "isotropic"}),
                            ("iso_ho", {"higher_orders": "isotropic"}))}
     v = base.layers["view"]

@@ -4,15 +4,17 @@ source terms of Eq. (9) and the view pass (billboards back to front, glow at its
 import numpy as np
 import pytest
 
-from fastpath import lod
-from fastpath.cloud_light import gather, source_term_oracle
-from fastpath.cloud_textures import chord_table, chord_texture, density_volume
-from fastpath.cloud_view import render_view, view_oracle
-from fastpath.glow import GlowSplat
-from fastpath.glow_table import build_table
-from fastpath.octree import build_octree
-from fastpath.transmittance import (RaymarchKernel, SplatKernel, SplatSettings, optical_depth_oracle,
-                                    splat_instances)
+from fastpath.paper import lod
+from fastpath.paper.cloud_light import gather
+from fastpath.oracles.cloud_light import source_term_oracle
+from fastpath.paper.cloud_textures import chord_table, chord_texture, density_volume
+from fastpath.paper.cloud_view import render_view
+from fastpath.oracles.cloud_view import view_oracle
+from fastpath.paper.glow import GlowSplat
+from fastpath.paper.glow_table import build_table
+from fastpath.paper.octree import build_octree
+from fastpath.paper.transmittance import RaymarchKernel, SplatKernel, SplatSettings, splat_instances
+from fastpath.oracles.transmittance import optical_depth_oracle
 from scene.field import chord_integral
 
 
@@ -77,7 +79,7 @@ def test_raymarch_transmittance_matches_the_line_integral(gl_ctx, tiny_storm, tr
 
 def test_splat_instances_cover_the_image_of_each_sphere():
     """Every direction that hits a metaball's sphere lies in one of its instances' boxes on its face."""
-    from fastpath.transmittance import FACE_FWD, FACE_RIGHT, FACE_UP
+    from fastpath.paper.transmittance import FACE_FWD, FACE_RIGHT, FACE_UP
     rng = np.random.default_rng(3)
     rel = rng.normal(size=(40, 3)) * 2.0
     R = rng.uniform(0.05, 1.5, 40)
@@ -124,7 +126,7 @@ def test_view_pass_matches_the_oracle(gl_ctx, tiny_storm, tree, inside):
     tex = chord_texture(gl_ctx)
 
     def glow(cloud_tex):
-        from fastpath.gl_util import float_target, read_rgb
+        from fastpath.core.gl_util import float_target, read_rgb
         splat = GlowSplat(gl_ctx, tab, cam, pos, inten, W, H, cloud=cloud_tex)
         _, fbo = float_target(gl_ctx, W, H, "test-glow")
         fbo.use()
@@ -144,7 +146,7 @@ def test_view_pass_matches_the_oracle(gl_ctx, tiny_storm, tree, inside):
     if not inside:
         assert 0.0 < trans.min() < 0.5 < trans.max() <= 1.0  # the cloud is in view and not everywhere
     else:
-        from fastpath.cloud_view import near_eye
+        from fastpath.paper.cloud_view import near_eye
         assert near_eye(cam, lv.centres, lv.radius).sum() > 0
 
 
@@ -173,7 +175,7 @@ def test_children_inherit_their_parents_source_term(tiny_storm, tree):
 
 def test_paper_sorted_readback_counts_whole_chords_of_nearer_metaballs():
     from scene.field import chord_integral
-    from fastpath.transmittance import optical_depth_sorted_billboards
+    from fastpath.paper.transmittance import optical_depth_sorted_billboards
     c = np.array([[1.0, 0, 0], [2.0, 0, 0], [3.0, 0, 0]])
     q = np.array([1.0, 2.0, 4.0])
     tau = optical_depth_sorted_billboards(np.zeros(3), c, c, q, 0.4, 1.0, own=np.arange(3))
@@ -184,7 +186,7 @@ def test_paper_sorted_readback_counts_whole_chords_of_nearer_metaballs():
 def test_shell_splat_is_closer_to_the_integral_than_the_papers_sorted_readback(gl_ctx, tiny_storm, tree):
     """Measured on tiny (all sources, 150 metaballs each): mean |ΔT| 1.2e-2 for the paper's readback
     (whole chords of every nearer metaball), 1.4e-4 for the shells (chords split by distance)."""
-    from fastpath.transmittance import optical_depth_sorted_billboards
+    from fastpath.paper.transmittance import optical_depth_sorted_billboards
     st, lv = tiny_storm, tree.leaves
     tex = chord_texture(gl_ctx)
     kern = SplatKernel(gl_ctx, tex, SplatSettings(128, 32))

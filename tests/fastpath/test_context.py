@@ -2,7 +2,7 @@
 
 import pytest
 
-from fastpath.context import GLContextError, create_context, make_current, nvidia_present, renderer_info
+from fastpath.core.context import GLContextError, create_context, make_current, nvidia_present, renderer_info
 
 
 def test_context_reports_its_renderer(gl_ctx):
@@ -25,14 +25,15 @@ def test_a_renderer_draws_in_its_own_context_after_another_was_made(gl_ctx, tiny
     """figures runs the flight's renderer between two of its own frames: the second frame must not reach the
     other context's objects (it did, and failed with GL_INVALID_OPERATION on the coarse glow's program, which
     only the first context had)."""
-    from fastpath.multiple_scattering import ms_model
+    import scene
     from fastpath.renderer import FastRenderer
     first = FastRenderer(gl_ctx)
-    a = first.render(tiny_storm, 24, 18, **ms_model("diffusion")).layers["view"]
+    ms = scene.with_fastpath(tiny_storm, multiple_scattering=scene.multiple_scattering_model("diffusion"))
+    a = first.render(ms, 24, 18).layers["view"]
     other = create_context()
     try:
         FastRenderer(other).render(tiny_storm, 20, 16)
-        b = first.render(tiny_storm, 24, 18, **ms_model("diffusion")).layers["view"]
+        b = first.render(ms, 24, 18).layers["view"]
     finally:
         # the other context stays alive: releasing it here broke gl_ctx for the tests after this one
         # (GL_INVALID_VALUE in their compute dispatches; measured, the cause inside glcontext's EGL release unread)

@@ -5,8 +5,8 @@ from contextlib import contextmanager
 import numpy as np
 import pytest
 
-from fastpath.glow import render_glow
-from fastpath.glow_table import build_table, glow_lookup
+from fastpath.paper.glow import render_glow
+from fastpath.paper.glow_table import build_table, glow_lookup
 from scene.camera import pixel_directions
 
 
@@ -57,7 +57,7 @@ def random_cloud(w: int, h: int, seed: int, t_min: float = 0.0) -> tuple[np.ndar
 
 @contextmanager
 def cloud_textures(ctx, colour: np.ndarray, depth: np.ndarray):
-    """The (colour, depth) textures of the split glow (:class:`fastpath.glow.GlowSplat`'s ``cloud``)."""
+    """The (colour, depth) textures of the split glow (:class:`fastpath.paper.glow.GlowSplat`'s ``cloud``)."""
     ht, wt = depth.shape
     ct = ctx.texture((wt, ht), 4, data=colour.astype(np.float32).tobytes(), dtype="f4")
     d4 = np.zeros((ht, wt, 4), np.float32)
@@ -73,7 +73,7 @@ def cloud_textures(ctx, colour: np.ndarray, depth: np.ndarray):
 def _split_glow(ctx, tab, cam, pos, power, w, h, colour, depth, scale):
     """The glow split at a cloud given as (h', w', 4) colour (alpha: transmittance) and (h', w') depth arrays
     (GL row order), drawn at w × h with ``cloud_scale``."""
-    from fastpath.glow import render_split_glow
+    from fastpath.paper.glow import render_split_glow
     with cloud_textures(ctx, colour, depth) as cloud:
         return render_split_glow(ctx, tab, cam, pos, power, w, h, cloud, scale, "test_split")
 
@@ -81,7 +81,7 @@ def _split_glow(ctx, tab, cam, pos, power, w, h, colour, depth, scale):
 def test_a_coarse_glow_pass_reads_the_cloud_at_its_pixels_centres(gl_ctx, tiny_storm):
     """cloud_scale = s: pixel (x, y) of the coarse pass reads the fine cloud texel (s x + s/2, s y + s/2), so it
     equals a pass at the coarse size against the cloud subsampled there (the virtual sources' glow)."""
-    from fastpath.glow import coarse_size, upsample
+    from fastpath.paper.glow import coarse_size, upsample
     cam = tiny_storm.scene.camera
     tab = build_table(tiny_storm.air, 1.5, 64, 48)
     pos, power = tiny_storm.sources.position, tiny_storm.sources.intensity
@@ -118,7 +118,7 @@ def two_passes(storm, seed: int) -> tuple[list, list]:
 def glow_frame_oracle(ctx, fine, coarse, cam, width, height, cloud, scale):
     """What render_glow_frame must give: the fine passes, plus the coarse ones drawn at coarse_size and
     upsampled by the NumPy oracle."""
-    from fastpath.glow import coarse_size, render_split_glows, upsample
+    from fastpath.paper.glow import coarse_size, render_split_glows, upsample
     cw, ch = coarse_size(width, height, scale)
     return (render_split_glows(ctx, fine, cam, width, height, cloud)
             + upsample(render_split_glows(ctx, coarse, cam, cw, ch, cloud, scale, "test_coarse"), width, height,
@@ -128,7 +128,7 @@ def glow_frame_oracle(ctx, fine, coarse, cam, width, height, cloud, scale):
 def test_several_passes_in_one_target_sum_their_glows(gl_ctx, tiny_storm):
     """render_split_glows draws several (table, sources) sets into one target: their sum, as drawn one by one
     (the renderer's coarse pass holds the channel sources' higher orders and the virtual sources)."""
-    from fastpath.glow import render_split_glows
+    from fastpath.paper.glow import render_split_glows
     cam = tiny_storm.scene.camera
     W, H = 48, 36
     colour, depth = random_cloud(W, H, 2)
@@ -146,7 +146,7 @@ def test_the_gpu_upsample_of_a_coarse_pass_is_its_numpy_oracle(gl_ctx, tiny_stor
     """render_glow_frame (fine passes + coarse passes upsampled on the GPU, one read-back) equals
     render_split_glows of the fine passes + upsample of the coarse ones drawn at coarse_size, sizes that s
     does not divide included (the edges' clamp). Measured on llvmpipe: 6e-8 of the peak at most."""
-    from fastpath.glow import render_glow_frame
+    from fastpath.paper.glow import render_glow_frame
     cam = tiny_storm.scene.camera
     fine, coarse = two_passes(tiny_storm, 11)
     with cloud_textures(gl_ctx, *random_cloud(W, H, 11)) as cloud:
@@ -160,7 +160,7 @@ def test_exitant_profile_factor_is_the_rays_mean_of_the_faces_profile():
     """The closed form of glow.exitant_profile_factor against the quadrature of f(n·ω) / r² along the whole
     line (over that of 1 / r²; t = t_c + v tan θ, so dt / r² = dθ / v), f(c) = 2c (1 + 3c/2) for c > 0; and
     f's mean over the sphere is 1 (the source's power is kept). Measured: within 1e-6 of the quadrature."""
-    from fastpath.glow import exitant_profile_factor
+    from fastpath.paper.glow import exitant_profile_factor
     rng = np.random.default_rng(7)
     th = (np.arange(200000) + 0.5) / 200000 * np.pi - 0.5 * np.pi
     for _ in range(12):
@@ -185,7 +185,7 @@ def test_exitant_profile_factor_is_the_rays_mean_of_the_faces_profile():
 def test_gl_glow_of_sources_with_normals_is_the_isotropic_glow_times_the_profile(gl_ctx, tiny_storm):
     """A splat with ``normals`` (the diffusion's virtual sources) is the isotropic splat times
     exitant_profile_factor per pixel ray (float32: measured within 1.1e-4 relative)."""
-    from fastpath.glow import exitant_profile_factor, render_split_glows
+    from fastpath.paper.glow import exitant_profile_factor, render_split_glows
     cam = tiny_storm.scene.camera
     W, H = 48, 36
     rng = np.random.default_rng(3)
@@ -226,7 +226,7 @@ def test_the_glow_ends_where_the_air_ends(gl_ctx, tiny_scene):
     """With ``air_box`` each source's glow is the table's from the eye to where the pixel's ray leaves the air
     (:func:`glow_between_lookup` from 0 to that exit): less than the whole window where the ray leaves it early,
     the same where it does not."""
-    from fastpath.glow_table import glow_between_lookup
+    from fastpath.paper.glow_table import glow_between_lookup
     from scene.atmosphere import air_box, exit_distance
     st = _low_sky(tiny_scene)
     cam = st.scene.camera
@@ -249,8 +249,8 @@ def test_the_glow_ends_where_the_air_ends(gl_ctx, tiny_scene):
 
 def test_the_glow_split_at_the_cloud_ends_where_the_air_ends(gl_ctx, tiny_scene):
     """Split at the cloud as well: [0, t̄') whole and T_c [t̄', t_end), t̄' = min(t̄, t_end)."""
-    from fastpath.glow import render_split_glow
-    from fastpath.glow_table import glow_between_lookup
+    from fastpath.paper.glow import render_split_glow
+    from fastpath.paper.glow_table import glow_between_lookup
     from scene.atmosphere import air_box, exit_distance
     st = _low_sky(tiny_scene)
     cam = st.scene.camera
@@ -286,7 +286,7 @@ def test_the_glow_ends_at_the_ground(gl_ctx, tiny_scene):
     """With ``ground`` each source's glow is the table's from the eye to where the pixel's ray meets the ground
     square (the ground is opaque: the reference sees no air beyond it); rays that miss it keep their glow."""
     import scene
-    from fastpath.glow_table import glow_between_lookup
+    from fastpath.paper.glow_table import glow_between_lookup
     from scene.atmosphere import ground_distance
     st = scene.build_storm(scene.with_overrides(tiny_scene, {"ground.enabled": True, "ground.height": 0.0,
                                                              "ground.extent": 20.0, "camera.look_at": [0.0, 0.0, 0.8]}))

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import scene
-from fastpath.glow import render_glow_sun
-from fastpath.glow_sun import G_MAX, MAX_XI_NODES, build_sun_table, fit_phase, sun_lookup, xi_nodes
+from fastpath.paper.glow import render_glow_sun
+from fastpath.beyond.glow_sun import G_MAX, MAX_XI_NODES, build_sun_table, fit_phase, sun_lookup, xi_nodes
 from scene.camera import far_from_points, pixel_directions
 from scene.optics import air_optics
 from scene.quadrature import single_scattering_point_lights

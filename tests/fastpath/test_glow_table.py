@@ -7,7 +7,7 @@ import pytest
 from scipy import integrate
 
 import scene
-from fastpath.glow_table import build_table, glow_lookup
+from fastpath.paper.glow_table import build_table, glow_lookup
 from scene.camera import far_from_points, pixel_directions
 from scene.optics import air_optics
 from scene.quadrature import single_scattering_point_lights
@@ -99,7 +99,7 @@ def _haze(beta: float, density: float = 1.0) -> scene.Storm:
                     air=scene.AirSpec(haze_beta_550=beta, density=density), cloud=scene.CloudSpec(generator="none"),
                     strokes=(scene.StrokeSpec(start=(0.2, 0.0, 2.2), target=(0.6, -0.3, 0.0), seed=1,
                                               segment_length=0.2),),
-                    sources=scene.SourcesSpec(count=10), render=scene.RenderSpec(truncation=15.0))
+                    sources=scene.SourcesSpec(count=10), fastpath=scene.FastpathSettings(truncation=15.0))
     return scene.build_storm(s)
 
 
@@ -114,7 +114,7 @@ def test_the_table_follows_dense_air(beta, density, spacing, bound):
     """J e^{σ_t d} is what is interpolated: in haze whose mean free path is a fraction of the node spacing the
     lookup still matches the truncated quadrature of Eq. 5, per pixel and over the image."""
     storm = _haze(beta, density)
-    cam, src, T = storm.scene.camera, storm.sources, storm.scene.render.truncation
+    cam, src, T = storm.scene.camera, storm.sources, storm.scene.fastpath.truncation
     d, o = pixel_directions(cam), np.asarray(cam.position)
     ref = single_scattering_point_lights(o, d, src.position, src.intensity, storm.air, truncation=T)
     got = glow_lookup(build_table(storm.air, T, 128, 128, spacing), o, d, src.position, src.intensity)
@@ -125,7 +125,7 @@ def test_the_table_follows_dense_air(beta, density, spacing, bound):
 
 
 def test_auto_spacing_is_the_papers_unless_the_window_is_thick():
-    from fastpath.glow_table import OPTICALLY_THICK, resolve_spacing
+    from fastpath.paper.glow_table import OPTICALLY_THICK, resolve_spacing
     thin, thick = _haze(0.3).air, _haze(100.0).air
     assert resolve_spacing("auto", thin, 15.0) == "uniform"        # σ_t T ≈ 6: every preset's regime
     assert resolve_spacing("auto", thick, 15.0) == "geometric"     # σ_t T ≈ 1800
@@ -139,7 +139,7 @@ def test_geometric_nodes_follow_an_eye_near_the_source(beta, bound):
     distance; the geometric step is proportional to it."""
     s = _haze(beta).scene
     storm = scene.build_storm(scene.with_overrides(s, {"camera.position": [0.0, -0.5, 1.0]}))
-    cam, src, T = storm.scene.camera, storm.sources, storm.scene.render.truncation
+    cam, src, T = storm.scene.camera, storm.sources, storm.scene.fastpath.truncation
     d, o = pixel_directions(cam), np.asarray(cam.position)
     ref = single_scattering_point_lights(o, d, src.position, src.intensity, storm.air, truncation=T)
     got = glow_lookup(build_table(storm.air, T, 128, 128, "geometric"), o, d, src.position, src.intensity)

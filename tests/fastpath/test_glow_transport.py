@@ -1,14 +1,16 @@
-"""The multiple-scattering glow table from a point source's radiative transfer (fastpath.glow_transport)."""
+"""The multiple-scattering glow table from a point source's radiative transfer (fastpath.beyond.glow_transport)."""
 
 import numpy as np
 import pytest
 
-from fastpath.glow_table import build_table, glow_lookup
-from fastpath.glow_transport import (AirBuildup, TransportSettings, air_buildup, air_source_functions,
+from fastpath.paper.glow_table import build_table, glow_lookup
+from fastpath.beyond.glow_transport import (AirBuildup, air_buildup, air_source_functions,
                                      azimuthal_phase, build_transport_table, cached_transport, source_function,
                                      source_slab)
 from fastpath.renderer import FastRenderer
+import scene
 from scene.optics import phase_hg, phase_rayleigh
+from scene.settings import TransportSettings
 
 FAST = TransportSettings(photons=40_000, n_tau=48)
 
@@ -133,20 +135,21 @@ def test_higher_orders_brighten_the_glow_more_in_blue(tiny_storm):
 
 @pytest.mark.parametrize("bad", [{"photons": 10}, {"n_tau": 4}, {"n_nu": 2000}, {"n_mu": 3}, {"kill_margin": 0.5}])
 def test_bad_transport_settings(bad):
-    with pytest.raises(ValueError, match="transport"):
+    with pytest.raises(ValueError, match=next(iter(bad))):
         TransportSettings(**bad)
 
 
 def test_renderer_uses_the_transport_table(gl_ctx, tiny_storm):
     r = FastRenderer(ctx=gl_ctx)
     single = r.render(tiny_storm, 32, 24).layers["view"]
-    multi = r.render(tiny_storm, 32, 24, glow_ms=FAST)
+    ms = scene.MultipleScatteringSettings(glow="transport", transport=FAST)
+    multi = r.render(scene.with_fastpath(tiny_storm, multiple_scattering=ms), 32, 24)
     assert multi.info["glow_multiple_scattering"]["model"] == "transport"
     assert multi.layers["view"].sum() > 1.2 * single.sum()
 
 
 def test_the_table_is_cached_on_disk(tiny_storm, tmp_path, monkeypatch):
-    from fastpath.glow_transport import cached_transport_table
+    from fastpath.beyond.glow_transport import cached_transport_table
     monkeypatch.setenv("TESTBED_CACHE", str(tmp_path))
     a, hit_a = cached_transport_table(tiny_storm.air, 3.0, 17, 17, settings=FAST)
     b, hit_b = cached_transport_table(tiny_storm.air, 3.0, 17, 17, settings=FAST)

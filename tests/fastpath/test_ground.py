@@ -7,7 +7,8 @@ from scene.spec import GroundSpec
 
 
 def test_ground_pass_matches_oracle(gl_ctx):
-    from fastpath.ground import ground_oracle, render_ground
+    from fastpath.beyond.ground import render_ground
+    from fastpath.oracles.ground import ground_oracle
     cam = scene.CameraSpec(position=(0.0, -6.0, 0.8), look_at=(0.0, 0.0, 0.2), width=48, height=32)
     ground = GroundSpec(enabled=True, height=0.1, albedo=(0.3, 0.2, 0.1), extent=20.0)
     rng = np.random.default_rng(1)
@@ -25,7 +26,8 @@ def test_ground_pass_matches_oracle(gl_ctx):
 def test_ground_under_a_sun_matches_oracle(gl_ctx, tiny_scene):
     """The ground's sun and sky terms (bounded atmosphere) in GL against the oracle, and against the
     formula at one pixel."""
-    from fastpath.ground import ground_hits, ground_oracle, render_ground
+    from fastpath.beyond.ground import ground_hits, render_ground
+    from fastpath.oracles.ground import ground_oracle
     s = scene.with_overrides(tiny_scene, {"atmosphere.bounded": True, "atmosphere.top": 12.0,
                                           "atmosphere.extent": 100.0, "atmosphere.sky_radiance": [0.1, 0.2, 0.3],
                                           "sun.enabled": True, "sun.elevation_deg": 20.0,

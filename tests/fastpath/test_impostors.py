@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 
 import scene
-from fastpath import lod
-from fastpath.impostors import (ImpostorCache, ImpostorSettings, auto_texture_size, impostor_view_oracle,
-                                sphere_in_frustum, view_cut)
-from fastpath.octree import build_octree
+from fastpath.paper import lod
+from scene.settings import ImpostorSettings
+from fastpath.paper.impostors import ImpostorCache, auto_texture_size, sphere_in_frustum, view_cut
+from fastpath.oracles.impostors import impostor_view_oracle
+from fastpath.paper.octree import build_octree
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +56,7 @@ def test_frustum_test_keeps_every_visible_sphere(tiny_scene):
 
 
 def test_settings_reject_bad_values():
-    for kw, field in (({"c_dist": 0.0}, "c_dist"), ({"c_dist": 1.5}, "c_dist"), ({"c_ang": -1.0}, "c_ang"),
+    for kw, field in (({"c_dist": 0.0}, "c_dist"), ({"c_dist": 1.5}, "c_dist"), ({"c_ang_deg": -1.0}, "c_ang_deg"),
                       ({"texture_size": 4}, "texture_size"), ({"crossfade_frames": -1}, "crossfade_frames")):
         with pytest.raises(ValueError, match=field):
             ImpostorSettings(**kw)
@@ -79,7 +80,7 @@ def _frame(gl_ctx, storm, tree, settings, cam, w, h, cache=None):
 def test_fresh_impostors_match_the_grouped_oracle(gl_ctx, tiny_storm, tree):
     """Textures made from this eye: the GL view pass equals the oracle that composites each impostor's
     leaves exactly and then the impostors by centre distance (the impostors' only approximation here)."""
-    from fastpath.cloud_light import light_cloud
+    from fastpath.paper.cloud_light import light_cloud
     from fastpath.renderer import FastRenderer
 
     st = tiny_storm
@@ -93,8 +94,8 @@ def test_fresh_impostors_match_the_grouped_oracle(gl_ctx, tiny_storm, tree):
     # the same plan again, for the oracle (the cache decides deterministically)
     oracle_cache = ImpostorCache(gl_ctx, settings, 256)
     vp = oracle_cache.prepare(tree, cam, w, h, "oracle")
-    kernel, _ = r.kernel(st, st.scene.render.transmittance)
-    light = light_cloud(tree, st, kernel, np.asarray(cam.position), st.scene.render.epsilon)
+    kernel, _ = r.kernel(st, st.scene.fastpath.transmittance)
+    light = light_cloud(tree, st, kernel, np.asarray(cam.position), st.scene.fastpath.epsilon)
     L, T = impostor_view_oracle(cam, w, h, vp, tree.leaves, light.source_term, st.cloud.kappa, st.air.sigma_t)
     rel = np.sum((f.cloud - L) ** 2) / np.sum(L ** 2)
     print("fresh impostors vs grouped oracle: rel MSE", rel)
@@ -106,7 +107,7 @@ def test_fresh_impostors_match_the_grouped_oracle(gl_ctx, tiny_storm, tree):
 def test_textures_are_reused_within_c_ang_and_remade_past_it(gl_ctx, tiny_storm, tree):
     st = tiny_storm
     cam = st.scene.camera
-    settings = ImpostorSettings(c_dist=0.2, c_ang=5.0, texture_size=32)
+    settings = ImpostorSettings(c_dist=0.2, c_ang_deg=5.0, texture_size=32)
     r, cache, f0 = _frame(gl_ctx, st, tree, settings, cam, 32, 24)
     n = f0.info["impostors"]["impostors"]
     assert f0.info["impostors"]["rendered"] == n

@@ -1,12 +1,14 @@
-"""The octave approximation of the cloud's multiple scattering (fastpath.multiple_scattering)."""
+"""The octave approximation of the cloud's multiple scattering (fastpath.beyond.multiple_scattering)."""
 
 import numpy as np
 import pytest
 
-from fastpath.cloud_light import gather, source_term_oracle
-from fastpath.multiple_scattering import OctaveSettings, octave_factor, octave_oracle
-from fastpath.octree import build_octree
-from fastpath.transmittance import optical_depth_oracle
+from fastpath.paper.cloud_light import gather
+from fastpath.oracles.cloud_light import source_term_oracle
+from fastpath.beyond.multiple_scattering import OctaveSettings, octave_factor
+from fastpath.oracles.multiple_scattering import octave_oracle
+from fastpath.paper.octree import build_octree
+from fastpath.oracles.transmittance import optical_depth_oracle
 from scene.optics import phase_hg
 
 
@@ -35,13 +37,13 @@ def test_octaves_only_add_light():
 
 @pytest.mark.parametrize("bad", [{"n": 0}, {"n": 17}, {"a": 0.0}, {"b": 1.5}, {"c": -0.1}])
 def test_bad_octaves(bad):
-    with pytest.raises(ValueError, match="octaves"):
+    with pytest.raises(ValueError, match=next(iter(bad))):
         OctaveSettings(**bad)
 
 
 def test_gather_with_octaves_matches_the_oracle(tiny_storm):
     """The gather (float32, per level) against the per-metaball sum in float64, ε = 0."""
-    from fastpath import lod
+    from fastpath.paper import lod
     st = tiny_storm
     tree = build_octree(st.field)
     eye = np.asarray(st.scene.camera.position)
@@ -58,7 +60,7 @@ def test_gather_with_octaves_matches_the_oracle(tiny_storm):
 def test_octave_glow_table_is_the_sum_of_its_octaves(tiny_storm):
     """One table holds the octave sum of the glow (the lookup is linear in J): octave i of the air has
     σ_t × aⁱ, σ_s × bⁱ and the haze's g × cⁱ; N = 1 is the paper's table."""
-    from fastpath.glow_table import build_octave_table, build_table, octave_air
+    from fastpath.paper.glow_table import build_octave_table, build_table, octave_air
     air = tiny_storm.air
     o = OctaveSettings(n=3, a=0.3, b=0.5, c=0.2)
     tab = build_octave_table(air, 5.0, o, 16, 16)
@@ -73,37 +75,27 @@ def test_octave_glow_table_is_the_sum_of_its_octaves(tiny_storm):
 
 
 def test_octaves_in_the_frame(gl_ctx, tiny_storm):
-    from fastpath.multiple_scattering import CLOUD_OCTAVES, GLOW_OCTAVES
+    import scene
     from fastpath.renderer import FastRenderer
+    from scene.settings import CLOUD_OCTAVES
     r = FastRenderer(ctx=gl_ctx)
     plain = r.render(tiny_storm, 32, 24)
-    ms = r.render(tiny_storm, 32, 24, octaves=CLOUD_OCTAVES, glow_ms=GLOW_OCTAVES)
+    octaves = scene.MultipleScatteringSettings(cloud="octaves", glow="octaves")
+    ms = r.render(scene.with_fastpath(tiny_storm, multiple_scattering=octaves), 32, 24)
     assert ms.info["multiple_scattering"] == vars(CLOUD_OCTAVES)
     assert np.all(ms.layers["view"] >= plain.layers["view"] - 1e-6 * plain.layers["view"].max())
     assert ms.layers["view"].sum() > 1.2 * plain.layers["view"].sum()  # measured 1.50 (tiny, 32×24)
     assert np.array_equal(ms.layers["strokes"], plain.layers["strokes"])  # the channels themselves are unchanged
 
 
-def test_named_models():
-    from fastpath.glow_transport import TransportSettings
-    from fastpath.multiple_scattering import DEFAULT_MS_MODEL, MS_MODELS, describe, ms_model
-    assert DEFAULT_MS_MODEL in MS_MODELS
-    assert isinstance(ms_model("transport")["glow_ms"], TransportSettings)
-    assert describe(ms_model("octaves"))["glow_ms"]["model"] == "octaves"
-    assert ms_model("diffusion")["octaves"] is not None and not ms_model("diffusion")["diffusion"].eye_emission
-    assert "octaves" not in ms_model("diffusion-cloud") and ms_model("diffusion-cloud")["diffusion"].eye_emission
-    assert describe(ms_model("diffusion"))["diffusion"]["model"] == "diffusion"
-    with pytest.raises(ValueError, match="multiple scattering = 'photons'"):
-        ms_model("photons")
-
-
-def test_ablations_leave_out_one_part():
-    """diffusion-unshadowed is diffusion with the isotropic glow (no shadow from the sources), nothing else."""
-    from fastpath.multiple_scattering import ABLATIONS, MS_MODELS, ms_ablation, ms_model
-    assert not set(ABLATIONS) & set(MS_MODELS)
-    a, d = ms_ablation("diffusion-unshadowed"), ms_model("diffusion")
-    assert d["diffusion"].direct_shadow and not a["diffusion"].direct_shadow
-    assert {k: v for k, v in a.items() if k != "diffusion"} == {k: v for k, v in d.items() if k != "diffusion"}
-    assert vars(a["diffusion"]) == {**vars(d["diffusion"]), "direct_shadow": False}
-    with pytest.raises(ValueError, match="ablation = 'x'"):
-        ms_ablation("x")
+def test_the_frame_records_its_models(gl_ctx, tiny_storm):
+    """A named model's frame records what it ran: the diffusion's record says whether it gave the cloud's look
+    and how many air sources it placed."""
+    import scene
+    from fastpath.renderer import FastRenderer
+    r = FastRenderer(ctx=gl_ctx)
+    f = r.render(scene.with_fastpath(tiny_storm, multiple_scattering=scene.multiple_scattering_model("diffusion")),
+                 24, 18)
+    assert f.info["glow_multiple_scattering"]["model"] == "transport" and f.info["sky_multiple_scattering"]
+    assert f.info["cloud_diffusion"]["eye_emission"] is False and f.info["cloud_diffusion"]["air_sources"] == 16
+    assert f.info["truncation_km"] == 15.0

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import scene
-from fastpath import lod
-from fastpath.octree import build_octree, morton3
+from fastpath.paper import lod
+from fastpath.paper.octree import build_octree, morton3
 
 
 @pytest.fixture(scope="module")

@@ -2,8 +2,8 @@
 
 import pytest
 
-from fastpath import shaders
-from fastpath.shaders import ShaderError, preprocess, program
+from fastpath.core import programs as shaders
+from fastpath.core.programs import ShaderError, preprocess, program
 
 
 def test_version_stays_first_and_defines_follow():

@@ -18,7 +18,8 @@ def sunset_storm(tiny_scene):
 
 @pytest.mark.parametrize("ground", [False, True])
 def test_sky_pass_matches_oracle(gl_ctx, tiny_scene, ground):
-    from fastpath.sky import render_sky, sky_oracle
+    from fastpath.beyond.sky import render_sky
+    from fastpath.oracles.sky import sky_oracle
     over = {**SUNSET, "ground.enabled": ground, "camera.look_at": [0.0, 0.0, 0.8]}
     st = scene.build_storm(scene.with_overrides(tiny_scene, over))
     cam = st.scene.camera
@@ -31,7 +32,7 @@ def test_sky_pass_matches_oracle(gl_ctx, tiny_scene, ground):
 def test_sky_oracle_converges_to_the_quadrature(tiny_scene):
     """Without a sky the pass is the sun's single scattering, whose quadrature (split where the sun's exit
     face changes) is exact for the model: 64 midpoint steps are within 0.5 %."""
-    from fastpath.sky import sky_oracle
+    from fastpath.oracles.sky import sky_oracle
     from scene.camera import pixel_directions
     from scene.quadrature import single_scattering_sun
     s = scene.with_overrides(tiny_scene, {**SUNSET, "atmosphere.sky_radiance": [0.0, 0.0, 0.0],
@@ -44,7 +45,8 @@ def test_sky_oracle_converges_to_the_quadrature(tiny_scene):
 
 def test_sun_sky_depths_match_oracle(gl_ctx, sunset_storm):
     from fastpath.renderer import FastRenderer
-    from fastpath.sunlight import sun_sky_depth_oracle, sun_sky_depths
+    from fastpath.beyond.sunlight import sun_sky_depths
+    from fastpath.oracles.sunlight import sun_sky_depth_oracle
     r = FastRenderer(ctx=gl_ctx)
     march, _ = r.kernel(sunset_storm, "raymarch")
     c = r.octree(sunset_storm)[0].leaves.centres
@@ -65,7 +67,7 @@ def test_sun_source_term_formula(sunset_storm):
     """S_j^sun + S_j^sky against the formula written out for one metaball."""
     from scene.atmosphere import exit_distance
     from scene.optics import phase_hg
-    from fastpath.sunlight import sun_sky_source_term
+    from fastpath.beyond.sunlight import sun_sky_source_term
     c = np.array([[0.3, -0.2, 3.0]])
     eye = np.array([0.0, -8.0, 0.8])
     tau = np.array([[0.7], [1.9]])
@@ -113,7 +115,8 @@ def test_sky_pass_split_at_the_cloud_matches_oracle(gl_ctx, tiny_scene):
     """The pass split at the cloud's mean depth (the air nearer than t̄ whole, the rest and the sky times T_c)
     against :func:`sky_oracle` with the same (t̄, T_c); T_c = 1 is the unsplit pass, and a nearer t̄ lets
     less of the air through."""
-    from fastpath.sky import render_sky, sky_oracle
+    from fastpath.beyond.sky import render_sky
+    from fastpath.oracles.sky import sky_oracle
     st = scene.build_storm(scene.with_overrides(tiny_scene, {**SUNSET, "camera.look_at": [0.0, 0.0, 0.8]}))
     cam = st.scene.camera
     h, w = 30, 40
@@ -140,9 +143,9 @@ def test_sky_pass_split_at_the_cloud_matches_oracle(gl_ctx, tiny_scene):
 
 
 def test_air_radiance_from_a_point_matches_the_quadrature(tiny_scene):
-    """The pass's integral from any point (the sunlit air's light on the cloud, :mod:`fastpath.air_light`)
+    """The pass's integral from any point (the sunlit air's light on the cloud, :mod:`fastpath.beyond.air_light`)
     against the quadrature of the sun's single scattering."""
-    from fastpath.sky import air_radiance
+    from fastpath.beyond.sky import air_radiance
     from scene.quadrature import single_scattering_sun
     s = scene.with_overrides(tiny_scene, {**SUNSET, "atmosphere.sky_radiance": [0.0, 0.0, 0.0]})
     st = scene.build_storm(s)

@@ -1,4 +1,4 @@
-"""The sky's in-scattering table (fastpath.sky_light) against the slab's closed form, and its bilinear lookup."""
+"""The sky's in-scattering table (fastpath.beyond.sky_light) against the slab's closed form, and its bilinear lookup."""
 
 import numpy as np
 import pytest
@@ -12,7 +12,7 @@ from .test_sky import SUNSET
 def test_the_tables_mean_over_directions_is_the_slabs_closed_form(tiny_scene):
     """Averaged over the view direction, ∫ p dω = 1 leaves σ_s/(4π) ∫ e^{−σ_t ℓ} dω, which for a slab (the box's
     sides 300 km out) is ½ σ_s [E₂(σ_t(top − z)) + E₂(σ_t(z − bottom))]."""
-    from fastpath.sky_light import sky_table
+    from fastpath.beyond.sky_light import sky_table
     st = scene.build_storm(scene.with_overrides(tiny_scene, SUNSET))
     tab = sky_table(st, n_z=9, n_mu=257)
     mean = np.trapezoid(tab.K, tab.mu, axis=1) / 2.0
@@ -24,7 +24,7 @@ def test_the_tables_mean_over_directions_is_the_slabs_closed_form(tiny_scene):
 
 
 def test_a_ground_hides_the_sky_below(tiny_scene):
-    from fastpath.sky_light import sky_table
+    from fastpath.beyond.sky_light import sky_table
     open_ = sky_table(scene.build_storm(scene.with_overrides(tiny_scene, SUNSET)), n_z=8)
     ground = sky_table(scene.build_storm(scene.with_overrides(tiny_scene, {**SUNSET, "ground.enabled": True,
                                                                               "ground.extent": 300.0})), n_z=8)
@@ -36,7 +36,7 @@ def test_a_ground_hides_the_sky_below(tiny_scene):
 
 
 def test_lookup_is_bilinear_between_the_nodes(tiny_scene):
-    from fastpath.sky_light import sky_table
+    from fastpath.beyond.sky_light import sky_table
     tab = sky_table(scene.build_storm(scene.with_overrides(tiny_scene, SUNSET)), n_z=8, n_mu=9)
     np.testing.assert_allclose(tab.lookup(tab.z[3], tab.mu[5]), tab.K[3, 5], rtol=1e-12)
     zm, mm = 0.5 * (tab.z[3] + tab.z[4]), 0.5 * (tab.mu[5] + tab.mu[6])
@@ -45,6 +45,6 @@ def test_lookup_is_bilinear_between_the_nodes(tiny_scene):
 
 
 def test_sky_table_needs_a_bounded_atmosphere(tiny_storm):
-    from fastpath.sky_light import sky_table
+    from fastpath.beyond.sky_light import sky_table
     with pytest.raises(ValueError, match="atmosphere.bounded"):
         sky_table(tiny_storm)

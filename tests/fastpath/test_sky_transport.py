@@ -1,4 +1,4 @@
-"""The sunlight's higher orders in a bounded atmosphere (fastpath.sky_transport) and the sky pass that adds them."""
+"""The sunlight's higher orders in a bounded atmosphere (fastpath.beyond.sky_transport) and the sky pass that adds them."""
 
 import numpy as np
 import pytest
@@ -32,7 +32,7 @@ def _first_order_sky_exact(storm, src):
 
 
 def test_first_collisions_are_the_single_scattering_of_the_slab(tiny_scene):
-    from fastpath.sky_transport import sun_source
+    from fastpath.beyond.sky_transport import sun_source
     st = scene.build_storm(scene.with_overrides(tiny_scene, {**SUNSET, "sun.elevation_deg": 30.0}))
     src = sun_source(st, n_z=16, photons=200_000, first_order=True, sky=False)
     want = _first_order_exact(st, src)
@@ -44,7 +44,7 @@ def test_first_collisions_are_the_single_scattering_of_the_slab(tiny_scene):
 def test_the_skys_first_collisions_are_its_single_scattering(tiny_scene):
     """The sky's photons (cosine-distributed through the top and the open bottom) against the slab's closed form:
     the normalisation π L_sky per unit area each way."""
-    from fastpath.sky_transport import sun_source
+    from fastpath.beyond.sky_transport import sun_source
     st = scene.build_storm(scene.with_overrides(tiny_scene, {**SUNSET, "sun.elevation_deg": 30.0}))
     both = sun_source(st, n_z=16, photons=200_000, first_order=True)
     sun = sun_source(st, n_z=16, photons=200_000, first_order=True, sky=False)
@@ -56,7 +56,7 @@ def test_the_skys_first_collisions_are_its_single_scattering(tiny_scene):
 
 
 def test_the_skys_higher_orders_add_most_in_blue(tiny_scene):
-    from fastpath.sky_transport import sun_source
+    from fastpath.beyond.sky_transport import sun_source
     st = scene.build_storm(scene.with_overrides(tiny_scene, SUNSET))
     both, sun = sun_source(st, photons=50_000), sun_source(st, photons=50_000, sky=False)
     extra = (both.J - sun.J).sum(axis=0)
@@ -69,7 +69,7 @@ def test_the_skys_higher_orders_add_most_in_blue(tiny_scene):
 
 def test_higher_orders_are_positive_and_largest_where_the_direct_sun_is_weakest(tiny_scene):
     """At a 4° sun the direct light low in the air has crossed the most air; the diffuse light has not."""
-    from fastpath.sky_transport import sun_source
+    from fastpath.beyond.sky_transport import sun_source
     st = scene.build_storm(scene.with_overrides(tiny_scene, SUNSET))
     ms = sun_source(st, photons=100_000)
     single = _first_order_exact(st, ms)
@@ -80,7 +80,7 @@ def test_higher_orders_are_positive_and_largest_where_the_direct_sun_is_weakest(
 
 
 def test_a_ground_adds_the_light_it_reflects(tiny_scene):
-    from fastpath.sky_transport import sun_source
+    from fastpath.beyond.sky_transport import sun_source
     dark = scene.build_storm(scene.with_overrides(tiny_scene, {**SUNSET, "ground.enabled": True,
                                                               "ground.albedo": [0.0, 0.0, 0.0]}))
     bright = scene.build_storm(scene.with_overrides(tiny_scene, {**SUNSET, "ground.enabled": True,
@@ -91,8 +91,9 @@ def test_a_ground_adds_the_light_it_reflects(tiny_scene):
 
 @pytest.mark.parametrize("n_z", [64, 16])
 def test_sky_pass_with_the_higher_orders_matches_its_oracle(gl_ctx, tiny_scene, n_z):
-    from fastpath.sky import render_sky, sky_oracle
-    from fastpath.sky_transport import sun_source
+    from fastpath.beyond.sky import render_sky
+    from fastpath.oracles.sky import sky_oracle
+    from fastpath.beyond.sky_transport import sun_source
     st = scene.build_storm(scene.with_overrides(tiny_scene, {**SUNSET, "camera.look_at": [0.0, 0.0, 0.8]}))
     src = sun_source(st, n_z=n_z, photons=50_000)
     cam = st.scene.camera
@@ -104,7 +105,7 @@ def test_sky_pass_with_the_higher_orders_matches_its_oracle(gl_ctx, tiny_scene, 
 
 
 def test_sun_source_needs_a_sun(tiny_storm, tiny_scene):
-    from fastpath.sky_transport import sun_source
+    from fastpath.beyond.sky_transport import sun_source
     with pytest.raises(ValueError, match="sun.enabled"):
         sun_source(tiny_storm)
     with pytest.raises(ValueError, match=r"n_z = 512: must be in \[8, 256\]"):
@@ -116,7 +117,7 @@ def test_renderer_adds_the_sunlight_higher_orders_to_the_sky_layer(gl_ctx, tiny_
     st = scene.build_storm(scene.with_overrides(tiny_scene, SUNSET))
     r = FastRenderer(ctx=gl_ctx)
     plain = r.render(st, 32, 24)
-    ms = r.render(st, 32, 24, sky_ms=True)
+    ms = r.render(scene.with_fastpath(st, multiple_scattering=scene.MultipleScatteringSettings(sky=True)), 32, 24)
     assert ms.info["sky_multiple_scattering"] and not plain.info["sky_multiple_scattering"]
     assert np.all(ms.layers["sky"] >= plain.layers["sky"]) and ms.layers["sky"].sum() > 1.05 * plain.layers["sky"].sum()
     assert np.array_equal(ms.layers["strokes"], plain.layers["strokes"])

@@ -1,4 +1,4 @@
-"""The cloud's shadow on each source's direct glow (fastpath.source_shadow): the octahedral maps, their optical
+"""The cloud's shadow on each source's direct glow (fastpath.beyond.source_shadow): the octahedral maps, their optical
 depths and mean extinction distances against a slab's closed forms, the ray mean against its exact form, and
 the GL pass (glow_splat.frag's DIRECT_SHADOW) against the NumPy oracle."""
 
@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from fastpath.source_shadow import (ShadowMaps, build_shadow_maps, exact_mean_visibility, mean_visibility,
+from fastpath.beyond.source_shadow import (ShadowMaps, build_shadow_maps, exact_mean_visibility, mean_visibility,
                                     octahedral_decode, octahedral_directions, octahedral_encode, sample_maps,
                                     solid_angle_shadowed)
 
@@ -65,10 +65,10 @@ def test_maps_of_a_source_below_a_slab_match_its_closed_forms():
 
 def test_the_maps_solid_angle_matches_the_closed_form_and_the_fibonacci_estimate():
     """The map's Ω = ∫ (1 − e^{−τ_∞}) dω of a source under the slab: 2π ∫ (1 − e^{−σ(Z1−Z0)/μ}) dμ over the
-    directions that reach the slab inside the box (μ > 1/50), and fastpath.cloud_diffusion's estimate on
+    directions that reach the slab inside the box (μ > 1/50), and fastpath.beyond.cloud_diffusion's estimate on
     4096 Fibonacci directions. The map's texels on the horizon make an O(1/N) error (measured: −7 % at
     N = 16, −2.2 % at 32, −0.04 % at 64)."""
-    from fastpath.cloud_diffusion import captured_solid_angle
+    from fastpath.beyond.cloud_diffusion import captured_solid_angle
     pos = np.array([[0.0, 0.0, 0.0]])
     om = solid_angle_shadowed(build_shadow_maps(pos, BOUNDS, slab_depth, 1.0, size=64, segments=2))
     mu = (np.arange(200000) + 0.5) / 200000
@@ -99,7 +99,7 @@ def test_mean_visibility_is_one_without_a_cloud_and_matches_the_exact_mean(tiny_
     A, E = np.meshgrid(az, el)
     dirs = np.stack([np.sin(A) * np.cos(E), np.cos(A) * np.cos(E), np.sin(E)], axis=-1)
     T = 15.0
-    from fastpath.glow_table import build_table
+    from fastpath.paper.glow_table import build_table
     tab = build_table(air, T, 128, 128)
     empty = ShadowMaps(tau=np.zeros((3, 16, 16)), depth=np.full((3, 16, 16), 100.0))
     np.testing.assert_allclose(mean_visibility(empty, tab, pos, eye, dirs), 1.0)
@@ -114,13 +114,13 @@ def test_mean_visibility_is_one_without_a_cloud_and_matches_the_exact_mean(tiny_
 def test_the_gl_pass_multiplies_each_sources_glow_by_the_oracles_mean(gl_ctx, tiny_storm):
     """GlowSplat with a shadow: per source, the shadowed glow over the unshadowed one is the NumPy V̄ at the
     coarse pixels' centres, upsampled bilinearly. Measured on llvmpipe: 2.3e-6 at most; the bound, 2e-3, is what
-    a texture unit with 8-bit filter weights (some GPUs, see fastpath.glow) may give between texels whose V̄
+    a texture unit with 8-bit filter weights (some GPUs, see fastpath.paper.glow) may give between texels whose V̄
     differs by 0.5."""
     from dataclasses import replace
 
-    from fastpath.gl_util import float_target, read_rgb
-    from fastpath.glow import GlowSplat, ShadowedGlow, coarse_size, upsample
-    from fastpath.glow_table import build_table
+    from fastpath.core.gl_util import float_target, read_rgb
+    from fastpath.paper.glow import GlowSplat, ShadowedGlow, coarse_size, upsample
+    from fastpath.paper.glow_table import build_table
     from scene.camera import pixel_directions
     ctx = gl_ctx
     W, H, s = 64, 48, 4
@@ -156,8 +156,8 @@ def test_the_gl_pass_multiplies_each_sources_glow_by_the_oracles_mean(gl_ctx, ti
 
 
 def test_the_shadowed_glow_needs_its_target_and_matching_maps(gl_ctx, tiny_storm):
-    from fastpath.glow import GlowSplat, ShadowedGlow
-    from fastpath.glow_table import build_table
+    from fastpath.paper.glow import GlowSplat, ShadowedGlow
+    from fastpath.paper.glow_table import build_table
     tab = build_table(tiny_storm.air, 5.0, 16, 16)
     maps = ShadowMaps(tau=np.zeros((1, 4, 4)), depth=np.ones((1, 4, 4)))
     pos, power = np.zeros((2, 3)), np.ones((2, 3))
@@ -181,7 +181,7 @@ def test_the_diffuse_shadow_keeps_the_mean_visibility_and_blurs_the_edge():
     isotropic factor keeps) is kept within 0.5 % (measured 2e-6); a hemisphere's sharp edge becomes a ramp
     (measured with g = 0.7: 0.46 just inside the shadow, 0.63 just outside, 0.10 under the zenith, 0.92 at the
     nadir: the HG spread's tails are long)."""
-    from fastpath.source_shadow import (ShadowMaps, diffuse_shadow_maps, octahedral_directions,
+    from fastpath.beyond.source_shadow import (ShadowMaps, diffuse_shadow_maps, octahedral_directions,
                                         texel_solid_angles)
     n = 32
     d = octahedral_directions(n)
@@ -209,8 +209,8 @@ def test_splats_sharing_a_program_each_draw_with_their_own_camera_and_table(gl_c
     99.8 % of the pixels off, by up to 106 %); the renderer's tiny frame at 180 px, 2.2 % of its peak at a pixel)."""
     from dataclasses import replace
 
-    from fastpath.glow import ShadowedGlow, render_glow_frame
-    from fastpath.glow_table import build_table
+    from fastpath.paper.glow import ShadowedGlow, render_glow_frame
+    from fastpath.paper.glow_table import build_table
     W, H, s = 64, 48, 4
     cam = replace(tiny_storm.scene.camera, width=W, height=H)
     pos = np.array([[0.3, 0.0, 0.4], [-0.8, 0.5, 1.2]])

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import scene
-from fastpath.strokes import render_strokes
+from fastpath.paper.strokes import render_strokes
 from scene.strokes import Segments
 
 CAM = scene.CameraSpec(position=(0.0, -5.0, 0.0), look_at=(0.0, 0.0, 0.0), fov_deg=40.0, width=200, height=150)

@@ -1,4 +1,4 @@
-"""The cloud's shadow on the sunlit air (fastpath.sun_shadow): the deep shadow map against the closed-form line
+"""The cloud's shadow on the sunlit air (fastpath.beyond.sun_shadow): the deep shadow map against the closed-form line
 integrals of the metaball field, and the sky pass that reads it against its NumPy oracle."""
 
 import numpy as np
@@ -17,8 +17,8 @@ def sunset_storm(tiny_scene):
 def test_the_map_holds_the_optical_depth_toward_the_sun(sunset_storm):
     """τ_c(x) from the map against Eq. (10)'s exact line integral from x to the cloud's bounds along ω_s
     (:func:`scene.field.line_integral`), at random points of the cloud's box."""
-    from fastpath.sun_shadow import sun_shadow_map
-    from fastpath.sunlight import ray_ends
+    from fastpath.beyond.sun_shadow import sun_shadow_map
+    from fastpath.beyond.sunlight import ray_ends
     from scene.field import line_integral
     st = sunset_storm
     m = sun_shadow_map(st)
@@ -39,7 +39,7 @@ def test_the_map_holds_the_optical_depth_toward_the_sun(sunset_storm):
 
 
 def test_the_map_casts_no_shadow_on_the_sun_side_nor_beside_the_cloud(sunset_storm):
-    from fastpath.sun_shadow import sun_shadow_map
+    from fastpath.beyond.sun_shadow import sun_shadow_map
     m = sun_shadow_map(sunset_storm)
     lo, hi = sunset_storm.field.bounds()
     centre = 0.5 * (lo + hi)
@@ -51,7 +51,7 @@ def test_the_map_casts_no_shadow_on_the_sun_side_nor_beside_the_cloud(sunset_sto
 
 
 def test_the_map_refuses_bad_input(tiny_storm, sunset_storm):
-    from fastpath.sun_shadow import sun_shadow_map
+    from fastpath.beyond.sun_shadow import sun_shadow_map
     with pytest.raises(ValueError, match="sun.enabled"):
         sun_shadow_map(tiny_storm)
     with pytest.raises(ValueError, match=r"h = 0.0: must be > 0 km"):
@@ -63,8 +63,9 @@ def test_the_map_refuses_bad_input(tiny_storm, sunset_storm):
 def test_sky_pass_with_the_shadow_matches_its_oracle(gl_ctx, tiny_scene):
     """The GL pass samples the map as a trilinear 3D texture; the oracle interpolates the same nodes in float64.
     The shadowed air is darker, and nowhere brighter."""
-    from fastpath.sky import render_sky, sky_oracle
-    from fastpath.sun_shadow import sun_shadow_map
+    from fastpath.beyond.sky import render_sky
+    from fastpath.oracles.sky import sky_oracle
+    from fastpath.beyond.sun_shadow import sun_shadow_map
     # the camera looks across the cloud's shadow: the sun behind it, low
     over = {**SUNSET, "sun.azimuth_deg": 90.0, "camera.look_at": [0.0, 0.0, 0.8]}
     st = scene.build_storm(scene.with_overrides(tiny_scene, over))

@@ -27,7 +27,7 @@ def _path_traced(storm, vol, spp, seed, *, max_depth=None, sampling="product", o
 
 
 def _light_traced(integ, storm, photons, batches, seed, *, max_depth, partition, near=0.0, width=16, height=12):
-    from groundtruth.light_tracing import PinholeSplat, trace_photons
+    from groundtruth.estimators.light_tracing import PinholeSplat, trace_photons
     splat = PinholeSplat(storm.scene.camera, width, height)
     imgs = np.stack([trace_photons(integ, splat, photons, seed + b, max_depth=max_depth, partition=partition,
                                    near=near) for b in range(batches)])
@@ -40,7 +40,7 @@ def test_pinhole_projection_inverts_the_camera_rays(mitsuba_variant, tiny_scene)
     import mitsuba as mi
 
     from groundtruth.backend import use_variant
-    from groundtruth.light_tracing import PinholeSplat
+    from groundtruth.estimators.light_tracing import PinholeSplat
     from scene.camera import camera_frame, directions_at
     use_variant(mitsuba_variant)
     cam = scene.with_overrides(tiny_scene, {"camera.width": 16, "camera.height": 12}).camera
@@ -65,7 +65,7 @@ def test_pinhole_projection_inverts_the_camera_rays(mitsuba_variant, tiny_scene)
 
 
 def test_near_distance():
-    from groundtruth.light_tracing import near_distance
+    from groundtruth.estimators.light_tracing import near_distance
     assert near_distance([0, -8, 0.8], [-2, -2, 1.5], [2, 2, 5.5]) == pytest.approx(0.5 * math.hypot(6, 0.7))
     assert near_distance([0, 0, 3], [-2, -2, 1.5], [2, 2, 5.5]) == 0.0
 
@@ -95,7 +95,7 @@ def test_hybrid_matches_the_path_tracer(mitsuba_variant, tiny_scene, depth):
     against the product path tracer, every path, cloud and air, on a cloud thin enough (κ = 1 km⁻¹) for
     the path tracer to converge: any path counted twice or missed shows here."""
     from groundtruth.backend import use_variant
-    from groundtruth.light_tracing import near_distance
+    from groundtruth.estimators.light_tracing import near_distance
     use_variant(mitsuba_variant)
     storm, vol = _setup(tiny_scene, {"cloud.kappa": 1.0})
     near = near_distance(storm.scene.camera.position, vol.lo, vol.hi)
@@ -119,7 +119,7 @@ def test_directed_sampling_matches_the_product_sampler(mitsuba_variant, tiny_sce
 
 def test_hybrid_reference_pass_without_a_cloud_is_the_path_tracer(mitsuba_variant, tiny_scene):
     from groundtruth.backend import use_variant
-    from groundtruth.light_tracing import add_light_traced
+    from groundtruth.estimators.light_tracing import add_light_traced
     use_variant(mitsuba_variant)
     storm, vol = _setup(tiny_scene, {"cloud.generator": "none"})
     m1, var, integ = _path_traced(storm, vol, 4, 3, max_depth=-1, sampling="hybrid")

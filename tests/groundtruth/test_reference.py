@@ -47,10 +47,14 @@ def test_render_is_cached_and_resumes_after_a_kill(mitsuba_variant, small):
     assert not np.allclose(a, b)
 
 
-def test_missing_reference_names_the_command(small):
+def test_missing_reference_names_its_key_and_the_verbs_add_the_command(small):
+    from experiments.references import reference as verbs_reference
     storm, settings, _ = small
     with pytest.raises(MissingReference) as err:
-        reference(storm, settings, scene_ref="tiny", allow_render=False)
+        reference(storm, settings, allow_render=False)
+    assert err.value.key == settings.key(storm.physical_hash) and err.value.command is None
+    with pytest.raises(MissingReference) as err:
+        verbs_reference(storm, settings, scene_ref="tiny", allow_render=False)
     assert "python -m experiments render tiny --renderer groundtruth" in err.value.command
     assert "--spp 16" in err.value.command and "--width 16" in err.value.command
 
@@ -70,7 +74,8 @@ def test_cuda_variant_without_a_gpu_is_a_clear_error():
 
 
 def test_the_key_tells_the_equiangular_estimators_apart():
-    from groundtruth.reference import ReferenceSettings, make_command
+    from experiments.references import make_command
+    from groundtruth.reference import ReferenceSettings
     prod = ReferenceSettings(integrator="equiangular")
     first = ReferenceSettings(integrator="equiangular", sampling="kulla")
     assert prod.key("h") == "h-single-equiangular.product-256spp-64x48-s0"

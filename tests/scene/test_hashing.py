@@ -23,7 +23,7 @@ def test_hash_is_stable_across_a_toml_round_trip(fig5_scene):
 @pytest.mark.parametrize("path,value", [
     ("camera.width", 65), ("air.density", 1.01), ("cloud.seed", 3), ("cloud.kappa", 10.5),
     ("strokes.0.seed", 2), ("strokes.0.color", [1.0, 0.5, 0.8]), ("sources.count", 11),
-    ("render.epsilon", 0.3), ("render.table_size", 32),
+    ("fastpath.epsilon", 0.3), ("fastpath.table_size", 32),
 ])
 def test_any_field_changes_the_hash(tiny_scene, path, value):
     assert scene.scene_hash(scene.with_overrides(tiny_scene, {path: value})) != scene.scene_hash(tiny_scene)
@@ -49,6 +49,6 @@ def test_file_clouds_hash_their_content_not_their_path(tmp_path):
 
 def test_physical_hash_ignores_fast_path_settings(tiny_scene):
     from scene.hashing import physical_hash
-    tuned = scene.with_overrides(tiny_scene, {"render.epsilon": 0.5, "render.table_size": 32, "name": "x"})
+    tuned = scene.with_overrides(tiny_scene, {"fastpath.epsilon": 0.5, "fastpath.table_size": 32, "name": "x"})
     assert physical_hash(tuned) == physical_hash(tiny_scene)
     assert physical_hash(scene.with_overrides(tiny_scene, {"air.density": 2.0})) != physical_hash(tiny_scene)

@@ -49,14 +49,14 @@ BAD = [
     ("strokes.0.direction", [0.0, 0.0, 0.0], "non-zero"),
     ("strokes.0.start", [0.0, 0.0, -1.0], "stop_z"),
     ("sources.count", 0, "integer"),
-    ("render.table_size", 4, "[8, 4096]"),
-    ("render.truncation", 0.0, "(0, 1000]"),
-    ("render.epsilon", -0.1, "[0, 1e+12]"),
-    ("render.transmittance", "exact", "one of"),
-    ("render.c_dist", -1.0, "(0, 1)"),
-    ("render.c_ang_deg", 200.0, "[0, 180]"),
-    ("render.spp", 0, "integer"),
-    ("render.lod", "yes", "true or false"),
+    ("fastpath.table_size", 4, "[8, 4096]"),
+    ("fastpath.truncation", 0.0, "(0, 1000]"),
+    ("fastpath.epsilon", -0.1, "[0, 1e+12]"),
+    ("fastpath.transmittance", "exact", "one of"),
+    ("fastpath.impostors.c_dist", -1.0, "(0, 1)"),
+    ("fastpath.impostors.c_ang_deg", 200.0, "[0, 180]"),
+    ("reference.spp", 0, "integer"),
+    ("fastpath.lod", "yes", "true or false"),
     ("name", "a b", "without"),
 ]
 
@@ -91,5 +91,5 @@ def test_a_scene_needs_a_stroke():
 
 
 def test_valid_values_pass(tiny_scene):
-    s = scene.with_overrides(tiny_scene, {"camera.fov_deg": 179.0, "render.epsilon": 0.0, "cloud.g": 0.0})
+    s = scene.with_overrides(tiny_scene, {"camera.fov_deg": 179.0, "fastpath.epsilon": 0.0, "cloud.g": 0.0})
     assert s.camera.fov_deg == 179.0

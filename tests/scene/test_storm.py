@@ -38,14 +38,16 @@ def test_fig6_presets_carry_their_strokes_and_colours():
     np.testing.assert_allclose(got / got.max(), want / want.max(), rtol=1e-9)
 
 
-def test_with_render_shares_the_physics(tiny_storm):
+def test_with_fastpath_shares_the_physics(tiny_storm):
     import pytest
 
     import scene
-    st = scene.with_render(tiny_storm, {"render.truncation": 15.0})
-    assert st.scene.render.truncation == 15.0 and st.physical_hash == tiny_storm.physical_hash
+    st = scene.with_fastpath(tiny_storm, truncation=15.0)
+    assert st.scene.fastpath.truncation == 15.0 and st.physical_hash == tiny_storm.physical_hash
     assert st.hash != tiny_storm.hash and st.hash == scene.scene_hash(st.scene)
     assert st.field is tiny_storm.field and st.sources is tiny_storm.sources
     assert st.physical_hash == scene.build_storm(st.scene).physical_hash
-    with pytest.raises(ValueError, match="render"):
-        scene.with_render(tiny_storm, {"air.density": 2.0})
+    with pytest.raises(scene.SceneError, match="truncation"):
+        scene.with_fastpath(tiny_storm, truncation=0.0)
+    with pytest.raises(TypeError):
+        scene.with_fastpath(tiny_storm, density=2.0)  # not a fast-path setting

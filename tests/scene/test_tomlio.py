@@ -58,4 +58,4 @@ def test_relative_cloud_path_resolves_against_the_scene_file(tmp_path):
 def test_defaults_fill_missing_fields():
     s = scene.loads("")
     assert s == scene.Scene()
-    assert to_dict(s)["render"]["table_size"] == 128
+    assert to_dict(s)["fastpath"]["table_size"] == 128

@@ -1,0 +1,41 @@
+"""The verbs' references: the stored-reference root, and the command that makes a missing reference.
+
+Stored references (those of the error-regression tests, kept in the repository) live in
+``$TESTBED_REFERENCES`` if set, else ``tests/references`` in the current working directory (the CLI's
+``--references`` sets it).
+"""
+
+from __future__ import annotations
+
+import os
+import shlex
+from pathlib import Path
+
+from groundtruth.reference import MissingReference, Reference, ReferenceSettings  # noqa: F401 (for the verbs)
+from groundtruth.reference import reference as _reference
+from scene import Storm
+
+
+def stored_root() -> Path:
+    """The folder of stored references: ``$TESTBED_REFERENCES``, else ``tests/references`` here."""
+    return Path(os.environ.get("TESTBED_REFERENCES") or Path.cwd() / "tests" / "references")
+
+
+def make_command(scene_ref: str, s: ReferenceSettings) -> str:
+    """The CLI command that renders this reference into the cache."""
+    return shlex.join(["python", "-m", "experiments", "render", scene_ref, "--renderer", "groundtruth",
+                       "--integrator", s.integrator,
+                       *(["--sampling", s.sampling] if s.integrator == "equiangular" and s.sampling != "product" else []),
+                       "--scattering", s.scattering, "--spp", str(s.spp), "--passes", str(s.passes),
+                       "--seed", str(s.seed), "--width", str(s.width), "--height", str(s.height)])
+
+
+def reference(storm: Storm, settings: ReferenceSettings, *, scene_ref: str | None = None,
+              allow_render: bool = True, progress: bool = True, executor=None) -> Reference:
+    """:func:`groundtruth.reference.reference` with the stored references and, for a missing one, the command
+    that makes it (``scene_ref``: the verb's SCENE argument)."""
+    try:
+        return _reference(storm, settings, stored=stored_root(), allow_render=allow_render, progress=progress,
+                          executor=executor)
+    except MissingReference as e:
+        raise MissingReference(e.key, make_command(scene_ref or f"<{storm.scene.name}.toml>", settings)) from None

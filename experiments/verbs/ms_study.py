@@ -1,0 +1,40 @@
+"""``ms-study``: the fast path's multiple-scattering models (octaves, transport, diffusion) against the multiple-scattering reference."""
+
+from __future__ import annotations
+
+from .. import cliargs as A
+from .common import out_dir, resolution, resolve, results_root, scene_arg, user_errors
+
+
+def run(args) -> int:
+    from ..ms_study import run
+    s = resolve(args)
+    w, h = resolution(args, s)
+    out = out_dir(args, results_root() / "ms-study" / s.name)
+    with user_errors(ValueError):
+        run(s, out, w, h, args.spp_multiple, args.spp_single, args.integrator, args.render_reference, args.scene,
+            args.grid, args.timing_width, args.repeats, args.force, device=args.gl_device, glow_grid=args.glow_grid,
+            sampling=args.sampling)
+    print(f"wrote {out / 'study.json'}")
+    return 0
+
+
+def add_options(sp) -> None:
+    scene_arg(sp)
+    sp.add_argument("--width", type=A.pixels, default=64)
+    sp.add_argument("--height", type=A.pixels)
+    sp.add_argument("--spp-multiple", type=A.spp, default=256, help="spp of the multiple-scattering reference")
+    sp.add_argument("--spp-single", type=A.spp, default=1024, help="spp of the single-scattering reference")
+    sp.add_argument("--integrator", choices=("volpath", "equiangular"), default="equiangular",
+                    help="the multiple-scattering reference's integrator")
+    sp.add_argument("--sampling", choices=("product", "directed", "hybrid"), default="product",
+                    help="the equiangular multiple-scattering reference's estimator (hybrid: light tracing "
+                         "through the cloud, groundtruth.estimators.light_tracing)")
+    sp.add_argument("--grid", action="store_true", help="also every octave setting of the grid (N, a, b, c)")
+    sp.add_argument("--glow-grid", action="store_true", help="also the octave sum on the air's glow, over its grid")
+    sp.add_argument("--timing-width", type=A.pixels, default=720, help="width of the timed frames")
+    sp.add_argument("--repeats", type=A.repeats, default=3)
+    sp.add_argument("--render-reference", action="store_true", help="render a reference that is not cached")
+    sp.add_argument("--force", action="store_true", help="redo a finished study")
+    sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
+    sp.add_argument("--out", help="output directory (default results/ms-study/NAME)")

@@ -1,0 +1,106 @@
+"""``sampling = "hybrid"``: the path tracer's share of a partition of the point lights' paths (light tracing
+has the rest).
+
+The point lights' image is an integral over paths eye → x₁ → … → x_n → light, and the scattering
+coefficient at each vertex is the sum of the air's and the cloud's; expanding the product of those sums
+labels every vertex *air* or *cloud*. This path tracer (directed sampling, :mod:`.directed`, at air vertices)
+counts the labelled paths whose first vertex x₁ lies within D (``near``, km) of the eye, and beyond D those
+whose vertices are all air; the light tracer (:mod:`.light_tracing`) counts the rest, those with a cloud
+vertex and x₁ at D or farther. Each labelled path is counted once, so the sum is unbiased for any D ≥ 0.
+The sun's and the sky's paths are all this tracer's. Why: a thundercloud is optically thick and lit from
+next to it, so camera paths must random-walk through it before a next event finds its lit side, while
+photons from the sources start where the cloud is lit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import drjit as dr
+import mitsuba as mi
+
+from .directed import DirectedIntegrator
+from .shared import roulette, sample_hg
+
+
+class HybridIntegrator(DirectedIntegrator):
+    """Property ``near``: the split distance D, km (0 by default; :func:`.light_tracing.near_distance`)."""
+
+    sampling = "hybrid"
+
+    def __init__(self, props=None):
+        props = props if props is not None else mi.Properties()
+        super().__init__(props)
+        self.near = float(props.get("near", 0.0))
+
+    @dr.syntax
+    def sample(self, scene, sampler, ray, medium=None, active=True):
+        """The walk of :class:`~.path.PathTracer` with labelled vertices (:meth:`sample_component`). The labels
+        so far: ``pure`` (every vertex air) and ``t_full`` (the distance on the segment below which the whole
+        σ_s p is this tracer's: D on the eye's segment, then ∞ if x₁ lies within D of the eye, else 0)."""
+        o, d, L, act, limit = self._begin(ray, sampler, active)
+        beta = mi.Color3f(1.0)
+        depth = mi.UInt32(0)
+        pure = mi.Bool(True)
+        t_full = mi.Float(self.near)
+        while act:
+            tg = self.medium.ground_t(o, d)
+            te = self.medium.air_exit(o, d)
+            L[act] += beta * self._estimate(o, d, sampler, act, tg, te, (t_full, pure))
+            act &= depth + 3 <= limit
+            t, w_null, surf, act = self.medium.next_vertex(o, d, sampler, act, tg, te)
+            x = o + t * d
+            sig_t = self.medium.extinction(o, d, t, x, act)
+            _, sig_s, sc = self.medium.scattering(x, 0.0, act)
+            wn, cos, weight, cloud = self.sample_component(x, d, sig_s, sc, sampler, act & ~surf, directed=True)
+            beta[act & ~surf] *= w_null * weight / dr.mean(sig_t)
+            pure &= ~cloud
+            t_full[act & (depth == 0)] = dr.select(t < self.near, dr.inf, 0.0)
+            if dr.hint(not (self.medium.has_sun or self.medium.has_sky), mode="scalar"):
+                act &= pure | (t_full > 0.0)  # nothing of this path is left for this tracer
+            if dr.hint(self.medium.has_ground, mode="scalar"):
+                x = self.medium.onto_ground(x, surf)
+                wn, beta = self.medium.bounce(wn, beta, w_null, surf, sampler)
+            o[act] = x
+            d[act] = wn
+            depth[act] += 1
+            beta, act = roulette(beta, depth, act, sampler, self.rr_depth)
+        return mi.Spectrum(L), mi.Bool(True), []
+
+    def _share(self, x, t, cos, val, ok, tg, labels):
+        """This tracer's part of the point lights' σ_s p at x = o + t d: the whole where t < t_full, beyond it
+        the air's σ_s,air p_air alone on the paths still all air (``pure``), else none; the ground (an air
+        vertex) likewise."""
+        t_full, pure = labels
+        val_air, _ = self.medium.scattering_parts(x, cos, ok)
+        val = dr.select(t < t_full, val, dr.select(pure, val_air, 0.0))
+        g_scale = dr.select(pure | (tg < t_full), 1.0, 0.0)
+        return val, ok & dr.any(val > 0.0), g_scale
+
+    def sample_component(self, x, d, sig_s, sc, sampler, active, directed: bool):
+        """A scattering component and a direction from it (a labelled vertex): (ω, cos θ, weight σ_s,comp
+        p_comp / pdf per channel, cloud?).
+
+        The cloud's lobe with probability p_c = σ̄_s,c / σ̄_s (weight σ_s,c / p_c: its phase cancels), else the
+        air's: its mixture phase, mixed with the light-directed density when ``directed`` (the light tracer's
+        walk is not), weight σ_s,air p_air / ((1 − p_c) pdf). Both weights are bounded."""
+        med = self.medium
+        inv = dr.select(sig_s > 0, dr.rcp(sig_s), 0.0)
+        p_c = dr.mean(sc * inv)
+        cloud = active & (sampler.next_1d(active) < p_c)
+        air = active & ~cloud
+        sig_air = sig_s - sc
+        if directed:
+            w, cos, pdf = self._sample_direction(x, d, sig_air, mi.Color3f(0.0), sampler, air)
+        else:
+            w, cos, pdf = med.sample_phase(d, sig_air, mi.Color3f(0.0), sampler, air)
+        if med.has_cloud:
+            v = sampler.next_1d(cloud)
+            phi = 2.0 * math.pi * sampler.next_1d(cloud)
+            cos_c = sample_hg(med.g_c, v)
+            sin_c = dr.safe_sqrt(1.0 - cos_c * cos_c)
+            w[cloud] = mi.Frame3f(d).to_world(mi.Vector3f(sin_c * dr.cos(phi), sin_c * dr.sin(phi), cos_c))
+            cos[cloud] = cos_c
+        val_air, _ = med.scattering_parts(x, cos, air)
+        weight = dr.select(cloud, sc / dr.maximum(p_c, 1e-30), val_air / dr.maximum((1.0 - p_c) * pdf, 1e-30))
+        return w, cos, dr.select(active, weight, 0.0), cloud

@@ -1,0 +1,229 @@
+"""Light tracing of the point lights' paths that scatter in the cloud: the hybrid reference's second half.
+
+Why: a thundercloud is optically thick, scatters nearly all the light it meets (albedo ≈ 1), and is lit by
+sources next to it. A camera path must random-walk through the cloud until one of its next-event estimates
+finds the lit side, so the equiangular path tracer's multiple-scattering estimate has a heavy tail. Photons
+started at the sources enter the cloud where it is lit, and every vertex of their walk connects to the
+pinhole: the walk is where the light is.
+
+The estimator (Veach 1997, §10.2, light tracing; for media Pauly et al. 2000). A photon leaves light k,
+chosen with probability P(k) ∝ Ī_k, in a uniform direction with power β = 4π I_k / P(k) (W, per channel).
+Delta tracking (:meth:`~.shared.Medium.collide`) finds its real collisions; at each collision x, the
+intensity it scatters toward the eye, β w σ_s p(ω·ω_eye) / σ̄_t (W sr⁻¹; w the spectral null-collision
+weight, σ̄_t the channel mean of σ_t), reaches the pinhole through T(x, eye), and lands in the pixel
+containing x's projection with the box filter's density: the pixel's value is the mean radiance over its
+area on the image plane at focal distance 1, so an intensity I at distance r seen at angle θ from the
+optical axis adds I T / (r² A_pix cos³ θ) (W km⁻² sr⁻¹, A_pix the pixel's area on that plane). The
+Lambertian ground adds β (ρ/π) cos θ_o at its hits. A ground hit or a real collision continues the walk as
+the path tracer's does (cosine or phase sampling, the same Russian roulette).
+
+The partition (what makes the hybrid unbiased; :mod:`.hybrid`). Every vertex of a path is labelled *air*
+or *cloud* by the component of σ_s it scatters by. The path tracer (``sampling = "hybrid"``,
+:class:`~.hybrid.HybridIntegrator`) counts the paths whose first vertex x₁ lies within D of the eye (every
+label), and beyond D those whose vertices are all air, and the sun's and sky's. This tracer counts the
+rest: x₁ (the vertex it connects to the eye) at D or farther, and at least one cloud vertex. Its walk draws
+labels as the path tracer's does (:meth:`~.hybrid.HybridIntegrator.sample_component`), without the
+light-directed part; a connection takes the whole σ_s p once the photon has a cloud vertex, and the cloud's
+σ_s,c p_c alone before.
+
+D (:func:`near_distance`) keeps the eye's neighbourhood on the camera's side, where light tracing's 1/r² has
+an infinite variance; any D ≥ 0 is unbiased. A pass traces one photon per camera sample, in
+:data:`LT_BATCHES` batches whose spread gives its variance.
+
+Checked against the path tracer, per pixel and on the image sum (tests/groundtruth/test_light_tracing.py):
+the photons' single scattering of the cloud; the hybrid at orders ≤ 2 and at every order on a cloud thin
+enough for the path tracer to converge.
+"""
+
+from __future__ import annotations
+
+import math
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+
+from scene.camera import CameraSpec, camera_frame
+
+from .shared import INV_PI, roulette
+
+
+class PinholeSplat:
+    """The pinhole's projection and importance for a width × height image of ``camera``."""
+
+    def __init__(self, camera: CameraSpec, width: int, height: int):
+        fr = camera_frame(camera)
+        self.eye = mi.ScalarPoint3f(*[float(v) for v in fr.origin])
+        self.f = mi.ScalarVector3f(*[float(v) for v in fr.forward])
+        self.r = mi.ScalarVector3f(*[float(v) for v in fr.right])
+        self.u = mi.ScalarVector3f(*[float(v) for v in fr.up])
+        self.width, self.height = int(width), int(height)
+        # the vertical fov is the camera's; the horizontal extent is the film's aspect (as Mitsuba's sensor)
+        self.ty = fr.tan_half_fov
+        self.tx = fr.tan_half_fov * self.width / self.height
+        # a pixel's area on the image plane at focal distance 1
+        self.a_pix = (2.0 * self.tx / self.width) * (2.0 * self.ty / self.height)
+
+    def project(self, x, active):
+        """(pixel index, unit direction x → eye, distance, importance 1 / (r² A_pix cos³ θ), inside)."""
+        v = x - self.eye
+        z = dr.dot(v, self.f)
+        r = dr.norm(v)
+        safe_z = dr.maximum(z, 1e-12)
+        sx = dr.dot(v, self.r) / safe_z
+        sy = dr.dot(v, self.u) / safe_z
+        px = (sx / self.tx + 1.0) * (0.5 * self.width)
+        py = (1.0 - sy / self.ty) * (0.5 * self.height)
+        inside = active & (z > 0.0) & (px >= 0.0) & (px < self.width) & (py >= 0.0) & (py < self.height)
+        ix = dr.clip(mi.Int32(dr.floor(px)), 0, self.width - 1)
+        iy = dr.clip(mi.Int32(dr.floor(py)), 0, self.height - 1)
+        idx = mi.UInt32(iy * self.width + ix)
+        cos = z / dr.maximum(r, 1e-12)
+        imp = dr.rcp(dr.maximum(r * r * self.a_pix * cos * cos * cos, 1e-30))
+        to_eye = -v / dr.maximum(r, 1e-12)
+        return idx, to_eye, r, imp, inside
+
+
+class _Image:
+    """The splat target, held by an object so that a symbolic loop scatters into it instead of carrying it."""
+
+    def __init__(self, n: int):
+        self.data = dr.zeros(mi.Float, n)
+
+
+def trace_photons(integ, splat: PinholeSplat, n_photons: int, seed: int, *, max_depth: int = -1,
+                  partition: bool = True, near: float = 0.0) -> np.ndarray:
+    """One batch of ``n_photons`` photons from the point lights: the (H, W, 3) image (W km⁻² sr⁻¹) of the
+    paths they carry, every path (``partition`` False: a check against the path tracer) or the hybrid's
+    share (a cloud vertex, and the vertex seen by the eye at ``near`` km or farther). ``integ`` is a
+    configured equiangular integrator (:mod:`groundtruth.estimators`), a
+    :class:`~.hybrid.HybridIntegrator` where ``partition``."""
+    return _trace(integ, splat, int(n_photons), int(seed), int(max_depth), bool(partition), float(near))
+
+
+@dr.syntax
+def _trace(integ, splat, n_photons, seed, max_depth, partition, near):
+    """The photons' walks (one per lane): at every real collision or ground hit a connection to the eye
+    (:func:`_connect`), then the next direction (:func:`_walk_on`) and Russian roulette."""
+    med = integ.medium
+    sampler = mi.load_dict({"type": "independent"})
+    sampler.seed(seed, n_photons)
+    img = _Image(splat.width * splat.height * 3)
+    limit = mi.UInt32(2**31 if max_depth < 0 else max_depth)
+    o, d, power = _emit(integ.lights, sampler)
+    beta = mi.Color3f(1.0)  # the walk's throughput (Russian roulette on it, as the path tracer's)
+    seen_cloud = mi.Bool(False)
+    depth = mi.UInt32(0)  # real vertices so far; vertex n is order n, allowed while n + 1 ≤ max_depth
+    act = mi.Bool(True)
+    while act:
+        act &= depth + 2 <= limit
+        t, w_null, surf, act = med.next_vertex(o, d, sampler, act, med.ground_t(o, d), med.air_exit(o, d))
+        x = o + t * d
+        if dr.hint(med.has_ground, mode="scalar"):
+            x = med.onto_ground(x, surf)
+        vol = act & ~surf
+        sig_t = mi.Color3f(med.sig_t_air)
+        if dr.hint(med.has_cloud, mode="scalar"):
+            sig_t += med.kappa * med.rho(x, vol)
+        _connect(img, splat, med, x, d, power * beta * w_null, sig_t, act, surf, seen_cloud, partition, near,
+                 sampler)
+        wn, beta, seen_cloud = _walk_on(integ, x, d, sig_t, w_null, beta, seen_cloud, vol, surf, partition,
+                                        sampler)
+        o[act] = x
+        d[act] = wn
+        depth[act] += 1
+        beta, act = roulette(beta, depth, act, sampler, integ.rr_depth)
+    out = np.asarray(img.data, dtype=np.float64).reshape(splat.height, splat.width, 3)
+    return out / n_photons
+
+
+def _emit(lights, sampler):
+    """A photon: (origin x_k, a uniform direction, its power 4π I_k / P(k), W per channel), k ∝ Ī_k."""
+    k, pmf = lights.dist.sample_pmf(sampler.next_1d(), True)
+    o = dr.gather(mi.Point3f, lights.pos, k)
+    d = mi.warp.square_to_uniform_sphere(sampler.next_2d())
+    return o, d, 4.0 * math.pi * dr.gather(mi.Color3f, lights.power, k) / pmf
+
+
+def _connect(img, splat, med, x, d, weight, sig_t, act, surf, seen_cloud, partition, near, sampler):
+    """Splat the vertex x (reached along d, photon weight β w_null in W) into ``img``: the intensity it sends
+    toward the eye (:func:`_toward_eye`) times T(x, eye) and the pinhole's importance."""
+    vol = act & ~surf
+    idx, to_eye, r, imp, seen = splat.project(x, act)
+    seen &= r >= near  # nearer vertices are the path tracer's (their 1/r² has an infinite variance here)
+    f_vol, f_g = _toward_eye(med, x, d, to_eye, seen & vol, seen_cloud, partition)
+    intensity = dr.select(vol, weight * f_vol / dr.mean(sig_t), 0.0)
+    if med.has_ground:
+        intensity[surf] = weight * f_g
+    seen &= dr.any(intensity > 0.0)
+    value = intensity * imp * med.transmittance(x, to_eye, r, sampler, seen)
+    dr.scatter_reduce(dr.ReduceOp.Add, img.data, value.x, idx * 3 + 0, seen)
+    dr.scatter_reduce(dr.ReduceOp.Add, img.data, value.y, idx * 3 + 1, seen)
+    dr.scatter_reduce(dr.ReduceOp.Add, img.data, value.z, idx * 3 + 2, seen)
+
+
+def _toward_eye(med, x, d, to_eye, active, seen_cloud, partition):
+    """(σ_s p(ω_eye · d) at a volume vertex, km⁻¹ sr⁻¹; (ρ_g / π) cos θ_o at a ground vertex, sr⁻¹ or None
+    without a ground): with ``partition``, the cloud's σ_s,c p_c alone until the photon has a cloud vertex,
+    and the ground's nothing until then (a ground vertex is an air vertex)."""
+    val_air, val_cloud = med.scattering_parts(x, dr.dot(to_eye, d), active)
+    f_vol = dr.select(seen_cloud, val_air + val_cloud, val_cloud) if partition else val_air + val_cloud
+    f_g = None
+    if med.has_ground:
+        f_g = mi.Color3f(med.g_albedo) * (INV_PI * dr.maximum(to_eye.z, 0.0))
+        if partition:
+            f_g = dr.select(seen_cloud, f_g, 0.0)
+    return f_vol, f_g
+
+
+def _walk_on(integ, x, d, sig_t, w_null, beta, seen_cloud, vol, surf, partition, sampler):
+    """The walk's next direction at x: (ω, β, a cloud vertex so far?). A labelled vertex with ``partition``
+    (:meth:`~.hybrid.HybridIntegrator.sample_component`), else the mixture phase; the ground's cosine."""
+    med = integ.medium
+    _, sig_s, sc = med.scattering(x, 0.0, vol)
+    if partition:
+        wn, cos, weight, cloud = integ.sample_component(x, d, sig_s, sc, sampler, vol, directed=False)
+        seen_cloud = seen_cloud | cloud
+        beta[vol] *= w_null * weight / dr.mean(sig_t)
+    else:
+        wn, cos, pdf = med.sample_phase(d, sig_s, sc, sampler, vol)
+        val, _, _ = med.scattering(x, cos, vol)
+        beta[vol] *= w_null * val / (dr.mean(sig_t) * pdf)
+    if med.has_ground:
+        wn, beta = med.bounce(wn, beta, w_null, surf, sampler)
+    return wn, beta, seen_cloud
+
+
+LT_BATCHES = 8
+"""Photon batches per pass: their spread is the light-traced image's variance."""
+
+
+def near_distance(eye, lo, hi) -> float:
+    """The hybrid's split distance D, km: half the distance from the eye to the cloud's box [lo, hi].
+
+    A light-traced vertex at distance r from the eye weighs 1/r², whose second moment over the air near
+    the eye, ∫ r⁻⁴ r² dr, diverges: the paths whose first vertex from the eye lies within D are the path
+    tracer's (there, 1/r² does not appear). Any D ≥ 0 gives an unbiased hybrid; this one keeps the air
+    in front of the cloud on the photons' side and the eye's neighbourhood on the camera's."""
+    eye, lo, hi = (np.asarray(v, dtype=np.float64) for v in (eye, lo, hi))
+    return 0.5 * float(np.linalg.norm(np.maximum(np.maximum(lo - eye, eye - hi), 0.0)))
+
+
+def add_light_traced(integ, storm, width: int, height: int, spp: int, seed: int, m1: np.ndarray, m2: np.ndarray,
+                     *, max_depth: int = -1) -> tuple[np.ndarray, np.ndarray]:
+    """A hybrid pass: the path tracer's per-sample moments (m1, m2; (H, W, 3)) plus ``spp`` · W · H photons
+    in :data:`LT_BATCHES` batches. Returns moments whose mean is the sum and whose m2 gives the pass's
+    variance, m2 = m1² + n (Var_PT / n + Var_LT) with n = spp, as the merge of passes reads it."""
+    if not integ.medium.has_cloud:
+        return m1, m2  # no cloud vertex: the path tracer has every path
+    splat = PinholeSplat(storm.scene.camera, width, height)
+    n = max(1, (spp * width * height) // LT_BATCHES)
+    near = integ.near
+    imgs = np.stack([trace_photons(integ, splat, n, seed * LT_BATCHES + b + 1, max_depth=max_depth,
+                                   partition=True, near=near) for b in range(LT_BATCHES)])
+    lt = imgs.mean(axis=0)
+    var_lt = imgs.var(axis=0, ddof=1) / LT_BATCHES
+    m1 = np.asarray(m1, dtype=np.float64)
+    var_pt = np.maximum(np.asarray(m2, dtype=np.float64) - m1 * m1, 0.0) / spp
+    mean = m1 + lt
+    return mean, mean * mean + spp * (var_pt + var_lt)

@@ -1,0 +1,106 @@
+"""The path tracer every equiangular estimator runs: a camera path through the medium, one estimate per segment.
+
+Along a path segment o + t d the estimator (a subclass's :meth:`PathTracer._estimate`) adds single
+scattering from the lights; the path then continues from a real collision found by delta tracking
+(:meth:`~groundtruth.estimators.shared.Medium.collide`), its direction drawn by
+:meth:`PathTracer._sample_direction` (the mixture phase here), or from the ground by cosine sampling.
+Russian roulette after ``rr_depth`` vertices. ``max_depth`` means what it means for Mitsuba's ``volpath``:
+2 is single scattering, −1 unbounded. In a bounded atmosphere (paper Fig. 6e,f; :mod:`scene.atmosphere`)
+every segment ends at the ground or where it leaves the air box, and the camera sees the sky through the air.
+"""
+
+from __future__ import annotations
+
+import drjit as dr
+import mitsuba as mi
+
+from scene import Storm
+
+from ..volume import CloudVolume
+from .shared import Medium, PointLights, roulette
+
+
+class PathTracer(mi.SamplingIntegrator):
+    """The shared walk of the equiangular integrators; subclasses define :meth:`_estimate`.
+
+    Properties: ``max_depth`` (2), ``rr_depth`` (5); the lights' selection ``light_defensive`` (0.5),
+    ``light_table`` (0), ``n_theta`` (16), ``theta_floor`` (0.01) (:class:`~.shared.PointLights`); the
+    tabulated free flight's ``bin_cells`` (1) (:class:`~.shared.Medium`). Call :meth:`configure` before
+    rendering."""
+
+    sampling = ""
+    """The ``sampling`` name the integrator is chosen by (:data:`groundtruth.equiangular.ESTIMATORS`)."""
+
+    def __init__(self, props=None):
+        props = props if props is not None else mi.Properties()
+        mi.SamplingIntegrator.__init__(self, props)
+        self.max_depth = int(props.get("max_depth", 2))
+        self.rr_depth = int(props.get("rr_depth", 5))
+        self.bin_cells = float(props.get("bin_cells", 1.0))
+        self.light_defensive = float(props.get("light_defensive", 0.5))
+        self.n_theta = int(props.get("n_theta", 16))
+        self.light_table = int(props.get("light_table", 0))
+        self.theta_floor = float(props.get("theta_floor", 0.01))
+
+    def configure(self, storm: Storm, volume: CloudVolume | None, lights_pos=None, lights_power=None):
+        """Bind the storm's medium (``volume`` None: no cloud) and its point sources, or the lights given."""
+        self.medium = Medium(storm, volume, self.bin_cells)
+        self.lights = PointLights(storm.sources.position if lights_pos is None else lights_pos,
+                                  storm.sources.intensity if lights_power is None else lights_power, self.medium,
+                                  defensive=self.light_defensive, n_theta=self.n_theta, table=self.light_table,
+                                  theta_floor=self.theta_floor)
+        return self
+
+    def _estimate(self, o, d, sampler, active, tg, te):
+        """Single scattering along o + t d up to the ground (tg) or the air box (te), W km⁻² sr⁻¹."""
+        raise NotImplementedError
+
+    def _sample_direction(self, x, d, sig_s, sc, sampler, active):
+        """The next direction at the volume vertex x: (ω, cos θ, pdf), from the mixture phase."""
+        return self.medium.sample_phase(d, sig_s, sc, sampler, active)
+
+    def _begin(self, ray, sampler, active):
+        """(o, d, L, still active, the vertex limit): the camera ray and, in a bounded atmosphere, the sky
+        seen through the air (order 0; at later vertices the sky is a next event)."""
+        o = mi.Point3f(ray.o)
+        d = mi.Vector3f(ray.d)
+        L = mi.Color3f(0.0)
+        act = mi.Bool(active)
+        if self.medium.has_sky:
+            L += mi.Color3f(self.medium.sky) * self.medium.transmittance(o, d, mi.Float(dr.inf), sampler, act)
+        # another scattering vertex (order depth + 2) is allowed while depth + 3 ≤ max_depth
+        limit = mi.UInt32(2**31 if self.max_depth < 0 else self.max_depth)
+        return o, d, L, act, limit
+
+    @dr.syntax
+    def sample(self, scene, sampler, ray, medium=None, active=True):
+        o, d, L, act, limit = self._begin(ray, sampler, active)
+        beta = mi.Color3f(1.0)
+        depth = mi.UInt32(0)
+        while act:
+            tg = self.medium.ground_t(o, d)  # once per segment: the estimate and the tracking both end there
+            te = self.medium.air_exit(o, d)
+            L[act] += beta * self._estimate(o, d, sampler, act, tg, te)
+            act &= depth + 3 <= limit
+            t, w_null, surf, act = self.medium.next_vertex(o, d, sampler, act, tg, te)
+            x = o + t * d
+            sig_t = self.medium.extinction(o, d, t, x, act)
+            _, sig_s, sc = self.medium.scattering(x, 0.0, act)
+            wn, cos, pdf = self._sample_direction(x, d, sig_s, sc, sampler, act)
+            val, _, _ = self.medium.scattering(x, cos, act)
+            beta[act & ~surf] *= w_null * val / (dr.mean(sig_t) * pdf)
+            if dr.hint(self.medium.has_ground, mode="scalar"):
+                x = self.medium.onto_ground(x, surf)
+                wn, beta = self.medium.bounce(wn, beta, w_null, surf, sampler)
+            o[act] = x
+            d[act] = wn
+            depth[act] += 1
+            beta, act = roulette(beta, depth, act, sampler, self.rr_depth)
+        return mi.Spectrum(L), mi.Bool(True), []
+
+    def aov_names(self):
+        return []
+
+    def to_string(self):
+        n = self.lights.n if hasattr(self, "lights") else 0
+        return f"{type(self).__name__}[sampling={self.sampling}, max_depth={self.max_depth}, lights={n}]"
