@@ -294,6 +294,104 @@ def _comment(storm: Storm, scattering: str, approximations: list[str], exact: bo
     return f"<!--\n  {text}\n-->\n"
 
 
+def _air_medium(root: ET.Element, air, channel: int | None) -> tuple[np.ndarray, list[str]]:
+    """The uniform air: σ_t (km⁻¹) as an RGB in [0, 1] times a scale, as the reference writes it, its albedo
+    and phase. Returns the Rayleigh share w_R per channel and what its phase approximates."""
+    sigma_t = np.asarray(air.sigma_t, dtype=np.float64)
+    albedo = np.divide(air.sigma_s, sigma_t, out=np.zeros(3), where=sigma_t > 0)
+    scale = float(max(sigma_t.max(), 1e-30))
+    w_r = np.asarray(air.rayleigh_fraction, dtype=np.float64)
+    if channel is not None:  # one channel's weights for all three: exact for that channel
+        w_r = np.full(3, w_r[channel])
+    air_phase = _air_phase(w_r, float(air.haze_g))
+    m = _sub(root, "medium", type="homogeneous", id="air")
+    _rgb(m, "sigma_t", sigma_t / scale)
+    _sub(m, "float", name="scale", value=_f(scale))
+    _rgb(m, "albedo", albedo)
+    air_phase.write(m, None, {}, None)
+    return w_r, list(air_phase.notes)
+
+
+def _cloud_medium(root: ET.Element, storm: Storm, volume: CloudVolume, w_r: np.ndarray, channel: int | None,
+                  out: Path) -> tuple[dict[str, Path], list[str], str]:
+    """The metaball cloud: a heterogeneous medium of ``.vol`` grids (σ_t km⁻¹ of air and cloud, albedo, the
+    phase blend's weights) inside a null-BSDF cube. Returns the volume files, what the phase approximates and
+    the medium the eye starts in."""
+    grids = medium_grids(storm, volume)
+    lo, hi = np.asarray(volume.lo, dtype=np.float64), np.asarray(volume.hi, dtype=np.float64)
+    grid_tw = (lo, hi - lo)  # unit cube → [lo, hi]
+    w_c = grids["cloud_weight"].astype(np.float64)
+    if channel is not None:
+        w_c = np.repeat(w_c[..., channel:channel + 1], 3, axis=-1)
+    cloud_phase, weights = _cloud_phase(w_r, float(storm.air.haze_g), float(storm.cloud.g), w_c)
+    files = {"sigma_t": grids["sigma_t"], "albedo": grids["albedo"], **weights}
+    volumes = {name: write_vol(out / f"{name}.vol", data, lo, hi) for name, data in files.items()}
+    cm = _sub(root, "medium", type="heterogeneous", id="cloudmedium")
+    for name in ("sigma_t", "albedo"):
+        v = _sub(cm, "volume", type="gridvolume", name=name)
+        _sub(v, "string", name="filename", value=f"{name}.vol")
+        _box_transform(v, *grid_tw)
+    _sub(cm, "float", name="scale", value="1.0")
+    cloud_phase.write(cm, None, {k: f"{k}.vol" for k in weights}, grid_tw)
+    box = _sub(root, "shape", type="cube", id="cloudbox")
+    _box_transform(box, (lo + hi) / 2, (hi - lo) / 2)  # the cube spans [−1, 1]³
+    _sub(box, "bsdf", type="null")
+    _sub(box, "ref", name="interior", id="cloudmedium")
+    _sub(box, "ref", name="exterior", id="air")
+    eye = np.asarray(storm.scene.camera.position, dtype=np.float64)
+    inside = bool(np.all(eye > lo) and np.all(eye < hi))
+    return volumes, list(cloud_phase.notes), "cloudmedium" if inside else "air"
+
+
+def _ground(root: ET.Element, g) -> None:
+    """The Lambertian ground: a rectangle ([−1, 1]² at z = 0, normal +z, the air's side) with a diffuse BSDF."""
+    shp = _sub(root, "shape", type="rectangle", id="ground")
+    _box_transform(shp, (0.0, 0.0, g.height), (g.extent, g.extent, 1.0))
+    bsdf = _sub(shp, "bsdf", type="diffuse")
+    _rgb(bsdf, "reflectance", g.albedo)
+    _sub(shp, "ref", name="exterior", id="air")
+
+
+def _atmosphere(root: ET.Element, s) -> None:
+    """The bounded air (a null-BSDF cube around it), the sky beyond it (a constant emitter, W km⁻² sr⁻¹) and the
+    sun (a directional emitter, W km⁻²)."""
+    a = s.atmosphere
+    lo, hi = (np.asarray(v, dtype=np.float64) for v in a.box())
+    shp = _sub(root, "shape", type="cube", id="airbox")
+    _box_transform(shp, (lo + hi) / 2, (hi - lo) / 2)
+    _sub(shp, "bsdf", type="null")
+    _sub(shp, "ref", name="interior", id="air")
+    if max(a.sky_radiance) > 0.0:
+        sky = _sub(root, "emitter", type="constant", id="sky")
+        _rgb(sky, "radiance", a.sky_radiance)
+    if s.sun.enabled:
+        sun = _sub(root, "emitter", type="directional", id="sun")
+        _sub(sun, "vector", name="direction", value=_v([-x for x in s.sun.direction()]))  # light travels −ω_s
+        _rgb(sun, "irradiance", s.sun.irradiance)
+
+
+def _sensor(root: ET.Element, cam, medium: str) -> None:
+    """The pinhole camera: a perspective sensor (vertical fov), a float32 RGB film, an independent sampler."""
+    sen = _sub(root, "sensor", type="perspective", id="camera")
+    _sub(sen, "float", name="fov", value=_f(cam.fov_deg))
+    _sub(sen, "string", name="fov_axis", value="y")
+    # rays start at the eye: Mitsuba's default near_clip 0.01 (10 m here) would skip that much attenuation
+    _sub(sen, "float", name="near_clip", value="1e-06")
+    _sub(sen, "float", name="far_clip", value="10000000.0")
+    t = _sub(sen, "transform", name="to_world")
+    _sub(t, "lookat", origin=_v(cam.position), target=_v(cam.look_at), up=_v(cam.up))
+    _sub(sen, "ref", name="medium", id=medium)
+    film = _sub(sen, "film", type="hdrfilm")
+    _sub(film, "integer", name="width", value="$resx")
+    _sub(film, "integer", name="height", value="$resy")
+    _sub(film, "string", name="pixel_format", value="rgb")
+    _sub(film, "string", name="component_format", value="float32")
+    _sub(film, "rfilter", type="box")
+    smp = _sub(sen, "sampler", type="independent")
+    _sub(smp, "integer", name="sample_count", value="$spp")
+    _sub(smp, "integer", name="seed", value="$seed")
+
+
 def export_xml(storm: Storm, out_dir: os.PathLike, *, scattering: str = "multiple", width: int | None = None,
                height: int | None = None, spp: int = 64, seed: int = 0, volume: CloudVolume | None = None,
                grid_tolerance: float = GRID_TOLERANCE, channel: int | None = None) -> MitsubaExport:
@@ -325,94 +423,16 @@ def export_xml(storm: Storm, out_dir: os.PathLike, *, scattering: str = "multipl
         _sub(root, "default", name=name, value=value)
     integ = _sub(root, "integrator", type="volpath")
     _sub(integ, "integer", name="max_depth", value="$max_depth")
-
-    # the uniform air: σ_t as an RGB in [0, 1] times a scale, as the reference writes it
-    sigma_t = np.asarray(air.sigma_t, dtype=np.float64)
-    albedo = np.divide(air.sigma_s, sigma_t, out=np.zeros(3), where=sigma_t > 0)
-    scale = float(max(sigma_t.max(), 1e-30))
-    w_r = np.asarray(air.rayleigh_fraction, dtype=np.float64)
-    if channel is not None:  # one channel's weights for all three: exact for that channel
-        w_r = np.full(3, w_r[channel])
-    air_phase = _air_phase(w_r, float(air.haze_g))
-    notes = list(air_phase.notes)
-    m = _sub(root, "medium", type="homogeneous", id="air")
-    _rgb(m, "sigma_t", sigma_t / scale)
-    _sub(m, "float", name="scale", value=_f(scale))
-    _rgb(m, "albedo", albedo)
-    air_phase.write(m, None, {}, None)
-
-    sensor_medium = "air"
-    volumes: dict[str, Path] = {}
+    w_r, notes = _air_medium(root, air, channel)
+    volumes, sensor_medium = {}, "air"
     if volume is not None:
-        grids = medium_grids(storm, volume)
-        lo, hi = np.asarray(volume.lo, dtype=np.float64), np.asarray(volume.hi, dtype=np.float64)
-        grid_tw = (lo, hi - lo)  # unit cube → [lo, hi]
-        w_c = grids["cloud_weight"].astype(np.float64)
-        if channel is not None:
-            w_c = np.repeat(w_c[..., channel:channel + 1], 3, axis=-1)
-        cloud_phase, weights = _cloud_phase(w_r, float(air.haze_g), float(storm.cloud.g), w_c)
-        notes += [n for n in cloud_phase.notes if n not in notes]
-        files = {"sigma_t": grids["sigma_t"], "albedo": grids["albedo"], **weights}
-        for name, data in files.items():
-            volumes[name] = write_vol(out / f"{name}.vol", data, lo, hi)
-        cm = _sub(root, "medium", type="heterogeneous", id="cloudmedium")
-        for name in ("sigma_t", "albedo"):
-            v = _sub(cm, "volume", type="gridvolume", name=name)
-            _sub(v, "string", name="filename", value=f"{name}.vol")
-            _box_transform(v, *grid_tw)
-        _sub(cm, "float", name="scale", value="1.0")
-        cloud_phase.write(cm, None, {k: f"{k}.vol" for k in weights}, grid_tw)
-        box = _sub(root, "shape", type="cube", id="cloudbox")
-        _box_transform(box, (lo + hi) / 2, (hi - lo) / 2)  # the cube spans [−1, 1]³
-        _sub(box, "bsdf", type="null")
-        _sub(box, "ref", name="interior", id="cloudmedium")
-        _sub(box, "ref", name="exterior", id="air")
-        eye = np.asarray(cam.position, dtype=np.float64)
-        if np.all(eye > lo) and np.all(eye < hi):
-            sensor_medium = "cloudmedium"
-
+        volumes, cloud_notes, sensor_medium = _cloud_medium(root, storm, volume, w_r, channel, out)
+        notes += [n for n in cloud_notes if n not in notes]
     if s.ground.enabled:
-        g = s.ground
-        shp = _sub(root, "shape", type="rectangle", id="ground")  # [−1, 1]² at z = 0, normal +z (the air's side)
-        _box_transform(shp, (0.0, 0.0, g.height), (g.extent, g.extent, 1.0))
-        bsdf = _sub(shp, "bsdf", type="diffuse")
-        _rgb(bsdf, "reflectance", g.albedo)
-        _sub(shp, "ref", name="exterior", id="air")
-
+        _ground(root, s.ground)
     if s.atmosphere.bounded:
-        a = s.atmosphere
-        lo, hi = (np.asarray(v, dtype=np.float64) for v in a.box())
-        shp = _sub(root, "shape", type="cube", id="airbox")
-        _box_transform(shp, (lo + hi) / 2, (hi - lo) / 2)
-        _sub(shp, "bsdf", type="null")
-        _sub(shp, "ref", name="interior", id="air")
-        if max(a.sky_radiance) > 0.0:
-            sky = _sub(root, "emitter", type="constant", id="sky")
-            _rgb(sky, "radiance", a.sky_radiance)
-        if s.sun.enabled:
-            sun = _sub(root, "emitter", type="directional", id="sun")
-            _sub(sun, "vector", name="direction", value=_v([-x for x in s.sun.direction()]))  # light travels −ω_s
-            _rgb(sun, "irradiance", s.sun.irradiance)
-
-    sen = _sub(root, "sensor", type="perspective", id="camera")
-    _sub(sen, "float", name="fov", value=_f(cam.fov_deg))
-    _sub(sen, "string", name="fov_axis", value="y")
-    # rays start at the eye: Mitsuba's default near_clip 0.01 (10 m here) would skip that much attenuation
-    _sub(sen, "float", name="near_clip", value="1e-06")
-    _sub(sen, "float", name="far_clip", value="10000000.0")
-    t = _sub(sen, "transform", name="to_world")
-    _sub(t, "lookat", origin=_v(cam.position), target=_v(cam.look_at), up=_v(cam.up))
-    _sub(sen, "ref", name="medium", id=sensor_medium)
-    film = _sub(sen, "film", type="hdrfilm")
-    _sub(film, "integer", name="width", value="$resx")
-    _sub(film, "integer", name="height", value="$resy")
-    _sub(film, "string", name="pixel_format", value="rgb")
-    _sub(film, "string", name="component_format", value="float32")
-    _sub(film, "rfilter", type="box")
-    smp = _sub(sen, "sampler", type="independent")
-    _sub(smp, "integer", name="sample_count", value="$spp")
-    _sub(smp, "integer", name="seed", value="$seed")
-
+        _atmosphere(root, s)
+    _sensor(root, cam, sensor_medium)
     for k, (p, i) in enumerate(zip(storm.sources.position, storm.sources.intensity)):
         e = _sub(root, "emitter", type="point", id=f"light{k:05d}")
         _sub(e, "point", name="position", value=_v(p))
