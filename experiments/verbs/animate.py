@@ -5,7 +5,8 @@ from __future__ import annotations
 import scene
 
 from .. import cliargs as A
-from .common import executor_args, executor_of, out_dir, resolve, results_root, scene_arg, user_errors
+from .common import (executor_args, executor_of, gl_device_option, out_dir, resolve, results_root, scene_arg,
+                    user_errors)
 
 
 def run(args) -> int:
@@ -38,6 +39,6 @@ def add_options(sp) -> None:
             type=A.number(0, 1, lo_open=True, hi_open=True))
     A.alias(sp, "--c-ang", "fastpath.impostors.c_ang_deg", "draw with impostors: angular tolerance, degrees",
             type=A.number(0, 180))
-    sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
+    gl_device_option(sp)
     sp.add_argument("--out", help="output directory (default results/animate/NAME)")
     executor_args(sp)

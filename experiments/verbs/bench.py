@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from .. import cliargs as A
 from ..errors import UserError
-from .common import out_dir, resolve, results_root, user_errors
+from .common import gl_device_option, out_dir, resolve, results_root, user_errors
 
 
 def run(args) -> int:
@@ -43,7 +43,7 @@ def add_options(sp) -> None:
     sp.add_argument("--frame-repeats", type=A.repeats, default=3, help="frames per kernel with LOD (a third without)")
     sp.add_argument("--scaling", action="store_true",
                     help="also time frames against the number of metaballs and of point sources")
-    sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
+    gl_device_option(sp)
     sp.add_argument("--out", help="output directory (default results/bench/NAME)")
     sp.add_argument("--equal-error", action="store_true",
                     help="instead: Mitsuba's time to the fast path's error and to 1%% RMSE (equal-error.json)")

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from .. import cliargs as A
-from .common import out_dir, resolution, resolve, results_root, scene_arg, user_errors
+from .common import (gl_device_option, out_dir, reference_options, resolution, resolve, results_root, scene_arg,
+                    size_options, user_errors)
 
 
 def run(args) -> int:
@@ -20,13 +20,8 @@ def run(args) -> int:
 
 def add_options(sp) -> None:
     scene_arg(sp)
-    sp.add_argument("--width", type=A.pixels, default=180)
-    sp.add_argument("--height", type=A.pixels)
-    sp.add_argument("--spp-single", type=A.spp, default=1024, help="spp of the equiangular single-scattering reference")
-    sp.add_argument("--passes", type=A.passes, default=16, help="passes of the reference")
-    A.former(sp, "--ref-spp", "spp_single", type=A.spp)
-    A.former(sp, "--ref-passes", "passes", type=A.passes)
-    sp.add_argument("--render-reference", action="store_true", help="render the reference if it is not cached")
+    size_options(sp, 180)
+    reference_options(sp, single=1024, passes=16, former=True)
     sp.add_argument("--force", action="store_true", help="redo rows that are already written")
-    sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
+    gl_device_option(sp)
     sp.add_argument("--out", help="output directory (default results/cloud-study/NAME)")

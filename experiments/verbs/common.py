@@ -166,3 +166,33 @@ def scene_arg(sp) -> None:
     sp.add_argument("scene", help=f"a preset ({', '.join(preset_names())}) or a .toml path")
     sp.add_argument("--set", action="append", metavar="FIELD=VALUE",
                     help="override a scene field, e.g. --set fastpath.epsilon=0.1 (repeatable)")
+
+
+def size_options(sp, width: int | None = None) -> None:
+    """``--width`` (default ``width``, else the camera's) and ``--height`` (default: the camera's aspect)."""
+    sp.add_argument("--width", type=A.pixels, default=width,
+                    help="image width" + ("" if width else " (default: the camera's; height keeps the aspect)"))
+    sp.add_argument("--height", type=A.pixels, help="image height (default: the camera's aspect)")
+
+
+def reference_options(sp, *, single: int | None = None, multiple: int | None = None, passes: int | None = None,
+                      former: bool = False) -> None:
+    """The spp of the references a verb compares against (``--spp-single``, ``--spp-multiple``), their
+    ``--passes`` and ``--render-reference``; ``former``: also the former ``--ref-spp`` / ``--ref-passes``."""
+    if single is not None:
+        sp.add_argument("--spp-single", type=A.spp, default=single, help="spp of the single-scattering reference")
+    if multiple is not None:
+        sp.add_argument("--spp-multiple", type=A.spp, default=multiple,
+                        help="spp of the multiple-scattering reference")
+    if passes is not None:
+        sp.add_argument("--passes", type=A.passes, default=passes, help="passes of each reference")
+    if former:
+        A.former(sp, "--ref-spp", "spp_single", type=A.spp)
+        A.former(sp, "--ref-passes", "passes", type=A.passes)
+    sp.add_argument("--render-reference", action="store_true", help="render a reference that is not cached")
+
+
+def gl_device_option(sp) -> None:
+    """``--gl-device``: the fast path's EGL device."""
+    sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"),
+                    help="fastpath: EGL device (auto: NVIDIA if present, else llvmpipe)")

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from .. import cliargs as A
-from .common import executor_args, executor_of, out_dir, resolution, resolve, results_root, scene_arg, user_errors
+from .common import (executor_args, executor_of, gl_device_option, out_dir, reference_options, resolution, resolve,
+                    results_root, scene_arg, size_options, user_errors)
 
 
 def run(args) -> int:
@@ -22,13 +22,9 @@ def run(args) -> int:
 
 def add_options(sp) -> None:
     scene_arg(sp)
-    sp.add_argument("--width", type=A.pixels, default=180)
-    sp.add_argument("--height", type=A.pixels)
+    size_options(sp, 180)
     sp.add_argument("--scattering", nargs="+", choices=("single", "multiple"), default=["single", "multiple"])
-    sp.add_argument("--spp-single", type=A.spp, default=1024, help="spp of the single-scattering reference (equiangular)")
-    sp.add_argument("--spp-multiple", type=A.spp, default=64, help="spp of the multiple-scattering reference (volpath)")
-    sp.add_argument("--passes", type=A.passes, default=16, help="reference passes (a divisor of both spp)")
-    sp.add_argument("--render-reference", action="store_true", help="render a reference that is not cached")
-    sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
+    reference_options(sp, single=1024, multiple=64, passes=16)
+    gl_device_option(sp)
     sp.add_argument("--out", help="output directory (default results/compare/NAME)")
     executor_args(sp)

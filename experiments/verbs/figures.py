@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from .. import cliargs as A
-from .common import executor_args, executor_of, out_dir, results_root, user_errors
+from .common import (executor_args, executor_of, gl_device_option, out_dir, reference_options, results_root,
+                    user_errors)
 
 
 def run(args) -> int:
@@ -25,13 +26,11 @@ def run(args) -> int:
 def add_options(sp) -> None:
     sp.add_argument("which", nargs="*", default=["all"], help="fig5 fig6 fig7 impostors, or all (default)")
     sp.add_argument("--width", type=A.pixels, default=180, help="width of the image panels (the fig5 timing is 720×480)")
-    sp.add_argument("--spp-single", type=A.spp, default=1024, help="equiangular single-scattering reference spp")
-    sp.add_argument("--spp-multiple", type=A.spp, default=64, help="volpath multiple-scattering reference spp")
-    sp.add_argument("--render-reference", action="store_true", help="render references that are not cached")
+    reference_options(sp, single=1024, multiple=64)
     sp.add_argument("--repeats", type=A.repeats, default=3, help="warm frames per fig5 timing (median)")
     sp.add_argument("--timing-width", type=A.pixels, default=720, help="width of the fig5 LOD timing (paper: 720)")
     sp.add_argument("--flight-width", type=A.pixels, default=360, help="width of the fig7 flight simulation's frames")
     sp.add_argument("--force", action="store_true", help="redo rows already written")
-    sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
+    gl_device_option(sp)
     sp.add_argument("--out", help="output directory (default results/figures)")
     executor_args(sp)

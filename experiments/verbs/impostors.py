@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from .. import cliargs as A
-from .common import out_dir, resolve, results_root, scene_arg, user_errors
+from .common import gl_device_option, out_dir, resolve, results_root, scene_arg, user_errors
 
 
 def run(args) -> int:
@@ -35,5 +35,5 @@ def add_options(sp) -> None:
     sp.add_argument("--width", type=A.pixels, help="frame width (default: the camera's)")
     sp.add_argument("--height", type=A.pixels)
     sp.add_argument("--force", action="store_true", help="redo points already written")
-    sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
+    gl_device_option(sp)
     sp.add_argument("--out", help="output directory (default results/impostors/NAME)")

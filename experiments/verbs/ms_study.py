@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from .. import cliargs as A
-from .common import out_dir, resolution, resolve, results_root, scene_arg, user_errors
+from .common import (gl_device_option, out_dir, reference_options, resolution, resolve, results_root, scene_arg,
+                    size_options, user_errors)
 
 
 def run(args) -> int:
@@ -21,10 +22,8 @@ def run(args) -> int:
 
 def add_options(sp) -> None:
     scene_arg(sp)
-    sp.add_argument("--width", type=A.pixels, default=64)
-    sp.add_argument("--height", type=A.pixels)
-    sp.add_argument("--spp-multiple", type=A.spp, default=256, help="spp of the multiple-scattering reference")
-    sp.add_argument("--spp-single", type=A.spp, default=1024, help="spp of the single-scattering reference")
+    size_options(sp, 64)
+    reference_options(sp, single=1024, multiple=256)
     sp.add_argument("--integrator", choices=("volpath", "equiangular"), default="equiangular",
                     help="the multiple-scattering reference's integrator")
     sp.add_argument("--sampling", choices=("product", "directed", "hybrid"), default="product",
@@ -34,7 +33,6 @@ def add_options(sp) -> None:
     sp.add_argument("--glow-grid", action="store_true", help="also the octave sum on the air's glow, over its grid")
     sp.add_argument("--timing-width", type=A.pixels, default=720, help="width of the timed frames")
     sp.add_argument("--repeats", type=A.repeats, default=3)
-    sp.add_argument("--render-reference", action="store_true", help="render a reference that is not cached")
     sp.add_argument("--force", action="store_true", help="redo a finished study")
-    sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"))
+    gl_device_option(sp)
     sp.add_argument("--out", help="output directory (default results/ms-study/NAME)")

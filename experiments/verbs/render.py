@@ -10,8 +10,8 @@ from scene.atomic import write_json
 from .. import cliargs as A
 from ..errors import UserError
 from ..provenance import provenance
-from .common import (executor_args, executor_of, fastpath_aliases, reference_aliases, resolution, resolve,
-                     results_root, scene_arg)
+from .common import (executor_args, executor_of, fastpath_aliases, gl_device_option, reference_aliases, resolution,
+                    resolve, results_root, scene_arg)
 
 
 def render_fastpath(args, s: scene.Scene, out: Path) -> int:
@@ -110,8 +110,7 @@ def add_options(sp) -> None:
     reference_aliases(sp)
     sp.add_argument("--width", type=A.pixels, help="image width (default: the camera's; height keeps the aspect)")
     sp.add_argument("--height", type=A.pixels, help="image height")
-    sp.add_argument("--gl-device", default="auto", choices=("auto", "gpu", "cpu"),
-                    help="fastpath: EGL device (auto: NVIDIA if present, else llvmpipe)")
+    gl_device_option(sp)
     fastpath_aliases(sp)
     sp.add_argument("--extra-layers", action="store_true", help="fastpath: also write the glow and cloud layers alone")
     executor_args(sp)
