@@ -125,51 +125,47 @@ def describe(ms) -> dict:
     return out
 
 
-def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, spp_single: int, integrator: str,
-        render_reference: bool, scene_ref: str, grid: bool, timing_width: int, repeats: int, force: bool,
-        device: str = "auto", glow_grid: bool = False, sampling: str = "product") -> dict:
-    from fastpath.renderer import FastRenderer
-    from scene.settings import ABLATIONS, CLOUD_OCTAVES, OctaveSettings, TransportSettings
-    from groundtruth.reference import split_halves
-
+def _references(storm, width: int, height: int, spp_multiple: int, spp_single: int, integrator: str,
+                sampling: str, render_reference: bool, scene_ref: str) -> dict:
+    """The multiple-scattering reference (``integrator``, ``sampling``) and the equiangular single-scattering
+    one, at this size."""
     from .references import ReferenceSettings, reference
-
-    path = out / "study.json"
-    done = read_json(path) if not force else None
-    if done is not None:
-        print(f"{path} exists (--force redoes it)", file=sys.stderr)
-        return done
-    storm = scene.build_storm(s)
     refs = {}
     for mode, spp, integ, samp in (("multiple", spp_multiple, integrator, sampling),
                                    ("single", spp_single, "equiangular", "product")):
         st = ReferenceSettings(scattering=mode, spp=spp, passes=min(16, spp), width=width, height=height,
                                integrator=integ, sampling=samp)
         refs[mode] = reference(storm, st, scene_ref=scene_ref, allow_render=render_reference)
-    m_ref, m_var = refs["multiple"].mean.astype(np.float64), refs["multiple"].variance.astype(np.float64)
-    s_ref, s_var = refs["single"].mean.astype(np.float64), refs["single"].variance.astype(np.float64)
-    r = FastRenderer(device=device)
-    cloud = r.render(storm, width, height).layers["transmittance"][..., 0] < CLOUD_PIXEL_T  # (and warm)
-    default = OctaveSettings()
-    candidates: list[OctaveSettings | None] = [None, default]
-    cloud_grid = []
-    if grid:  # the cloud's octaves over the grid, each with the transport glow (the chosen glow model)
-        cloud_grid = [OctaveSettings(n=n, a=a, b=b, c=c)
-                      for n, a, b, c in itertools.product(GRID["n"], GRID["a"], GRID["b"], GRID["c"])]
-    glow = []
-    if glow_grid:
-        glow = [OctaveSettings(n=n, a=a, b=b, c=c)
-                for n, a, b, c in itertools.product(GLOW_GRID["n"], GLOW_GRID["a"], GLOW_GRID["b"], GLOW_GRID["c"])]
-    away = away_from_channel(s, storm, width, height)
+    return refs
+
+
+def _grid_rows(s: scene.Scene, grid: bool, glow_grid: bool) -> tuple[list, list]:
+    """(settings, name) of every row: no octaves and the default ones, the glow's grid, the cloud's grid with
+    the transport glow, the transport glow alone and with the chosen octaves, then the named diffusion models
+    and their ablations; and the glow's grid alone."""
+    from scene.settings import ABLATIONS, CLOUD_OCTAVES, OctaveSettings, TransportSettings
+    octaves = lambda table: [OctaveSettings(n=n, a=a, b=b, c=c)
+                             for n, a, b, c in itertools.product(table["n"], table["a"], table["b"], table["c"])]
+    cloud_grid = octaves(GRID) if grid else []  # the cloud's octaves, each with the transport glow
+    glow = octaves(GLOW_GRID) if glow_grid else []
     transport = TransportSettings()
     sky = bool(s.sun.enabled and s.atmosphere.bounded)  # the sunlight's higher orders: only under a sun
-    pairs = ([(o, None, False) for o in candidates] + [(None, g, False) for g in glow]
+    pairs = ([(o, None, False) for o in (None, OctaveSettings())] + [(None, g, False) for g in glow]
              + [(o, transport, sky) for o in cloud_grid if o.key() != CLOUD_OCTAVES.key()]
              + [(None, transport, False), (CLOUD_OCTAVES, transport, False)]
              + ([(CLOUD_OCTAVES, transport, True)] if sky else []))
     settings = [(octave_row(o, go, sk), None) for o, go, sk in pairs]
     # the models with the cloud's diffusion (fastpath.beyond.cloud_diffusion), by name
     settings += [(study_model(name, sky), name) for name in ("diffusion", "diffusion-cloud") + ABLATIONS]
+    return settings, glow
+
+
+def _measure(r, storm, settings: list, refs: dict, away: np.ndarray, cloud: np.ndarray, width: int,
+             height: int) -> list[dict]:
+    """One row per setting: its frame against both references, whole and by region."""
+    from scene.settings import ABLATIONS
+    m_ref, m_var = refs["multiple"].mean.astype(np.float64), refs["multiple"].variance.astype(np.float64)
+    s_ref, s_var = refs["single"].mean.astype(np.float64), refs["single"].variance.astype(np.float64)
     rows = []
     for ms, name in settings:
         frame = r.render(scene.with_fastpath(storm, multiple_scattering=ms), width, height)
@@ -183,10 +179,18 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
             if name in ABLATIONS:
                 row["ablation"] = True
         rows.append(row)
-    timing = {}
+    return rows
+
+
+def _timing(r, s: scene.Scene, storm, timing_width: int, repeats: int) -> dict:
+    """Median frame times of the paper's single scattering and of each model at ``timing_width`` (warm, round
+    robin), the transport table's one-off precompute and the diffusion's solve."""
+    from fastpath.beyond.glow_transport import build_transport_table, source_slab
+    from fastpath.renderer import FastRenderer
+    from scene.settings import OctaveSettings, TransportSettings
     th = max(1, round(timing_width * s.camera.height / s.camera.width))
     models = [(name, scene.with_fastpath(storm, multiple_scattering=ms)) for name, ms in
-              (("single", octave_row(None, None, False)), ("octaves", octave_row(default, None, False)),
+              (("single", octave_row(None, None, False)), ("octaves", octave_row(OctaveSettings(), None, False)),
                ("transport", study_model("transport", True)), ("diffusion", study_model("diffusion", True)))]
     for _, st in models:
         r.render(st, timing_width, th)  # warm (the tables and the diffusion's solve are cached per storm)
@@ -198,25 +202,49 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
             t0 = time.perf_counter()
             r.render(st, timing_width, th)
             ts[name].append(time.perf_counter() - t0)
-    timing.update({name: float(np.median(v)) for name, v in ts.items()})
+    timing = {name: float(np.median(v)) for name, v in ts.items()}
     # the transport table's one-off precompute (the photon Monte Carlo and the θ quadrature; cached per storm)
-    from fastpath.beyond.glow_transport import build_transport_table, source_slab
     t0 = time.perf_counter()
     f = s.fastpath
-    build_transport_table(storm.air, f.truncation, f.table_size, f.table_size, "uniform", transport,
+    build_transport_table(storm.air, f.truncation, f.table_size, f.table_size, "uniform", TransportSettings(),
                           slab=source_slab(storm))
     timing["transport_table_precompute_s"] = time.perf_counter() - t0
-    timing["ratio_transport_over_single"] = timing["transport"] / timing["single"]
-    timing["ratio_octaves_over_single"] = timing["octaves"] / timing["single"]
-    timing["ratio_diffusion_over_single"] = timing["diffusion"] / timing["single"]
+    for name in ("transport", "octaves", "diffusion"):
+        timing[f"ratio_{name}_over_single"] = timing[name] / timing["single"]
     # the diffusion's solve (once per lighting: the cuts' reduced light, the captured power, the solve)
     r2 = FastRenderer(r.ctx)
     r2.render(models[2][1], timing_width, th)  # the tables and the cuts, not timed here
     t0 = time.perf_counter()
-    f = r2.render(models[3][1], timing_width, th)
+    frame = r2.render(models[3][1], timing_width, th)
     timing["diffusion_first_frame_s"] = time.perf_counter() - t0
     # (a scene without a cloud has no solve)
-    timing["diffusion_solve_s"] = (f.info.get("cloud_diffusion_solve") or {}).get("solve_s", 0.0)
+    timing["diffusion_solve_s"] = (frame.info.get("cloud_diffusion_solve") or {}).get("solve_s", 0.0)
+    return timing
+
+
+def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, spp_single: int, integrator: str,
+        render_reference: bool, scene_ref: str, grid: bool, timing_width: int, repeats: int, force: bool,
+        device: str = "auto", glow_grid: bool = False, sampling: str = "product") -> dict:
+    """The study (``study.json`` in ``out``; a finished one is returned unless ``force``)."""
+    from fastpath.renderer import FastRenderer
+    from groundtruth.reference import split_halves
+    from scene.settings import OctaveSettings
+
+    path = out / "study.json"
+    done = read_json(path) if not force else None
+    if done is not None:
+        print(f"{path} exists (--force redoes it)", file=sys.stderr)
+        return done
+    storm = scene.build_storm(s)
+    refs = _references(storm, width, height, spp_multiple, spp_single, integrator, sampling, render_reference,
+                       scene_ref)
+    m_ref, m_var = refs["multiple"].mean.astype(np.float64), refs["multiple"].variance.astype(np.float64)
+    s_ref, s_var = refs["single"].mean.astype(np.float64), refs["single"].variance.astype(np.float64)
+    r = FastRenderer(device=device)
+    cloud = r.render(storm, width, height).layers["transmittance"][..., 0] < CLOUD_PIXEL_T  # (and warm)
+    settings, glow = _grid_rows(s, grid, glow_grid)
+    rows = _measure(r, storm, settings, refs, away_from_channel(s, storm, width, height), cloud, width, height)
+    timing = _timing(r, s, storm, timing_width, repeats)
     best = min(rows[1:], key=lambda row: row["vs_multiple"]["rel_mse_debiased"]) if len(rows) > 1 else None
     best_glow = (min((row for row in rows if row["glow_ms"] and row["glow_ms"]["model"] == "octaves"),
                      key=lambda row: row["vs_multiple"]["mean_rel_error"]) if glow else None)
@@ -228,7 +256,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
                                                                                 np.maximum(m_ref.mean(-1), 1e-30))),
                                "single_rel_mse": float(s_var.sum() / (s_ref ** 2).sum())},
            "multiple_over_single_brightness": (m_ref.sum(axis=(0, 1)) / s_ref.sum(axis=(0, 1))).tolist(),
-           "default": vars(default).copy(), "rows": rows, "best_by_rel_mse_debiased": best,
+           "default": vars(OctaveSettings()).copy(), "rows": rows, "best_by_rel_mse_debiased": best,
            "best_by_mean_rel_error": min(rows, key=lambda row: row["vs_multiple"]["mean_rel_error"]),
            "best_glow_by_mean_rel_error": best_glow, "truncation_km": s.fastpath.truncation,
            "timing": {"width": timing_width, "repeats": repeats, **timing},
@@ -236,6 +264,14 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
     out.mkdir(parents=True, exist_ok=True)
     write_json(path, res)
     scene.save(s, out / "scene.toml")
+    _print_summary(s, res, rows, best_glow, timing_width)
+    return res
+
+
+def _print_summary(s: scene.Scene, res: dict, rows: list, best_glow: dict | None, timing_width: int) -> None:
+    """The study's headline rows, on stderr."""
+    timing = res["timing"]
+    sky = bool(s.sun.enabled and s.atmosphere.bounded)
     plain = [row for row in rows if not row.get("model")]  # the last: the transport glow, alone and with octaves
     named = [row for row in rows if row.get("model")]       # the named models and the ablations
     for row in rows[:2] + plain[-(3 if sky else 2):] + named:
@@ -262,4 +298,3 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
           f"{timing['transport_table_precompute_s']:.1f} s), {timing['diffusion']:.3f} s diffusion "
           f"(×{timing['ratio_diffusion_over_single']:.2f}; its solve once per lighting: "
           f"{timing['diffusion_solve_s']:.2f} s)", file=sys.stderr)
-    return res

@@ -82,7 +82,7 @@ class FastRenderer:
 
     def release(self) -> None:
         """Free the cache's GL objects and drop its arrays; the next frame makes them again. The context stays:
-        releasing an EGL context has broken the other contexts of the process (tests/fastpath/test_context.py)."""
+        releasing an EGL context has broken the other contexts of the process (tests/fastpath/core/test_context.py)."""
         self.cache.release()
 
     def impostor_cache(self, settings: ImpostorSettings, cam, height: int) -> ImpostorCache:

@@ -74,7 +74,7 @@ cloud), once per lighting: a later frame under the same lightning only looks
   by the metaballs' reach; a cell's σ_t is κ times the mean of ρ_c at its
   lattice points (``density = "sampled"``); a cell whose optical size σ_t h is
   below ``min_optical_size`` is outside the cloud (the light streams there).
-* **Checks** (tests/fastpath/test_cloud_diffusion.py): the closed form of a
+* **Checks** (tests/fastpath/beyond/test_cloud_diffusion.py): the closed form of a
   point source in an unbounded homogeneous medium, φ = P e^{−r/L} / (4π D r),
   L = √(D/σ_a) (the error falls with the distance from the source's cell); the
   solve against SciPy's sparse LU (:func:`solve_oracle`); absorbed plus

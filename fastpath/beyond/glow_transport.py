@@ -40,7 +40,7 @@ for the single-scattering table); and the truncation T of the table (the
 scattered light beyond √2 T of the source is dropped; ``ms-study`` uses
 T = 15 km). Photons are followed to ``tau_max + kill_margin`` optical depths;
 light that comes back from farther is lost (a ``kill_margin`` of 12 rather
-than 6 changes ĵ by under 1 %, tests/fastpath/test_glow_transport.py). The
+than 6 changes ĵ by under 1 %, tests/fastpath/beyond/test_glow_transport.py). The
 default is 200 000 photons per channel; ``ms-study`` reports the table's
 precompute time (``transport_table_precompute_s``), and
 :func:`cached_transport_table` keeps it in ``cache/tables/``.

@@ -27,7 +27,7 @@ average over the pixel's ray:
   phase function's forward peak near the eye, where most of a hazy air's
   light comes from; V is a step along the ray, which no fixed nodes
   resolve (checked against 256 exact nodes under a slab, where they beat
-  nodes equal in θ: tests/fastpath/test_source_shadow.py).
+  nodes equal in θ: tests/fastpath/beyond/test_source_shadow.py).
 
 The single-scattering part of the glow is shadowed so: its light travels
 on the straight line from the source. The air's higher orders

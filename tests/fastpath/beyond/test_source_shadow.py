@@ -13,7 +13,7 @@ from fastpath.beyond.source_shadow import (ShadowMaps, build_shadow_maps, exact_
                                     octahedral_decode, octahedral_directions, octahedral_encode, sample_maps,
                                     solid_angle_shadowed)
 
-from .test_glow_gl import cloud_textures, glow_frame_oracle, random_cloud
+from ..paper.test_glow_gl import cloud_textures, glow_frame_oracle, random_cloud
 
 Z0, Z1, SIGMA = 1.0, 3.0, 2.0
 BOUNDS = (np.array([-50.0, -50.0, Z0]), np.array([50.0, 50.0, Z1]))

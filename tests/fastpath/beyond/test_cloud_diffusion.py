@@ -236,7 +236,7 @@ def test_frames_with_the_cloud_diffusion(gl_ctx, tiny_storm):
 def test_under_a_sun_the_air_takes_only_the_channel_sources_light_from_the_cloud(gl_ctx, tiny_scene):
     """The sunlight's higher orders in the air are the sky pass's: the sun feeds the diffusion's look of the
     cloud (a second solve), never its virtual sources."""
-    from tests.fastpath.test_sky import SUNSET
+    from tests.fastpath.beyond.test_sky import SUNSET
     sunset = scene.build_storm(scene.with_overrides(tiny_scene, SUNSET))
     night = scene.build_storm(scene.with_overrides(sunset.scene, {"sun.enabled": False,
                                                                   "atmosphere.sky_radiance": [0.0, 0.0, 0.0]}))
