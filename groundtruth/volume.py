@@ -117,8 +117,7 @@ def converged_cloud(storm: Storm, tolerance: float = GRID_TOLERANCE, max_factor:
     Refines ``factor`` = 1, 2, … until :func:`transmittance_error` meets the
     tolerance, ``max_factor`` is reached or the grid would exceed
     :data:`MAX_CELLS`; returns (volume, factor, its measured error). The
-    interpolation error is O(cell²): for the presets (R = 1.5 voxels) the
-    tolerance 1 % is met at factor 3 (fig5) and 7 (tiny).
+    interpolation error is O(cell²); the factor each reference took is in its sidecar.
     """
     lo, hi = storm.field.bounds()
     best = None
