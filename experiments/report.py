@@ -233,6 +233,19 @@ def _scenes_and_renders(results: Path) -> str:
     return "".join(parts)
 
 
+def _stale(results: Path) -> str:
+    """The results whose scene changed since they were made (:mod:`experiments.staleness`), each with the
+    command that regenerates it."""
+    from .staleness import stale_results
+    rows = [[html.escape(r["path"]), r["recorded"], r["current"], f"<code>{html.escape(r['command'])}</code>"]
+            for r in stale_results(results)]
+    if not rows:
+        return "<p>none: every result's scene hash is that of the scene its command makes today</p>"
+    return ("<p class='missing'>these results were made from a scene that has changed since; their numbers "
+            "describe the old scene until their command is run again</p>"
+            + _table(["result", "scene hash recorded", "scene hash today", "command"], rows))
+
+
 def _equal_error(results: Path) -> str:
     parts = []
     for f in sorted(results.glob("bench/*/equal-error.json")):
@@ -304,7 +317,8 @@ SECTIONS = [("figures", "The paper's figures", _figures), ("compare", "Fast path
             ("ms-study", "Multiple scattering in the fast path (beyond the paper)", _ms_study),
             ("bench", "Benchmarks", _bench),
             ("equal-error", "Equal-error time against Mitsuba", _equal_error),
-            ("renders", "Scenes and renders", _scenes_and_renders)]
+            ("renders", "Scenes and renders", _scenes_and_renders),
+            ("stale", "Stale results", _stale)]
 
 
 def run(results: Path) -> Path:

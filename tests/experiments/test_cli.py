@@ -332,3 +332,19 @@ def test_flags_that_alias_settings_land_in_the_resolved_scene(tmp_path):
     assert (old.spp_single, old.passes) == (64, 4)
     sweep_help = build_parser()._subparsers._group_actions[0].choices["sweep"].format_help()
     assert "--spp-single" in sweep_help and "--ref-spp" not in sweep_help  # one spelling listed
+
+
+def test_a_result_whose_scene_changed_is_flagged_stale(tmp_path):
+    """staleness re-resolves a result's command (its --set overrides and aliased flags included) and compares
+    the scene hash it records with today's."""
+    from experiments.staleness import stale_results
+    current = scene.scene_hash(scene.with_overrides(scene.load(REPO / "experiments" / "scenes" / "tiny.toml"),
+                                                    {"fastpath.epsilon": 0.5}))
+    for name, recorded in (("fresh", current), ("old", "0000000000000000")):
+        d = tmp_path / name
+        d.mkdir()
+        (d / "r.json").write_text(json.dumps({"scene": "tiny", "scene_hash": recorded, "provenance": {
+            "command": "python -m experiments render tiny --renderer fastpath --epsilon 0.5"}}))
+    (tmp_path / "nohash.json").write_text(json.dumps({"command": "python -m experiments report"}))
+    stale = stale_results(tmp_path)
+    assert [r["path"] for r in stale] == ["old/r.json"] and stale[0]["current"] == current
