@@ -22,7 +22,7 @@ def command_of(data: dict) -> str | None:
     return data.get("command") or prov.get("command")
 
 
-def scene_hashes_of_command(command: str) -> list[str] | None:
+def scene_hashes_of_command(command: str, parser=None) -> list[str] | None:
     """The hashes of the scene ``command`` would render today, or None when the command names no scene (or no
     longer parses): the resolved scene's, and the same with the file's own ``[reference]`` block (a reference's
     ``--spp``, ``--integrator``, … became scene fields after results recorded hashes without them; the
@@ -30,14 +30,16 @@ def scene_hashes_of_command(command: str) -> list[str] | None:
     from dataclasses import replace
 
     from .presets import load_scene
-    from .cli import build_parser
     from .errors import UserError
     from .verbs.common import resolve
     argv = shlex.split(command)
     if argv[:3] != ["python", "-m", "experiments"]:
         return None
+    if parser is None:
+        from .cli import build_parser
+        parser = build_parser()
     try:
-        args = build_parser().parse_args(argv[3:])
+        args = parser.parse_args(argv[3:])
     except SystemExit:
         return None
     if not isinstance(getattr(args, "scene", None), str):
@@ -53,6 +55,8 @@ def scene_hashes_of_command(command: str) -> list[str] | None:
 def stale_results(results: Path) -> list[dict]:
     """Every JSON under ``results`` whose recorded ``scene_hash`` differs from its command's scene today:
     (path relative to ``results``, recorded hash, current hash, command)."""
+    from .cli import build_parser
+    parser = build_parser()
     out = []
     for p in sorted(results.rglob("*.json")):
         try:
@@ -61,7 +65,7 @@ def stale_results(results: Path) -> list[dict]:
             continue
         if not isinstance(data, dict) or "scene_hash" not in data or not command_of(data):
             continue
-        now = scene_hashes_of_command(command_of(data))
+        now = scene_hashes_of_command(command_of(data), parser)
         if now is not None and data["scene_hash"] not in now:
             out.append({"path": str(p.relative_to(results)), "recorded": data["scene_hash"], "current": now[0],
                         "command": command_of(data)})

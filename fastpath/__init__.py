@@ -11,12 +11,20 @@ Consumes :mod:`scene`; never imports :mod:`groundtruth`. Every setting comes fro
     frames = [r.render(scene.with_fastpath(storm, epsilon=e)) for e in (0.0, 0.2)]
 """
 
-from .renderer import FastRenderer, Frame
-
 __all__ = ["FastRenderer", "Frame", "render"]
 
 
-def render(storm, width: int | None = None, height: int | None = None, **kwargs) -> Frame:
-    """One frame of ``storm`` with a renderer of its own (see :meth:`FastRenderer.render`); a sequence of
-    frames should keep one :class:`FastRenderer`, whose precomputations carry over."""
+def __getattr__(name: str):
+    # the renderer (moderngl, every pass) is imported when first asked for, not by ``import fastpath.paper.x``
+    if name in ("FastRenderer", "Frame"):
+        from . import renderer
+        return getattr(renderer, name)
+    raise AttributeError(f"module 'fastpath' has no attribute {name!r}")
+
+
+def render(storm, width: int | None = None, height: int | None = None, **kwargs):
+    """One :class:`~fastpath.renderer.Frame` of ``storm`` with a renderer of its own (see
+    :meth:`FastRenderer.render`); a sequence of frames should keep one :class:`FastRenderer`, whose
+    precomputations carry over."""
+    from .renderer import FastRenderer
     return FastRenderer().render(storm, width, height, **kwargs)

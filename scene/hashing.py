@@ -59,6 +59,10 @@ def _non_default(data: dict, default: dict) -> dict:
     return out
 
 
+_DEFAULTS = {"fastpath": to_dict(FastpathSettings()), "reference": to_dict(ReferenceSettings())}
+"""The settings blocks at their defaults (what the hash leaves out)."""
+
+
 def _settings_as_hashed(data: dict) -> dict:
     """The ``fastpath`` and ``reference`` blocks as the hash sees them: the fields of the former ``render``
     block under ``render`` (:data:`scene.settings.LEGACY_RENDER`), the others only where they differ from
@@ -72,9 +76,8 @@ def _settings_as_hashed(data: dict) -> dict:
         if path[-1] in node:
             render[key] = node.pop(path[-1])
     data["render"] = render
-    defaults = {"fastpath": to_dict(FastpathSettings()), "reference": to_dict(ReferenceSettings())}
     for name, block in blocks.items():
-        rest = _non_default(block, defaults[name])
+        rest = _non_default(block, _DEFAULTS[name])
         if rest:
             data[name] = rest
     return data

@@ -9,7 +9,7 @@ from scene.atomic import write_json
 
 from .. import cliargs as A
 from ..provenance import provenance
-from .common import out_dir, resolution, resolve, results_root, scene_arg
+from .common import out_dir, resolution, resolve, results_root, scene_arg, user_errors
 
 
 def run(args) -> int:
@@ -18,15 +18,17 @@ def run(args) -> int:
     from groundtruth.mitsuba_xml import compare_to_reference, export_xml
     s = resolve(args)
     out = out_dir(args, results_root() / "mitsuba-export" / s.name)
+    w, h = resolution(args, s)  # checked before the storm is built
     storm = scene.build_storm(s)
-    w, h = resolution(args, s)
     if args.measure:
         from groundtruth.backend import use_variant
-        use_variant(args.variant)
+        with user_errors():  # no such Mitsuba variant here
+            use_variant(args.variant)
         res = compare_to_reference(storm, out, scattering=args.scattering, width=w, height=h, spp=args.spp,
                                    passes=args.passes, seed=args.seed, channel=args.channel)
         write_json(out / "measure.json", {"scene": s.name, "scene_hash": storm.hash, **res,
                                           "provenance": provenance()})
+        scene.save(s, out / "scene.toml")
         print(f"image-sum ratio {res['sum_ratio']:.5f} ± {res['sum_ratio_se']:.5f}; wrote {out / 'measure.json'}")
         return 0
     e = export_xml(storm, out, scattering=args.scattering, width=w, height=h, spp=args.spp, seed=args.seed,

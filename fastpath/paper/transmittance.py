@@ -27,16 +27,12 @@ metaballs (:func:`scene.field.line_integral`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import moderngl
 import numpy as np
 
-
 from fastpath.core.gl_util import check
 from fastpath.core.programs import program
-
-KERNELS = ("splat", "raymarch")
+from scene.settings import KernelSettings
 
 
 def optical_depth_sorted_billboards(source: np.ndarray, targets: np.ndarray, centres: np.ndarray, q: np.ndarray,
@@ -67,16 +63,6 @@ def optical_depth_sorted_billboards(source: np.ndarray, targets: np.ndarray, cen
             front[own[j]] = False
         out[j] = kappa * np.sum(q[front] * segment_integral(b[front], -t[front], np.inf, Rm[front]))
     return out
-
-
-@dataclass(frozen=True)
-class SplatSettings:
-    """Resolution of the cube of the splat kernel."""
-
-    face_size: int = 128
-    """Texels along a face edge (90° plus a two-texel guard band)."""
-    shells: int = 32
-    """Distance shells between the nearest and the farthest metaball."""
 
 
 FACE_FWD = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=np.float64)
@@ -152,11 +138,9 @@ def _cube_target(ctx: moderngl.Context, F: int, S: int):
 class SplatKernel:
     """The cube-splatting transmittance kernel on one context."""
 
-    def __init__(self, ctx: moderngl.Context, chord_tex: moderngl.Texture, settings: SplatSettings = SplatSettings()):
-        if not 8 <= settings.face_size <= 2048:
-            raise ValueError(f"face_size = {settings.face_size}: must be in [8, 2048]")
-        if not 1 <= settings.shells <= 2048 // 6:
-            raise ValueError(f"shells = {settings.shells}: must be in [1, {2048 // 6}]")
+    def __init__(self, ctx: moderngl.Context, chord_tex: moderngl.Texture,
+                 settings: KernelSettings = KernelSettings()):
+        """``settings``: the cube's face size and shells (``[fastpath.kernels]``, validated there)."""
         self.ctx, self.settings, self.chord_tex = ctx, settings, chord_tex
         F, S = settings.face_size, settings.shells
         defines = {"SHELLS": S}

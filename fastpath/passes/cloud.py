@@ -16,7 +16,8 @@ from scene import Storm
 
 from fastpath.paper.cloud_textures import density_volume
 from fastpath.paper.octree import Octree, build_octree
-from fastpath.paper.transmittance import KERNELS, RaymarchKernel, SplatKernel, SplatSettings
+from fastpath.paper.transmittance import RaymarchKernel, SplatKernel
+from scene.settings import TRANSMITTANCE_KERNELS as KERNELS
 from .cache import PrecomputeCache
 
 
@@ -31,7 +32,7 @@ def kernel(cache: PrecomputeCache, storm: Storm, name: str) -> tuple[object, flo
         raise ValueError(f"transmittance = {name!r}: must be one of {', '.join(KERNELS)}")
     c = storm.scene.fastpath.kernels
     if name == "splat":
-        return SplatKernel(cache.ctx, cache.chord_texture(), SplatSettings(c.face_size, c.shells)), 0.0
+        return SplatKernel(cache.ctx, cache.chord_texture(), c), 0.0
 
     def build() -> RaymarchKernel:
         rho, lo, hi = density_volume(storm.field, c.volume_oversample)

@@ -13,7 +13,8 @@ from fastpath.oracles.cloud_view import view_oracle
 from fastpath.paper.glow import GlowSplat
 from fastpath.paper.glow_table import build_table
 from fastpath.paper.octree import build_octree
-from fastpath.paper.transmittance import RaymarchKernel, SplatKernel, SplatSettings, splat_instances
+from fastpath.paper.transmittance import RaymarchKernel, SplatKernel, splat_instances
+from scene.settings import KernelSettings
 from fastpath.oracles.transmittance import optical_depth_oracle
 from scene.field import chord_integral
 
@@ -42,7 +43,7 @@ def test_splat_transmittance_matches_the_line_integral(gl_ctx, tiny_storm, tree,
     cuts = [lod.select(tree, st.sources.position[i], st.sources.intensity[i], eps) for i in k]
     tex = chord_texture(gl_ctx)
     try:
-        taus = SplatKernel(gl_ctx, tex, SplatSettings(128, 32)).optical_depth(st.sources.position[k], cuts, st.cloud.kappa)
+        taus = SplatKernel(gl_ctx, tex, KernelSettings(face_size=128, shells=32)).optical_depth(st.sources.position[k], cuts, st.cloud.kappa)
     finally:
         tex.release()
     for i, cut, tau in zip(k, cuts, taus):
@@ -189,7 +190,7 @@ def test_shell_splat_is_closer_to_the_integral_than_the_papers_sorted_readback(g
     from fastpath.paper.transmittance import optical_depth_sorted_billboards
     st, lv = tiny_storm, tree.leaves
     tex = chord_texture(gl_ctx)
-    kern = SplatKernel(gl_ctx, tex, SplatSettings(128, 32))
+    kern = SplatKernel(gl_ctx, tex, KernelSettings(face_size=128, shells=32))
     paper, ours = [], []
     try:
         for k in (0, 5, 9):
