@@ -311,10 +311,41 @@ def _ms_study(results: Path) -> str:
     return "".join(parts)
 
 
+def _reference_checks(results: Path) -> str:
+    """The multiple-scattering reference against exact answers (docs/multiple-scattering.md): the fluence
+    around a point source in grey air, the white furnace, and the estimators' convergence."""
+    parts = []
+    d = _load(results / "infinite-medium" / "infinite-medium.json")
+    if d:
+        rows = [[r["name"], r["albedo"], r["distance_mfp"], r["ratio"], r["ratio_se"], r["z"], r["median_ratio"],
+                 r["max_over_median"], r["seconds"]] for r in d["rows"]]
+        parts.append("<h3>Point source in grey air: collided fluence against Case &amp; Zweifel's exact value</h3>"
+                     "<p>1 is exact; the error is the spread of the passes.</p>"
+                     + _table(["estimator", "albedo", "distance (mfp)", "mean / exact", "± (1σ)", "z",
+                               "median pass / exact", "largest / median pass", "s"], rows) + _cmd(d))
+    for f in sorted((results / "furnace").glob("*/furnace.json")):
+        d = _load(f)
+        if d:
+            rows = [[r["estimator"], r["ratio"], r["ratio_se"], r["z"], r["seconds"]] for r in d["rows"]]
+            parts.append(f"<h3>White furnace ({html.escape(d['scene'])}): image mean over L_sky per channel</h3>"
+                         + _table(["estimator", "mean / L_sky (R, G, B)", "± (1σ)", "z", "s"], rows) + _cmd(d))
+    for f in sorted((results / "convergence").glob("*/convergence.json")):
+        d = _load(f)
+        if d:
+            rows = [[r["name"], f"{r['width']}×{r['height']}", r["passes"] * r["spp_per_pass"], r["seconds"],
+                     r["rel_std_error_median"], r["rel_std_error_p95"], r["seconds_to_median_target"] / 3600,
+                     r["largest_pass_over_median"]] for r in d["rows"]]
+            parts.append(f"<h3>Convergence of all orders ({html.escape(d['scene'])}), one run</h3>"
+                         + _table(["estimator", "size", "spp", "s", "per-pixel rel. error median", "p95",
+                                   "h to 3 % median", "largest / median pass"], rows) + _cmd(d))
+    return "".join(parts)
+
+
 SECTIONS = [("figures", "The paper's figures", _figures), ("compare", "Fast path against Mitsuba", _compare),
             ("impostors", "Hierarchical impostors (§4.3)", _impostors), ("sweep", "Parameter sweeps", _sweeps),
             ("cloud-study", "Cloud studies", _cloud_study),
             ("ms-study", "Multiple scattering in the fast path (beyond the paper)", _ms_study),
+            ("reference-checks", "The multiple-scattering reference against exact answers", _reference_checks),
             ("bench", "Benchmarks", _bench),
             ("equal-error", "Equal-error time against Mitsuba", _equal_error),
             ("renders", "Scenes and renders", _scenes_and_renders),

@@ -407,6 +407,7 @@ def _render(storm: Storm, settings: ReferenceSettings, root: Path, progress: boo
         "grid_shape": grid.get("grid_shape"),
         "executor": executor.describe() if executor is not None else {"executor": "inline", "workers": 1},
         "git_commit": _git_commit(), "units": "radiance W km^-2 sr^-1 at 675/520/460 nm (R/G/B)",
+        "roulette_max_survival": _roulette_cap(settings),
         "rel_std_error": rel_std_error(mean, var),
     }
     write_exr(root / "mean.exr", mean, {"variance": var}, metadata={"key": sidecar["key"]})
@@ -417,6 +418,14 @@ def _render(storm: Storm, settings: ReferenceSettings, root: Path, progress: boo
 
 GRID_FIELDS = ("grid_factor", "grid_error", "grid_shape", "variant")
 """What a pass records of the medium grid and the Mitsuba variant it was rendered with."""
+
+
+def _roulette_cap(settings: ReferenceSettings) -> float:
+    """The Russian roulette survival cap of the estimator (stock ``volpath``'s is Mitsuba's 0.95)."""
+    if settings.integrator != "equiangular":
+        return 0.95
+    from .estimators.shared import RR_MAX_SURVIVAL
+    return RR_MAX_SURVIVAL
 
 
 def _grid_info(root: Path, first: dict) -> dict:

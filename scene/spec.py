@@ -534,7 +534,7 @@ class Scene:
                                  f"must be >= atmosphere.bottom = {a.bottom:g} km")
         g = self.ground
         if g.enabled:
-            if g.height < a.bottom:
-                raise SceneError("ground.height", g.height, f"must be >= atmosphere.bottom = {a.bottom:g} km")
+            if g.height <= a.bottom:  # on the box's face, a ray's exit and ground hit tie up to rounding
+                raise SceneError("ground.height", g.height, f"must be > atmosphere.bottom = {a.bottom:g} km")
             if g.extent > a.extent:
                 raise SceneError("ground.extent", g.extent, f"must be <= atmosphere.extent = {a.extent:g} km")

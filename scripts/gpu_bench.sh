@@ -36,4 +36,11 @@ TESTBED_CACHE="$out/cache" "$py" -m experiments render fig5 --renderer groundtru
 TESTBED_CACHE="$out/cache" "$py" -m experiments render tiny --renderer groundtruth --integrator equiangular \
     --sampling hybrid --scattering multiple --spp 1024 --passes 4 --width 64 --variant cuda_ad_rgb \
     --out "$out/reference/tiny-hybrid"
+# the multiple-scattering reference's checks (docs/multiple-scattering.md) on cuda_ad_rgb: the exact fluence
+# around a point source, the white furnace, and fig5's convergence of all orders at 180×120
+"$py" -m experiments infinite-medium tiny --variant cuda_ad_rgb --albedo 0.9 0.99 0.999 --face 32 --spp 64 \
+    --passes 32 --out "$out/infinite-medium"
+"$py" -m experiments furnace tiny --variant cuda_ad_rgb --width 64 --passes 32 --out "$out/furnace"
+"$py" -m experiments convergence fig5 --variant cuda_ad_rgb --width 180 --spp 16 --passes 16 \
+    --estimator hybrid hybrid-rr0.95 product --out "$out/convergence/fig5"
 echo "gpu_bench: wrote $out"

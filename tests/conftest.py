@@ -103,5 +103,6 @@ def mitsuba_variant(request, require_backends):
         _missing("Dr.Jit's LLVM backend", "libLLVM not found (install Debian's libllvm19)", require_backends)
     if name not in mi.variants():
         _missing(f"Mitsuba variant {name}", f"this build has {mi.variants()}", require_backends)
-    mi.set_variant(name)
+    from groundtruth.backend import use_variant
+    use_variant(name)  # the variant, and this package's plugins registered for it
     yield name

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from . import (animate, bench, cloud_study, compare, default_job, executor_bench, export_mitsuba, figures, glow_study,
-               impostors, list_presets, ms_study, ms_summary, noise, render, report, show_scene, store_references,
-               sweep)
+from . import (animate, bench, cloud_study, compare, convergence, default_job, executor_bench, export_mitsuba,
+               figures, furnace, glow_study, impostors, infinite_medium, list_presets, ms_study, ms_summary, noise,
+               render, report, show_scene, store_references, sweep)
 
 
 VERBS = (
@@ -23,6 +23,9 @@ VERBS = (
     ('sweep', 'fast-path error and time over one render parameter, against one reference', sweep),
     ('store-references', 'render (or take from the cache) the references of the error-regression tests into tests/references', store_references),
     ('figures', "the paper's figures (Fig. 5, 6, 7, the §4.3 fly-through) beside Mitsuba", figures),
+    ('infinite-medium', "the multiple-scattering references against the exact fluence around a point source in grey air (Case & Zweifel)", infinite_medium),
+    ('convergence', "the multiple-scattering estimators' time to a per-pixel error on one scene, from their passes in one run", convergence),
+    ('furnace', 'the white furnace: every reference estimator in a closed conservative scene under a uniform sky', furnace),
     ('export-mitsuba', 'the scene as Mitsuba 3 XML with stock plugins and .vol grids (docs/mitsuba-export.md)', export_mitsuba),
     ('report', 'one static HTML page over results/ (results/index.html)', report),
     ('default', "the default experiment (the README's main job)", default_job),

@@ -64,7 +64,7 @@ class HybridIntegrator(DirectedIntegrator):
             o[act] = x
             d[act] = wn
             depth[act] += 1
-            beta, act = roulette(beta, depth, act, sampler, self.rr_depth)
+            beta, act = roulette(beta, depth, act, sampler, self.rr_depth, self.rr_max)
         return mi.Spectrum(L), mi.Bool(True), []
 
     def _share(self, x, t, cos, val, ok, tg, labels):

@@ -132,7 +132,7 @@ def _trace(integ, splat, n_photons, seed, max_depth, partition, near):
         o[act] = x
         d[act] = wn
         depth[act] += 1
-        beta, act = roulette(beta, depth, act, sampler, integ.rr_depth)
+        beta, act = roulette(beta, depth, act, sampler, integ.rr_depth, integ.rr_max)
     out = np.asarray(img.data, dtype=np.float64).reshape(splat.height, splat.width, 3)
     return out / n_photons
 

@@ -17,13 +17,14 @@ import mitsuba as mi
 from scene import Storm
 
 from ..volume import CloudVolume
-from .shared import Medium, PointLights, roulette
+from .shared import RR_MAX_SURVIVAL, Medium, PointLights, roulette
 
 
 class PathTracer(mi.SamplingIntegrator):
     """The shared walk of the equiangular integrators; subclasses define :meth:`_estimate`.
 
-    Properties: ``max_depth`` (2), ``rr_depth`` (5); the lights' selection ``light_defensive`` (0.5),
+    Properties: ``max_depth`` (2), ``rr_depth`` (5), ``rr_max`` (the survival cap,
+    :data:`~.shared.RR_MAX_SURVIVAL`); the lights' selection ``light_defensive`` (0.5),
     ``light_table`` (0), ``n_theta`` (16), ``theta_floor`` (0.01) (:class:`~.shared.PointLights`); the
     tabulated free flight's ``bin_cells`` (1) (:class:`~.shared.Medium`). Call :meth:`configure` before
     rendering."""
@@ -36,6 +37,9 @@ class PathTracer(mi.SamplingIntegrator):
         mi.SamplingIntegrator.__init__(self, props)
         self.max_depth = int(props.get("max_depth", 2))
         self.rr_depth = int(props.get("rr_depth", 5))
+        self.rr_max = float(props.get("rr_max", RR_MAX_SURVIVAL))
+        if not 0.0 < self.rr_max < 1.0:
+            raise ValueError(f"rr_max = {self.rr_max}: must be in (0, 1)")
         self.bin_cells = float(props.get("bin_cells", 1.0))
         self.light_defensive = float(props.get("light_defensive", 0.5))
         self.n_theta = int(props.get("n_theta", 16))
@@ -95,7 +99,7 @@ class PathTracer(mi.SamplingIntegrator):
             o[act] = x
             d[act] = wn
             depth[act] += 1
-            beta, act = roulette(beta, depth, act, sampler, self.rr_depth)
+            beta, act = roulette(beta, depth, act, sampler, self.rr_depth, self.rr_max)
         return mi.Spectrum(L), mi.Bool(True), []
 
     def aov_names(self):

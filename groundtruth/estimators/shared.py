@@ -609,10 +609,18 @@ def _ground_sun_sky(med: Medium, o, d, tg, xg, sampler, seen):
     return dr.select(seen, med.transmittance(o, d, tg, sampler, seen) * mi.Color3f(med.g_albedo) * lg, 0.0)
 
 
-def roulette(beta, depth, active, sampler, rr_depth: int):
-    """Russian roulette after ``rr_depth`` vertices, survival min(max β, 0.95): (β, still active)."""
+RR_MAX_SURVIVAL = 0.999
+"""q_max, the cap on Russian roulette's survival probability. A path that survives k capped vertices in a
+medium of albedo c carries the weight (c/q_max)^k with probability q_max^k, so its second moment sums
+(c²/q_max)^k: the variance is finite only while c² < q_max. Mitsuba's 0.95 gives an infinite variance for
+c > 0.975 (the cloud's 0.99), whose sample means read low at every finite spp; 0.999 keeps it finite up to
+c = 0.9995 and still ends every walk in a conservative medium (docs/multiple-scattering.md)."""
+
+
+def roulette(beta, depth, active, sampler, rr_depth: int, rr_max: float = RR_MAX_SURVIVAL):
+    """Russian roulette after ``rr_depth`` vertices, survival min(max β, ``rr_max``): (β, still active)."""
     rr = active & (depth >= rr_depth)
-    q = dr.minimum(dr.max(beta), 0.95)
+    q = dr.minimum(dr.max(beta), rr_max)
     survive = sampler.next_1d(rr) < q
     beta = dr.select(rr & survive, beta * dr.rcp(q), beta)
     return beta, active & (~rr | survive) & dr.any(beta > 0)

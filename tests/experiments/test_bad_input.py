@@ -21,7 +21,8 @@ BASE = {  # the smallest valid command line of each verb that takes typed flags
     "executor-bench": ["executor-bench", "tiny"], "ms-study": ["ms-study", "tiny"],
     "animate": ["animate", "tiny"], "impostors": ["impostors", "tiny"],
     "sweep": ["sweep", "tiny", "--param", "epsilon", "--values", "0.2"], "figures": ["figures", "fig5"],
-    "export-mitsuba": ["export-mitsuba", "tiny"],
+    "export-mitsuba": ["export-mitsuba", "tiny"], "furnace": ["furnace", "tiny"],
+    "infinite-medium": ["infinite-medium", "tiny"], "convergence": ["convergence", "tiny"],
 }
 
 

@@ -348,3 +348,19 @@ def test_a_result_whose_scene_changed_is_flagged_stale(tmp_path):
     (tmp_path / "nohash.json").write_text(json.dumps({"command": "python -m experiments report"}))
     stale = stale_results(tmp_path)
     assert [r["path"] for r in stale] == ["old/r.json"] and stale[0]["current"] == current
+
+
+@pytest.mark.parametrize("argv, out", [
+    (["furnace", "tiny", "--integrator", "product", "--width", "8", "--spp", "2", "--passes", "2"], "furnace.json"),
+    (["infinite-medium", "tiny", "--albedo", "0.5", "--distance", "1", "--estimator", "product", "--face", "4",
+      "--spp", "2", "--passes", "2"], "infinite-medium.json"),
+    (["convergence", "tiny", "--estimator", "product", "--width", "8", "--spp", "1", "--passes", "2"],
+     "convergence.json")])
+def test_reference_check_verbs_write_their_result_and_scene(mitsuba_variant, tmp_path, argv, out):
+    from experiments.cli import main
+    from experiments.staleness import scene_hashes_of_command
+    assert main(argv + ["--variant", mitsuba_variant, "--out", str(tmp_path)]) == 0
+    res = json.loads((tmp_path / out).read_text())
+    assert res["rows"] and (tmp_path / "scene.toml").is_file()
+    cmd = "python -m experiments " + " ".join(argv)
+    assert res["scene_hash"] in scene_hashes_of_command(cmd)  # the scene given, which the staleness check replays

@@ -45,6 +45,8 @@ def test_defaults_keep_the_hash(tiny_scene):
     ({"atmosphere.sky_radiance": [0.1, -1.0, 0.0]}, r"sky_radiance\[1\]"),
     ({"atmosphere.bottom": 13.0}, "atmosphere.bottom"),
     ({"ground.enabled": True, "ground.extent": 500.0}, "ground.extent"),
+    # on the box's floor a ray's exit and its ground hit tie up to rounding: both renderers lost bounces
+    ({"ground.enabled": True, "atmosphere.bottom": -1.0, "ground.height": -1.0}, "ground.height.*> atmosphere.bottom"),
     ({"sun.irradiance": [1.0, 1.0, -0.1]}, r"irradiance\[2\]"),
 ])
 def test_bad_sunsets(tiny_scene, over, match):

@@ -1,0 +1,61 @@
+"""``convergence``: the multiple-scattering estimators' time to a per-pixel error on one scene, measured from
+their passes in one run (results/convergence/NAME)."""
+
+from __future__ import annotations
+
+import sys
+
+import scene
+from scene.atomic import write_json
+
+from .. import cliargs as A
+from ..provenance import provenance
+from .common import out_dir, resolution, resolve, results_root, scene_arg, size_options, user_errors
+
+ESTIMATORS = ("hybrid", "hybrid-rr0.95", "product", "product-rr0.95", "directed")
+"""The estimators by name: a sampling, and ``-rr0.95`` for Mitsuba's survival cap."""
+
+
+def _estimator(name: str):
+    from ..convergence import Estimator
+    sampling, _, cap = name.partition("-rr")
+    return Estimator(sampling=sampling, rr_max=float(cap) if cap else None)
+
+
+def run(args) -> int:
+    from groundtruth.backend import use_variant
+
+    from ..convergence import measure
+    s = resolve(args)
+    out = out_dir(args, results_root() / "convergence" / s.name)
+    w, h = resolution(args, s)
+    with user_errors():
+        variant = use_variant(args.variant)
+    storm = scene.build_storm(s)
+
+    def progress(name, p, n):
+        print(f"\r{name}: pass {p}/{n}", end="", file=sys.stderr, flush=True)
+    rows = measure(storm, [_estimator(n) for n in args.estimator], width=w, height=h, spp=args.spp,
+                   passes=args.passes, seed=args.seed, progress=progress)
+    print(file=sys.stderr)
+    for r in rows:
+        print(f"{r['name']}: {r['seconds']:.0f} s, per-pixel rel. std error median {r['rel_std_error_median']:.3f} "
+              f"p95 {r['rel_std_error_p95']:.3f}; to 3 % median {r['seconds_to_median_target'] / 3600:.2f} h; "
+              f"largest pass / median {r['largest_pass_over_median']:.2f}", file=sys.stderr)
+    write_json(out / "convergence.json", {
+        "what": "multiple-scattering estimators of all orders, equal passes in one run, errors from the passes' spread",
+        "scene": s.name, "scene_hash": storm.hash, "variant": variant, "rows": rows, "provenance": provenance()})
+    scene.save(s, out / "scene.toml")
+    print(f"wrote {out / 'convergence.json'}")
+    return 0
+
+
+def add_options(sp) -> None:
+    scene_arg(sp)
+    size_options(sp)
+    sp.add_argument("--estimator", nargs="+", choices=ESTIMATORS, default=["hybrid", "hybrid-rr0.95", "product"])
+    sp.add_argument("--spp", type=A.spp, default=4, help="samples per pixel of a pass")
+    sp.add_argument("--passes", type=A.integer(2, 1000), default=16, help="passes (their spread is the error), in [2, 1000]")
+    sp.add_argument("--seed", type=A.seed, default=0)
+    sp.add_argument("--variant", default="auto", choices=scene.settings.VARIANTS, help="Mitsuba variant")
+    sp.add_argument("--out", help="output directory (default results/convergence/NAME)")
