@@ -30,7 +30,7 @@ import numpy as np
 
 import scene
 from scene.tomlio import to_dict
-from scene.atomic import write_json, write_via
+from scene.atomic import write_json
 from scene.colour_space import to_display
 from scene.exr import write_exr
 
@@ -138,26 +138,24 @@ def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[st
 
 
 def _plot(path: Path, fast: np.ndarray, panels: list) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(len(panels), 4, figsize=(14, 2.9 * len(panels)), squeeze=False)
-    for i, (mode, m, exp) in enumerate(panels):
-        ax[i, 0].imshow(to_display(fast, exp))
-        ax[i, 0].set_title(f"fast path (exposure of {mode})", fontsize=8)
-        ax[i, 1].imshow(to_display(m, exp))
-        ax[i, 1].set_title(f"Mitsuba {mode}", fontsize=8)
-        ratio = np.log2(np.maximum(fast.mean(-1), 1e-12) / np.maximum(m.mean(-1), 1e-12))
-        im = ax[i, 2].imshow(ratio, vmin=-3, vmax=3, cmap="RdBu_r")
-        ax[i, 2].set_title("log2 fast / reference", fontsize=8)
-        fig.colorbar(im, ax=ax[i, 2], fraction=0.046)
-        im = ax[i, 3].imshow(flip_hdr(m, fast)[1], vmin=0, vmax=1, cmap="magma")
-        ax[i, 3].set_title("HDR-FLIP", fontsize=8)
-        fig.colorbar(im, ax=ax[i, 3], fraction=0.046)
-    for a in ax.ravel():
-        a.set_xticks([])
-        a.set_yticks([])
-    fig.tight_layout()
-    write_via(path, lambda p: fig.savefig(p, dpi=90, format="png"))
-    plt.close(fig)
+    """``compare.pdf`` and a 2× ``compare.png`` (:mod:`experiments.figure_style`): per reference, the fast path
+    at the reference's exposure, the reference, and two error maps with labelled colour bars."""
+    from . import figure_style as fs
+    with fs.style() as plt:
+        fig, ax = plt.subplots(len(panels), 4, figsize=(14, 2.9 * len(panels)), squeeze=False)
+        for i, (mode, m, exp) in enumerate(panels):
+            fs.show(ax[i, 0], fast, exp, f"fast path (exposure of Mitsuba {mode})", fs.exposure_label(exp))
+            fs.show(ax[i, 1], m, exp, f"Mitsuba {mode}", fs.exposure_label(exp))
+            ratio = np.log2(np.maximum(fast.mean(-1), 1e-12) / np.maximum(m.mean(-1), 1e-12))
+            im = ax[i, 2].imshow(ratio, vmin=-3, vmax=3, cmap="RdBu_r")
+            ax[i, 2].set_title("fast path against the reference")
+            fs.colourbar(fig, im, ax[i, 2], "log₂(fast / reference), channel mean")
+            im = ax[i, 3].imshow(flip_hdr(m, fast)[1], vmin=0, vmax=1, cmap="magma")
+            ax[i, 3].set_title("HDR-FLIP")
+            fs.colourbar(fig, im, ax[i, 3], "HDR-FLIP error (0: none, 1: most)")
+        for a in ax.ravel():
+            a.set_xticks([])
+            a.set_yticks([])
+        fig.tight_layout()
+        fs.save(fig, path.with_suffix(""))
+        plt.close(fig)

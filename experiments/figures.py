@@ -26,7 +26,7 @@ References come from the cache (or the stored test references); a missing one
 is rendered with ``--render-reference``, otherwise its panel says which
 command makes it. Rows are files (``rows/SCENE.json``): a killed run
 resumes, a finished one does nothing (``--force`` redoes it). Writes
-``figure.json`` (the paper's figures quoted beside ours) and ``figure.png``
+``figure.json`` (the paper's figures quoted beside ours), ``figure.pdf`` and a 2× ``figure.png``
 into ``results/figures/FIG/``.
 """
 
@@ -42,8 +42,7 @@ import numpy as np
 import scene
 from scene.tomlio import to_dict
 from scene.integrity import read_json
-from scene.atomic import write_json, write_via
-from scene.colour_space import to_display
+from scene.atomic import write_json
 from scene.exr import write_exr
 
 from .compare import INTEGRATOR, exposure_of
@@ -193,6 +192,8 @@ def run(which: list[str], out_root: Path, width: int, spp: dict, render_referenc
         write_json(out / "figure.json", res)
         if res["rows"]:
             _plot(out / "figure.png", out, res["rows"])
+            res["viewers"] = _viewers(out, res["rows"])
+            write_json(out / "figure.json", res)
         done[fig] = res
     return done
 
@@ -260,32 +261,92 @@ def _quote_table(fig: str, res: dict) -> list[dict]:
     return rows
 
 
-def _plot(path: Path, out: Path, rows: list[dict]) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+COLUMNS = {"fastpath": "fast path (the paper's method)", "fastpath_no_lod": "fast path, no octree LOD",
+           "fastpath_ms": "fast path + multiple-scattering approx.", "mitsuba_single": "Mitsuba single scattering",
+           "mitsuba_multiple": "Mitsuba multiple scattering"}
+"""The figure's panels by image name, in their order."""
 
+
+def _panel_caption(row: dict, col: str) -> str:
+    """The panel's caption line (:func:`experiments.figure_style.caption`) from its row's record."""
+    from .figure_style import caption
+    refs, res = row["references"], row["resolution"]
+    if col.startswith("mitsuba_"):
+        r = refs[col.removeprefix("mitsuba_")]["reference"]
+        e = (r.get("rel_std_error") or {}).get("median")
+        name = "Mitsuba " + (f"equiangular {r['sampling']}" if r.get("integrator") == "equiangular" else "volpath")
+        return caption(name, None, r.get("spp"), res, r.get("wall_time_s"),
+                       f"per-pixel rel. std. error {e:.2g} (median)" if e is not None else None)
+    if col == "fastpath_ms":
+        m = (refs.get("multiple") or {}).get("metrics_ms_approximation")
+        return caption("fast path", row["fastpath_ms"]["model"], None, res, row["fastpath_ms"]["times_s"]["total"],
+                       f"rel. MSE {m['rel_mse']:.3g} vs Mitsuba multiple" if m else None)
+    m = (refs.get("single") or {}).get("metrics")
+    t = row[col]["times_s"]["total"]
+    return caption("fast path", "single scattering", None, res, t,
+                   f"rel. MSE {m['rel_mse']:.3g} vs Mitsuba single" if m and col == "fastpath" else None)
+
+
+def _plot(path: Path, out: Path, rows: list[dict]) -> None:
+    """``figure.pdf`` and a 2× ``figure.png``: a row per scene at the row's exposure (its reference's), and
+    under it the panels that would clip there, auto-exposed (:mod:`experiments.figure_style`)."""
     from scene.exr import read_exr
 
-    cols = ["fastpath", "fastpath_no_lod", "fastpath_ms", "mitsuba_single", "mitsuba_multiple"]
-    titles = {"fastpath": "fast path", "fastpath_no_lod": "fast path, no octree LOD",
-              "fastpath_ms": "fast path + multiple-scattering approx.",
-              "mitsuba_single": "Mitsuba single", "mitsuba_multiple": "Mitsuba multiple"}
-    used = [c for c in cols if any((out / "images" / f"{r['scene']}.{c}.exr").exists() for r in rows)]
-    fig, ax = plt.subplots(len(rows), len(used), figsize=(3.6 * len(used), 2.6 * len(rows)), squeeze=False)
-    for i, row in enumerate(rows):
-        for j, c in enumerate(used):
-            a = ax[i, j]
-            p = out / "images" / f"{row['scene']}.{c}.exr"
-            if p.exists():
-                a.imshow(to_display(read_exr(p)[0], row["exposure"]))
-                a.set_title(f"{row['scene']}: {titles[c]}", fontsize=7)
-            else:
-                cmd = row["references"].get(c.removeprefix("mitsuba_"), {}).get("command", "")
-                a.text(0.5, 0.5, "missing:\n" + cmd.replace(" --", "\n--"), ha="center", va="center", fontsize=5,
-                       wrap=True)
-            a.set_xticks([])
-            a.set_yticks([])
-    fig.tight_layout()
-    write_via(path, lambda p: fig.savefig(p, dpi=90, format="png"))
-    plt.close(fig)
+    from . import figure_style as fs
+    used = [c for c in COLUMNS if c.startswith("mitsuba_")
+            or any((out / "images" / f"{r['scene']}.{c}.exr").exists() for r in rows)]
+    images = [{c: read_exr(out / "images" / f"{r['scene']}.{c}.exr")[0] for c in used
+               if (out / "images" / f"{r['scene']}.{c}.exr").exists()} for r in rows]
+    lines = []  # (row, images, exposure per panel or None for the row's, label)
+    for row, imgs in zip(rows, images):
+        exp = row["exposure"]
+        lines.append((row, imgs, None, f"{row['scene']}: one exposure, {fs.exposure_label(exp)}"))
+        clipped = {c for c, im in imgs.items() if fs.clips(im, exp)}
+        if clipped:
+            lines.append((row, {c: imgs[c] for c in clipped}, "auto", f"{row['scene']}: panels that clip above, "
+                                                                      "each auto-exposed"))
+    with fs.style() as plt:
+        fig, ax = plt.subplots(len(lines), len(used), figsize=(2.9 * len(used), 2.6 * len(lines)), squeeze=False)
+        for i, (row, imgs, mode, label) in enumerate(lines):
+            for j, c in enumerate(used):
+                a = ax[i, j]
+                if c in imgs:
+                    exp = fs.auto_exposure(imgs[c]) if mode == "auto" else row["exposure"]
+                    cap = _panel_caption(row, c) if mode is None else fs.exposure_label(exp)
+                    fs.show(a, imgs[c], exp, COLUMNS[c], "\n".join(_wrap(cap)))
+                elif mode is None and c.startswith("mitsuba_"):
+                    cmd = row["references"].get(c.removeprefix("mitsuba_"), {}).get("command", "")
+                    a.text(0.5, 0.5, "missing; make it with:\n" + cmd.replace(" --", "\n--"), ha="center",
+                           va="center", fontsize=fs.FONT_PT, wrap=True, transform=a.transAxes)
+                    a.set_title(COLUMNS[c])
+                    a.set_xticks([])
+                    a.set_yticks([])
+                else:
+                    a.axis("off")
+            first = next(j for j, c in enumerate(used) if c in imgs or mode is None)
+            ax[i, first].set_ylabel("\n".join(_wrap(label, 34)), fontsize=fs.FONT_PT)
+        fig.tight_layout()
+        fs.save(fig, path.with_suffix(""))
+        plt.close(fig)
+
+
+def _wrap(text: str, width: int = 44) -> list[str]:
+    import textwrap
+    return textwrap.wrap(text, width) or [""]
+
+
+def _viewers(out: Path, rows: list[dict]) -> list[str]:
+    """An HDR comparison page per row (:mod:`experiments.viewer`), ``viewer/SCENE.html``: its images at the
+    row's exposure, flips, the error map against the single-scattering reference where there is one."""
+    from scene.exr import read_exr
+
+    from .viewer import write_row_viewer
+    pages = []
+    for row in rows:
+        imgs = {c: read_exr(p)[0] for c in COLUMNS if (p := out / "images" / f"{row['scene']}.{c}.exr").exists()}
+        ref = "mitsuba_single" if "mitsuba_single" in imgs else next(iter(imgs))
+        captions = {c: f"{COLUMNS[c]}: {_panel_caption(row, c)}" for c in imgs}
+        p = write_row_viewer(out / "viewer" / f"{row['scene']}.html", f"{row['scene']}: the renderers compared",
+                             imgs, {c: COLUMNS[c] for c in imgs}, row["exposure"], ref, captions)
+        pages.append(str(p.relative_to(out)))
+    return pages

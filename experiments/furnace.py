@@ -50,7 +50,7 @@ def render_furnace(storm, integrator: str, sampling: str, *, width: int, height:
     takes stock ``volpath``'s 0.95 survival cap out (every walk ends by leaving the box)."""
     import mitsuba as mi
 
-    from groundtruth.mitsuba_scene import Lights, render_moments, storm_scene_dict
+    from groundtruth.mitsuba_scene import render_moments, storm_scene_dict
     from groundtruth.reference import merge_passes
     from groundtruth.volume import converged_cloud
     vol = converged_cloud(storm)[0] if storm.n_metaballs else None

@@ -21,6 +21,13 @@ def stored_root() -> Path:
     return Path(os.environ.get("TESTBED_REFERENCES") or Path.cwd() / "tests" / "references")
 
 
+def merged_root() -> Path:
+    """The folder of merged references refined across runs (``refine-reference``): ``references/`` under the
+    results root."""
+    from .verbs.common import results_root
+    return results_root() / "references"
+
+
 def make_command(scene_ref: str, s: ReferenceSettings) -> str:
     """The CLI command that renders this reference into the cache."""
     return shlex.join(["python", "-m", "experiments", "render", scene_ref, "--renderer", "groundtruth",
@@ -33,7 +40,17 @@ def make_command(scene_ref: str, s: ReferenceSettings) -> str:
 def reference(storm: Storm, settings: ReferenceSettings, *, scene_ref: str | None = None,
               allow_render: bool = True, progress: bool = True, executor=None) -> Reference:
     """:func:`groundtruth.reference.reference` with the stored references and, for a missing one, the command
-    that makes it (``scene_ref``: the verb's SCENE argument)."""
+    that makes it (``scene_ref``: the verb's SCENE argument). A merged reference of the same scene, settings
+    and size (:func:`merged_root`) with at least ``settings.spp`` samples is taken first."""
+    from groundtruth.refinement import RefinementError, merged_reference
+    try:
+        merged = merged_reference(storm, settings, merged_root())
+    except RefinementError as e:  # damaged: not served; the keyed reference is looked up instead
+        from scene.integrity import log
+        log.warning("%s; not used", e)
+        merged = None
+    if merged is not None and merged.sidecar.get("spp", 0) >= settings.spp:
+        return merged
     try:
         return _reference(storm, settings, stored=stored_root(), allow_render=allow_render, progress=progress,
                           executor=executor)

@@ -101,6 +101,12 @@ def _figures(results: Path) -> str:
         png = f.parent / "figure.png"
         if png.exists():
             parts.append(_img(results, png))
+        if (f.parent / "figure.pdf").exists():
+            parts.append(f"<p>vector: {_link(results, f.parent / 'figure.pdf')}</p>")
+        viewers = sorted((f.parent / "viewer").glob("*.html"))
+        if viewers:
+            parts.append("<p>HDR comparison (flip, exposure, error map, zoom): "
+                         + " · ".join(_link(results, v) for v in viewers) + "</p>")
         parts.append(_table(["quantity", "paper", "ours"], [[r["quantity"], r["paper"], r["ours"]] for r in d["table"]]))
         rows = []
         for row in d["rows"]:

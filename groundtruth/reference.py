@@ -149,7 +149,8 @@ class Reference:
         return {"key": self.sidecar.get("key"), "spp": self.sidecar.get("spp"), "integrator": integ,
                 "sampling": sampling,
                 "scattering": st.get("scattering"), "wall_time_s": self.sidecar.get("wall_time_s"),
-                "variant": self.sidecar.get("variant")}
+                "variant": self.sidecar.get("variant"), "rel_std_error": self.sidecar.get("rel_std_error"),
+                "merged": bool(str(self.sidecar.get("key", "")).endswith("-merged"))}
 
 
 def load_reference(path: Path) -> Reference:

@@ -2,13 +2,14 @@
 # Idempotent set-up of everything the testbed needs on a fresh Debian 12 machine:
 #   * Debian packages: Mesa's EGL + llvmpipe (headless OpenGL 4.5 for the fast
 #     path) and libllvm19 (Dr.Jit's LLVM backend aborts with "Cannot select
-#     fminimum" on Debian's default LLVM 15);
+#     fminimum" on Debian's default LLVM 15), and Chromium (the HDR viewer's
+#     browser test, headless);
 #   * a project virtual environment .venv with the Python packages from PyPI.
 # Re-running it does nothing that is already done.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-APT_PACKAGES=(libllvm19 libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1)
+APT_PACKAGES=(libllvm19 libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1 chromium)
 
 missing=()
 for p in "${APT_PACKAGES[@]}"; do

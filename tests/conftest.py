@@ -15,7 +15,9 @@ Fixtures:
 * ``mitsuba_variant`` — parametrised over the Mitsuba variants this testbed
   renders with (``llvm_ad_rgb``, ``cuda_ad_rgb``); sets the variant and yields
   its name. CUDA without a GPU skips with the reason; a missing ``llvm_ad_rgb``
-  fails when ``require_backends``.
+  fails when ``require_backends``; it also registers this package's plugins.
+* ``chromium`` — the path of a headless Chromium (Debian's package, which the set-up installs); skips
+  without one, fails when ``require_backends``.
 
 Markers: ``slow`` (deselected by default; ``pytest -m slow`` runs them).
 """
@@ -106,3 +108,13 @@ def mitsuba_variant(request, require_backends):
     from groundtruth.backend import use_variant
     use_variant(name)  # the variant, and this package's plugins registered for it
     yield name
+
+
+@pytest.fixture(scope="session")
+def chromium(require_backends) -> str:
+    from experiments.browser import BrowserError, find_chromium
+    try:
+        import websocket  # noqa: F401
+        return find_chromium()
+    except (BrowserError, ImportError) as e:
+        _missing("Chromium", str(e), require_backends)

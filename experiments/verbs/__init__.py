@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from . import (animate, bench, cloud_study, compare, convergence, default_job, executor_bench, export_mitsuba,
                figures, furnace, glow_study, impostors, infinite_medium, list_presets, ms_study, ms_summary, noise,
-               render, report, show_scene, store_references, sweep)
+               refine_reference, render, report, show_scene, store_references, sweep, viewer_check)
 
 
 VERBS = (
@@ -21,12 +21,14 @@ VERBS = (
     ('animate', "fast-path frames along the scene's camera path ([animation] key frames)", animate),
     ('impostors', 'the camera path with and without hierarchical impostors (§4.3): time, error, popping, over C_dist × C_ang × crossfade', impostors),
     ('sweep', 'fast-path error and time over one render parameter, against one reference', sweep),
+    ('refine-reference', 'add passes to a merged reference kept with the results, resumable on any machine (groundtruth.refinement)', refine_reference),
     ('store-references', 'render (or take from the cache) the references of the error-regression tests into tests/references', store_references),
     ('figures', "the paper's figures (Fig. 5, 6, 7, the §4.3 fly-through) beside Mitsuba", figures),
     ('infinite-medium', "the multiple-scattering references against the exact fluence around a point source in grey air (Case & Zweifel)", infinite_medium),
     ('convergence', "the multiple-scattering estimators' time to a per-pixel error on one scene, from their passes in one run", convergence),
     ('furnace', 'the white furnace: every reference estimator in a closed conservative scene under a uniform sky', furnace),
     ('export-mitsuba', 'the scene as Mitsuba 3 XML with stock plugins and .vol grids (docs/mitsuba-export.md)', export_mitsuba),
+    ('viewer-check', "open every figure row's HDR comparison page in headless Chromium and work its controls", viewer_check),
     ('report', 'one static HTML page over results/ (results/index.html)', report),
     ('default', "the default experiment (the README's main job)", default_job),
     ('list', 'list the preset scenes', list_presets),

@@ -23,6 +23,7 @@ BASE = {  # the smallest valid command line of each verb that takes typed flags
     "sweep": ["sweep", "tiny", "--param", "epsilon", "--values", "0.2"], "figures": ["figures", "fig5"],
     "export-mitsuba": ["export-mitsuba", "tiny"], "furnace": ["furnace", "tiny"],
     "infinite-medium": ["infinite-medium", "tiny"], "convergence": ["convergence", "tiny"],
+    "refine-reference": ["refine-reference", "tiny"],
 }
 
 

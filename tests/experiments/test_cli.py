@@ -227,6 +227,7 @@ def test_figures_records_missing_references_and_unreproduced_panels(tmp_path):
     assert t["resolution"] == [48, 32] and t["speedup"] > 1  # the octree LOD is faster than every leaf
     assert {q["quantity"] for q in f5["table"]} >= {"frame with octree, s", "frame without octree, s", "speed-up"}
     assert (tmp_path / "fig5" / "figure.png").is_file()
+    assert (tmp_path / "fig5" / "figure.pdf").read_bytes()[:5] == b"%PDF-"  # the vector copy beside the PNG
     assert (tmp_path / "fig5" / "images" / "fig5.fastpath_no_lod.exr").is_file()
     f7 = json.loads((tmp_path / "fig7" / "figure.json").read_text())
     assert f7["rows"][0]["scene"] == "fig7" and not f7["not_reproduced"]  # the terrain still beside Mitsuba

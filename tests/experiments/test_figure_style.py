@@ -1,0 +1,43 @@
+"""The figures' common style (experiments.figure_style): legible fonts, PDF and 2× PNG, the tone-mapping
+policy's clipping test, labelled colour bars and caption lines."""
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from experiments import figure_style as fs
+
+
+def test_no_font_below_8_pt():
+    sizes = [v for k, v in fs.RC.items() if k.endswith("size")]
+    assert sizes and min(sizes) >= 8 and fs.FONT_PT >= 8
+
+
+def test_a_figure_is_a_pdf_and_a_2x_png(tmp_path):
+    with fs.style() as plt:
+        fig, ax = plt.subplots(1, 2, figsize=(4, 2))
+        img = np.random.default_rng(0).gamma(2.0, 1.0, (6, 8, 3))
+        fs.show(ax[0], img, fs.auto_exposure(img), "panel", fs.caption("fast path", "diffusion", None, (8, 6), 0.5))
+        im = ax[1].imshow(img[..., 0])
+        fs.colourbar(fig, im, ax[1], "relative error")
+        assert fig.axes[-1].get_ylabel() == "relative error"  # the colour bar says what it shows
+        pdf, png = fs.save(fig, tmp_path / "f")
+        plt.close(fig)
+    assert pdf.read_bytes()[:5] == b"%PDF-"
+    dpi = Image.open(png).info["dpi"]
+    assert dpi[0] == pytest.approx(fs.PNG_DPI, rel=0.01)
+
+
+def test_clipping_is_judged_at_the_rows_exposure():
+    ref = np.ones((10, 10, 3))
+    exp = fs.row_exposure(ref)
+    assert exp == pytest.approx(1.0) and not fs.clips(ref, exp)
+    bright = ref.copy()
+    bright[:3] *= 5.0  # 30 % of the pixels five times the reference's white
+    assert fs.clips(bright, exp) and not fs.clips(bright, fs.auto_exposure(bright))
+    assert "W km⁻² sr⁻¹" in fs.exposure_label(exp)
+
+
+def test_caption_names_what_a_reader_needs():
+    c = fs.caption("Mitsuba equiangular hybrid", "all orders", 4096, (720, 480), 1800.0, "per-pixel error 0.03")
+    assert c == "Mitsuba equiangular hybrid, all orders, 4096 spp, 720×480, 1.8e+03 s, per-pixel error 0.03"
