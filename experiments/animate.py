@@ -3,7 +3,7 @@
 Writes ``frame-NNNN.exr`` (the composite, radiance W km⁻² sr⁻¹) and a
 tone-mapped ``frame-NNNN.png`` per frame (one exposure for the whole run:
 1 / the 99th-percentile luminance of the first frame with light),
-``animation.gif`` (all frames at the scene's ``flashes.fps``), and
+``animation.gif`` and ``animation.mp4`` (all frames at the scene's ``flashes.fps``), and
 ``frames.json`` with the cameras and per-frame stage times. With
 ``[flashes]`` (Fig. 7's flight simulation) each frame's strokes are the
 flashes lit at its time (:mod:`scene.flashes`); a frame with none is black. The storm is built once; every frame
@@ -47,6 +47,27 @@ def _write_gif(path: Path, pngs: list[Path], fps: float) -> None:
     images = [Image.open(p).convert("RGB") for p in pngs]
     write_via(path, lambda p: images[0].save(p, format="GIF", save_all=True, append_images=images[1:],
                                             duration=max(int(round(1000.0 / fps)), 20), loop=0))
+
+
+def _write_mp4(path: Path, pngs: list[Path], fps: float) -> None:
+    """The frames as an H.264 MP4 at ``fps`` (imageio-ffmpeg's bundled ffmpeg; yuv420p, so even sizes: an
+    odd width or height is padded by one black pixel)."""
+    import imageio_ffmpeg
+    from PIL import Image
+    images = [np.asarray(Image.open(p).convert("RGB")) for p in pngs]
+    h, w = images[0].shape[:2]
+    H, W = h + h % 2, w + w % 2
+
+    def write(p: Path) -> None:
+        gen = imageio_ffmpeg.write_frames(str(p), (W, H), fps=float(fps), codec="libx264", pix_fmt_out="yuv420p",
+                                          macro_block_size=1, output_params=["-f", "mp4"])
+        gen.send(None)
+        for im in images:
+            frame = np.zeros((H, W, 3), dtype=np.uint8)
+            frame[:h, :w] = im
+            gen.send(np.ascontiguousarray(frame))
+        gen.close()
+    write_via(path, write)
 
 
 def run(s: scene.Scene, out: Path, frames: int | None = None, force: bool = False, device: str = "auto",
@@ -114,8 +135,10 @@ def run(s: scene.Scene, out: Path, frames: int | None = None, force: bool = Fals
     rows = [rows[k] for k in sorted(rows)]
     gif = out / "animation.gif"
     _write_gif(gif, [out / f"frame-{i:04d}.png" for i in range(len(cams))], s.flashes.fps)
+    mp4 = out / "animation.mp4"
+    _write_mp4(mp4, [out / f"frame-{i:04d}.png" for i in range(len(cams))], s.flashes.fps)
     res = {"scene": s.name, "scene_hash": storm.hash, "frames": rows, "n_frames": len(cams),
-           "fps": s.flashes.fps, "gif": gif.name,
+           "fps": s.flashes.fps, "gif": gif.name, "mp4": mp4.name,
            "flashes": [{"start_s": f.start_s, "duration_s": f.duration_s, "start_km": list(f.stroke.start),
                         "ground_km": list(f.stroke.target)} for f in flashes],
            "impostors": None if impostors is None else vars(impostors),

@@ -205,7 +205,8 @@ def _flight(path: Path, width: int, force: bool, device: str) -> dict:
     res = run_animate(s, path, force=force, device=device, width=width,
                       height=max(1, round(width * s.camera.height / s.camera.width)))
     lit = [f for f in res["frames"] if f.get("flashes_lit")]
-    return {"source": str(path / "frames.json"), "gif": str(path / res["gif"]), "frames": res["n_frames"],
+    return {"source": str(path / "frames.json"), "gif": str(path / res["gif"]), "mp4": str(path / res["mp4"]),
+            "frames": res["n_frames"],
             "fps": res["fps"], "flashes": len(res["flashes"]), "frames_with_light": len(lit),
             "width": width, "total_render_s": res["total_render_s"],
             "mean_lit_frame_s": float(np.mean([f["times_s"]["total"] for f in lit])) if lit else None}

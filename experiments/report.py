@@ -103,6 +103,9 @@ def _figures(results: Path) -> str:
             parts.append(_img(results, png))
         if (f.parent / "figure.pdf").exists():
             parts.append(f"<p>vector: {_link(results, f.parent / 'figure.pdf')}</p>")
+        for movie in (f.parent / "flight" / "animation.mp4", f.parent / "flight" / "animation.gif"):
+            if movie.exists():
+                parts.append(f"<p>flight: {_link(results, movie)}</p>")
         viewers = sorted((f.parent / "viewer").glob("*.html"))
         if viewers:
             parts.append("<p>HDR comparison (flip, exposure, error map, zoom): "

@@ -234,6 +234,7 @@ def test_figures_records_missing_references_and_unreproduced_panels(tmp_path):
     fl = f7["flight"]  # and the flight simulation with its flashes
     assert fl["frames"] == 40 and fl["flashes"] == 12 and 0 < fl["frames_with_light"] < 40
     assert (tmp_path / "fig7" / "flight" / "animation.gif").is_file()
+    assert (tmp_path / "fig7" / "flight" / "animation.mp4").is_file()
     again = run("figures", "fig5", "--width", "21", "--timing-width", "48", "--out", str(tmp_path), env=cache)
     assert again.returncode == 0 and "done in" not in again.stderr  # rows kept
 
@@ -365,3 +366,16 @@ def test_reference_check_verbs_write_their_result_and_scene(mitsuba_variant, tmp
     assert res["rows"] and (tmp_path / "scene.toml").is_file()
     cmd = "python -m experiments " + " ".join(argv)
     assert res["scene_hash"] in scene_hashes_of_command(cmd)  # the scene given, which the staleness check replays
+
+
+def test_animate_keeps_the_aspect_and_writes_an_mp4(tmp_path):
+    """--width alone keeps the camera's aspect (it once gave 33×480 frames); the MP4 beside the GIF holds
+    every frame (yuv420p pads the odd width)."""
+    import imageio_ffmpeg
+    from PIL import Image
+
+    from experiments.cli import main
+    assert main(["animate", "fig7", "--width", "33", "--frames", "3", "--out", str(tmp_path)]) == 0
+    assert Image.open(tmp_path / "frame-0000.png").size == (33, 22)
+    assert imageio_ffmpeg.count_frames_and_secs(str(tmp_path / "animation.mp4"))[0] == 3
+    assert json.loads((tmp_path / "frames.json").read_text())["mp4"] == "animation.mp4"
