@@ -17,21 +17,28 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from scene.settings import ReferenceSettings
+
+_DEFAULT = ReferenceSettings()
 TARGET_MEDIAN = 0.03
 TARGET_P95 = 0.10
 
 
 @dataclass(frozen=True)
 class Estimator:
-    """An equiangular estimator of all orders: ``sampling`` (product, directed, hybrid) and ``rr_max`` (the
-    roulette's survival cap; None: :data:`groundtruth.estimators.shared.RR_MAX_SURVIVAL`)."""
+    """An equiangular estimator of all orders: ``sampling`` (product, directed, hybrid), ``rr_max`` (the
+    roulette's survival cap; None: :data:`groundtruth.estimators.shared.RR_MAX_SURVIVAL`) and the hybrid's
+    ``photons_per_sample`` (:class:`scene.ReferenceSettings`)."""
 
     sampling: str = "hybrid"
     rr_max: float | None = None
+    photons_per_sample: float = _DEFAULT.photons_per_sample
 
     @property
     def name(self) -> str:
-        return self.sampling + ("" if self.rr_max is None else f"-rr{self.rr_max:g}")
+        return (self.sampling + ("" if self.rr_max is None else f"-rr{self.rr_max:g}")
+                + ("" if self.photons_per_sample == _DEFAULT.photons_per_sample
+                   else f"-lt{self.photons_per_sample:g}"))
 
 
 def _scene(storm, vol, est: Estimator, width: int, height: int, spp: int):
@@ -57,7 +64,8 @@ def render_passes(storm, est: Estimator, *, width: int, height: int, spp: int, p
         t0 = time.perf_counter()
         m1, m2 = render_moments(mscene, spp, seed * 1_000_003 + p + 1)
         if est.sampling == "hybrid":
-            m1, m2 = add_light_traced(keep[0], storm, width, height, spp, seed * 1_000_003 + p + 1, m1, m2)
+            m1, m2 = add_light_traced(keep[0], storm, width, height, spp, seed * 1_000_003 + p + 1, m1, m2,
+                                      photons_per_sample=est.photons_per_sample)
         if p < 0:
             continue
         imgs.append(np.asarray(m1, dtype=np.float64))

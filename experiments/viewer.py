@@ -24,8 +24,21 @@ import numpy as np
 from scene.atomic import write_text
 from scene.colour_space import samples_to_srgb_matrix
 
-MAX_PIXELS = 1_000_000
-"""The largest image a page embeds (pixels): a page holds its images inline."""
+MAX_PIXELS = 360 * 240
+"""The largest image a page embeds, pixels: a page holds its images inline (12 bytes a pixel, base64), so a
+larger row is box-filtered by an integer factor first (:func:`fit`), which the page's title says."""
+
+
+def fit(images: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], int]:
+    """(the images box-filtered by the smallest integer factor f that brings them to :data:`MAX_PIXELS`, f)."""
+    h, w = next(iter(images.values())).shape[:2]
+    f = 1
+    while (h // f) * (w // f) > MAX_PIXELS:
+        f += 1
+    if f == 1:
+        return images, 1
+    H, W = h // f, w // f
+    return {k: np.asarray(v)[:H * f, :W * f].reshape(H, f, W, f, 3).mean(axis=(1, 3)) for k, v in images.items()}, f
 
 _JS = r"""
 const V = window.viewer = {images: Object.keys(DATA.images), decoded: 0, current: null, stops: 0, zoom: 4,
@@ -126,7 +139,10 @@ def page(title: str, images: dict[str, np.ndarray], labels: dict[str, str], expo
 
 def write_row_viewer(path: Path, title: str, images: dict[str, np.ndarray], labels: dict[str, str],
                      exposure: float, reference: str, captions: dict[str, str] | None = None) -> Path:
-    """Write :func:`page` to ``path`` atomically."""
+    """Write :func:`page` to ``path`` atomically, the images first :func:`fit` to the page."""
+    images, f = fit(images)
+    if f > 1:
+        title += f" (each image box-filtered {f}×{f} for this page)"
     return write_text(path, page(title, images, labels, exposure, reference, captions))
 
 

@@ -353,7 +353,8 @@ def render_pass(scene: Scene, st: ReferenceSettings, p: int, threads: int | None
     if st.integrator == "equiangular" and st.sampling == "hybrid":
         from .estimators.light_tracing import add_light_traced
         m1, m2 = add_light_traced(_WORKER["keep"][0], storm, st.width, st.height, per_pass, st.seed * 1000 + p,
-                                  m1, m2, max_depth=_WORKER["keep"][0].max_depth)
+                                  m1, m2, max_depth=_WORKER["keep"][0].max_depth,
+                                  photons_per_sample=st.photons_per_sample)
     return {"m1": m1.astype(np.float32), "m2": m2.astype(np.float32), "spp": per_pass, "seed": st.seed * 1000 + p,
             "seconds": time.perf_counter() - t0, "setup_s": setup, "variant": variant, **_WORKER["grid"]}
 

@@ -330,6 +330,11 @@ class ReferenceSettings:
     """Mitsuba variant: 'auto' (cuda_ad_rgb with a GPU, else llvm_ad_rgb), or one named."""
     grid_tolerance: float = 0.01
     """Mean relative transmittance error allowed for the cloud's medium grid, in (0, 1)."""
+    photons_per_sample: float = 0.1
+    """The hybrid's photons per camera sample, in (0, 64]: how its time is split between its two unbiased
+    halves (the path tracer's and the light tracer's paths), so it changes the variance, not the mean. The
+    default is the fastest to a per-pixel error of the values measured on fig5 and tiny
+    (``convergence``, results/convergence)."""
 
     def __post_init__(self):
         V.one_of("scattering", self.scattering, SCATTERING)
@@ -342,6 +347,7 @@ class ReferenceSettings:
         V.positive_int("seed", self.seed, 0, MAX_REFERENCE_SEED)
         V.one_of("variant", self.variant, VARIANTS)
         V.in_range("grid_tolerance", self.grid_tolerance, 0.0, 1.0, lo_open=True, hi_open=True)
+        V.in_range("photons_per_sample", self.photons_per_sample, 0.0, 64.0, lo_open=True)
 
 
 FRAGMENTS_DIR = resources.files("scene") / "fragments"

@@ -141,6 +141,8 @@ def reference_aliases(sp) -> None:
     A.alias(sp, "--sampling", "reference.sampling",
             "groundtruth equiangular: the product sampler, directed, the hybrid with light tracing, or the first "
             "estimator", choices=SAMPLINGS)
+    A.alias(sp, "--photons-per-sample", "reference.photons_per_sample",
+            "groundtruth hybrid: photons per camera sample, in (0, 64]", type=A.number(0.0, 64.0, lo_open=True))
 
 
 def fastpath_aliases(sp, multiple_scattering: bool = True) -> None:

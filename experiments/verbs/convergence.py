@@ -12,14 +12,19 @@ from .. import cliargs as A
 from ..provenance import provenance
 from .common import out_dir, resolution, resolve, results_root, scene_arg, size_options, user_errors
 
-ESTIMATORS = ("hybrid", "hybrid-rr0.95", "product", "product-rr0.95", "directed")
-"""The estimators by name: a sampling, and ``-rr0.95`` for Mitsuba's survival cap."""
+ESTIMATORS = ("hybrid", "hybrid-lt1", "hybrid-lt0.25", "hybrid-lt0.03", "hybrid-rr0.95", "hybrid-lt1-rr0.95",
+              "product", "product-rr0.95", "directed")
+"""The estimators by name: a sampling, ``-rr0.95`` for Mitsuba's survival cap, ``-ltX`` for the hybrid's X
+photons per camera sample (the default is ``reference.photons_per_sample``)."""
 
 
 def _estimator(name: str):
     from ..convergence import Estimator
-    sampling, _, cap = name.partition("-rr")
-    return Estimator(sampling=sampling, rr_max=float(cap) if cap else None)
+    sampling, *parts = name.split("-")
+    kw = {}
+    for part in parts:
+        kw["rr_max" if part.startswith("rr") else "photons_per_sample"] = float(part[2:])
+    return Estimator(sampling=sampling, **kw)
 
 
 def run(args) -> int:
@@ -53,7 +58,7 @@ def run(args) -> int:
 def add_options(sp) -> None:
     scene_arg(sp)
     size_options(sp)
-    sp.add_argument("--estimator", nargs="+", choices=ESTIMATORS, default=["hybrid", "hybrid-rr0.95", "product"])
+    sp.add_argument("--estimator", nargs="+", choices=ESTIMATORS, default=["hybrid", "hybrid-lt1", "hybrid-lt1-rr0.95", "product"])
     sp.add_argument("--spp", type=A.spp, default=4, help="samples per pixel of a pass")
     sp.add_argument("--passes", type=A.integer(2, 1000), default=16, help="passes (their spread is the error), in [2, 1000]")
     sp.add_argument("--seed", type=A.seed, default=0)

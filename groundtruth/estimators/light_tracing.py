@@ -210,14 +210,14 @@ def near_distance(eye, lo, hi) -> float:
 
 
 def add_light_traced(integ, storm, width: int, height: int, spp: int, seed: int, m1: np.ndarray, m2: np.ndarray,
-                     *, max_depth: int = -1) -> tuple[np.ndarray, np.ndarray]:
-    """A hybrid pass: the path tracer's per-sample moments (m1, m2; (H, W, 3)) plus ``spp`` · W · H photons
-    in :data:`LT_BATCHES` batches. Returns moments whose mean is the sum and whose m2 gives the pass's
+                     *, max_depth: int = -1, photons_per_sample: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """A hybrid pass: the path tracer's per-sample moments (m1, m2; (H, W, 3)) plus ``photons_per_sample`` ·
+    ``spp`` · W · H photons in :data:`LT_BATCHES` batches. Returns moments whose mean is the sum and whose m2 gives the pass's
     variance, m2 = m1² + n (Var_PT / n + Var_LT) with n = spp, as the merge of passes reads it."""
     if not integ.medium.has_cloud:
         return m1, m2  # no cloud vertex: the path tracer has every path
     splat = PinholeSplat(storm.scene.camera, width, height)
-    n = max(1, (spp * width * height) // LT_BATCHES)
+    n = max(1, int(round(photons_per_sample * spp * width * height)) // LT_BATCHES)
     near = integ.near
     imgs = np.stack([trace_photons(integ, splat, n, seed * LT_BATCHES + b + 1, max_depth=max_depth,
                                    partition=True, near=near) for b in range(LT_BATCHES)])

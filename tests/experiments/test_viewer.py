@@ -51,3 +51,12 @@ def test_committed_figure_viewers_work(chromium, tmp_path):
     assert pages, "no committed viewer pages: run python -m experiments figures all"
     res = check(pages[0])
     assert res["ok"], res
+
+
+def test_large_rows_are_box_filtered_to_fit():
+    from experiments.viewer import MAX_PIXELS, fit
+    big = {"a": np.ones((480, 720, 3)), "b": np.zeros((480, 720, 3))}
+    small, f = fit(big)
+    assert f == 2 and small["a"].shape == (240, 360, 3) and small["a"].shape[0] * small["a"].shape[1] <= MAX_PIXELS
+    same, f1 = fit(_row())
+    assert f1 == 1 and same["fastpath"].shape == (12, 18, 3)
