@@ -44,9 +44,7 @@ class Page:
              "--disable-extensions", f"--user-data-dir={self._profile.name}", "--remote-debugging-port=0",
              f"--window-size={width},{height}", "about:blank"],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        port = self._port()
-        targets = json.loads(urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=timeout).read())
-        page = next(t for t in targets if t.get("type") == "page")
+        page = self._page_target(self._port())
         self._ws = websocket.create_connection(page["webSocketDebuggerUrl"], timeout=timeout,
                                                suppress_origin=True)
         self._id = 0
@@ -56,12 +54,31 @@ class Page:
         self.call("Page.navigate", url=url)
         self._wait_loaded()
 
+    def _page_target(self, port: int) -> dict:
+        """The page's DevTools target, asked for until the browser answers with one."""
+        end = time.monotonic() + self.timeout
+        while True:
+            try:
+                targets = json.loads(urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list",
+                                                            timeout=self.timeout).read())
+                pages = [t for t in targets if t.get("type") == "page"]
+                if pages:
+                    return pages[0]
+            except OSError:
+                pass
+            if time.monotonic() > end:
+                raise BrowserError(f"chromium's DevTools port {port} gave no page")
+            time.sleep(0.05)
+
     def _port(self) -> int:
+        """The DevTools port from the profile's ``DevToolsActivePort`` (its port line, then its path line: the
+        file is complete once both are there)."""
         f = Path(self._profile.name) / "DevToolsActivePort"
         end = time.monotonic() + self.timeout
         while time.monotonic() < end:
-            if f.is_file() and f.read_text().strip():
-                return int(f.read_text().split()[0])
+            lines = f.read_text().splitlines() if f.is_file() else []
+            if len(lines) >= 2 and lines[0].strip().isdigit() and lines[1].strip():
+                return int(lines[0])
             if self._proc.poll() is not None:
                 raise BrowserError(f"chromium exited with status {self._proc.returncode} before it listened")
             time.sleep(0.05)

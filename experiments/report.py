@@ -31,7 +31,7 @@ h1{font-size:1.5em}h2{border-bottom:1px solid #ccc;margin-top:2em}h3{font-size:1
 table{border-collapse:collapse;font-size:.85em;margin:.5em 0}td,th{border:1px solid #ccc;padding:.2em .5em;text-align:right}
 th{background:#f3f3f3}td:first-child,th:first-child{text-align:left}img{max-width:100%;border:1px solid #ddd}
 code{background:#f5f5f5;padding:0 .25em;font-size:.85em}.cmd{color:#555;font-size:.8em}.missing{color:#a00}
-nav a{margin-right:1em}"""
+nav a{margin-right:1em}.caption{color:#333;max-width:60em}"""
 
 
 def _fmt(v) -> str:
@@ -92,7 +92,7 @@ def _preview(results: Path, exr: Path) -> Path:
 
 def _figures(results: Path) -> str:
     parts = []
-    for f in sorted(results.glob("**/figures/*/figure.json")):
+    for f in sorted(results.glob("**/figures*/*/figure.json")):
         d = _load(f)
         if not d:
             continue
@@ -361,6 +361,32 @@ SECTIONS = [("figures", "The paper's figures", _figures), ("compare", "Fast path
             ("stale", "Stale results", _stale)]
 
 
+CAPTIONS = {
+    "figures": "The paper's Fig. 5, 6 and 7 and the §4.3 fly-through, rendered by the fast path (the paper's "
+               "method) beside the Mitsuba references of the same scene. Each row has one exposure, taken from "
+               "its reference; panels that would clip there are shown again, auto-exposed. The tables put the "
+               "paper's numbers (its 2002 timings) beside ours.",
+    "compare": "The fast path's image against the single- and multiple-scattering references: relative MSE, "
+               "HDR-FLIP, SSIM and brightness, with the reference's own noise floor. The paper reports no error "
+               "numbers; its comparison is visual.",
+    "impostors": "§4.3's hierarchical impostors on a camera path: time with and without them, error and popping, "
+                 "over the tolerances C_dist and C_ang (paper: 130 s → 30 s for 30 frames).",
+    "sweep": "The fast path's error and time as one parameter varies (ε of Eq. 12, the table size, the truncation "
+             "T), against one reference.",
+    "cloud-study": "The cloud's kernels (splat, ray march), the octree LOD and their error against the reference.",
+    "ms-study": "Beyond the paper: the fast path's approximations of multiple scattering against the "
+                "multiple-scattering reference.",
+    "reference-checks": "The multiple-scattering reference against exact answers: Case & Zweifel's fluence around "
+                        "a point source in grey air, the white furnace, and each estimator's time to a per-pixel "
+                        "error (docs/multiple-scattering.md).",
+    "bench": "Stage timings of the fast path (medians of warm frames) on the machine named in each JSON.",
+    "equal-error": "The time each reference integrator needs to reach the fast path's error.",
+    "renders": "Single renders and scene previews.",
+    "stale": "Results whose scene changed after they were made, with the command that makes them again.",
+}
+"""What each section shows, under its heading."""
+
+
 def run(results: Path) -> Path:
     """Write ``results/index.html``; returns its path."""
     body, nav = [], []
@@ -368,6 +394,7 @@ def run(results: Path) -> Path:
         content = fn(results)
         nav.append(f'<a href="#{key}">{html.escape(title)}</a>')
         body.append(f'<h2 id="{key}">{html.escape(title)}</h2>'
+                    + (f'<p class="caption">{html.escape(CAPTIONS[key])}</p>' if key in CAPTIONS else "")
                     + (content or '<p class="missing">nothing here yet: run the verb that makes it</p>'))
     prov = provenance()
     page = (f"<!doctype html><html><head><meta charset='utf-8'><title>Lightning testbed results</title>"

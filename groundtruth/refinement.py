@@ -92,7 +92,6 @@ def load_merged(root: Path, key: str, settings: ReferenceSettings) -> tuple[Merg
 
 def _write(root: Path, key: str, merged: Merged, sidecar: dict) -> dict:
     """Write the merge under a new image name, then the sidecar that names it, then drop the old image."""
-    old = sidecar.get("image")
     name = f"mean-{merged.spp:09d}spp.exr"
     write_exr(root / name, merged.mean.astype(np.float32), {"variance": merged.variance.astype(np.float32)},
               metadata={"key": key, "spp": merged.spp})
@@ -100,8 +99,9 @@ def _write(root: Path, key: str, merged: Merged, sidecar: dict) -> dict:
                "checksums": {name: file_digest(root / name)},
                "rel_std_error": rel_std_error(merged.mean, merged.variance)}
     write_json(root / "sidecar.json", sidecar)
-    if old and old != name and (root / old).exists():
-        (root / old).unlink()
+    for stale in root.glob("mean-*.exr"):  # the previous image, and any a killed run left unnamed
+        if stale.name != name:
+            stale.unlink()
     return sidecar
 
 

@@ -16,7 +16,7 @@ def run(args) -> int:
     from ..viewer import check
     root = results_root()
     out = out_dir(args, root / "viewer-check")
-    pages = sorted((root / "figures").glob("*/viewer/*.html"))
+    pages = sorted(root.glob("figures*/*/viewer/*.html"))
     if not pages:
         print(f"viewer-check: no viewer pages under {root / 'figures'} (run: python -m experiments figures all)",
               file=sys.stderr)
@@ -24,7 +24,7 @@ def run(args) -> int:
     rows, shot_of = [], {}
     with user_errors(BrowserError):
         for p in pages:
-            fig = p.parent.parent.name
+            fig = f"{p.parent.parent.parent.name}-{p.parent.parent.name}"
             shot = out / f"{fig}-{p.stem}.png" if fig not in shot_of else None
             shot_of.setdefault(fig, shot)
             r = check(p, shot)

@@ -41,3 +41,4 @@ def test_clipping_is_judged_at_the_rows_exposure():
 def test_caption_names_what_a_reader_needs():
     c = fs.caption("Mitsuba equiangular hybrid", "all orders", 4096, (720, 480), 1800.0, "per-pixel error 0.03")
     assert c == "Mitsuba equiangular hybrid, all orders, 4096 spp, 720×480, 1.8e+03 s, per-pixel error 0.03"
+
