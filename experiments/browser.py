@@ -36,7 +36,10 @@ class Page:
     """One headless Chromium with one page, driven over the DevTools protocol (a context manager)."""
 
     def __init__(self, url: str, width: int = 1200, height: int = 900, timeout: float = 30.0):
-        import websocket
+        try:
+            import websocket
+        except ImportError:
+            raise BrowserError("the DevTools client needs websocket-client (pip install '.[test]')") from None
         self.timeout = timeout
         self._profile = tempfile.TemporaryDirectory(prefix="testbed-chromium-")
         self._proc = subprocess.Popen(

@@ -189,11 +189,10 @@ def run(which: list[str], out_root: Path, width: int, spp: dict, render_referenc
         res["table"] = _quote_table(fig, res)
         res["command"] = "python -m " + " ".join(["experiments"] + sys.argv[1:])
         res["provenance"] = provenance()
-        write_json(out / "figure.json", res)
         if res["rows"]:
             _plot(out / "figure.png", out, res["rows"])
             res["viewers"] = _viewers(out, res["rows"])
-            write_json(out / "figure.json", res)
+        write_json(out / "figure.json", res)
         done[fig] = res
     return done
 

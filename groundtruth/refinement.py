@@ -112,24 +112,24 @@ def refine(storm: Storm, settings: ReferenceSettings, root: Path, *, passes: int
     starts. Returns the merged reference."""
     from .reference import render_pass
     key = merged_key(settings, storm.physical_hash)
-    root.mkdir(parents=True, exist_ok=True)
     found = load_merged(root, key, settings)
-    merged, sidecar = found if found else (None, {
-        "scene": storm.scene.name, "scene_hash": storm.hash, "physical_hash": storm.physical_hash,
-        "settings": {**asdict(settings), "spp": None, "passes": None}, "pass_seeds": [], "wall_time_s": 0.0,
-        "units": "radiance W km^-2 sr^-1 at 675/520/460 nm (R/G/B)", "runs": []})
-    start = merged.passes if merged else 0
-    if start + passes > MAX_PASSES:
-        raise RefinementError(f"passes: {start} + {passes} would exceed {MAX_PASSES} (the seeds' range)")
+    if found is None:
+        shape = (settings.height, settings.width, 3)
+        found = (Merged(np.zeros(shape), np.zeros(shape), 0, 0), {
+            "scene": storm.scene.name, "scene_hash": storm.hash, "physical_hash": storm.physical_hash,
+            "settings": {**asdict(settings), "spp": None, "passes": None}, "pass_seeds": [], "wall_time_s": 0.0,
+            "units": "radiance W km^-2 sr^-1 at 675/520/460 nm (R/G/B)", "runs": []})
+    merged, sidecar = found
+    start = merged.passes
+    if not 1 <= passes <= MAX_PASSES - start:
+        raise RefinementError(f"passes: {start} + {passes} must be in [{start + 1}, {MAX_PASSES}] (the seeds' range)")
+    root.mkdir(parents=True, exist_ok=True)  # only once the request is known to be valid
     one = replace(settings, spp=spp_per_pass, passes=1)
     t_run = time.perf_counter()
     run = {"git_commit": _git_commit(), "first_pass": start, "passes": 0, "seconds": 0.0}
     for p in range(start, start + passes):
         res = render_pass(storm.scene, one, p)
-        merged = (Merged(np.asarray(res["m1"], np.float64),
-                         np.maximum(np.asarray(res["m2"], np.float64) - np.asarray(res["m1"], np.float64) ** 2, 0)
-                         / max(res["spp"] - 1, 1), res["spp"], 1)
-                  if merged is None else merged.add(res["m1"], res["m2"], res["spp"]))
+        merged = merged.add(res["m1"], res["m2"], res["spp"])  # from N = 0, the first pass's own moments
         run.update(passes=run["passes"] + 1, seconds=time.perf_counter() - t_run, variant=res["variant"])
         sidecar = _write(root, key, merged, {
             **sidecar, "pass_seeds": sidecar["pass_seeds"] + [res["seed"]],
@@ -139,8 +139,6 @@ def refine(storm: Storm, settings: ReferenceSettings, root: Path, *, passes: int
             progress(merged, sidecar)
         if seconds is not None and time.perf_counter() - t_run >= seconds:
             break
-    if merged is None:
-        raise RefinementError("passes: must be at least 1 for a reference that does not exist yet")
     return Reference(merged.mean.astype(np.float32), merged.variance.astype(np.float32), sidecar, root)
 
 

@@ -22,7 +22,8 @@ def run(args) -> int:
     from groundtruth.backend import use_variant
 
     from ..furnace import furnace_scene, render_furnace, summarise
-    s = furnace_scene(resolve(args))
+    base = resolve(args)
+    s = furnace_scene(base)
     out = out_dir(args, results_root() / "furnace" / s.name)
     w = args.width
     h = max(1, round(w * s.camera.height / s.camera.width))
@@ -42,7 +43,7 @@ def run(args) -> int:
         rows.append(row)
     write_json(out / "furnace.json", {
         "what": "white furnace: image mean over the sky radiance per channel (1 is exact)",
-        "scene": s.name, "scene_hash": scene.scene_hash(resolve(args)),
+        "scene": s.name, "scene_hash": scene.scene_hash(base),
         "furnace_scene_hash": storm.hash, "width": w, "height": h, "spp_per_pass": args.spp,
         "variant": variant, "rows": rows, "provenance": provenance()})
     scene.save(s, out / "scene.toml")

@@ -64,3 +64,4 @@ def test_damaged_or_foreign_merges_are_refused(mitsuba_variant, tiny_storm, sett
 def test_the_seeds_stay_distinct(tiny_storm, settings, tmp_path):
     with pytest.raises(RefinementError, match="1000"):
         refine(tiny_storm, settings, tmp_path / "x", passes=1001, spp_per_pass=1)
+    assert not (tmp_path / "x").exists()  # refused before anything is written
