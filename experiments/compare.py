@@ -2,10 +2,11 @@
 
 For each scattering mode the reference comes from the cache (``--render-reference``
 renders a missing one): single scattering with the equiangular integrator
-(what the paper computes), multiple scattering with stock ``volpath`` (the
-equiangular integrator's multiple scattering agrees with it, slow tests, but is
-no less noisy: both are firefly-dominated at tens of spp, so the cached volpath
-references stay in use).
+(what the paper computes), multiple scattering with ``--ms-estimator`` (the
+equiangular hybrid by default). With both modes, the multiple-scattering image
+compared against is the image-space kernel estimate from the two references
+(:mod:`groundtruth.kernel_estimate`), its squared error the variance the metrics
+subtract.
 Metrics (:mod:`experiments.metrics`, ``(reference, test)``): relative MSE (raw
 and with the reference's noise subtracted), RMSE, mean relative error, mean
 HDR-FLIP, SSIM of the tone-mapped images (scikit-image; exposure 1 / the
@@ -37,7 +38,6 @@ from scene.exr import write_exr
 from .metrics import all_metrics, flip_hdr
 from .provenance import provenance
 
-INTEGRATOR = {"single": "equiangular", "multiple": "volpath"}
 
 
 def exposure_of(reference: np.ndarray) -> float:
@@ -73,16 +73,16 @@ def truncation_check(storm: scene.Storm, share: float = 0.99) -> dict:
 
 
 def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[str], spp: dict[str, int],
-        passes: int, render_reference: bool, scene_ref: str, device: str = "auto", executor=None) -> dict:
+        passes: int, render_reference: bool, scene_ref: str, device: str = "auto", executor=None,
+        ms_estimator: str = "equiangular.hybrid") -> dict:
     """``executor`` (:mod:`experiments.executors`) renders missing references' passes as tasks (None: here)."""
     from fastpath.renderer import FastRenderer
-    from .references import ReferenceSettings, reference
+    from .references import reference, settings_for
 
     storm = scene.build_storm(s)
     refs = {}  # first: a missing reference stops the run before anything is rendered or written
     for mode in scatterings:
-        st = ReferenceSettings(scattering=mode, spp=spp[mode], passes=passes, width=width, height=height,
-                               integrator=INTEGRATOR[mode])
+        st = settings_for(mode, ms_estimator, spp=spp[mode], passes=passes, width=width, height=height)
         refs[mode] = reference(storm, st, scene_ref=scene_ref, allow_render=render_reference, executor=executor)
     truncation = truncation_check(storm)
     r = FastRenderer(device=device)
@@ -104,13 +104,16 @@ def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[st
     panels = []
     for mode in scatterings:
         ref = refs[mode]
-        m = ref.mean.astype(np.float64)
+        m, var, kernel = ref.mean.astype(np.float64), ref.variance, None
+        if mode == "multiple" and "single" in refs:
+            from .references import kernel_panel
+            m, var, kernel = kernel_panel(refs["single"], ref)
         exp = exposure_of(m)
-        row = {"reference": ref.summary(),
-               "metrics": all_metrics(m, fast, ref.variance), "ssim_tonemapped": ssim_tonemapped(m, fast, exp),
+        row = {"reference": ref.summary(), **({"kernel": kernel} if kernel else {}),
+               "metrics": all_metrics(m, fast, var), "ssim_tonemapped": ssim_tonemapped(m, fast, exp),
                "exposure": exp}
         row["ms_approximation"] = {"model": DEFAULT_MS_MODEL, "settings": to_dict(ms), "truncation_km": ms_T,
-                                   "metrics": all_metrics(m, fast_ms, ref.variance),
+                                   "metrics": all_metrics(m, fast_ms, var),
                                    "frame_s": ms_frame.times["total"],
                                    "frame_ratio_over_single": ms_frame.times["total"] / frame.times["total"]}
         row["time_ratio_reference_over_fastpath"] = (ref.sidecar.get("wall_time_s") or float("nan")) / frame.times["total"]
@@ -119,7 +122,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[st
         res["modes"][mode] = row
         panels.append((mode, m, exp))
         mm = row["metrics"]
-        print(f"{s.name} vs {mode} ({INTEGRATOR[mode]}, {ref.sidecar.get('spp')} spp): rel MSE {mm['rel_mse']:.4f} "
+        print(f"{s.name} vs {mode} ({ref.summary()['integrator']}, {ref.sidecar.get('spp')} spp): rel MSE {mm['rel_mse']:.4f} "
               f"(noise-free {mm['rel_mse_debiased']:.4f}), mean rel. error {mm['mean_rel_error']:.3f}, "
               f"FLIP {mm['flip_hdr']:.3f}, SSIM {row['ssim_tonemapped']:.3f}, brightness {np.round(mm['mean_ratio'], 3).tolist()}",
               file=sys.stderr)

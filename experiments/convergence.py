@@ -7,6 +7,10 @@ that compiles its kernels. From the passes alone
 * the per-pixel relative standard error of the mean of all passes (median and 95th percentile over the lit
   pixels, channel sum), and the time to 3 % median and 10 % 95th percentile projected by the 1/√t law;
 * the image sum of every pass, and the largest pass against the median: how heavy the tail is.
+
+A ``kernel`` row is the image-space kernel estimate (:mod:`groundtruth.kernel_estimate`) made from its
+estimator's passes and a single-scattering render: its error is its noise and its estimated bias, under
+the same keys, and its calibration against held-out passes is recorded (:func:`calibration`).
 """
 
 from __future__ import annotations
@@ -22,57 +26,77 @@ from scene.settings import ReferenceSettings
 _DEFAULT = ReferenceSettings()
 TARGET_MEDIAN = 0.03
 TARGET_P95 = 0.10
+LADDER = (0.3, 0.2, 0.1, 0.05, 0.03, 0.02, 0.01)
+"""Median per-pixel errors each row projects its time to (``seconds_to_median``): what a user with another
+error in mind, such as the fast path's, reads off."""
 
 
 @dataclass(frozen=True)
 class Estimator:
     """An equiangular estimator of all orders: ``sampling`` (product, directed, hybrid), ``rr_max`` (the
-    roulette's survival cap; None: :data:`groundtruth.estimators.shared.RR_MAX_SURVIVAL`) and the hybrid's
-    ``photons_per_sample`` (:class:`scene.ReferenceSettings`)."""
+    roulette's survival cap; None: :data:`groundtruth.estimators.shared.RR_MAX_SURVIVAL`), the hybrid's
+    ``photons_per_sample`` (:class:`scene.ReferenceSettings`), and ``kernel``: the image-space kernel
+    estimate (:mod:`groundtruth.kernel_estimate`) from it and a single-scattering render of equal spp."""
 
     sampling: str = "hybrid"
     rr_max: float | None = None
     photons_per_sample: float = _DEFAULT.photons_per_sample
+    kernel: bool = False
 
     @property
     def name(self) -> str:
         return (self.sampling + ("" if self.rr_max is None else f"-rr{self.rr_max:g}")
                 + ("" if self.photons_per_sample == _DEFAULT.photons_per_sample
-                   else f"-lt{self.photons_per_sample:g}"))
+                   else f"-lt{self.photons_per_sample:g}") + ("-kernel" if self.kernel else ""))
 
 
-def _scene(storm, vol, est: Estimator, width: int, height: int, spp: int):
+@dataclass(frozen=True)
+class Passes:
+    """Equal passes of ``spp`` samples per pixel: their mean images and second moments (passes, H, W, 3),
+    W km⁻² sr⁻¹ and its square, and each pass's seconds."""
+
+    images: np.ndarray
+    moments: np.ndarray
+    spp: int
+    seconds: list[float]
+
+
+def _scene(storm, vol, est: Estimator, width: int, height: int, spp: int, scattering: str = "multiple"):
     from groundtruth.equiangular import equiangular_scene
     from groundtruth.estimators.light_tracing import near_distance
     opts = {} if est.rr_max is None else {"rr_max": float(est.rr_max)}
-    if est.sampling == "hybrid":
+    sampling = est.sampling if scattering == "multiple" else "product"
+    if sampling == "hybrid":
         opts["near"] = near_distance(storm.scene.camera.position, vol.lo, vol.hi) if vol is not None else 0.0
-    return equiangular_scene(storm, vol, scattering="multiple", width=width, height=height, spp=spp,
-                             sampling=est.sampling, options=opts)
+    return equiangular_scene(storm, vol, scattering=scattering, width=width, height=height, spp=spp,
+                             sampling=sampling, options=opts)
 
 
 def render_passes(storm, est: Estimator, *, width: int, height: int, spp: int, passes: int, seed: int = 0,
-                  progress=None) -> tuple[np.ndarray, list[float]]:
-    """(the passes' mean images (passes, H, W, 3), W km⁻² sr⁻¹; each pass's seconds)."""
+                  scattering: str = "multiple", progress=None) -> Passes:
+    """``passes`` passes of ``spp`` samples per pixel of ``est`` (``scattering`` "single": equiangular
+    single scattering), after one uncounted pass that compiles the kernels."""
     from groundtruth.estimators.light_tracing import add_light_traced
     from groundtruth.mitsuba_scene import render_moments
     from groundtruth.volume import converged_cloud
     vol = converged_cloud(storm)[0] if storm.n_metaballs else None
-    mscene, keep = _scene(storm, vol, est, width, height, spp)
-    imgs, secs = [], []
-    for p in range(-1, passes):  # pass −1 compiles the kernels and is not counted
+    mscene, keep = _scene(storm, vol, est, width, height, spp, scattering)
+    imgs, moments, secs = [], [], []
+    for p in range(-1, passes):
         t0 = time.perf_counter()
         m1, m2 = render_moments(mscene, spp, seed * 1_000_003 + p + 1)
-        if est.sampling == "hybrid":
+        if est.sampling == "hybrid" and scattering == "multiple":
             m1, m2 = add_light_traced(keep[0], storm, width, height, spp, seed * 1_000_003 + p + 1, m1, m2,
                                       photons_per_sample=est.photons_per_sample)
         if p < 0:
             continue
-        imgs.append(np.asarray(m1, dtype=np.float64))
+        m1 = np.asarray(m1, dtype=np.float64)
+        imgs.append(m1)
+        moments.append(np.asarray(m2, dtype=np.float64))
         secs.append(time.perf_counter() - t0)
         if progress:
             progress(p + 1, passes)
-    return np.stack(imgs), secs
+    return Passes(np.stack(imgs), np.stack(moments), int(spp), secs)
 
 
 def summarise(images: np.ndarray, seconds: list[float]) -> dict:
@@ -91,18 +115,151 @@ def summarise(images: np.ndarray, seconds: list[float]) -> dict:
             "rel_std_error_median": med, "rel_std_error_p95": p95,
             "seconds_to_median_target": total * (med / TARGET_MEDIAN) ** 2,
             "seconds_to_p95_target": total * (p95 / TARGET_P95) ** 2,
+            "seconds_to_median": {str(e): total * (med / e) ** 2 for e in LADDER},
             "image_sum_rel_std_error": float(sums.std(ddof=1) / math.sqrt(n) / sums.mean()),
             "largest_pass_over_median": float(sums.max() / np.median(sums)),
             "pass_sums": sums.tolist(), "lit_pixels": int(lit.sum())}
 
 
+def _finite(x: float) -> float | None:
+    """A JSON-safe time: None where the estimated bias keeps the target out of reach."""
+    return x if math.isfinite(x) else None
+
+
+def _lit(mean: np.ndarray) -> np.ndarray:
+    return mean > 1e-6 * max(float(mean.max()), 1e-300)
+
+
+def _radius_stats(full: Passes, single: Passes, radii) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per radius (R, H, W), channel sums: the mean of F_r over the passes, its standard error from their
+    spread, and the squared bias b̂_r² less its own noise (the spread of b̂_r over the passes)."""
+    from groundtruth.kernel_estimate import Blur
+    n = full.images.shape[0]
+    shape = tuple(full.images.shape[1:3])
+    s = single.images.sum(-1)
+    higher = (full.images.sum(-1) - s)[..., None]  # M per pass, channel sums (the filter is linear)
+    means, ses, bias2 = [], [], []
+    for r in radii:
+        g, g2 = Blur(float(r), shape), Blur(math.sqrt(2.0) * float(r), shape)
+        gm = np.stack([g.apply(higher[p])[..., 0] for p in range(n)])
+        f = s + gm
+        b = np.stack([g2.apply(higher[p])[..., 0] for p in range(n)]) - gm
+        means.append(f.mean(0))
+        ses.append(f.std(0, ddof=1) / math.sqrt(n))
+        bias2.append(np.maximum(b.mean(0) ** 2 - b.var(0, ddof=1) / n, 0.0))
+    return np.stack(means), np.stack(ses), np.stack(bias2)
+
+
+def _kernel_error(means, ses, bias2, lit, limit, k: float) -> tuple[np.ndarray, np.ndarray]:
+    """With k times the passes: per lit pixel, the smallest estimated relative error √(se_r² / k + b_r²) / F_r
+    over the radii up to that pixel's ICI limit (where the smoothness the bias estimate needs was
+    verified), and the index of that radius."""
+    err = np.sqrt(ses ** 2 / k + bias2) / np.maximum(means, 1e-300)
+    err = np.where(np.arange(means.shape[0])[:, None, None] <= limit[None], err, np.inf)
+    best = np.argmin(err, axis=0)
+    return np.take_along_axis(err, best[None], axis=0)[0][lit], best[lit]
+
+
+def _time_factor(means, ses, bias2, lit, limit, stat, target: float) -> float:
+    """The smallest factor k (of this run's time) at which ``stat`` of the per-pixel error reaches ``target``
+    (inf when the estimated biases keep it above)."""
+    for k in np.geomspace(1.0 / 64.0, 1e7, 500):
+        if stat(_kernel_error(means, ses, bias2, lit, limit, float(k))[0]) <= target:
+            return float(k)
+    return math.inf
+
+
+def _blocks(img: np.ndarray, b: int) -> np.ndarray:
+    """Means over b × b blocks of the last two axes (the image cropped to whole blocks)."""
+    h, w = img.shape[-2] // b * b, img.shape[-1] // b * b
+    x = img[..., :h, :w]
+    return x.reshape(x.shape[:-2] + (h // b, b, w // b, b)).mean(axis=(-3, -1))
+
+
+def _z_stats(z: np.ndarray) -> dict:
+    return {"median_abs_z": float(np.median(np.abs(z))), "within_2": float(np.mean(np.abs(z) <= 2.0)),
+            "mean_z": float(np.mean(z))}
+
+
+def calibration(full: Passes, single: Passes, first: int | None = None, block: int = 3) -> dict:
+    """How honest the kernel estimate's own error is: the estimate from the ``first`` passes (None: a quarter)
+    (:func:`groundtruth.kernel_estimate.estimate`, with the per-pixel variances a reference of their spp
+    holds) against the unbiased mean of the rest, z = (F − Ā) / √(err² + Var Ā) per lit pixel (channel
+    sums); Gaussian errors give median |z| 0.67 and 95 % within 2. The rest is an unbiased mean of few
+    samples with a heavy tail, so it reads low in most pixels; ``blocks`` repeats the test on block × block
+    means, where its tail is lighter, with the mean of the pixels' errors as the block's (an upper bound)."""
+    from groundtruth.kernel_estimate import estimate
+    from groundtruth.reference import merge_passes
+    h = max(1, full.images.shape[0] // 4) if first is None else int(first)
+    if not 1 <= h < full.images.shape[0] - 1:
+        raise ValueError(f"calibration from {h} passes: must leave at least 2 of {full.images.shape[0]} for the truth")
+
+    def merged(p: Passes):  # as a reference of these passes holds them: pooled mean, variance of the mean
+        return merge_passes([p.spp] * h, list(p.images[:h]), list(p.moments[:h]))
+    est = estimate(*merged(single), *merged(full))
+    rest = full.images[h:].sum(-1)
+    truth = rest.mean(0)
+    var_t = rest.var(0, ddof=1) / rest.shape[0]
+    lit = _lit(truth)
+    err = np.sqrt(est.variance.sum(-1) + est.bias.sum(-1) ** 2)
+    f = est.mean.sum(-1)
+    z = (f - truth)[lit] / np.sqrt(err[lit] ** 2 + var_t[lit])
+    rb = _blocks(rest, block)
+    zb = (_blocks(f, block) - rb.mean(0)) / np.sqrt(_blocks(err, block) ** 2 + rb.var(0, ddof=1) / rb.shape[0])
+    return {**_z_stats(z), "passes": h, "blocks": {"size": block, **_z_stats(zb.ravel())},
+            **{f"estimate_{k}": v for k, v in est.rel_error().items()}}
+
+
+def summarise_kernel(full: Passes, single: Passes, radii=None, calibrate_with: int | None = None) -> dict:
+    """The kernel estimate's convergence (:mod:`groundtruth.kernel_estimate`): per-pixel relative error
+    (its noise from the passes' spread, and its estimated bias) now and its projection: the time at which
+    the best radius per pixel reaches the targets, the noise falling as 1/√t and each radius's bias fixed,
+    among the radii up to the pixel's ICI limit at this run's noise (smaller radii only, as the noise falls)."""
+    from groundtruth.kernel_estimate import ICI_GAMMA, ici_limit, ladder, pooled_variance
+    radii = ladder(full.images.shape[1:3]) if radii is None else radii
+    means, ses, bias2 = _radius_stats(full, single, radii)
+    ses = np.stack([np.sqrt(pooled_variance(se[..., None] ** 2)[..., 0]) for se in ses])  # as estimate()
+    lit = _lit(full.images.sum(-1).mean(0))
+    limit = ici_limit(list(means), list(ses), ICI_GAMMA)
+    err, idx = _kernel_error(means, ses, bias2, lit, limit, 1.0)
+    total = float(sum(full.seconds) + sum(single.seconds))
+    k_med = _time_factor(means, ses, bias2, lit, limit, np.median, TARGET_MEDIAN)
+    k_p95 = _time_factor(means, ses, bias2, lit, limit, lambda e: np.percentile(e, 95), TARGET_P95)
+    _, idx_target = _kernel_error(means, ses, bias2, lit, limit, k_med if math.isfinite(k_med) else 1e7)
+    sums = full.images.sum(axis=(1, 2, 3))
+    return {"passes": full.images.shape[0], "seconds": total,
+            "seconds_single": float(sum(single.seconds)),
+            "rel_std_error_median": float(np.median(err)), "rel_std_error_p95": float(np.percentile(err, 95)),
+            "seconds_to_median_target": _finite(total * k_med), "seconds_to_p95_target": _finite(total * k_p95),
+            "seconds_to_median": {str(e): _finite(total * _time_factor(means, ses, bias2, lit, limit, np.median, e))
+                                  for e in LADDER},
+            "radius_px_median_now": float(np.median(np.asarray(radii)[idx])),
+            "radius_px_median_at_target": float(np.median(np.asarray(radii)[idx_target])),
+            "largest_pass_over_median": float(sums.max() / np.median(sums)),
+            "calibration": calibration(full, single, calibrate_with), "lit_pixels": int(lit.sum())}
+
+
 def measure(storm, estimators: list[Estimator], *, width: int, height: int, spp: int, passes: int, seed: int = 0,
-            progress=None) -> list[dict]:
-    """One row per estimator, all rendered in this run (their times compare)."""
+            progress=None, calibrate_with: int | None = None) -> list[dict]:
+    """One row per estimator, all rendered in this run (their times compare). A kernel row reuses the
+    passes of its unfiltered estimator when that is in the list (the same seeds render the same images)."""
+    from dataclasses import replace
+    done: dict = {}
     rows = []
+
+    def passes_of(est, scattering="multiple"):
+        base = replace(est, kernel=False) if scattering == "multiple" else Estimator("product", est.rr_max)
+        key = (base, scattering)  # single scattering is the product sampler's whatever the estimator
+        if key not in done:
+            name = est.name + ("" if scattering == "multiple" else " (single)")
+            done[key] = render_passes(storm, key[0], width=width, height=height, spp=spp, passes=passes,
+                                      seed=seed, scattering=scattering,
+                                      progress=(lambda p, n, e=name: progress(e, p, n)) if progress else None)
+        return done[key]
     for est in estimators:
-        imgs, secs = render_passes(storm, est, width=width, height=height, spp=spp, passes=passes, seed=seed,
-                                   progress=(lambda p, n, e=est: progress(e.name, p, n)) if progress else None)
+        full = passes_of(est)
+        summary = (summarise_kernel(full, passes_of(est, "single"), calibrate_with=calibrate_with) if est.kernel
+                   else summarise(full.images, full.seconds))
         rows.append({"estimator": asdict(est), "name": est.name, "width": width, "height": height,
-                     "spp_per_pass": spp, **summarise(imgs, secs)})
+                     "spp_per_pass": spp, **summary})
     return rows

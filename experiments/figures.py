@@ -17,9 +17,12 @@
   (``results/impostors/fig5-720/``; run there if it is missing).
 
 Each scene row holds the fast path's image and the Mitsuba single-scattering
-(equiangular) and multiple-scattering (stock ``volpath``) references at the
-figure's width, all tone-mapped with one exposure (the single-scattering
-reference's), with the metrics of :func:`experiments.metrics.all_metrics`, and
+(equiangular) and multiple-scattering (``--ms-estimator``, the equiangular hybrid
+by default) references at the figure's width, all tone-mapped with one exposure
+(the single-scattering reference's). The multiple-scattering panel is the
+image-space kernel estimate from the two (:mod:`groundtruth.kernel_estimate`:
+single scattering as rendered, the higher orders filtered, its per-pixel error
+in the caption). Each row has the metrics of :func:`experiments.metrics.all_metrics`, and
 the fast path with the octave approximation of multiple scattering beside it
 (``fastpath_ms``; beyond the paper, :mod:`fastpath.beyond.multiple_scattering`).
 References come from the cache (or the stored test references); a missing one
@@ -45,7 +48,8 @@ from scene.integrity import read_json
 from scene.atomic import write_json
 from scene.exr import write_exr
 
-from .compare import INTEGRATOR, exposure_of
+from .compare import exposure_of
+from .references import MS_ESTIMATORS, kernel_panel
 from .metrics import all_metrics
 from .presets import SCENES_DIR as SCENES
 from .provenance import provenance
@@ -63,10 +67,10 @@ PAPER = {
 NOT_REPRODUCED: dict[str, str] = {}
 
 
-def _reference(storm, mode: str, spp: int, width: int, height: int, render: bool, scene_ref: str, executor=None):
-    from .references import MissingReference, ReferenceSettings, reference
-    st = ReferenceSettings(scattering=mode, spp=spp, passes=min(16, spp), width=width, height=height,
-                           integrator=INTEGRATOR[mode])
+def _reference(storm, mode: str, spp: int, width: int, height: int, render: bool, scene_ref: str, executor=None,
+               ms_estimator: str = MS_ESTIMATORS[0]):
+    from .references import MissingReference, reference, settings_for
+    st = settings_for(mode, ms_estimator, spp=spp, passes=min(16, spp), width=width, height=height)
     try:
         return reference(storm, st, scene_ref=scene_ref, allow_render=render, executor=executor), None
     except MissingReference as e:
@@ -74,7 +78,7 @@ def _reference(storm, mode: str, spp: int, width: int, height: int, render: bool
 
 
 def _scene_row(name: str, out: Path, width: int, spp: dict, render_reference: bool, renderer, lod_off: bool,
-               executor=None) -> dict:
+               executor=None, ms_estimator: str = MS_ESTIMATORS[0]) -> dict:
     s = scene.load(SCENES / f"{name}.toml")
     height = round(width * s.camera.height / s.camera.width)
     storm = scene.build_storm(s)
@@ -96,18 +100,23 @@ def _scene_row(name: str, out: Path, width: int, spp: dict, render_reference: bo
         f2 = renderer.render(scene.with_fastpath(storm, lod=False), width, height)
         images["fastpath_no_lod"] = f2.composite.astype(np.float64)
         row["fastpath_no_lod"] = {"times_s": f2.times}
+    refs = {}
     for mode in ("single", "multiple"):
-        ref, missing = _reference(storm, mode, spp[mode], width, height, render_reference, name, executor)
+        ref, missing = _reference(storm, mode, spp[mode], width, height, render_reference, name, executor,
+                                  ms_estimator)
         if ref is None:
             row["references"][mode] = {"missing": True, "command": missing}
             continue
-        m = ref.mean.astype(np.float64)
+        refs[mode] = ref
+        m, var, kernel = ref.mean.astype(np.float64), ref.variance, None
+        if mode == "multiple" and "single" in refs:
+            m, var, kernel = kernel_panel(refs["single"], ref)
         images[f"mitsuba_{mode}"] = m
         # the comparison is of the radiance Mitsuba sees: the fast path's view layer (strokes are not in it)
         row["references"][mode] = {
-            "reference": ref.summary(),
-            "metrics": all_metrics(m, frame.layers["view"].astype(np.float64), ref.variance),
-            "metrics_ms_approximation": all_metrics(m, fms.layers["view"].astype(np.float64), ref.variance)}
+            "reference": ref.summary(), **({"kernel": kernel} if kernel else {}),
+            "metrics": all_metrics(m, frame.layers["view"].astype(np.float64), var),
+            "metrics_ms_approximation": all_metrics(m, fms.layers["view"].astype(np.float64), var)}
     exp_src = images.get("mitsuba_single", images["fastpath"])
     row["exposure"] = exposure_of(exp_src)
     for k, img in images.items():
@@ -136,7 +145,7 @@ def _fig5_timing(renderer, repeats: int, width: int) -> dict:
 
 def run(which: list[str], out_root: Path, width: int, spp: dict, render_reference: bool, repeats: int = 3,
         force: bool = False, device: str = "auto", timing_width: int = 720, flight_width: int = 360,
-        executor=None) -> dict:
+        executor=None, ms_estimator: str = MS_ESTIMATORS[0]) -> dict:
     """``executor`` (:mod:`experiments.executors`) renders missing references' passes as tasks (None: here);
     the fast-path frames stay in this process, where they are timed."""
     from fastpath.renderer import FastRenderer
@@ -168,7 +177,7 @@ def run(which: list[str], out_root: Path, width: int, spp: dict, render_referenc
                 renderer = FastRenderer(device=device)
             t0 = time.perf_counter()
             row = _scene_row(name, out, width, spp, render_reference, renderer, lod_off=(fig == "fig5"),
-                             executor=executor)
+                             executor=executor, ms_estimator=ms_estimator)
             write_json(path, row)
             res["rows"].append(row)
             print(f"{fig}: {name} done in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
@@ -272,9 +281,14 @@ def _panel_caption(row: dict, col: str) -> str:
     from .figure_style import caption
     refs, res = row["references"], row["resolution"]
     if col.startswith("mitsuba_"):
-        r = refs[col.removeprefix("mitsuba_")]["reference"]
+        rec = refs[col.removeprefix("mitsuba_")]
+        r, k = rec["reference"], rec.get("kernel")
         e = (r.get("rel_std_error") or {}).get("median")
         name = "Mitsuba " + (f"equiangular {r['sampling']}" if r.get("integrator") == "equiangular" else "volpath")
+        if k:
+            return caption(name + " + image-space kernel", None, r.get("spp"), res, r.get("wall_time_s"),
+                           f"per-pixel rel. error {k['median']:.2g} (median; noise and est. bias), "
+                           f"kernel σ {k['radius_median']:g} px (median)")
         return caption(name, None, r.get("spp"), res, r.get("wall_time_s"),
                        f"per-pixel rel. std. error {e:.2g} (median)" if e is not None else None)
     if col == "fastpath_ms":

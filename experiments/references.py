@@ -28,6 +28,27 @@ def merged_root() -> Path:
     return results_root() / "references"
 
 
+MS_ESTIMATORS = ("equiangular.hybrid", "equiangular.product", "equiangular.directed", "volpath")
+"""The multiple-scattering reference's estimators (``--ms-estimator``): integrator.sampling, or stock volpath.
+Single scattering is always the equiangular product estimator."""
+
+
+def settings_for(mode: str, ms_estimator: str = MS_ESTIMATORS[0], **kw) -> ReferenceSettings:
+    """The reference settings of a comparison's ``mode`` ('single' or 'multiple'); ``kw``: spp, passes, size."""
+    if ms_estimator not in MS_ESTIMATORS:
+        raise ValueError(f"--ms-estimator {ms_estimator!r}: must be one of {', '.join(MS_ESTIMATORS)}")
+    integrator, _, sampling = ("equiangular.product" if mode == "single" else ms_estimator).partition(".")
+    return ReferenceSettings(scattering=mode, integrator=integrator, sampling=sampling or "product", **kw)
+
+
+def kernel_panel(single: Reference, multiple: Reference):
+    """The multiple-scattering image a comparison shows: the image-space kernel estimate from the two
+    references (:mod:`groundtruth.kernel_estimate`). Returns (image, its squared error per pixel, a record)."""
+    from groundtruth.kernel_estimate import estimate
+    est = estimate(single.mean, single.variance, multiple.mean, multiple.variance)
+    return est.mean, est.error ** 2, {"method": "groundtruth.kernel_estimate", **est.rel_error()}
+
+
 def make_command(scene_ref: str, s: ReferenceSettings) -> str:
     """The CLI command that renders this reference into the cache."""
     return shlex.join(["python", "-m", "experiments", "render", scene_ref, "--renderer", "groundtruth",

@@ -320,6 +320,11 @@ def _ms_study(results: Path) -> str:
     return "".join(parts)
 
 
+def _calibration(c: dict | None) -> str:
+    """A kernel row's calibration: median |z| per pixel / on blocks."""
+    return "" if not c else f"{c['median_abs_z']:.2f} / {c['blocks']['median_abs_z']:.2f}"
+
+
 def _reference_checks(results: Path) -> str:
     """The multiple-scattering reference against exact answers (docs/multiple-scattering.md): the fluence
     around a point source in grey air, the white furnace, and the estimators' convergence."""
@@ -342,11 +347,17 @@ def _reference_checks(results: Path) -> str:
         d = _load(f)
         if d:
             rows = [[r["name"], f"{r['width']}×{r['height']}", r["passes"] * r["spp_per_pass"], r["seconds"],
-                     r["rel_std_error_median"], r["rel_std_error_p95"], r["seconds_to_median_target"] / 3600,
-                     r["largest_pass_over_median"]] for r in d["rows"]]
+                     r["rel_std_error_median"], r["rel_std_error_p95"],
+                     None if r["seconds_to_median_target"] is None else r["seconds_to_median_target"] / 3600,
+                     r["largest_pass_over_median"], _calibration(r.get("calibration"))] for r in d["rows"]]
             parts.append(f"<h3>Convergence of all orders ({html.escape(d['scene'])}), one run</h3>"
+                         "<p>A <code>-kernel</code> row is the image-space kernel estimate made from the row above "
+                         "its name's estimator (consistent: its error is its noise and its estimated bias). Its "
+                         "calibration is the median |z| of its own error against held-out passes, per pixel and "
+                         "on 3×3 blocks (0.67 for an honest Gaussian error).</p>"
                          + _table(["estimator", "size", "spp", "s", "per-pixel rel. error median", "p95",
-                                   "h to 3 % median", "largest / median pass"], rows) + _cmd(d))
+                                   "h to 3 % median", "largest / median pass", "kernel calibration |z|"], rows)
+                         + _cmd(d))
     return "".join(parts)
 
 

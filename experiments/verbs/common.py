@@ -177,6 +177,14 @@ def size_options(sp, width: int | None = None) -> None:
     sp.add_argument("--height", type=A.pixels, help="image height (default: the camera's aspect)")
 
 
+def ms_estimator_option(sp) -> None:
+    """``--ms-estimator``: the multiple-scattering reference's estimator (:data:`experiments.references.MS_ESTIMATORS`)."""
+    from ..references import MS_ESTIMATORS
+    sp.add_argument("--ms-estimator", choices=MS_ESTIMATORS, default=MS_ESTIMATORS[0],
+                    help="the multiple-scattering reference's estimator; the image shown and measured is the "
+                         "image-space kernel estimate from it and the single-scattering reference")
+
+
 def reference_options(sp, *, single: int | None = None, multiple: int | None = None, passes: int | None = None,
                       former: bool = False) -> None:
     """The spp of the references a verb compares against (``--spp-single``, ``--spp-multiple``), their

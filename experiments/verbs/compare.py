@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from .common import (executor_args, executor_of, gl_device_option, out_dir, reference_options, resolution, resolve,
-                    results_root, scene_arg, size_options, user_errors)
+from .common import (executor_args, executor_of, gl_device_option, ms_estimator_option, out_dir, reference_options,
+                     resolution, resolve, results_root, scene_arg, size_options, user_errors)
 
 
 def run(args) -> int:
@@ -15,7 +15,7 @@ def run(args) -> int:
     with user_errors(ValueError):  # ReferenceSettings: spp and passes
         with executor_of(args) as ex:
             run(s, out, w, h, args.scattering, spp, args.passes, args.render_reference, args.scene,
-                device=args.gl_device, executor=ex)
+                device=args.gl_device, executor=ex, ms_estimator=args.ms_estimator)
     print(f"wrote {out / 'compare.json'}")
     return 0
 
@@ -25,6 +25,7 @@ def add_options(sp) -> None:
     size_options(sp, 180)
     sp.add_argument("--scattering", nargs="+", choices=("single", "multiple"), default=["single", "multiple"])
     reference_options(sp, single=1024, multiple=64, passes=16)
+    ms_estimator_option(sp)
     gl_device_option(sp)
     sp.add_argument("--out", help="output directory (default results/compare/NAME)")
     executor_args(sp)

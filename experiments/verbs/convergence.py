@@ -9,13 +9,15 @@ import scene
 from scene.atomic import write_json
 
 from .. import cliargs as A
+from ..errors import UserError
 from ..provenance import provenance
 from .common import out_dir, resolution, resolve, results_root, scene_arg, size_options, user_errors
 
 ESTIMATORS = ("hybrid", "hybrid-lt1", "hybrid-lt0.25", "hybrid-lt0.03", "hybrid-rr0.95", "hybrid-lt1-rr0.95",
-              "product", "product-rr0.95", "directed")
+              "product", "product-rr0.95", "directed", "hybrid-kernel", "hybrid-lt0.03-kernel", "product-kernel")
 """The estimators by name: a sampling, ``-rr0.95`` for Mitsuba's survival cap, ``-ltX`` for the hybrid's X
-photons per camera sample (the default is ``reference.photons_per_sample``)."""
+photons per camera sample (the default is ``reference.photons_per_sample``), ``-kernel`` for the
+image-space kernel estimate made from it (:mod:`groundtruth.kernel_estimate`)."""
 
 
 def _estimator(name: str):
@@ -23,14 +25,23 @@ def _estimator(name: str):
     sampling, *parts = name.split("-")
     kw = {}
     for part in parts:
-        kw["rr_max" if part.startswith("rr") else "photons_per_sample"] = float(part[2:])
+        if part == "kernel":
+            kw["kernel"] = True
+        else:
+            kw["rr_max" if part.startswith("rr") else "photons_per_sample"] = float(part[2:])
     return Estimator(sampling=sampling, **kw)
+
+
+def _hours(seconds: float | None) -> str:
+    return "out of reach (bias)" if seconds is None else f"{seconds / 3600:.2f} h"
 
 
 def run(args) -> int:
     from groundtruth.backend import use_variant
 
     from ..convergence import measure
+    if args.calibrate_with is not None and args.calibrate_with > args.passes - 2:
+        raise UserError(f"--calibrate-with {args.calibrate_with}: must be at most --passes − 2 = {args.passes - 2}")
     s = resolve(args)
     out = out_dir(args, results_root() / "convergence" / s.name)
     w, h = resolution(args, s)
@@ -41,11 +52,11 @@ def run(args) -> int:
     def progress(name, p, n):
         print(f"\r{name}: pass {p}/{n}", end="", file=sys.stderr, flush=True)
     rows = measure(storm, [_estimator(n) for n in args.estimator], width=w, height=h, spp=args.spp,
-                   passes=args.passes, seed=args.seed, progress=progress)
+                   passes=args.passes, seed=args.seed, progress=progress, calibrate_with=args.calibrate_with)
     print(file=sys.stderr)
     for r in rows:
-        print(f"{r['name']}: {r['seconds']:.0f} s, per-pixel rel. std error median {r['rel_std_error_median']:.3f} "
-              f"p95 {r['rel_std_error_p95']:.3f}; to 3 % median {r['seconds_to_median_target'] / 3600:.2f} h; "
+        print(f"{r['name']}: {r['seconds']:.0f} s, per-pixel rel. error median {r['rel_std_error_median']:.3f} "
+              f"p95 {r['rel_std_error_p95']:.3f}; to 3 % median {_hours(r['seconds_to_median_target'])}; "
               f"largest pass / median {r['largest_pass_over_median']:.2f}", file=sys.stderr)
     write_json(out / "convergence.json", {
         "what": "multiple-scattering estimators of all orders, equal passes in one run, errors from the passes' spread",
@@ -61,6 +72,9 @@ def add_options(sp) -> None:
     sp.add_argument("--estimator", nargs="+", choices=ESTIMATORS, default=["hybrid", "hybrid-lt1", "hybrid-lt1-rr0.95", "product"])
     sp.add_argument("--spp", type=A.spp, default=4, help="samples per pixel of a pass")
     sp.add_argument("--passes", type=A.integer(2, 1000), default=16, help="passes (their spread is the error), in [2, 1000]")
+    sp.add_argument("--calibrate-with", type=A.integer(1, 998), default=None,
+                    help="passes the kernel rows' calibration estimate is made from (default a quarter; the "
+                         "rest are its truth), in [1, 998] and at most --passes − 2")
     sp.add_argument("--seed", type=A.seed, default=0)
     sp.add_argument("--variant", default="auto", choices=scene.settings.VARIANTS, help="Mitsuba variant")
     sp.add_argument("--out", help="output directory (default results/convergence/NAME)")

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 from .. import cliargs as A
-from .common import (executor_args, executor_of, gl_device_option, out_dir, reference_options, results_root,
-                    user_errors)
+from .common import (executor_args, executor_of, gl_device_option, ms_estimator_option, out_dir, reference_options,
+                     results_root, user_errors)
 
 
 def run(args) -> int:
@@ -15,7 +15,8 @@ def run(args) -> int:
         with executor_of(args) as ex:
             res = run(args.which, out, args.width, spp,
                       args.render_reference, repeats=args.repeats, force=args.force, device=args.gl_device,
-                      timing_width=args.timing_width, flight_width=args.flight_width, executor=ex)
+                      timing_width=args.timing_width, flight_width=args.flight_width, executor=ex,
+                      ms_estimator=args.ms_estimator)
     for fig, r in res.items():
         for row in r["table"]:
             print(f"{fig}: {row['quantity']}: paper {row['paper']}, ours {row['ours']}")
@@ -27,6 +28,7 @@ def add_options(sp) -> None:
     sp.add_argument("which", nargs="*", default=["all"], help="fig5 fig6 fig7 impostors, or all (default)")
     sp.add_argument("--width", type=A.pixels, default=180, help="width of the image panels (the fig5 timing is 720×480)")
     reference_options(sp, single=1024, multiple=64)
+    ms_estimator_option(sp)
     sp.add_argument("--repeats", type=A.repeats, default=3, help="warm frames per fig5 timing (median)")
     sp.add_argument("--timing-width", type=A.pixels, default=720, help="width of the fig5 LOD timing (paper: 720)")
     sp.add_argument("--flight-width", type=A.pixels, default=360, help="width of the fig7 flight simulation's frames")

@@ -116,6 +116,8 @@ def _hand_cases():
         (["nosuchverb"], "nosuchverb"),
         (["store-references", "nope"], "store-references nope"),
         (["figures", "nope"], "figure 'nope'"),
+        (["convergence", "tiny", "--passes", "4", "--calibrate-with", "3"], "--calibrate-with 3"),
+        (["figures", "fig5", "--ms-estimator", "nope"], "--ms-estimator"),
         (["scene", "{file}"], "is not valid TOML"),
         (["scene", "{tmp}/complex.npy"], "complex.npy"),
     ]

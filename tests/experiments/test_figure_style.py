@@ -42,3 +42,29 @@ def test_caption_names_what_a_reader_needs():
     c = fs.caption("Mitsuba equiangular hybrid", "all orders", 4096, (720, 480), 1800.0, "per-pixel error 0.03")
     assert c == "Mitsuba equiangular hybrid, all orders, 4096 spp, 720×480, 1.8e+03 s, per-pixel error 0.03"
 
+
+
+def test_a_kernel_panels_caption_states_its_error_and_radius():
+    """The multiple-scattering panel is the kernel estimate (experiments.references.kernel_panel): its caption
+    says so, with the per-pixel error that includes the estimated bias."""
+    from experiments.figures import _panel_caption
+    ref = {"integrator": "equiangular", "sampling": "hybrid", "spp": 64, "wall_time_s": 12.0,
+           "rel_std_error": {"median": 0.3}}
+    row = {"resolution": [90, 60], "references": {"multiple": {
+        "reference": ref, "kernel": {"median": 0.071, "p95": 0.2, "radius_median": 3.0}}}}
+    cap = _panel_caption(row, "mitsuba_multiple")
+    assert "image-space kernel" in cap and "0.071" in cap and "3 px" in cap and "0.3" not in cap
+
+
+def test_the_kernel_panel_is_the_estimate_of_the_two_references():
+    from types import SimpleNamespace
+
+    from experiments.references import kernel_panel
+    from groundtruth.kernel_estimate import estimate
+    rng = np.random.default_rng(0)
+    single = SimpleNamespace(mean=rng.random((12, 16, 3)), variance=np.full((12, 16, 3), 1e-4))
+    full = SimpleNamespace(mean=single.mean + 1.0 + 0.1 * rng.random((12, 16, 3)), variance=np.full((12, 16, 3), 0.01))
+    img, err2, rec = kernel_panel(single, full)
+    est = estimate(single.mean, single.variance, full.mean, full.variance)
+    assert np.array_equal(img, est.mean) and np.allclose(err2, est.error ** 2)
+    assert rec["method"] == "groundtruth.kernel_estimate" and rec["median"] > 0
