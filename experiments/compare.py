@@ -5,8 +5,8 @@ renders a missing one): single scattering with the equiangular integrator
 (what the paper computes), multiple scattering with ``--ms-estimator`` (the
 equiangular hybrid by default). With both modes, the multiple-scattering image
 compared against is the image-space kernel estimate from the two references
-(:mod:`groundtruth.kernel_estimate`), its squared error the variance the metrics
-subtract.
+(:mod:`groundtruth.kernel_estimate`), its variance the noise the metrics
+subtract (its estimated bias is in the row's ``kernel`` record).
 Metrics (:mod:`experiments.metrics`, ``(reference, test)``): relative MSE (raw
 and with the reference's noise subtracted), RMSE, mean relative error, mean
 HDR-FLIP, SSIM of the tone-mapped images (scikit-image; exposure 1 / the

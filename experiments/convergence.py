@@ -73,9 +73,10 @@ def _scene(storm, vol, est: Estimator, width: int, height: int, spp: int, scatte
 
 
 def render_passes(storm, est: Estimator, *, width: int, height: int, spp: int, passes: int, seed: int = 0,
-                  scattering: str = "multiple", progress=None) -> Passes:
+                  scattering: str = "multiple", stream: int = 0, progress=None) -> Passes:
     """``passes`` passes of ``spp`` samples per pixel of ``est`` (``scattering`` "single": equiangular
-    single scattering), after one uncounted pass that compiles the kernels."""
+    single scattering), after one uncounted pass that compiles the kernels. Pass p's seed is
+    seed · 1000003 + ``stream`` · 500001 + p + 1: streams apart never share a seed (passes ≤ 1000)."""
     from groundtruth.estimators.light_tracing import add_light_traced
     from groundtruth.mitsuba_scene import render_moments
     from groundtruth.volume import converged_cloud
@@ -84,9 +85,10 @@ def render_passes(storm, est: Estimator, *, width: int, height: int, spp: int, p
     imgs, moments, secs = [], [], []
     for p in range(-1, passes):
         t0 = time.perf_counter()
-        m1, m2 = render_moments(mscene, spp, seed * 1_000_003 + p + 1)
+        pass_seed = seed * 1_000_003 + stream * 500_001 + p + 1
+        m1, m2 = render_moments(mscene, spp, pass_seed)
         if est.sampling == "hybrid" and scattering == "multiple":
-            m1, m2 = add_light_traced(keep[0], storm, width, height, spp, seed * 1_000_003 + p + 1, m1, m2,
+            m1, m2 = add_light_traced(keep[0], storm, width, height, spp, pass_seed, m1, m2,
                                       photons_per_sample=est.photons_per_sample)
         if p < 0:
             continue
@@ -132,7 +134,8 @@ def _lit(mean: np.ndarray) -> np.ndarray:
 
 def _radius_stats(full: Passes, single: Passes, radii) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per radius (R, H, W), channel sums: the mean of F_r over the passes, its standard error from their
-    spread, and the squared bias b̂_r² less its own noise (the spread of b̂_r over the passes)."""
+    spread, and the squared bias bound (|b̂_r| + se(b̂_r))², one standard error of b̂ above its estimate, so
+    that a bias too small to see at this noise is not taken for none."""
     from groundtruth.kernel_estimate import Blur
     n = full.images.shape[0]
     shape = tuple(full.images.shape[1:3])
@@ -146,25 +149,24 @@ def _radius_stats(full: Passes, single: Passes, radii) -> tuple[np.ndarray, np.n
         b = np.stack([g2.apply(higher[p])[..., 0] for p in range(n)]) - gm
         means.append(f.mean(0))
         ses.append(f.std(0, ddof=1) / math.sqrt(n))
-        bias2.append(np.maximum(b.mean(0) ** 2 - b.var(0, ddof=1) / n, 0.0))
+        bias2.append((np.abs(b.mean(0)) + b.std(0, ddof=1) / math.sqrt(n)) ** 2)
     return np.stack(means), np.stack(ses), np.stack(bias2)
 
 
-def _kernel_error(means, ses, bias2, lit, limit, k: float) -> tuple[np.ndarray, np.ndarray]:
-    """With k times the passes: per lit pixel, the smallest estimated relative error √(se_r² / k + b_r²) / F_r
-    over the radii up to that pixel's ICI limit (where the smoothness the bias estimate needs was
-    verified), and the index of that radius."""
-    err = np.sqrt(ses ** 2 / k + bias2) / np.maximum(means, 1e-300)
-    err = np.where(np.arange(means.shape[0])[:, None, None] <= limit[None], err, np.inf)
-    best = np.argmin(err, axis=0)
-    return np.take_along_axis(err, best[None], axis=0)[0][lit], best[lit]
+def _kernel_error(means, ses, bias2, lit, limit, k: float) -> np.ndarray:
+    """With k times the passes and each pixel's radius kept at the one chosen now (``limit``, the estimator's
+    own choice): per lit pixel, the relative error √(se² / k + b²) / F. An estimator run that long would
+    choose again, smaller radii where the bias then dominates, so this time is an upper bound."""
+    at = limit[None]
+    pick = (lambda a: np.take_along_axis(a, at, axis=0)[0])
+    return (np.sqrt(pick(ses) ** 2 / k + pick(bias2)) / np.maximum(pick(means), 1e-300))[lit]
 
 
 def _time_factor(means, ses, bias2, lit, limit, stat, target: float) -> float:
     """The smallest factor k (of this run's time) at which ``stat`` of the per-pixel error reaches ``target``
     (inf when the estimated biases keep it above)."""
-    for k in np.geomspace(1.0 / 64.0, 1e7, 500):
-        if stat(_kernel_error(means, ses, bias2, lit, limit, float(k))[0]) <= target:
+    for k in np.geomspace(1e-6, 1e7, 800):
+        if stat(_kernel_error(means, ses, bias2, lit, limit, float(k))) <= target:
             return float(k)
     return math.inf
 
@@ -185,9 +187,9 @@ def calibration(full: Passes, single: Passes, first: int | None = None, block: i
     """How honest the kernel estimate's own error is: the estimate from the ``first`` passes (None: a quarter)
     (:func:`groundtruth.kernel_estimate.estimate`, with the per-pixel variances a reference of their spp
     holds) against the unbiased mean of the rest, z = (F − Ā) / √(err² + Var Ā) per lit pixel (channel
-    sums); Gaussian errors give median |z| 0.67 and 95 % within 2. The rest is an unbiased mean of few
-    samples with a heavy tail, so it reads low in most pixels; ``blocks`` repeats the test on block × block
-    means, where its tail is lighter, with the mean of the pixels' errors as the block's (an upper bound)."""
+    sums); Gaussian errors give median |z| 0.67 and 95 % within 2. An unbiased mean of few samples from a
+    heavy-tailed estimator reads low in most pixels; ``blocks`` repeats the test on block × block means,
+    where the tail is lighter, with the mean of the pixels' errors as the block's (an upper bound)."""
     from groundtruth.kernel_estimate import estimate
     from groundtruth.reference import merge_passes
     h = max(1, full.images.shape[0] // 4) if first is None else int(first)
@@ -201,31 +203,31 @@ def calibration(full: Passes, single: Passes, first: int | None = None, block: i
     truth = rest.mean(0)
     var_t = rest.var(0, ddof=1) / rest.shape[0]
     lit = _lit(truth)
-    err = np.sqrt(est.variance.sum(-1) + est.bias.sum(-1) ** 2)
+    err = est.sum_error()
     f = est.mean.sum(-1)
     z = (f - truth)[lit] / np.sqrt(err[lit] ** 2 + var_t[lit])
     rb = _blocks(rest, block)
-    zb = (_blocks(f, block) - rb.mean(0)) / np.sqrt(_blocks(err, block) ** 2 + rb.var(0, ddof=1) / rb.shape[0])
+    lit_b = _lit(rb.mean(0))
+    zb = ((_blocks(f, block) - rb.mean(0)) / np.sqrt(_blocks(err, block) ** 2 + rb.var(0, ddof=1) / rb.shape[0]))[lit_b]
     return {**_z_stats(z), "passes": h, "blocks": {"size": block, **_z_stats(zb.ravel())},
             **{f"estimate_{k}": v for k, v in est.rel_error().items()}}
 
 
 def summarise_kernel(full: Passes, single: Passes, radii=None, calibrate_with: int | None = None) -> dict:
-    """The kernel estimate's convergence (:mod:`groundtruth.kernel_estimate`): per-pixel relative error
-    (its noise from the passes' spread, and its estimated bias) now and its projection: the time at which
-    the best radius per pixel reaches the targets, the noise falling as 1/√t and each radius's bias fixed,
-    among the radii up to the pixel's ICI limit at this run's noise (smaller radii only, as the noise falls)."""
+    """The kernel estimate's convergence (:mod:`groundtruth.kernel_estimate`): its per-pixel relative error at
+    the radii it chooses (its noise from the passes' spread, and its bias bound) and the projected time to
+    the targets at those radii, the noise falling as 1/√t and the bias fixed (:func:`_kernel_error`)."""
     from groundtruth.kernel_estimate import ICI_GAMMA, ici_limit, ladder, pooled_variance
     radii = ladder(full.images.shape[1:3]) if radii is None else radii
     means, ses, bias2 = _radius_stats(full, single, radii)
-    ses = np.stack([np.sqrt(pooled_variance(se[..., None] ** 2)[..., 0]) for se in ses])  # as estimate()
+    # the standard errors pooled as estimate() pools its variances (there before filtering, here after)
+    ses = np.stack([np.sqrt(pooled_variance(se[..., None] ** 2)[..., 0]) for se in ses])
     lit = _lit(full.images.sum(-1).mean(0))
     limit = ici_limit(list(means), list(ses), ICI_GAMMA)
-    err, idx = _kernel_error(means, ses, bias2, lit, limit, 1.0)
+    err = _kernel_error(means, ses, bias2, lit, limit, 1.0)
     total = float(sum(full.seconds) + sum(single.seconds))
     k_med = _time_factor(means, ses, bias2, lit, limit, np.median, TARGET_MEDIAN)
     k_p95 = _time_factor(means, ses, bias2, lit, limit, lambda e: np.percentile(e, 95), TARGET_P95)
-    _, idx_target = _kernel_error(means, ses, bias2, lit, limit, k_med if math.isfinite(k_med) else 1e7)
     sums = full.images.sum(axis=(1, 2, 3))
     return {"passes": full.images.shape[0], "seconds": total,
             "seconds_single": float(sum(single.seconds)),
@@ -233,8 +235,7 @@ def summarise_kernel(full: Passes, single: Passes, radii=None, calibrate_with: i
             "seconds_to_median_target": _finite(total * k_med), "seconds_to_p95_target": _finite(total * k_p95),
             "seconds_to_median": {str(e): _finite(total * _time_factor(means, ses, bias2, lit, limit, np.median, e))
                                   for e in LADDER},
-            "radius_px_median_now": float(np.median(np.asarray(radii)[idx])),
-            "radius_px_median_at_target": float(np.median(np.asarray(radii)[idx_target])),
+            "radius_px_median": float(np.median(np.asarray(radii)[limit[lit]])),
             "largest_pass_over_median": float(sums.max() / np.median(sums)),
             "calibration": calibration(full, single, calibrate_with), "lit_pixels": int(lit.sum())}
 
@@ -252,8 +253,9 @@ def measure(storm, estimators: list[Estimator], *, width: int, height: int, spp:
         key = (base, scattering)  # single scattering is the product sampler's whatever the estimator
         if key not in done:
             name = est.name + ("" if scattering == "multiple" else " (single)")
+            # single scattering has a seed stream of its own: the kernel's variance assumes S and A independent
             done[key] = render_passes(storm, key[0], width=width, height=height, spp=spp, passes=passes,
-                                      seed=seed, scattering=scattering,
+                                      seed=seed, stream=int(scattering != "multiple"), scattering=scattering,
                                       progress=(lambda p, n, e=name: progress(e, p, n)) if progress else None)
         return done[key]
     for est in estimators:

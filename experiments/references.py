@@ -43,10 +43,12 @@ def settings_for(mode: str, ms_estimator: str = MS_ESTIMATORS[0], **kw) -> Refer
 
 def kernel_panel(single: Reference, multiple: Reference):
     """The multiple-scattering image a comparison shows: the image-space kernel estimate from the two
-    references (:mod:`groundtruth.kernel_estimate`). Returns (image, its squared error per pixel, a record)."""
+    references (:mod:`groundtruth.kernel_estimate`). Returns (image, its variance per pixel, a record with its
+    per-pixel error, noise and estimated bias). The variance is what a metric may subtract as the
+    reference's noise; the bias is not noise and stays in the record."""
     from groundtruth.kernel_estimate import estimate
     est = estimate(single.mean, single.variance, multiple.mean, multiple.variance)
-    return est.mean, est.error ** 2, {"method": "groundtruth.kernel_estimate", **est.rel_error()}
+    return est.mean, est.variance, {"method": "groundtruth.kernel_estimate", **est.rel_error()}
 
 
 def make_command(scene_ref: str, s: ReferenceSettings) -> str:

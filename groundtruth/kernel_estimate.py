@@ -70,7 +70,8 @@ def _sep(img: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Blur:
-    """G_r on an (H, W) grid: the filtered image, the filtered variance, and the centre tap k_pp."""
+    """G_r on an (H, W) grid, applied to (H, W, C) arrays: the filtered image, the filtered variance, and the
+    centre tap k_pp."""
 
     r: float
     shape: tuple[int, int]
@@ -114,14 +115,26 @@ class KernelEstimate:
         """The estimated root-mean-square error per pixel and channel, √(var + b̂²)."""
         return np.sqrt(self.variance + self.bias ** 2)
 
+    def sum_error(self) -> np.ndarray:
+        """The error of the channel sum (H, W): √(sd_Σ² + (Σ b̂)²), with sd_Σ = Σ_c sd_c (:func:`channel_sum_sd`)."""
+        return np.sqrt(channel_sum_sd(self.variance) ** 2 + self.bias.sum(axis=-1) ** 2)
+
     def rel_error(self) -> dict:
-        """The per-pixel relative error of the channel sum, √(Σ var + (Σ b̂)²) / Σ F (median, p95 over the lit
+        """The per-pixel relative error of the channel sum (:meth:`sum_error` / Σ F; median, p95 over the lit
         pixels), and the radii chosen there (median, largest)."""
         m = self.mean.sum(axis=-1)
         lit = m > 1e-6 * max(float(m.max()), 1e-300)
-        e = np.sqrt(self.variance.sum(axis=-1) + self.bias.sum(axis=-1) ** 2)[lit] / m[lit]
+        if not lit.any():
+            return {"median": None, "p95": None, "pixels": 0, "radius_median": None, "radius_max": None}
+        e = self.sum_error()[lit] / m[lit]
         return {"median": float(np.median(e)), "p95": float(np.percentile(e, 95)), "pixels": int(lit.sum()),
                 "radius_median": float(np.median(self.radius[lit])), "radius_max": float(self.radius[lit].max())}
+
+
+def channel_sum_sd(var: np.ndarray) -> np.ndarray:
+    """The standard deviation of the channel sum (H, W) from per-channel variances (H, W, 3): Σ_c sd_c, its
+    bound for channels made by the same paths (fully correlated), which they nearly are."""
+    return np.sqrt(np.asarray(var, dtype=np.float64)).sum(axis=-1)
 
 
 def filtered(single: np.ndarray, single_var: np.ndarray, full: np.ndarray, full_var: np.ndarray, r: float
@@ -145,9 +158,9 @@ def ladder(shape: tuple[int, int], radii: tuple[float, ...] = RADII) -> tuple[fl
 
 
 def ici_limit(means: list[np.ndarray], sds: list[np.ndarray], gamma: float = ICI_GAMMA) -> np.ndarray:
-    """Per pixel (H, W), the index of the largest radius whose interval mean ± γ sd still meets those of every
-    smaller radius (the intersection of confidence intervals; Goldenshluger & Nemirovski 1997; Katkovnik
-    1999), median-filtered over :data:`LIMIT_WINDOW` pixels: a structure that stops the ladder is coherent
+    """Per pixel (H, W), the index of the largest radius up to which the intervals mean ± γ sd of the radii
+    still have a common point (the intersection of confidence intervals; Goldenshluger & Nemirovski 1997;
+    Katkovnik 1999), median-filtered over :data:`LIMIT_WINDOW` pixels: a structure that stops the ladder is coherent
     across pixels, a stop a heavy-tailed sample causes is not."""
     lo, hi = means[0] - gamma * sds[0], means[0] + gamma * sds[0]
     limit = np.zeros(means[0].shape, dtype=int)
@@ -177,7 +190,7 @@ def estimate(single: np.ndarray, single_var: np.ndarray, full: np.ndarray, full_
     for r in radii:
         f, v, _ = filtered(single, single_var, full, full_var, float(r))
         means.append(f.sum(axis=-1))
-        sds.append(np.sqrt(v.sum(axis=-1)))
+        sds.append(channel_sum_sd(v))
     limit = ici_limit(means, sds, gamma)
     out = [np.zeros_like(np.asarray(full, dtype=np.float64)) for _ in range(3)]
     for j, r in enumerate(radii):

@@ -33,13 +33,20 @@ def _estimator(name: str):
 
 
 def _hours(seconds: float | None) -> str:
-    return "out of reach (bias)" if seconds is None else f"{seconds / 3600:.2f} h"
+    return "out of reach at the chosen radii (bias)" if seconds is None else f"{seconds / 3600:.2f} h"
 
 
 def run(args) -> int:
     from groundtruth.backend import use_variant
 
     from ..convergence import measure
+    if any(n.endswith("-kernel") for n in args.estimator) and args.passes < 3:
+        raise UserError(f"--passes {args.passes}: a -kernel estimator needs at least 3 (its calibration "
+                        "holds some out)")
+    first = args.calibrate_with or max(1, args.passes // 4)
+    if any(n.endswith("-kernel") for n in args.estimator) and first * args.spp < 2:
+        raise UserError(f"--spp {args.spp}: the kernel's calibration estimate from {first} pass(es) needs at "
+                        "least 2 samples per pixel (raise --spp, --passes or --calibrate-with)")
     if args.calibrate_with is not None and args.calibrate_with > args.passes - 2:
         raise UserError(f"--calibrate-with {args.calibrate_with}: must be at most --passes − 2 = {args.passes - 2}")
     s = resolve(args)

@@ -117,6 +117,8 @@ def _hand_cases():
         (["store-references", "nope"], "store-references nope"),
         (["figures", "nope"], "figure 'nope'"),
         (["convergence", "tiny", "--passes", "4", "--calibrate-with", "3"], "--calibrate-with 3"),
+        (["convergence", "tiny", "--estimator", "hybrid-kernel", "--passes", "2"], "--passes 2"),
+        (["convergence", "tiny", "--estimator", "hybrid-kernel", "--spp", "1", "--passes", "4"], "--spp 1"),
         (["figures", "fig5", "--ms-estimator", "nope"], "--ms-estimator"),
         (["scene", "{file}"], "is not valid TOML"),
         (["scene", "{tmp}/complex.npy"], "complex.npy"),

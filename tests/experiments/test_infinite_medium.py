@@ -66,22 +66,21 @@ def test_a_kernel_row_reuses_its_estimators_passes_and_adds_single_scattering(mi
     assert kern["name"] == "hybrid-kernel" and kern["seconds_single"] > 0
     assert kern["seconds"] == pytest.approx(plain["seconds"] + kern["seconds_single"])
     assert kern["rel_std_error_median"] < plain["rel_std_error_median"]
-    assert kern["seconds_to_median_target"] < plain["seconds_to_median_target"]
+    # 4 passes of 2 spp: the bias bound keeps 3 % out of reach at these radii, 30 % is not
+    assert kern["seconds_to_median"]["0.3"] < plain["seconds_to_median"]["0.3"]
     assert {"median_abs_z", "within_2", "mean_z"} <= set(kern["calibration"])
 
 
 def test_the_kernel_projection_stops_at_the_bias_of_its_radii():
-    """With k× the passes the noise falls as 1/√k and the radii's biases stay: a pixel whose every radius is
-    biased never reaches a target below that bias."""
+    """With k× the passes the noise falls as 1/√k and each pixel keeps the radius it has now: a pixel whose
+    radius is biased never gets below that bias; an unbiased one (radius 0) does."""
     from experiments.convergence import _kernel_error
     means = np.ones((3, 2, 2))
     ses = np.stack([np.full((2, 2), v) for v in (0.3, 0.1, 0.05)])  # wider kernels, less noise
     bias2 = np.stack([np.zeros((2, 2)), np.full((2, 2), 0.05 ** 2), np.full((2, 2), 0.2 ** 2)])
     lit = np.ones((2, 2), dtype=bool)
     limit = np.array([[2, 2], [1, 0]])
-    err, idx = _kernel_error(means, ses, bias2, lit, limit, 1.0)
-    assert err == pytest.approx([np.hypot(0.1, 0.05)] * 3 + [0.3])  # radius 1 where allowed, else 0
-    assert list(idx) == [1, 1, 1, 0]
-    err, idx = _kernel_error(means, ses, bias2, lit, limit, 1e6)
-    assert err == pytest.approx([3e-4] * 4)  # radius 0: unbiased, its noise nearly gone
-    assert list(idx) == [0, 0, 0, 0]
+    now = _kernel_error(means, ses, bias2, lit, limit, 1.0)
+    assert now == pytest.approx([np.hypot(0.05, 0.2)] * 2 + [np.hypot(0.1, 0.05), 0.3])
+    later = _kernel_error(means, ses, bias2, lit, limit, 1e6)
+    assert later == pytest.approx([0.2, 0.2, 0.05, 3e-4], rel=1e-3)
