@@ -1,12 +1,13 @@
 """``animate``: the fast path along the scene's camera path (paper §4.3), frame by frame.
 
 Writes ``frame-NNNN.exr`` (the composite, radiance W km⁻² sr⁻¹) and a
-tone-mapped ``frame-NNNN.png`` per frame (one exposure for the whole run:
-1 / the 99th-percentile luminance of the first frame with light),
+tone-mapped ``frame-NNNN.png`` per frame (one exposure for the whole run, set by the
+frames with lightning: :func:`_run_exposure`),
 ``animation.gif`` and ``animation.mp4`` (all frames at the scene's ``flashes.fps``), and
 ``frames.json`` with the cameras and per-frame stage times. With
 ``[flashes]`` (Fig. 7's flight simulation) each frame's strokes are the
-flashes lit at its time (:mod:`scene.flashes`); a frame with none is black. The storm is built once; every frame
+flashes lit at its time (:mod:`scene.flashes`); a frame with none shows the sky's and the sun's light alone
+(black where the scene has neither). The storm is built once; every frame
 reuses its precomputations (glow table, octree, density volume) and the
 camera-independent cloud lighting (the lights do not move; the phase toward
 the eye is gathered per frame). ``--c-dist``/``--c-ang`` draw the cloud with
@@ -29,7 +30,7 @@ from scene.atomic import write_json, write_via
 from scene.camera import camera_path
 from scene.colour_space import to_display
 from scene.exr import write_exr
-from scene.flashes import frame_scene, schedule
+from scene.flashes import frame_storm, schedule
 
 from .provenance import provenance
 
@@ -70,6 +71,23 @@ def _write_mp4(path: Path, pngs: list[Path], fps: float) -> None:
     write_via(path, write)
 
 
+def _frame_image(out: Path, row: dict) -> np.ndarray:
+    from scene.exr import read_exr
+    return read_exr(out / row["exr"])[0]
+
+
+def _run_exposure(out: Path, rows: dict, flashes: bool) -> float:
+    """One exposure for the run: 1 / the median over the frames with lightning (every frame without
+    ``[flashes]``) of their 99th-percentile luminance, so the flashes set the white and the sky-lit frames
+    between them keep their brightness relative to it. Each frame's percentile is kept in its row."""
+    for row in rows.values():
+        if "p99_luminance" not in row:
+            row["p99_luminance"] = float(np.percentile(_frame_image(out, row).mean(axis=-1), 99))
+    lit = [r["p99_luminance"] for r in rows.values() if (r.get("flashes_lit") or not flashes)]
+    lit = [p for p in lit if p > 0]
+    return 1.0 / float(np.median(lit)) if lit else 1.0
+
+
 def run(s: scene.Scene, out: Path, frames: int | None = None, force: bool = False, device: str = "auto",
         width: int | None = None, height: int | None = None, impostors=None, executor=None) -> dict:
     """``impostors``: :class:`scene.ImpostorSettings` to draw the cloud with the hierarchical
@@ -93,7 +111,7 @@ def run(s: scene.Scene, out: Path, frames: int | None = None, force: bool = Fals
     rows = dict(done)
     t_all = time.perf_counter()
     if impostors is not None:
-        results = _with_impostors(s, storm, cams, flashes, done, width, height, device, impostors)
+        results = _with_impostors(s, cams, flashes, done, width, height, device, impostors)
         executor = None
     else:
         tasks = [Task(f"frame-{i:04d}", animation_frame, (s, i, width, height, device))
@@ -113,24 +131,10 @@ def run(s: scene.Scene, out: Path, frames: int | None = None, force: bool = Fals
         write_json(index, {"scene": s.name, "frames": [rows[k] for k in sorted(rows)]})
         print(f"frame {i + 1}/{len(cams)}: {res['times']['total'] * 1e3:.0f} ms"
               + (f", flashes lit {res['lit']}" if flashes else ""), file=sys.stderr)
-    # one exposure for the run: the recorded one, else the first frame with light (in frame order)
-    exposure = next((f["exposure"] for f in done.values() if f.get("exposure")), None)
-    images = {}
-    if exposure is None:
-        from scene.exr import read_exr
-        for i in sorted(rows):
-            img = read_exr(out / rows[i]["exr"])[0]
-            images[i] = img
-            if img.max() > 0:
-                p = float(np.percentile(img.mean(axis=-1), 99))
-                exposure = 1.0 / p if p > 0 else 1.0
-                break
+    exposure = _run_exposure(out, rows, bool(flashes))
     for i in sorted(rows):
-        if i in fresh or not (out / f"frame-{i:04d}.png").is_file() or not rows[i].get("exposure"):
-            from scene.exr import read_exr
-            img = images.get(i)
-            img = read_exr(out / rows[i]["exr"])[0] if img is None else img
-            _write_png(out / f"frame-{i:04d}.png", to_display(img, exposure or 1.0))
+        if i in fresh or not (out / f"frame-{i:04d}.png").is_file() or rows[i].get("exposure") != exposure:
+            _write_png(out / f"frame-{i:04d}.png", to_display(_frame_image(out, rows[i]), exposure))
         rows[i]["exposure"] = exposure
     rows = [rows[k] for k in sorted(rows)]
     gif = out / "animation.gif"
@@ -151,7 +155,7 @@ def run(s: scene.Scene, out: Path, frames: int | None = None, force: bool = Fals
     return res
 
 
-def _with_impostors(s, storm, cams, flashes, done, width, height, device, impostors):
+def _with_impostors(s, cams, flashes, done, width, height, device, impostors):
     """The frames drawn with impostors, in order, in this process: (task-like key, result) pairs."""
     from fastpath.renderer import FastRenderer
 
@@ -161,12 +165,11 @@ def _with_impostors(s, storm, cams, flashes, done, width, height, device, impost
         if i in done:
             continue
         w, h = width or cam.width, height or cam.height
-        fs = frame_scene(s, i, flashes)
+        fstorm = frame_storm(s, i, flashes)
         lit = [k for k, f in enumerate(flashes) if f.lit(i / s.flashes.fps)]
-        if fs is None:  # no flash lit: nothing emits at night
+        if fstorm is None:  # no flash lit and no sky: nothing emits at night
             res = {"image": np.zeros((h, w, 3), dtype=np.float32), "times": {"total": 0.0}, "info": {}, "lit": lit}
         else:
-            fstorm = storm if fs is s else scene.build_storm(fs)
             if r is None:
                 r = FastRenderer(device=device)
                 r.render(fstorm, w, h, camera=cam, reuse_lighting=True)  # warm

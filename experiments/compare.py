@@ -73,8 +73,7 @@ def truncation_check(storm: scene.Storm, share: float = 0.99) -> dict:
 
 
 def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[str], spp: dict[str, int],
-        passes: int, render_reference: bool, scene_ref: str, device: str = "auto", executor=None,
-        ms_estimator: str = "equiangular.hybrid") -> dict:
+        passes: int, render_reference: bool, scene_ref: str, device: str = "auto", executor=None) -> dict:
     """``executor`` (:mod:`experiments.executors`) renders missing references' passes as tasks (None: here)."""
     from fastpath.renderer import FastRenderer
     from .references import reference, settings_for
@@ -82,7 +81,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[st
     storm = scene.build_storm(s)
     refs = {}  # first: a missing reference stops the run before anything is rendered or written
     for mode in scatterings:
-        st = settings_for(mode, ms_estimator, spp=spp[mode], passes=passes, width=width, height=height)
+        st = settings_for(mode, s.reference, spp=spp[mode], passes=passes, width=width, height=height)
         refs[mode] = reference(storm, st, scene_ref=scene_ref, allow_render=render_reference, executor=executor)
     truncation = truncation_check(storm)
     r = FastRenderer(device=device)
@@ -107,7 +106,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, scatterings: list[st
         m, var, kernel = ref.mean.astype(np.float64), ref.variance, None
         if mode == "multiple" and "single" in refs:
             from .references import kernel_panel
-            m, var, kernel = kernel_panel(refs["single"], ref)
+            m, var, kernel = kernel_panel(refs["single"], ref, s.reference.image_kernel)
         exp = exposure_of(m)
         row = {"reference": ref.summary(), **({"kernel": kernel} if kernel else {}),
                "metrics": all_metrics(m, fast, var), "ssim_tonemapped": ssim_tonemapped(m, fast, exp),

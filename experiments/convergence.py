@@ -21,7 +21,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from scene.settings import ReferenceSettings
+from scene.settings import ImageKernelSettings, ReferenceSettings
 
 _DEFAULT = ReferenceSettings()
 TARGET_MEDIAN = 0.03
@@ -183,7 +183,8 @@ def _z_stats(z: np.ndarray) -> dict:
             "mean_z": float(np.mean(z))}
 
 
-def calibration(full: Passes, single: Passes, first: int | None = None, block: int = 3) -> dict:
+def calibration(full: Passes, single: Passes, settings: ImageKernelSettings = ImageKernelSettings(),
+                first: int | None = None, block: int = 3) -> dict:
     """How honest the kernel estimate's own error is: the estimate from the ``first`` passes (None: a quarter)
     (:func:`groundtruth.kernel_estimate.estimate`, with the per-pixel variances a reference of their spp
     holds) against the unbiased mean of the rest, z = (F − Ā) / √(err² + Var Ā) per lit pixel (channel
@@ -198,7 +199,7 @@ def calibration(full: Passes, single: Passes, first: int | None = None, block: i
 
     def merged(p: Passes):  # as a reference of these passes holds them: pooled mean, variance of the mean
         return merge_passes([p.spp] * h, list(p.images[:h]), list(p.moments[:h]))
-    est = estimate(*merged(single), *merged(full))
+    est = estimate(*merged(single), *merged(full), settings)
     rest = full.images[h:].sum(-1)
     truth = rest.mean(0)
     var_t = rest.var(0, ddof=1) / rest.shape[0]
@@ -213,17 +214,19 @@ def calibration(full: Passes, single: Passes, first: int | None = None, block: i
             **{f"estimate_{k}": v for k, v in est.rel_error().items()}}
 
 
-def summarise_kernel(full: Passes, single: Passes, radii=None, calibrate_with: int | None = None) -> dict:
+def summarise_kernel(full: Passes, single: Passes, settings: ImageKernelSettings = ImageKernelSettings(),
+                     radii=None, calibrate_with: int | None = None) -> dict:
     """The kernel estimate's convergence (:mod:`groundtruth.kernel_estimate`): its per-pixel relative error at
     the radii it chooses (its noise from the passes' spread, and its bias bound) and the projected time to
     the targets at those radii, the noise falling as 1/√t and the bias fixed (:func:`_kernel_error`)."""
-    from groundtruth.kernel_estimate import ICI_GAMMA, ici_limit, ladder, pooled_variance
-    radii = ladder(full.images.shape[1:3]) if radii is None else radii
+    from groundtruth.kernel_estimate import ici_limit, ladder, pooled_variance
+    k = settings
+    radii = ladder(full.images.shape[1:3], k.size_fraction) if radii is None else radii
     means, ses, bias2 = _radius_stats(full, single, radii)
     # the standard errors pooled as estimate() pools its variances (there before filtering, here after)
-    ses = np.stack([np.sqrt(pooled_variance(se[..., None] ** 2)[..., 0]) for se in ses])
+    ses = np.stack([np.sqrt(pooled_variance(se[..., None] ** 2, k.variance_pool)[..., 0]) for se in ses])
     lit = _lit(full.images.sum(-1).mean(0))
-    limit = ici_limit(list(means), list(ses), ICI_GAMMA)
+    limit = ici_limit(list(means), list(ses), k.gamma, k.limit_window)
     err = _kernel_error(means, ses, bias2, lit, limit, 1.0)
     total = float(sum(full.seconds) + sum(single.seconds))
     k_med = _time_factor(means, ses, bias2, lit, limit, np.median, TARGET_MEDIAN)
@@ -237,7 +240,7 @@ def summarise_kernel(full: Passes, single: Passes, radii=None, calibrate_with: i
                                   for e in LADDER},
             "radius_px_median": float(np.median(np.asarray(radii)[limit[lit]])),
             "largest_pass_over_median": float(sums.max() / np.median(sums)),
-            "calibration": calibration(full, single, calibrate_with), "lit_pixels": int(lit.sum())}
+            "calibration": calibration(full, single, settings, calibrate_with), "lit_pixels": int(lit.sum())}
 
 
 def measure(storm, estimators: list[Estimator], *, width: int, height: int, spp: int, passes: int, seed: int = 0,
@@ -260,7 +263,8 @@ def measure(storm, estimators: list[Estimator], *, width: int, height: int, spp:
         return done[key]
     for est in estimators:
         full = passes_of(est)
-        summary = (summarise_kernel(full, passes_of(est, "single"), calibrate_with=calibrate_with) if est.kernel
+        summary = (summarise_kernel(full, passes_of(est, "single"), storm.scene.reference.image_kernel,
+                                    calibrate_with=calibrate_with) if est.kernel
                    else summarise(full.images, full.seconds))
         rows.append({"estimator": asdict(est), "name": est.name, "width": width, "height": height,
                      "spp_per_pass": spp, **summary})

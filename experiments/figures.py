@@ -49,7 +49,7 @@ from scene.atomic import write_json
 from scene.exr import write_exr
 
 from .compare import exposure_of
-from .references import MS_ESTIMATORS, kernel_panel
+from .references import kernel_panel
 from .metrics import all_metrics
 from .presets import SCENES_DIR as SCENES
 from .provenance import provenance
@@ -67,10 +67,9 @@ PAPER = {
 NOT_REPRODUCED: dict[str, str] = {}
 
 
-def _reference(storm, mode: str, spp: int, width: int, height: int, render: bool, scene_ref: str, executor=None,
-               ms_estimator: str = MS_ESTIMATORS[0]):
+def _reference(storm, mode: str, spp: int, width: int, height: int, render: bool, scene_ref: str, executor=None):
     from .references import MissingReference, reference, settings_for
-    st = settings_for(mode, ms_estimator, spp=spp, passes=min(16, spp), width=width, height=height)
+    st = settings_for(mode, storm.scene.reference, spp=spp, passes=min(16, spp), width=width, height=height)
     try:
         return reference(storm, st, scene_ref=scene_ref, allow_render=render, executor=executor), None
     except MissingReference as e:
@@ -78,8 +77,9 @@ def _reference(storm, mode: str, spp: int, width: int, height: int, render: bool
 
 
 def _scene_row(name: str, out: Path, width: int, spp: dict, render_reference: bool, renderer, lod_off: bool,
-               executor=None, ms_estimator: str = MS_ESTIMATORS[0]) -> dict:
+               executor=None, overrides: dict | None = None) -> dict:
     s = scene.load(SCENES / f"{name}.toml")
+    s = scene.with_overrides(s, overrides) if overrides else s
     height = round(width * s.camera.height / s.camera.width)
     storm = scene.build_storm(s)
     renderer.render(storm, width, height)  # warm
@@ -102,15 +102,14 @@ def _scene_row(name: str, out: Path, width: int, spp: dict, render_reference: bo
         row["fastpath_no_lod"] = {"times_s": f2.times}
     refs = {}
     for mode in ("single", "multiple"):
-        ref, missing = _reference(storm, mode, spp[mode], width, height, render_reference, name, executor,
-                                  ms_estimator)
+        ref, missing = _reference(storm, mode, spp[mode], width, height, render_reference, name, executor)
         if ref is None:
             row["references"][mode] = {"missing": True, "command": missing}
             continue
         refs[mode] = ref
         m, var, kernel = ref.mean.astype(np.float64), ref.variance, None
         if mode == "multiple" and "single" in refs:
-            m, var, kernel = kernel_panel(refs["single"], ref)
+            m, var, kernel = kernel_panel(refs["single"], ref, s.reference.image_kernel)
         images[f"mitsuba_{mode}"] = m
         # the comparison is of the radiance Mitsuba sees: the fast path's view layer (strokes are not in it)
         row["references"][mode] = {
@@ -145,8 +144,9 @@ def _fig5_timing(renderer, repeats: int, width: int) -> dict:
 
 def run(which: list[str], out_root: Path, width: int, spp: dict, render_reference: bool, repeats: int = 3,
         force: bool = False, device: str = "auto", timing_width: int = 720, flight_width: int = 360,
-        executor=None, ms_estimator: str = MS_ESTIMATORS[0]) -> dict:
-    """``executor`` (:mod:`experiments.executors`) renders missing references' passes as tasks (None: here);
+        executor=None, overrides: dict | None = None) -> dict:
+    """``overrides``: scene fields set in every row's preset (the flags that alias them, e.g.
+    ``--ms-estimator``: ``reference.ms_estimator``). ``executor`` (:mod:`experiments.executors`) renders missing references' passes as tasks (None: here);
     the fast-path frames stay in this process, where they are timed."""
     from fastpath.renderer import FastRenderer
 
@@ -177,7 +177,7 @@ def run(which: list[str], out_root: Path, width: int, spp: dict, render_referenc
                 renderer = FastRenderer(device=device)
             t0 = time.perf_counter()
             row = _scene_row(name, out, width, spp, render_reference, renderer, lod_off=(fig == "fig5"),
-                             executor=executor, ms_estimator=ms_estimator)
+                             executor=executor, overrides=overrides)
             write_json(path, row)
             res["rows"].append(row)
             print(f"{fig}: {name} done in {time.perf_counter() - t0:.1f} s", file=sys.stderr)

@@ -9,11 +9,15 @@ from __future__ import annotations
 
 import os
 import shlex
+from dataclasses import fields
 from pathlib import Path
+
+import numpy as np
 
 from groundtruth.reference import MissingReference, Reference, ReferenceSettings  # noqa: F401 (for the verbs)
 from groundtruth.reference import reference as _reference
 from scene import Storm
+from scene.settings import ImageKernelSettings
 
 
 def stored_root() -> Path:
@@ -28,27 +32,27 @@ def merged_root() -> Path:
     return results_root() / "references"
 
 
-MS_ESTIMATORS = ("equiangular.hybrid", "equiangular.product", "equiangular.directed", "volpath")
-"""The multiple-scattering reference's estimators (``--ms-estimator``): integrator.sampling, or stock volpath.
-Single scattering is always the equiangular product estimator."""
+def settings_for(mode: str, base: ReferenceSettings, **kw) -> ReferenceSettings:
+    """The reference settings of a comparison's ``mode`` ('single': the equiangular product estimator;
+    'multiple': ``base.ms_estimator``), the rest of ``base`` kept; ``kw``: spp, passes, size."""
+    integrator, _, sampling = ("equiangular.product" if mode == "single" else base.ms_estimator).partition(".")
+    kept = {f.name: getattr(base, f.name) for f in fields(base)}
+    return ReferenceSettings(**{**kept, "scattering": mode, "integrator": integrator,
+                                "sampling": sampling or "product", **kw})
 
 
-def settings_for(mode: str, ms_estimator: str = MS_ESTIMATORS[0], **kw) -> ReferenceSettings:
-    """The reference settings of a comparison's ``mode`` ('single' or 'multiple'); ``kw``: spp, passes, size."""
-    if ms_estimator not in MS_ESTIMATORS:
-        raise ValueError(f"--ms-estimator {ms_estimator!r}: must be one of {', '.join(MS_ESTIMATORS)}")
-    integrator, _, sampling = ("equiangular.product" if mode == "single" else ms_estimator).partition(".")
-    return ReferenceSettings(scattering=mode, integrator=integrator, sampling=sampling or "product", **kw)
-
-
-def kernel_panel(single: Reference, multiple: Reference):
+def kernel_panel(single: Reference, multiple: Reference, settings: ImageKernelSettings):
     """The multiple-scattering image a comparison shows: the image-space kernel estimate from the two
-    references (:mod:`groundtruth.kernel_estimate`). Returns (image, its variance per pixel, a record with its
-    per-pixel error, noise and estimated bias). The variance is what a metric may subtract as the
-    reference's noise; the bias is not noise and stays in the record."""
+    references (:mod:`groundtruth.kernel_estimate`), or the unfiltered reference where ``settings`` is not
+    enabled. Returns (image, its variance per pixel, a record with its per-pixel error, noise and estimated
+    bias). The variance is what a metric may subtract as the reference's noise; the bias is not noise and
+    stays in the record."""
     from groundtruth.kernel_estimate import estimate
-    est = estimate(single.mean, single.variance, multiple.mean, multiple.variance)
-    return est.mean, est.variance, {"method": "groundtruth.kernel_estimate", **est.rel_error()}
+    if not settings.enabled:
+        return multiple.mean.astype(np.float64), multiple.variance, None
+    est = estimate(single.mean, single.variance, multiple.mean, multiple.variance, settings)
+    return est.mean, est.variance, {"method": "groundtruth.kernel_estimate", "settings": vars(settings).copy(),
+                                    **est.rel_error()}
 
 
 def make_command(scene_ref: str, s: ReferenceSettings) -> str:

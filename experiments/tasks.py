@@ -35,20 +35,19 @@ _WARM: set = set()
 
 
 def animation_frame(s, i: int, width: int | None, height: int | None, device: str = "auto") -> dict:
-    """Frame ``i`` of the scene's camera path, with the flashes lit at its time (none lit: a black frame).
-    Returns the composite (float32 (H, W, 3)), the stage times, the frame's info and the lit flashes. A worker
-    warms its renderer once per storm and reuses the camera-independent cloud lighting across its frames."""
-    import scene
+    """Frame ``i`` of the scene's camera path, with the flashes lit at its time (none lit: the sky and the sun
+    alone, or a black frame where there are none; :func:`scene.flashes.frame_storm`). Returns the composite
+    (float32 (H, W, 3)), the stage times, the frame's info and the lit flashes. A worker warms its renderer once
+    per storm and reuses the camera-independent cloud lighting across its frames."""
     from scene.camera import camera_path
-    from scene.flashes import frame_scene, schedule
+    from scene.flashes import frame_storm, schedule
     cam = camera_path(s)[i]
     flashes = schedule(s)
     w, h = width or cam.width, height or cam.height
     lit = [k for k, f in enumerate(flashes) if f.lit(i / s.flashes.fps)]
-    fs = frame_scene(s, i, flashes)
-    if fs is None:  # no flash lit: nothing emits at night
+    st = frame_storm(s, i, flashes)
+    if st is None:  # no flash lit and no sky: nothing emits at night
         return {"image": np.zeros((h, w, 3), dtype=np.float32), "times": {"total": 0.0}, "info": {}, "lit": lit}
-    st = scene.build_storm(fs)
     r = _renderer(device)
     if (st.physical_hash, w, h) not in _WARM:
         r.render(st, w, h, camera=cam, reuse_lighting=True)  # warm: table, octree, volume, lighting

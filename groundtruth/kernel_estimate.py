@@ -21,7 +21,9 @@ intervals (:func:`estimate`), and the error reported is √(var_r + b̂_r²). As
 intervals narrow and the chosen radii shrink wherever M has curvature: the estimate is consistent.
 
 Images are (H, W, 3) linear RGB radiance, W km⁻² sr⁻¹; variances are those of the images (the pixel
-means). Pixels beyond the border are absent: the kernel is truncated at 4 r and renormalised there.
+means), the pixels taken as independent (a path tracer's are; a light tracer's splats are not). Pixels
+beyond the border are absent: the kernel is truncated at 4 r and renormalised there. The tunables are
+:class:`scene.settings.ImageKernelSettings` (``[reference.image_kernel]``).
 """
 
 from __future__ import annotations
@@ -31,25 +33,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import correlate1d, median_filter
 
+from scene.settings import ImageKernelSettings
+
 RADII = (0.0, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, 32.0, 48.0)
 """The ladder of kernel radii (standard deviations, pixels) the per-pixel choice is made from; 0 is the
 unfiltered all-orders image."""
-
-VARIANCE_POOL = 1.0
-"""The Gaussian (pixels) the per-pixel variances are pooled over; each pixel takes the larger of its own and
-the pooled one. The variance of a few samples understates a heavy tail in most pixels (it is low wherever
-no rare path landed), and the variance field is smoother than the image; a pixel a rare path did land in
-keeps its own large variance, so its interval stays wide and the kernel pools it."""
-
-SIZE_FRACTION = 8.0
-"""The largest radius is the image's smaller side over this. Past it the two blurs of the bias estimate both
-approach the image's mean, so b̂ falls toward 0 while the true bias does not."""
-
-LIMIT_WINDOW = 5
-"""The side (pixels) of the median filter over the map of chosen radii."""
-
-ICI_GAMMA = 2.0
-"""The half-width of the confidence intervals of the radius choice, in standard deviations."""
 
 TRUNCATE = 4.0
 """The kernel's support, in standard deviations."""
@@ -151,16 +139,18 @@ def filtered(single: np.ndarray, single_var: np.ndarray, full: np.ndarray, full_
     return single + gm, np.maximum(var, 0.0), bias
 
 
-def ladder(shape: tuple[int, int], radii: tuple[float, ...] = RADII) -> tuple[float, ...]:
-    """The radii of ``radii`` an image of ``shape`` (H, W) admits: up to min(H, W) / :data:`SIZE_FRACTION`."""
-    top = min(shape) / SIZE_FRACTION
+def ladder(shape: tuple[int, int], size_fraction: float = ImageKernelSettings.size_fraction,
+           radii: tuple[float, ...] = RADII) -> tuple[float, ...]:
+    """The radii of ``radii`` an image of ``shape`` (H, W) admits: up to min(H, W) / ``size_fraction``."""
+    top = min(shape) / size_fraction
     return tuple(r for r in radii if r <= top)
 
 
-def ici_limit(means: list[np.ndarray], sds: list[np.ndarray], gamma: float = ICI_GAMMA) -> np.ndarray:
+def ici_limit(means: list[np.ndarray], sds: list[np.ndarray], gamma: float = ImageKernelSettings.gamma,
+              window: int = ImageKernelSettings.limit_window) -> np.ndarray:
     """Per pixel (H, W), the index of the largest radius up to which the intervals mean ± γ sd of the radii
     still have a common point (the intersection of confidence intervals; Goldenshluger & Nemirovski 1997;
-    Katkovnik 1999), median-filtered over :data:`LIMIT_WINDOW` pixels: a structure that stops the ladder is coherent
+    Katkovnik 1999), median-filtered over ``window`` pixels: a structure that stops the ladder is coherent
     across pixels, a stop a heavy-tailed sample causes is not."""
     lo, hi = means[0] - gamma * sds[0], means[0] + gamma * sds[0]
     limit = np.zeros(means[0].shape, dtype=int)
@@ -169,33 +159,35 @@ def ici_limit(means: list[np.ndarray], sds: list[np.ndarray], gamma: float = ICI
         lo, hi = np.maximum(lo, means[j] - gamma * sds[j]), np.minimum(hi, means[j] + gamma * sds[j])
         alive &= lo <= hi
         limit[alive] = j
-    return median_filter(limit, size=LIMIT_WINDOW, mode="nearest")
+    return median_filter(limit, size=window, mode="nearest")
 
 
-def pooled_variance(var: np.ndarray) -> np.ndarray:
-    """Each pixel's variance or its neighbours' (:data:`VARIANCE_POOL`), the larger."""
-    return np.maximum(var, Blur(VARIANCE_POOL, tuple(np.shape(var)[:2])).apply(var))
+def pooled_variance(var: np.ndarray, pool: float = ImageKernelSettings.variance_pool) -> np.ndarray:
+    """Each pixel's variance or its neighbours' (a Gaussian of ``pool`` pixels; 0: its own), the larger."""
+    return np.maximum(var, Blur(pool, tuple(np.shape(var)[:2])).apply(var))
 
 
 def estimate(single: np.ndarray, single_var: np.ndarray, full: np.ndarray, full_var: np.ndarray,
-             radii: tuple[float, ...] | None = None, gamma: float = ICI_GAMMA) -> KernelEstimate:
+             settings: ImageKernelSettings = ImageKernelSettings(), radii: tuple[float, ...] | None = None
+             ) -> KernelEstimate:
     """The estimate with its radius per pixel from the ladder ``radii`` (ascending from 0; None:
     :func:`ladder`) by :func:`ici_limit` on the channel sums, the variances pooled first
     (:func:`pooled_variance`). A blur that reaches structure moves F beyond the smaller radii's intervals
     and stops the ladder there, so the semigroup bias estimate is used only where the image is smooth on
     the kernel's scale."""
-    radii = ladder(tuple(np.shape(full)[:2])) if radii is None else radii
-    single_var, full_var = pooled_variance(single_var), pooled_variance(full_var)
+    k = settings
+    radii = ladder(tuple(np.shape(full)[:2]), k.size_fraction) if radii is None else radii
+    single_var, full_var = pooled_variance(single_var, k.variance_pool), pooled_variance(full_var, k.variance_pool)
     means, sds = [], []
     for r in radii:
         f, v, _ = filtered(single, single_var, full, full_var, float(r))
         means.append(f.sum(axis=-1))
         sds.append(channel_sum_sd(v))
-    limit = ici_limit(means, sds, gamma)
+    limit = ici_limit(means, sds, k.gamma, k.limit_window)
     out = [np.zeros_like(np.asarray(full, dtype=np.float64)) for _ in range(3)]
     for j, r in enumerate(radii):
         at = (limit == j)[..., None]
         if at.any():
-            for k, a in enumerate(filtered(single, single_var, full, full_var, float(r))):
-                out[k] = np.where(at, a, out[k])
+            for i, a in enumerate(filtered(single, single_var, full, full_var, float(r))):
+                out[i] = np.where(at, a, out[i])
     return KernelEstimate(*out, np.asarray(radii, dtype=np.float64)[limit])

@@ -25,7 +25,7 @@ from .settings import (FastpathSettings, ImpostorSettings, KernelSettings, Multi
                        ReferenceSettings)
 from .spec import (AirSpec, AnimationSpec, AtmosphereSpec, CameraSpec, CloudSpec, GroundSpec, KeyframeSpec, Scene,
                    SourcesSpec, StrokeSpec, SunSpec)
-from .storm import Storm, build_storm, with_fastpath, with_settings
+from .storm import Storm, build_storm, unlit, with_fastpath, with_settings
 from .tomlio import (dumps, load, loads, multiple_scattering_model, save, with_fragment, with_overrides)
 
 __all__ = [
@@ -33,5 +33,5 @@ __all__ = [
     "ImpostorSettings", "KernelSettings", "KeyframeSpec", "MultipleScatteringSettings", "ReferenceSettings",
     "Scene", "SceneError", "SourcesSpec", "Storm", "StrokeSpec", "SunSpec", "build_storm", "dumps", "load",
     "loads", "multiple_scattering_model", "physical_hash", "save", "scene_hash", "with_fastpath",
-    "with_fragment", "with_overrides", "with_settings",
+    "unlit", "with_fragment", "with_overrides", "with_settings",
 ]

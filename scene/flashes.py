@@ -3,8 +3,9 @@
 :func:`schedule` draws, from ``scene.flashes.seed`` alone, each flash's start
 voxel, ground point, start time and duration (:class:`scene.spec.FlashesSpec`);
 :func:`frame_scene` is the scene of one frame: its strokes are those of the
-flashes lit at the frame's time t = frame / fps (lit on [start, start + duration)).
-Both are deterministic, so a resumed or distributed animation renders the same frames.
+flashes lit at the frame's time t = frame / fps (lit on [start, start + duration)), and :func:`frame_storm`
+its resolved storm: between flashes, the scene with no lightning, which a sky or a sun still lights.
+All are deterministic, so a resumed or distributed animation renders the same frames.
 """
 
 from __future__ import annotations
@@ -65,3 +66,37 @@ def frame_scene(scene: Scene, frame: int, flashes: list[Flash] | None = None) ->
     t = frame / scene.flashes.fps
     lit = [f.stroke for f in flashes if f.lit(t)]
     return replace(scene, strokes=tuple(lit)) if lit else None
+
+
+def sky_lit(scene: Scene) -> bool:
+    """Whether anything but the lightning emits: a sky or a sun beyond bounded air (:class:`scene.spec.AtmosphereSpec`)."""
+    a = scene.atmosphere
+    return a.bounded and (scene.sun.enabled or max(a.sky_radiance) > 0.0)
+
+
+def frame_storm(scene: Scene, frame: int, flashes: list[Flash] | None = None):
+    """The storm at ``frame`` (:func:`frame_scene` resolved); with no flash lit, the scene's storm with no
+    lightning (:func:`scene.storm.unlit`) where a sky or a sun lights it, else None: nothing emits."""
+    from .storm import build_storm, unlit
+    fs = frame_scene(scene, frame, flashes)
+    if fs is not None:
+        return build_storm(fs)
+    return unlit(build_storm(scene)) if sky_lit(scene) else None
+
+
+def still_scene(scene: Scene, frame: int) -> Scene:
+    """Frame ``frame`` of the scene's animation as a still: its camera on the path (:func:`scene.camera.camera_path`)
+    and the strokes lit then, named ``NAME-frameNNNN`` (so that every verb renders it, e.g. ``compare``). A
+    SceneError if the frame is off the path or has no flash lit (a still has at least one stroke)."""
+    from .camera import camera_path
+    from .errors import SceneError
+    cams = camera_path(scene)
+    if not 0 <= frame < len(cams):
+        raise SceneError("frame", frame, f"must be in [0, {len(cams) - 1}] (the scene's animation.frames)")
+    flashes = schedule(scene)
+    fs = frame_scene(scene, frame, flashes)
+    if fs is None:
+        lit = [i for i in range(len(cams)) if frame_scene(scene, i, flashes) is not None]
+        raise SceneError("frame", frame, f"has no flash lit; frames with one: {lit}")
+    return replace(fs, name=f"{scene.name}-frame{frame:04d}", camera=cams[frame], flashes=replace(fs.flashes, count=0),
+                   animation=replace(fs.animation, keyframes=()))

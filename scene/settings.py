@@ -36,6 +36,8 @@ GLOW_MS = ("none", "octaves", "transport")
 SCATTERING = ("single", "multiple")
 INTEGRATORS = ("volpath", "equiangular")
 SAMPLINGS = ("product", "directed", "hybrid", "kulla")
+MS_ESTIMATORS = ("equiangular.product", "equiangular.directed", "equiangular.hybrid", "volpath")
+"""The multiple-scattering references a comparison may render: integrator.sampling, or stock volpath."""
 VARIANTS = ("auto", "cuda_ad_rgb", "llvm_ad_rgb", "scalar_rgb")
 
 
@@ -311,6 +313,34 @@ class FastpathSettings:
 
 
 @dataclass(frozen=True)
+class ImageKernelSettings:
+    """The image-space kernel estimate of multiple scattering (:mod:`groundtruth.kernel_estimate`): single
+    scattering as rendered, the higher orders Gaussian-filtered with a radius chosen per pixel."""
+
+    enabled: bool = True
+    """Show the kernel estimate as a comparison's multiple-scattering image; false: the unfiltered reference."""
+    gamma: float = 2.0
+    """Half-width of the confidence intervals the radius is chosen by, standard deviations, in (0, 10]."""
+    size_fraction: float = 8.0
+    """The largest radius is the image's smaller side over this, in [2, 1000]: beyond, both blurs of the bias
+    estimate approach the image's mean and it falls toward 0 while the true bias does not."""
+    variance_pool: float = 1.0
+    """Gaussian (pixels) each pixel's variance is pooled over, the larger of its own and the pooled taken, in
+    [0, 16] (0: its own): a few samples' variance understates a heavy tail where no rare path landed."""
+    limit_window: int = 5
+    """Side (pixels) of the median filter over the map of chosen radii, odd, in [1, 99]."""
+
+    def __post_init__(self):
+        _bool("enabled", self.enabled)
+        V.in_range("gamma", self.gamma, 0.0, 10.0, lo_open=True)
+        V.in_range("size_fraction", self.size_fraction, 2.0, 1000.0)
+        V.in_range("variance_pool", self.variance_pool, 0.0, 16.0)
+        V.positive_int("limit_window", self.limit_window, 1, 99)
+        if self.limit_window % 2 == 0:
+            raise SceneError("limit_window", self.limit_window, "must be odd")
+
+
+@dataclass(frozen=True)
 class ReferenceSettings:
     """What a reference render is, besides the scene and its image size."""
 
@@ -335,6 +365,11 @@ class ReferenceSettings:
     halves (the path tracer's and the light tracer's paths), so it changes the variance, not the mean. The
     default is the fastest to a per-pixel error of the values measured on fig5 and tiny
     (``convergence``, results/convergence)."""
+    ms_estimator: str = "equiangular.hybrid"
+    """The multiple-scattering reference a comparison (``compare``, ``figures``) renders beside its
+    single-scattering one (always 'equiangular.product'): one of :data:`MS_ESTIMATORS`."""
+    image_kernel: ImageKernelSettings = field(default_factory=ImageKernelSettings)
+    """How a comparison filters its multiple-scattering reference."""
 
     def __post_init__(self):
         V.one_of("scattering", self.scattering, SCATTERING)
@@ -348,6 +383,7 @@ class ReferenceSettings:
         V.one_of("variant", self.variant, VARIANTS)
         V.in_range("grid_tolerance", self.grid_tolerance, 0.0, 1.0, lo_open=True, hi_open=True)
         V.in_range("photons_per_sample", self.photons_per_sample, 0.0, 64.0, lo_open=True)
+        V.one_of("ms_estimator", self.ms_estimator, MS_ESTIMATORS)
 
 
 FRAGMENTS_DIR = resources.files("scene") / "fragments"

@@ -121,3 +121,14 @@ def with_fastpath(storm: Storm, **fields) -> Storm:
     """``storm`` with fields of its ``[fastpath]`` settings replaced (validated), e.g. ``epsilon=0.1``."""
     from dataclasses import replace
     return with_settings(storm, fastpath=replace(storm.scene.fastpath, **fields))
+
+
+def unlit(storm: Storm) -> Storm:
+    """``storm`` with no lightning: every point source and channel segment at zero intensity, the rest (air,
+    cloud, ground, sky, sun) unchanged. Radiance is linear in the sources, so this is the storm's image between
+    flashes (paper Fig. 7's flight). Its hashes carry ``+unlit``: no cache keyed on them mixes the two."""
+    from dataclasses import replace
+    dark = np.zeros_like(storm.sources.intensity)
+    return replace(storm, hash=storm.hash + "+unlit", physical_hash=storm.physical_hash + "+unlit",
+                   sources=replace(storm.sources, intensity=dark),
+                   segments=replace(storm.segments, intensity=np.zeros_like(storm.segments.intensity)))

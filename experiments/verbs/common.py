@@ -49,8 +49,22 @@ def parse_overrides(items: list[str]) -> dict:
 def resolve(args) -> scene.Scene:
     """The scene of ``args.scene`` with ``--set`` overrides and the flags that alias scene fields folded in
     (:func:`experiments.cliargs.alias`), so that the TOML written beside a result is the resolved
-    configuration."""
+    configuration; with ``--frame``, that frame of its animation as a still (:func:`scene.flashes.still_scene`)."""
     s = load_scene(args.scene)
+    overrides, fragments = alias_overrides(args)
+    for name in fragments:
+        s = scene.with_fragment(s, name)
+    s = scene.with_overrides(s, overrides) if overrides else s
+    if getattr(args, "frame", None) is not None:  # a frame of the animation as a still (compare --frame)
+        from scene.flashes import still_scene
+        s = still_scene(s, args.frame)
+    preflight(s)
+    return s
+
+
+def alias_overrides(args) -> tuple[dict, list[str]]:
+    """The scene overrides of ``--set`` and of the flags given that alias scene fields
+    (:func:`experiments.cliargs.alias`), and the fragments the flags name: ({field: value}, [fragment])."""
     overrides = parse_overrides(getattr(args, "set", None) or [])
     fragments = []
     for dest, field in (getattr(args, A.FIELD_ALIASES, None) or {}).items():
@@ -62,11 +76,7 @@ def resolve(args) -> scene.Scene:
                 fragments.append(field.split(":", 1)[1].format(value))
         else:
             overrides[field] = {"on": True, "off": False}.get(value, value)
-    for name in fragments:
-        s = scene.with_fragment(s, name)
-    s = scene.with_overrides(s, overrides) if overrides else s
-    preflight(s)
-    return s
+    return overrides, fragments
 
 
 def preflight(s: scene.Scene) -> None:
@@ -178,11 +188,12 @@ def size_options(sp, width: int | None = None) -> None:
 
 
 def ms_estimator_option(sp) -> None:
-    """``--ms-estimator``: the multiple-scattering reference's estimator (:data:`experiments.references.MS_ESTIMATORS`)."""
-    from ..references import MS_ESTIMATORS
-    sp.add_argument("--ms-estimator", choices=MS_ESTIMATORS, default=MS_ESTIMATORS[0],
-                    help="the multiple-scattering reference's estimator; the image shown and measured is the "
-                         "image-space kernel estimate from it and the single-scattering reference")
+    """``--ms-estimator``: the multiple-scattering reference's estimator (alias of ``reference.ms_estimator``)."""
+    from scene.settings import MS_ESTIMATORS
+    A.alias(sp, "--ms-estimator", "reference.ms_estimator",
+            "the multiple-scattering reference's estimator; with reference.image_kernel.enabled the image shown "
+            "and measured is the image-space kernel estimate from it and the single-scattering reference",
+            choices=MS_ESTIMATORS)
 
 
 def reference_options(sp, *, single: int | None = None, multiple: int | None = None, passes: int | None = None,

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from .. import cliargs as A
-from .common import (executor_args, executor_of, gl_device_option, ms_estimator_option, out_dir, reference_options,
+from .common import (alias_overrides, executor_args, executor_of, gl_device_option, ms_estimator_option, out_dir, reference_options,
                      results_root, user_errors)
 
 
@@ -16,7 +16,7 @@ def run(args) -> int:
             res = run(args.which, out, args.width, spp,
                       args.render_reference, repeats=args.repeats, force=args.force, device=args.gl_device,
                       timing_width=args.timing_width, flight_width=args.flight_width, executor=ex,
-                      ms_estimator=args.ms_estimator)
+                      overrides=alias_overrides(args)[0])
     for fig, r in res.items():
         for row in r["table"]:
             print(f"{fig}: {row['quantity']}: paper {row['paper']}, ours {row['ours']}")

@@ -56,6 +56,8 @@ class Cut:
 def eq12_holds(centres: np.ndarray, radius, source: np.ndarray, imax: float, epsilon: float) -> np.ndarray:
     """Condition (12) at every node: max I_k / r² < ε with r to the nearest point of the node's sphere."""
     r = np.maximum(np.linalg.norm(centres - source, axis=-1) - radius, 0.0)
+    if imax <= 0.0:  # a dark source (scene.storm.unlit): any cut serves, the coarsest is cheapest
+        return np.ones(r.shape, dtype=bool)
     with np.errstate(divide="ignore"):
         return imax / (r * r) < epsilon
 

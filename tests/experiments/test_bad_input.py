@@ -99,6 +99,9 @@ def _hand_cases():
         (["scene", "tiny", "--set", "strokes.0.ratio=0"], "strokes[0].ratio"),
         (["scene", "tiny", "--set", "render.nope=1"], "render.nope"),
         (["impostors", "fig5", "--c-dist", "1.5", "--frames", "2"], "--c-dist"),
+        (["compare", "fig7", "--frame", "0"], "frames with one: [2, 3"),  # no flash lit then
+        (["compare", "fig7", "--frame", "40"], "[0, 39]"),
+        (["compare", "tiny", "--frame", "1"], "[0, 0]"),  # no camera path: one frame
         (["scene", "nosuchpreset"], "nosuchpreset"),
         (["scene", "{tmp}/missing.toml"], "missing.toml"),
         (["scene", "{tmp}/missing-cloud.toml"], "cloud.path"),

@@ -146,7 +146,8 @@ def test_animate_renders_the_camera_path_and_resumes(tmp_path):
 
 
 def test_animate_flight_with_flashes_writes_frames_and_a_gif(tmp_path):
-    """Fig. 7's flight (shortened): frames follow the flash schedule; a frame without a lit flash is black."""
+    """Fig. 7's flight (shortened): frames follow the flash schedule; a frame without a lit flash shows the
+    night sky's light alone, dimmer than the flashes' frames; one exposure for the run, from the flashes."""
     from scene.flashes import schedule
     args = ("animate", "fig7", "--frames", "6", "--width", "24", "--set", "flashes.count=3",
             "--set", "flashes.fps=4", "--set", "cloud.resolution=[16,16,8]", "--out", str(tmp_path))
@@ -162,7 +163,12 @@ def test_animate_flight_with_flashes_writes_frames_and_a_gif(tmp_path):
         lit = [k for k, fl in enumerate(flashes) if fl.lit(f["frame"] / 4.0)]
         assert f["flashes_lit"] == lit
         img = read_exr(tmp_path / f["exr"])[0]
-        assert (img.max() > 0) == bool(lit)
+        assert img.max() > 0
+        assert f["p99_luminance"] == pytest.approx(float(np.percentile(img.mean(axis=-1), 99)), rel=1e-5)
+    p_lit = [f["p99_luminance"] for f in res["frames"] if f["flashes_lit"]]
+    p_dark = [f["p99_luminance"] for f in res["frames"] if not f["flashes_lit"]]
+    assert p_lit and p_dark and max(p_dark) < min(p_lit)
+    assert [f["exposure"] for f in res["frames"]] == pytest.approx([1.0 / float(np.median(p_lit))] * len(p_lit + p_dark))
 
 
 def test_animate_without_a_path_is_a_user_error():
@@ -348,6 +354,11 @@ def test_a_result_whose_scene_changed_is_flagged_stale(tmp_path):
         (d / "r.json").write_text(json.dumps({"scene": "tiny", "scene_hash": recorded, "provenance": {
             "command": "python -m experiments render tiny --renderer fastpath --epsilon 0.5"}}))
     (tmp_path / "nohash.json").write_text(json.dumps({"command": "python -m experiments report"}))
+    # a frame of an animation (compare --frame) hashes as that frame's still
+    from scene.flashes import still_scene
+    still = scene.scene_hash(still_scene(scene.load(REPO / "experiments" / "scenes" / "fig7.toml"), 34))
+    (tmp_path / "frame.json").write_text(json.dumps({"scene": "fig7-frame0034", "scene_hash": still,
+                                                    "command": "python -m experiments compare fig7 --frame 34"}))
     stale = stale_results(tmp_path)
     assert [r["path"] for r in stale] == ["old/r.json"] and stale[0]["current"] == current
 

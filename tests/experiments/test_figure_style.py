@@ -61,12 +61,18 @@ def test_the_kernel_panel_is_the_estimate_of_the_two_references():
 
     from experiments.references import kernel_panel
     from groundtruth.kernel_estimate import estimate
+    from scene.settings import ImageKernelSettings
     rng = np.random.default_rng(0)
     single = SimpleNamespace(mean=rng.random((12, 16, 3)), variance=np.full((12, 16, 3), 1e-4))
     full = SimpleNamespace(mean=single.mean + 1.0 + 0.1 * rng.random((12, 16, 3)), variance=np.full((12, 16, 3), 0.01))
-    img, var, rec = kernel_panel(single, full)
-    est = estimate(single.mean, single.variance, full.mean, full.variance)
+    settings = ImageKernelSettings(gamma=1.5)
+    img, var, rec = kernel_panel(single, full, settings)
+    est = estimate(single.mean, single.variance, full.mean, full.variance, settings)
     assert np.array_equal(img, est.mean) and np.array_equal(var, est.variance)
     # the filter pools pixels: the panel's noise is below the unfiltered reference's, and its record has the bias
     assert np.median(var) < 0.5 * np.median(full.variance)
     assert rec["method"] == "groundtruth.kernel_estimate" and rec["median"] > 0 and rec["radius_median"] > 0
+    assert rec["settings"]["gamma"] == 1.5
+    # disabled: the unfiltered reference, no kernel record
+    img, var, rec = kernel_panel(single, full, ImageKernelSettings(enabled=False))
+    assert np.array_equal(img, full.mean) and np.array_equal(var, full.variance) and rec is None

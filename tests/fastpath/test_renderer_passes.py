@@ -69,3 +69,15 @@ def test_a_keep_latest_slot_holds_one_entry(gl_ctx):
     assert cache.sizes()["table"] == 2
     value, dt = cache.get("table", 1, lambda: pytest.fail("a cached entry is not made again"))
     assert value == "a" and dt == 0.0
+
+
+def test_a_frame_is_the_sum_of_its_lightning_and_its_sky(gl_ctx, tiny_scene):
+    """Radiance is linear in the emitters: the storm under a sky is its lightning alone (no sky) plus the sky
+    alone (:func:`scene.storm.unlit`), pass by pass, as the flight's frames between flashes assume."""
+    sky = {"atmosphere.bounded": True, "atmosphere.top": 12.0, "atmosphere.extent": 50.0}
+    both = scene.build_storm(scene.with_overrides(tiny_scene, {**sky, "atmosphere.sky_radiance": [0.02, 0.03, 0.05]}))
+    lightning = scene.build_storm(scene.with_overrides(tiny_scene, sky))
+    r = FastRenderer(gl_ctx)
+    a, b, c = (r.render(s, W, H).composite for s in (both, lightning, scene.unlit(both)))
+    assert c.max() > 0.0 and (b - c).max() > 0.0
+    np.testing.assert_allclose(a, b + c, rtol=2e-3, atol=1e-4 * float(a.max()))

@@ -50,3 +50,30 @@ def test_flashes_do_not_change_the_physical_hash(tiny_scene, flight):
 def test_bad_flashes_are_errors(tiny_scene, field, value, fragment):
     with pytest.raises(scene.SceneError, match=fragment):
         scene.with_overrides(tiny_scene, {f"flashes.{field}": value})
+
+
+def test_between_flashes_the_storm_is_unlit_under_a_sky_and_absent_without(flight):
+    from scene.flashes import frame_storm
+    flashes = schedule(flight)
+    dark = next(i for i in range(20) if not any(f.lit(i / 5.0) for f in flashes))
+    assert frame_storm(flight, dark, flashes) is None  # a night without a sky: nothing emits
+    sky = scene.with_overrides(flight, {"atmosphere.bounded": True, "atmosphere.extent": 50.0,
+                                        "atmosphere.sky_radiance": [0.1, 0.1, 0.1]})
+    st = frame_storm(sky, dark, flashes)
+    lit = scene.build_storm(sky)
+    assert not st.sources.intensity.any() and not st.segments.intensity.any()
+    np.testing.assert_array_equal(st.sources.position, lit.sources.position)
+    assert st.hash != lit.hash and st.physical_hash != lit.physical_hash
+
+
+def test_a_still_of_the_flight_is_its_frames_camera_and_lit_strokes(flight):
+    from scene.camera import camera_path
+    from scene.flashes import still_scene
+    keys = ({"position": [0.0, -8.0, 0.8], "look_at": [0.0, 0.0, 2.4]}, {"position": [6.0, -5.0, 0.8], "look_at": [0.0, 0.0, 2.4]})
+    flight = scene.with_overrides(flight, {"animation.keyframes": list(keys)})
+    flashes = schedule(flight)
+    frame = next(i for i in range(20) if frame_scene(flight, i, flashes) is not None)
+    s = still_scene(flight, frame)
+    assert s.name == f"{flight.name}-frame{frame:04d}" and s.camera == camera_path(flight)[frame]
+    assert s.strokes == frame_scene(flight, frame, flashes).strokes and s.flashes.count == 0
+    assert scene.loads(scene.dumps(s)) == s  # a still round-trips through its TOML
