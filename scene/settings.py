@@ -233,7 +233,8 @@ class MultipleScatteringSettings:
     """The air's higher orders in the glow's table: 'none', 'octaves' or 'transport' (the point source's
     radiative transfer, no fitted parameter)."""
     sky: bool = False
-    """Under a sun: its light's higher orders in the air, which also light the cloud in place of the sky."""
+    """Under a sun or a sky (bounded air): their light's higher orders in the air, which also light the cloud in
+    place of the sky."""
     cloud_lights_air: bool = False
     """The light the cloud sends out lights the air (the diffusion's escaping light as virtual sources in the
     glow; each source's glow keeps the light the cloud does not capture)."""

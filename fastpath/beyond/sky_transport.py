@@ -114,12 +114,14 @@ def _slab_channel(sigma_t: float, albedo: float, rayleigh_fraction: float, g: fl
 
 def sun_source(storm: Storm, n_z: int = 64, photons: int = 100_000, seed: int = 0,
                first_order: bool = False, sky: bool = True) -> SunSource:
-    """J̄_{≥2}(z) of the storm's sun, and of its sky (``sky``, where ``atmosphere.sky_radiance`` > 0), in its
-    bounded air (``first_order``: the first collisions instead, the single scattering's direction averages
-    σ_s E_s(z) / 4π and σ_s L_sky ∫ e^{−σ_t ℓ} dω / 4π: the checks of the normalisation)."""
+    """J̄_{≥2}(z) of the storm's sun (where ``sun.enabled``), and of its sky (``sky``, where
+    ``atmosphere.sky_radiance`` > 0), in its bounded air (``first_order``: the first collisions instead, the
+    single scattering's direction averages σ_s E_s(z) / 4π and σ_s L_sky ∫ e^{−σ_t ℓ} dω / 4π: the checks of
+    the normalisation). Each light's photons have seeds of their own, so the sum is linear light by light."""
     sc = storm.scene
-    if not (sc.atmosphere.bounded and sc.sun.enabled):
-        raise ValueError("sun_source needs atmosphere.bounded = true and sun.enabled = true")
+    has_sky = sky and max(sc.atmosphere.sky_radiance) > 0.0
+    if not (sc.atmosphere.bounded and (sc.sun.enabled or has_sky)):
+        raise ValueError("sun_source needs atmosphere.bounded = true and a sun or a sky")
     if not 8 <= n_z <= 256:  # the sky pass holds them in a uniform array (GL guarantees 1024 components)
         raise ValueError(f"n_z = {n_z!r}: must be in [8, 256]")
     air = storm.air
@@ -132,7 +134,7 @@ def sun_source(storm: Storm, n_z: int = 64, photons: int = 100_000, seed: int = 
     L_sky = np.asarray(sc.atmosphere.sky_radiance, dtype=np.float64) if sky else np.zeros(3)
     # (entry, incident flux per unit horizontal area per channel, seed offset): the sun through the top, the sky
     # through the top and, with no ground to hide it, through the bottom
-    entries = [(-sun_dir, np.asarray(sc.sun.irradiance) * sun_dir[2], 0)]
+    entries = [(-sun_dir, np.asarray(sc.sun.irradiance) * sun_dir[2], 0)] if sc.sun.enabled else []
     if L_sky.max() > 0.0:
         entries.append(("top", np.pi * L_sky, 1))
         if ground is None:

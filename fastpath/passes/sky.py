@@ -45,9 +45,9 @@ def sun_ms(cache: PrecomputeCache, storm: Storm):
 
 
 def sky_sun_ms(fc: FrameContext):
-    """The sky pass's ``sun_ms``: the sunlight's higher orders with the sky's multiple scattering under a sun
-    (``times["sky_ms_table"]``), else None."""
-    if not (fc.sky_ms and fc.storm.scene.sun.enabled):
+    """The sky pass's ``sun_ms``: the sunlight's and the skylight's higher orders in the air with the sky's
+    multiple scattering (``times["sky_ms_table"]``), else None."""
+    if not (fc.sky_ms and has_sky_pass(fc.storm)):
         return None
     value, fc.times["sky_ms_table"] = sun_ms(fc.cache, fc.storm)
     return value

@@ -19,6 +19,7 @@ import numpy as np
 from scene import Storm
 
 from fastpath.beyond.air_light import air_light as make_air_light, air_light_depths, air_light_term
+from fastpath.beyond.sky import has_sky_pass
 from fastpath.paper.octree import Octree
 from fastpath.beyond.sunlight import sun_sky_depths, sun_sky_source_term
 from .cache import PrecomputeCache
@@ -45,7 +46,7 @@ def air_light(cache: PrecomputeCache, storm: Storm, tree: Octree, sky_ms: bool, 
         return None
 
     def build():
-        ms = sun_ms(cache, storm)[0] if storm.scene.sun.enabled else None
+        ms = sun_ms(cache, storm)[0] if has_sky_pass(storm) else None
         march, _ = kernel(cache, storm, "raymarch")
         table, shadow = sky_inputs(cache, storm)
         return (make_air_light(storm, ms, table=table, shadow=shadow),

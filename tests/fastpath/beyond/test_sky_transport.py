@@ -55,6 +55,20 @@ def test_the_skys_first_collisions_are_its_single_scattering(tiny_scene):
     np.testing.assert_allclose(sky, want, rtol=0.05)  # measured 2.8 %
 
 
+def test_under_a_sky_alone_the_higher_orders_are_the_skys_part(tiny_scene):
+    """No sun (fig7's night sky): J̄ is the sky's share of the sun-and-sky J̄, photon for photon; no light at all
+    is refused."""
+    from fastpath.beyond.sky_transport import sun_source
+    lit = scene.build_storm(scene.with_overrides(tiny_scene, SUNSET))
+    night = scene.build_storm(scene.with_overrides(tiny_scene, {**SUNSET, "sun.enabled": False}))
+    both, sun = sun_source(lit, photons=20_000), sun_source(lit, photons=20_000, sky=False)
+    sky = sun_source(night, photons=20_000)
+    assert sky.J.max() > 0
+    np.testing.assert_allclose(sky.J, both.J - sun.J, rtol=1e-9, atol=1e-12 * both.J.max())
+    with pytest.raises(ValueError, match="a sun or a sky"):
+        sun_source(night, photons=1000, sky=False)
+
+
 def test_the_skys_higher_orders_add_most_in_blue(tiny_scene):
     from fastpath.beyond.sky_transport import sun_source
     st = scene.build_storm(scene.with_overrides(tiny_scene, SUNSET))
@@ -104,9 +118,9 @@ def test_sky_pass_with_the_higher_orders_matches_its_oracle(gl_ctx, tiny_scene, 
     assert np.max(np.abs(gl - ref) / ref) < 1e-5
 
 
-def test_sun_source_needs_a_sun(tiny_storm, tiny_scene):
+def test_sun_source_needs_a_sun_or_a_sky(tiny_storm, tiny_scene):
     from fastpath.beyond.sky_transport import sun_source
-    with pytest.raises(ValueError, match="sun.enabled"):
+    with pytest.raises(ValueError, match="a sun or a sky"):
         sun_source(tiny_storm)
     with pytest.raises(ValueError, match=r"n_z = 512: must be in \[8, 256\]"):
         sun_source(scene.build_storm(scene.with_overrides(tiny_scene, SUNSET)), n_z=512)
