@@ -79,7 +79,8 @@ def _frame_image(out: Path, row: dict) -> np.ndarray:
 def _run_exposure(out: Path, rows: dict, flashes: bool) -> float:
     """One exposure for the run: 1 / the median over the frames with lightning (every frame without
     ``[flashes]``) of their 99th-percentile luminance, so the flashes set the white and the sky-lit frames
-    between them keep their brightness relative to it. Each frame's percentile is kept in its row."""
+    between them keep their brightness relative to it. Each frame's percentile is kept in its row (a row
+    from an older run without one is read back once)."""
     for row in rows.values():
         if "p99_luminance" not in row:
             row["p99_luminance"] = float(np.percentile(_frame_image(out, row).mean(axis=-1), 99))
@@ -117,7 +118,7 @@ def run(s: scene.Scene, out: Path, frames: int | None = None, force: bool = Fals
         tasks = [Task(f"frame-{i:04d}", animation_frame, (s, i, width, height, device))
                  for i in range(len(cams)) if i not in done]
         results = (executor or InlineExecutor()).run(tasks)
-    fresh = []
+    fresh = {}  # this run's frames: their images, kept for their PNGs
     for task, res in results:
         i = int(task.key.split("-")[1])
         cam = cams[i]
@@ -125,16 +126,18 @@ def run(s: scene.Scene, out: Path, frames: int | None = None, force: bool = Fals
         write_exr(exr, res["image"], metadata={"scene_hash": storm.hash, "frame": str(i)})
         rows[i] = {"frame": i, "exr": exr.name, "position": list(cam.position), "look_at": list(cam.look_at),
                    "times_s": res["times"], "exposure": None,
+                   "p99_luminance": float(np.percentile(np.asarray(res["image"]).mean(axis=-1), 99)),
                    **({"flashes_lit": res["lit"]} if flashes else {}),
                    **({"impostors": res["info"]["impostors"]} if "impostors" in res["info"] else {})}
-        fresh.append(i)
+        fresh[i] = res["image"]
         write_json(index, {"scene": s.name, "frames": [rows[k] for k in sorted(rows)]})
         print(f"frame {i + 1}/{len(cams)}: {res['times']['total'] * 1e3:.0f} ms"
               + (f", flashes lit {res['lit']}" if flashes else ""), file=sys.stderr)
     exposure = _run_exposure(out, rows, bool(flashes))
     for i in sorted(rows):
         if i in fresh or not (out / f"frame-{i:04d}.png").is_file() or rows[i].get("exposure") != exposure:
-            _write_png(out / f"frame-{i:04d}.png", to_display(_frame_image(out, rows[i]), exposure))
+            img = fresh[i] if i in fresh else _frame_image(out, rows[i])
+            _write_png(out / f"frame-{i:04d}.png", to_display(img, exposure))
         rows[i]["exposure"] = exposure
     rows = [rows[k] for k in sorted(rows)]
     gif = out / "animation.gif"

@@ -24,6 +24,12 @@ import numpy as np
 from .spec import Scene
 
 
+def sky_lit(scene: Scene) -> bool:
+    """Whether anything but the lightning emits: a sky or a sun beyond bounded air (:class:`scene.spec.AtmosphereSpec`)."""
+    a = scene.atmosphere
+    return a.bounded and (scene.sun.enabled or max(a.sky_radiance) > 0.0)
+
+
 def air_box(scene: Scene) -> tuple[np.ndarray, np.ndarray] | None:
     """(lo, hi) of the bounded air, km, or None for unbounded air."""
     if not scene.atmosphere.bounded:

@@ -68,15 +68,10 @@ def frame_scene(scene: Scene, frame: int, flashes: list[Flash] | None = None) ->
     return replace(scene, strokes=tuple(lit)) if lit else None
 
 
-def sky_lit(scene: Scene) -> bool:
-    """Whether anything but the lightning emits: a sky or a sun beyond bounded air (:class:`scene.spec.AtmosphereSpec`)."""
-    a = scene.atmosphere
-    return a.bounded and (scene.sun.enabled or max(a.sky_radiance) > 0.0)
-
-
 def frame_storm(scene: Scene, frame: int, flashes: list[Flash] | None = None):
     """The storm at ``frame`` (:func:`frame_scene` resolved); with no flash lit, the scene's storm with no
     lightning (:func:`scene.storm.unlit`) where a sky or a sun lights it, else None: nothing emits."""
+    from .atmosphere import sky_lit
     from .storm import build_storm, unlit
     fs = frame_scene(scene, frame, flashes)
     if fs is not None:

@@ -30,7 +30,7 @@ import moderngl
 import numpy as np
 
 from scene import CameraSpec, Storm
-from scene.atmosphere import air_box, exit_distance, ground_distance
+from scene.atmosphere import air_box, exit_distance, ground_distance, sky_lit
 from scene.optics import phase_hg, phase_rayleigh
 
 from fastpath.core.gl_util import check, float_target, read_rgb, set_camera
@@ -43,9 +43,8 @@ N_STEPS = 64
 
 
 def has_sky_pass(storm: Storm) -> bool:
-    """Whether the scene has a sun or a sky for this pass to render."""
-    sc = storm.scene
-    return sc.atmosphere.bounded and (sc.sun.enabled or max(sc.atmosphere.sky_radiance) > 0.0)
+    """Whether the scene has a sun or a sky for this pass to render (:func:`scene.atmosphere.sky_lit`)."""
+    return sky_lit(storm.scene)
 
 
 def _segment_ends(storm: Storm, eye: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -80,4 +80,4 @@ def test_a_frame_is_the_sum_of_its_lightning_and_its_sky(gl_ctx, tiny_scene):
     r = FastRenderer(gl_ctx)
     a, b, c = (r.render(s, W, H).composite for s in (both, lightning, scene.unlit(both)))
     assert c.max() > 0.0 and (b - c).max() > 0.0
-    np.testing.assert_allclose(a, b + c, rtol=2e-3, atol=1e-4 * float(a.max()))
+    np.testing.assert_allclose(a, b + c, rtol=1e-5, atol=1e-6 * float(a.max()))  # measured 1.2e-7: float32 rounding
