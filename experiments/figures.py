@@ -50,7 +50,7 @@ from scene.exr import write_exr
 
 from .compare import exposure_of
 from .references import kernel_panel
-from .metrics import all_metrics
+from .metrics import all_metrics, pool
 from .presets import SCENES_DIR as SCENES
 from .provenance import provenance
 
@@ -76,11 +76,30 @@ def _reference(storm, mode: str, spp: int, width: int, height: int, render: bool
         return None, e.command
 
 
+def _height(width: int) -> int:
+    """The panels' height at ``width`` (every figure preset's camera is 3:2)."""
+    return round(width * 480 / 720)
+
+
+def ms_factor(width: int, ms_width: int | None) -> int:
+    """The integer factor k = width / ms_width by which the fast path's images are box-filtered to be measured
+    against a multiple-scattering reference ``ms_width`` pixels wide (1 without one). The references' box
+    reconstruction filter makes a k×k block's mean the pixel that covers it."""
+    if ms_width is None or ms_width == width:
+        return 1
+    k = width // ms_width
+    if ms_width > width or k * ms_width != width or k * _height(ms_width) != _height(width):
+        raise ValueError(f"--ms-width {ms_width}: must divide --width {width} (width/k for an integer k whose "
+                         f"heights match too, e.g. {width // 2} or {width // 4})")
+    return k
+
+
 def _scene_row(name: str, out: Path, width: int, spp: dict, render_reference: bool, renderer, lod_off: bool,
-               executor=None, overrides: dict | None = None) -> dict:
+               executor=None, overrides: dict | None = None, ms_width: int | None = None) -> dict:
     s = scene.load(SCENES / f"{name}.toml")
     s = scene.with_overrides(s, overrides) if overrides else s
     height = round(width * s.camera.height / s.camera.width)
+    k = ms_factor(width, ms_width)
     storm = scene.build_storm(s)
     renderer.render(storm, width, height)  # warm
     frame = renderer.render(storm, width, height)
@@ -102,20 +121,24 @@ def _scene_row(name: str, out: Path, width: int, spp: dict, render_reference: bo
         row["fastpath_no_lod"] = {"times_s": f2.times}
     refs = {}
     for mode in ("single", "multiple"):
-        ref, missing = _reference(storm, mode, spp[mode], width, height, render_reference, name, executor)
+        f = k if mode == "multiple" else 1  # the multiple-scattering reference at width / k
+        w, h = width // f, height // f
+        ref, missing = _reference(storm, mode, spp[mode], w, h, render_reference, name, executor)
         if ref is None:
             row["references"][mode] = {"missing": True, "command": missing}
             continue
         refs[mode] = ref
         m, var, kernel = ref.mean.astype(np.float64), ref.variance, None
-        if mode == "multiple" and "single" in refs:
-            m, var, kernel = kernel_panel(refs["single"], ref, s.reference.image_kernel)
+        single = refs.get("single") if f == 1 else _reference(storm, "single", spp["single"], w, h,
+                                                               render_reference, name, executor)[0]
+        if mode == "multiple" and single is not None:
+            m, var, kernel = kernel_panel(single, ref, s.reference.image_kernel)
         images[f"mitsuba_{mode}"] = m
         # the comparison is of the radiance Mitsuba sees: the fast path's view layer (strokes are not in it)
+        view, view_ms = (pool(fr.layers["view"].astype(np.float64), f) for fr in (frame, fms))
         row["references"][mode] = {
-            "reference": ref.summary(), **({"kernel": kernel} if kernel else {}),
-            "metrics": all_metrics(m, frame.layers["view"].astype(np.float64), var),
-            "metrics_ms_approximation": all_metrics(m, fms.layers["view"].astype(np.float64), var)}
+            "reference": ref.summary(), "resolution": [w, h], **({"kernel": kernel} if kernel else {}),
+            "metrics": all_metrics(m, view, var), "metrics_ms_approximation": all_metrics(m, view_ms, var)}
     exp_src = images.get("mitsuba_single", images["fastpath"])
     row["exposure"] = exposure_of(exp_src)
     for k, img in images.items():
@@ -144,13 +167,15 @@ def _fig5_timing(renderer, repeats: int, width: int) -> dict:
 
 def run(which: list[str], out_root: Path, width: int, spp: dict, render_reference: bool, repeats: int = 3,
         force: bool = False, device: str = "auto", timing_width: int = 720, flight_width: int = 360,
-        executor=None, overrides: dict | None = None) -> dict:
-    """``overrides``: scene fields set in every row's preset (the flags that alias them, e.g.
+        executor=None, overrides: dict | None = None, ms_width: int | None = None) -> dict:
+    """``ms_width``: the multiple-scattering reference's width (None: the panels'; it must divide ``width``:
+    :func:`ms_factor`). ``overrides``: scene fields set in every row's preset (the flags that alias them, e.g.
     ``--ms-estimator``: ``reference.ms_estimator``). ``executor`` (:mod:`experiments.executors`) renders missing references' passes as tasks (None: here);
     the fast-path frames stay in this process, where they are timed."""
     from fastpath.renderer import FastRenderer
 
     figs = list(FIGURES) if "all" in which else which
+    ms_factor(width, ms_width)  # before any work
     for f in figs:
         if f not in FIGURES:
             raise ValueError(f"figure {f!r}: must be one of {', '.join(FIGURES)} or all")
@@ -177,7 +202,7 @@ def run(which: list[str], out_root: Path, width: int, spp: dict, render_referenc
                 renderer = FastRenderer(device=device)
             t0 = time.perf_counter()
             row = _scene_row(name, out, width, spp, render_reference, renderer, lod_off=(fig == "fig5"),
-                             executor=executor, overrides=overrides)
+                             executor=executor, overrides=overrides, ms_width=ms_width)
             write_json(path, row)
             res["rows"].append(row)
             print(f"{fig}: {name} done in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
@@ -282,7 +307,7 @@ def _panel_caption(row: dict, col: str) -> str:
     refs, res = row["references"], row["resolution"]
     if col.startswith("mitsuba_"):
         rec = refs[col.removeprefix("mitsuba_")]
-        r, k = rec["reference"], rec.get("kernel")
+        r, k, res = rec["reference"], rec.get("kernel"), rec.get("resolution", res)
         e = (r.get("rel_std_error") or {}).get("median")
         name = "Mitsuba " + (f"equiangular {r['sampling']}" if r.get("integrator") == "equiangular" else "volpath")
         if k:
@@ -292,9 +317,11 @@ def _panel_caption(row: dict, col: str) -> str:
         return caption(name, None, r.get("spp"), res, r.get("wall_time_s"),
                        f"per-pixel rel. std. error {e:.2g} (median)" if e is not None else None)
     if col == "fastpath_ms":
-        m = (refs.get("multiple") or {}).get("metrics_ms_approximation")
+        mult = refs.get("multiple") or {}
+        m, at = mult.get("metrics_ms_approximation"), mult.get("resolution", res)
+        where = "" if list(at) == list(res) else f" (box-filtered to its {at[0]}×{at[1]})"
         return caption("fast path", row["fastpath_ms"]["model"], None, res, row["fastpath_ms"]["times_s"]["total"],
-                       f"rel. MSE {m['rel_mse']:.3g} vs Mitsuba multiple" if m else None)
+                       f"rel. MSE {m['rel_mse']:.3g} vs Mitsuba multiple{where}" if m else None)
     m = (refs.get("single") or {}).get("metrics")
     t = row[col]["times_s"]["total"]
     return caption("fast path", "single scattering", None, res, t,
@@ -309,8 +336,7 @@ def _plot(path: Path, out: Path, rows: list[dict]) -> None:
     from . import figure_style as fs
     used = [c for c in COLUMNS if c.startswith("mitsuba_")
             or any((out / "images" / f"{r['scene']}.{c}.exr").exists() for r in rows)]
-    images = [{c: read_exr(out / "images" / f"{r['scene']}.{c}.exr")[0] for c in used
-               if (out / "images" / f"{r['scene']}.{c}.exr").exists()} for r in rows]
+    images = [_panels(out, r, used) for r in rows]
     lines = []  # (row, images, exposure per panel or None for the row's, label)
     for row, imgs in zip(rows, images):
         exp = row["exposure"]
@@ -344,6 +370,20 @@ def _plot(path: Path, out: Path, rows: list[dict]) -> None:
         plt.close(fig)
 
 
+def _panels(out: Path, row: dict, columns) -> dict[str, np.ndarray]:
+    """The row's images that exist, each at the row's resolution: a multiple-scattering reference rendered
+    smaller (``--ms-width``) is shown with each of its pixels repeated over the block it covers."""
+    from scene.exr import read_exr
+    w, _ = row["resolution"]
+    imgs = {}
+    for c in columns:
+        if (p := out / "images" / f"{row['scene']}.{c}.exr").exists():
+            im = read_exr(p)[0]
+            f = w // im.shape[1]
+            imgs[c] = np.repeat(np.repeat(im, f, axis=0), f, axis=1) if f > 1 else im
+    return imgs
+
+
 def _wrap(text: str, width: int = 44) -> list[str]:
     import textwrap
     return textwrap.wrap(text, width) or [""]
@@ -357,7 +397,7 @@ def _viewers(out: Path, rows: list[dict]) -> list[str]:
     from .viewer import write_row_viewer
     pages = []
     for row in rows:
-        imgs = {c: read_exr(p)[0] for c in COLUMNS if (p := out / "images" / f"{row['scene']}.{c}.exr").exists()}
+        imgs = _panels(out, row, COLUMNS)
         ref = "mitsuba_single" if "mitsuba_single" in imgs else next(iter(imgs))
         captions = {c: f"{COLUMNS[c]}: {_panel_caption(row, c)}" for c in imgs}
         p = write_row_viewer(out / "viewer" / f"{row['scene']}.html", f"{row['scene']}: the renderers compared",

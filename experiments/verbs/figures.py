@@ -16,7 +16,7 @@ def run(args) -> int:
             res = run(args.which, out, args.width, spp,
                       args.render_reference, repeats=args.repeats, force=args.force, device=args.gl_device,
                       timing_width=args.timing_width, flight_width=args.flight_width, executor=ex,
-                      overrides=alias_overrides(args)[0])
+                      overrides=alias_overrides(args)[0], ms_width=args.ms_width)
     for fig, r in res.items():
         for row in r["table"]:
             print(f"{fig}: {row['quantity']}: paper {row['paper']}, ours {row['ours']}")
@@ -27,6 +27,9 @@ def run(args) -> int:
 def add_options(sp) -> None:
     sp.add_argument("which", nargs="*", default=["all"], help="fig5 fig6 fig7 impostors, or all (default)")
     sp.add_argument("--width", type=A.pixels, default=180, help="width of the image panels (the fig5 timing is 720×480)")
+    sp.add_argument("--ms-width", type=A.pixels, default=None,
+                    help="width of the multiple-scattering reference (default: --width; it must divide --width: the "
+                         "fast path is box-filtered to it to be measured against it)")
     reference_options(sp, single=1024, multiple=64)
     ms_estimator_option(sp)
     sp.add_argument("--repeats", type=A.repeats, default=3, help="warm frames per fig5 timing (median)")

@@ -123,6 +123,8 @@ def _hand_cases():
         (["convergence", "tiny", "--estimator", "hybrid-kernel", "--passes", "2"], "--passes 2"),
         (["convergence", "tiny", "--estimator", "hybrid-kernel", "--spp", "1", "--passes", "4"], "--spp 1"),
         (["figures", "fig5", "--ms-estimator", "nope"], "--ms-estimator"),
+        (["figures", "fig5", "--width", "180", "--ms-width", "50"], "--ms-width 50"),
+        (["figures", "fig5", "--width", "180", "--ms-width", "360"], "--ms-width 360"),
         (["scene", "{file}"], "is not valid TOML"),
         (["scene", "{tmp}/complex.npy"], "complex.npy"),
     ]

@@ -72,6 +72,13 @@ def test_fast_path_error_stays_under_its_measured_bound(case, renderer, gl_ctx):
                                       f"(measured {measured} when stored)")
 
 
+def test_the_fig5_cases_keep_the_scene_of_their_stored_references():
+    """The preset moved on (issue #30); its cases' overrides still give their stored references' keys."""
+    for case in CASES:
+        if case.preset == "fig5":
+            assert (Path(__file__).parents[1] / "references" / case.key() / "mean.exr").is_file(), case.name
+
+
 def test_stored_references_are_located_by_the_environment_or_the_working_directory(tmp_path, monkeypatch):
     monkeypatch.delenv("TESTBED_REFERENCES", raising=False)
     assert stored_root() == Path.cwd() / "tests" / "references"

@@ -76,3 +76,29 @@ def test_the_kernel_panel_is_the_estimate_of_the_two_references():
     # disabled: the unfiltered reference, no kernel record
     img, var, rec = kernel_panel(single, full, ImageKernelSettings(enabled=False))
     assert np.array_equal(img, full.mean) and np.array_equal(var, full.variance) and rec is None
+
+
+def test_a_smaller_multiple_scattering_reference_is_measured_and_shown_at_its_own_size(tmp_path):
+    """``--ms-width``: the fast path is box-filtered by the integer factor to the reference's size (the
+    references' box filter makes a block's mean the pixel over it), the panel repeats each pixel over its
+    block, and the captions say the size."""
+    from experiments.figures import _panel_caption, _panels, ms_factor
+    from experiments.metrics import pool
+    from scene.exr import write_exr
+    assert (ms_factor(720, None), ms_factor(720, 720), ms_factor(720, 180), ms_factor(180, 45)) == (1, 1, 4, 4)
+    for bad in (200, 1440):
+        with pytest.raises(ValueError, match=f"--ms-width {bad}"):
+            ms_factor(720, bad)
+    fine = np.random.default_rng(1).random((8, 12, 3))
+    assert np.allclose(pool(fine, 4)[1, 2], fine[4:8, 8:12].mean(axis=(0, 1)))
+    (tmp_path / "images").mkdir()
+    write_exr(tmp_path / "images" / "s.mitsuba_multiple.exr", pool(fine, 4).astype(np.float32))
+    write_exr(tmp_path / "images" / "s.fastpath.exr", fine.astype(np.float32))
+    row = {"scene": "s", "resolution": [12, 8], "fastpath_ms": {"model": "diffusion", "times_s": {"total": 1.0}},
+           "references": {"multiple": {"resolution": [3, 2], "reference": {"integrator": "volpath", "spp": 4},
+                                       "metrics_ms_approximation": {"rel_mse": 0.1}}}}
+    shown = _panels(tmp_path, row, ("fastpath", "mitsuba_multiple"))
+    assert shown["mitsuba_multiple"].shape == fine.shape
+    assert np.allclose(shown["mitsuba_multiple"][4:8, 8:12], pool(fine, 4)[1, 2], atol=1e-6)
+    assert "3×2" in _panel_caption(row, "mitsuba_multiple")
+    assert "box-filtered to its 3×2" in _panel_caption(row, "fastpath_ms")

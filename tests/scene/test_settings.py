@@ -105,5 +105,7 @@ def test_new_settings_at_their_defaults_keep_the_hash_and_others_change_it(tiny_
 
 
 def test_the_presets_hash_as_before_the_settings_moved(fig5_scene):
-    # the hash the fig5 preset had with its former [render] block (results and references made before)
-    assert scene.scene_hash(fig5_scene) == "03bd4468cfabf281"
+    # the hash the fig5 preset had with its former [render] block (results and references made before),
+    # with the haze and stroke it had before issue #30 (experiments.regression.FIG5_STORED)
+    before = {"air.haze_beta_550": 0.3, "strokes.0.start": [0.6, -0.4, 3.2]}
+    assert scene.scene_hash(scene.with_overrides(fig5_scene, before)) == "03bd4468cfabf281"
