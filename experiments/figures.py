@@ -238,7 +238,8 @@ def _flight(path: Path, width: int, force: bool, device: str) -> dict:
     res = run_animate(s, path, force=force, device=device, width=width,
                       height=max(1, round(width * s.camera.height / s.camera.width)))
     lit = [f for f in res["frames"] if f.get("flashes_lit")]
-    return {"source": str(path / "frames.json"), "gif": str(path / res["gif"]), "mp4": str(path / res["mp4"]),
+    rel = path.name  # paths relative to the figure's folder, which moves with the results
+    return {"source": f"{rel}/frames.json", "gif": f"{rel}/{res['gif']}", "mp4": f"{rel}/{res['mp4']}",
             "frames": res["n_frames"],
             "fps": res["fps"], "flashes": len(res["flashes"]), "frames_with_light": len(lit),
             "width": width, "total_render_s": res["total_render_s"],
@@ -246,6 +247,8 @@ def _flight(path: Path, width: int, force: bool, device: str) -> dict:
 
 
 def _impostor_row(path: Path, force: bool, device: str) -> dict:
+    """The §4.3 fly-through's row from the ``impostors`` result in ``path`` (run there if missing); its
+    ``source`` relative to the results folder."""
     from .impostors import run as run_impostors
     f = path / "impostors.json"
     if not f.exists():
@@ -255,7 +258,7 @@ def _impostor_row(path: Path, force: bool, device: str) -> dict:
     paper = [p for p in res["points"] if (p["c_dist"], p["c_ang"], p["crossfade_frames"]) == (0.1, 5.0, 0)]
     keep = ("c_dist", "c_ang", "crossfade_frames", "time_without_s", "time_with_s", "speedup", "rel_mse_mean",
             "cloud_rel_mse_mean", "popping_mean", "flip_mean")
-    return {"source": str(f), "resolution": res["resolution"], "frames": res["frames"],
+    return {"source": str(f.relative_to(path.parent.parent)), "resolution": res["resolution"], "frames": res["frames"],
             "paper_settings": {k: paper[0][k] for k in keep} if paper else None,
             "all": [{k: p[k] for k in keep} for p in res["points"]]}
 
@@ -311,8 +314,9 @@ def _panel_caption(row: dict, col: str) -> str:
         e = (r.get("rel_std_error") or {}).get("median")
         name = "Mitsuba " + (f"equiangular {r['sampling']}" if r.get("integrator") == "equiangular" else "volpath")
         if k:
+            noise_from = " from the passes' spread" if "spread" in k.get("variance_from", "") else ""
             return caption(name + " + image-space kernel", None, r.get("spp"), res, r.get("wall_time_s"),
-                           f"per-pixel rel. error {k['median']:.2g} (median; noise and est. bias), "
+                           f"per-pixel rel. error {k['median']:.2g} (median; noise{noise_from} and est. bias), "
                            f"kernel σ {k['radius_median']:g} px (median)")
         return caption(name, None, r.get("spp"), res, r.get("wall_time_s"),
                        f"per-pixel rel. std. error {e:.2g} (median)" if e is not None else None)

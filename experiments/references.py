@@ -41,18 +41,33 @@ def settings_for(mode: str, base: ReferenceSettings, **kw) -> ReferenceSettings:
                                 "sampling": sampling or "product", **kw})
 
 
+MIN_SPREAD_PASSES = 8
+"""The fewest passes whose spread gives the kernel estimate's variance; with fewer, the per-pixel variances."""
+
+
 def kernel_panel(single: Reference, multiple: Reference, settings: ImageKernelSettings):
     """The multiple-scattering image a comparison shows: the image-space kernel estimate from the two
     references (:mod:`groundtruth.kernel_estimate`), or the unfiltered reference where ``settings`` is not
     enabled. Returns (image, its variance per pixel, a record with its per-pixel error, noise and estimated
     bias). The variance is what a metric may subtract as the reference's noise; the bias is not noise and
-    stays in the record."""
-    from groundtruth.kernel_estimate import estimate
+    stays in the record. Where the all-orders reference keeps its passes, the variance is their spread
+    (:func:`groundtruth.kernel_estimate.spread_variance`): a light tracer's splats correlate neighbouring
+    pixels, and the filter pools exactly those."""
+    from dataclasses import replace
+
+    from groundtruth.kernel_estimate import estimate, spread_variance
+    from groundtruth.reference import pass_means
     if not settings.enabled:
         return multiple.mean.astype(np.float64), multiple.variance, None
     est = estimate(single.mean, single.variance, multiple.mean, multiple.variance, settings)
+    passes = pass_means(multiple) if getattr(multiple, "path", None) is not None else None
+    if passes is not None and len(passes[0]) >= MIN_SPREAD_PASSES:
+        est = replace(est, variance=spread_variance(single.variance, passes[1], passes[0], est.radius))
+        how = f"the spread of its {len(passes[0])} passes"
+    else:
+        how = "the per-pixel variances (pixels taken as independent)"
     return est.mean, est.variance, {"method": "groundtruth.kernel_estimate", "settings": vars(settings).copy(),
-                                    **est.rel_error()}
+                                    "variance_from": how, **est.rel_error()}
 
 
 def make_command(scene_ref: str, s: ReferenceSettings) -> str:

@@ -26,7 +26,8 @@ def scene_hashes_of_command(command: str, parser=None) -> list[str] | None:
     """The hashes of the scene ``command`` would render today, or None when the command names no scene (or no
     longer parses): the resolved scene's, and the same with the file's own ``[reference]`` block (a reference's
     ``--spp``, ``--integrator``, … became scene fields after results recorded hashes without them; the
-    reference's own key records them)."""
+    reference's own key records them), and last the resolved scene's physical hash (what a study that
+    records only ``physical_hash`` was measured on)."""
     from dataclasses import replace
 
     from .presets import load_scene
@@ -49,11 +50,13 @@ def scene_hashes_of_command(command: str, parser=None) -> list[str] | None:
         own = load_scene(args.scene).reference
     except (scene.SceneError, UserError):
         return None
-    return [scene.scene_hash(resolved), scene.scene_hash(replace(resolved, reference=own))]
+    return [scene.scene_hash(resolved), scene.scene_hash(replace(resolved, reference=own)),
+            scene.physical_hash(resolved)]
 
 
 def stale_results(results: Path) -> list[dict]:
-    """Every JSON under ``results`` whose recorded ``scene_hash`` differs from its command's scene today:
+    """Every JSON under ``results`` whose recorded ``scene_hash`` (or, where it records only that,
+    ``physical_hash``: a study measured against references) differs from its command's scene today:
     (path relative to ``results``, recorded hash, current hash, command)."""
     from .cli import build_parser
     parser = build_parser()
@@ -63,10 +66,14 @@ def stale_results(results: Path) -> list[dict]:
             data = json.loads(p.read_text())
         except (OSError, ValueError):
             continue
-        if not isinstance(data, dict) or "scene_hash" not in data or not command_of(data):
+        if not isinstance(data, dict) or not command_of(data):
             continue
-        now = scene_hashes_of_command(command_of(data), parser)
-        if now is not None and data["scene_hash"] not in now:
-            out.append({"path": str(p.relative_to(results)), "recorded": data["scene_hash"], "current": now[0],
+        key = "scene_hash" if "scene_hash" in data else "physical_hash" if "physical_hash" in data else None
+        now = scene_hashes_of_command(command_of(data), parser) if key else None
+        if now is None:
+            continue
+        current = now[2] if key == "physical_hash" else now[0]
+        if data[key] not in (now if key == "scene_hash" else now[2:]):
+            out.append({"path": str(p.relative_to(results)), "recorded": data[key], "current": current,
                         "command": command_of(data)})
     return out

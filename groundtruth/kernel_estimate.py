@@ -139,6 +139,28 @@ def filtered(single: np.ndarray, single_var: np.ndarray, full: np.ndarray, full_
     return single + gm, np.maximum(var, 0.0), bias
 
 
+def spread_variance(single_var: np.ndarray, passes: list[np.ndarray], counts: list[int], radius: np.ndarray
+                    ) -> np.ndarray:
+    """Var F (H, W, 3) at the radius chosen per pixel (``radius``, (H, W)) from the spread of the
+    independent passes A_p of the all-orders image (sample counts n_p, N = Σ n_p), each filtered as the
+    estimate filters their mean: Σ_p n_p (G∗A_p − G∗Ā)² / ((P − 1) N), plus the single-scattering image's
+    own term (1 − 2 k_pp) Var S + G² ∗ Var S. The spread holds however a pass's pixels are correlated;
+    :func:`filtered`'s variance takes them as independent, which a light tracer's splats are not."""
+    n = np.asarray(counts, dtype=np.float64)
+    if len(passes) < 2 or len(passes) != len(n):
+        raise ValueError(f"spread of {len(passes)} passes with {len(n)} counts: needs at least 2, one count each")
+    shape = tuple(np.shape(passes[0])[:2])
+    mean = sum(c * np.asarray(a, dtype=np.float64) for c, a in zip(n, passes)) / n.sum()
+    out = np.zeros(mean.shape)
+    for r in np.unique(radius):
+        g, at = Blur(float(r), shape), radius == r
+        g_mean = g.apply(mean)
+        spread = sum(c * (g.apply(a) - g_mean) ** 2 for c, a in zip(n, passes)) / ((len(n) - 1) * n.sum())
+        own = (1.0 - 2.0 * g.centre()) * single_var + g.variance(single_var)
+        out[at] = (spread + np.maximum(own, 0.0))[at]
+    return out
+
+
 def ladder(shape: tuple[int, int], size_fraction: float = ImageKernelSettings.size_fraction,
            radii: tuple[float, ...] = RADII) -> tuple[float, ...]:
     """The radii of ``radii`` an image of ``shape`` (H, W) admits: up to min(H, W) / ``size_fraction``."""

@@ -100,20 +100,29 @@ def merge_passes(counts: list[int], m1s: list[np.ndarray], m2s: list[np.ndarray]
     return mean, var_sample / total
 
 
-def split_halves(ref: "Reference") -> tuple[np.ndarray, np.ndarray] | None:
-    """The means of the even and of the odd passes of a reference, two independent estimates of half its spp
-    each (None when its pass files are gone or there is one pass): how much of a measured error is the
-    reference's own noise (:func:`experiments.metrics.mean_rel_error_noise_floor`)."""
+def pass_means(ref: "Reference") -> tuple[list[int], list[np.ndarray]] | None:
+    """The sample count and mean image of each of a reference's passes, independent estimates of its
+    radiance (None when its pass files are gone or there is one pass: a merged reference keeps none)."""
     d = ref.path / "passes"
     n = int(ref.sidecar.get("passes") or 0)
     if n < 2 or not all((d / f"pass-{p:04d}.exr").is_file() for p in range(n)):
         return None
+    counts = [json.loads((d / f"pass-{p:04d}.json").read_text())["spp"] for p in range(n)]
+    return counts, [read_exr(d / f"pass-{p:04d}.exr")[0].astype(np.float64) for p in range(n)]
+
+
+def split_halves(ref: "Reference") -> tuple[np.ndarray, np.ndarray] | None:
+    """The means of the even and of the odd passes of a reference, two independent estimates of half its spp
+    each (None without its passes, :func:`pass_means`): how much of a measured error is the reference's own
+    noise (:func:`experiments.metrics.mean_rel_error_noise_floor`)."""
+    got = pass_means(ref)
+    if got is None:
+        return None
+    counts, means = got
     halves = []
     for parity in (0, 1):
-        ps = range(parity, n, 2)
-        counts = [json.loads((d / f"pass-{p:04d}.json").read_text())["spp"] for p in ps]
-        ms = [read_exr(d / f"pass-{p:04d}.exr")[0].astype(np.float64) for p in ps]
-        halves.append(sum(c * m for c, m in zip(counts, ms)) / sum(counts))
+        c, m = counts[parity::2], means[parity::2]
+        halves.append(sum(ci * mi for ci, mi in zip(c, m)) / sum(c))
     return halves[0], halves[1]
 
 

@@ -359,8 +359,14 @@ def test_a_result_whose_scene_changed_is_flagged_stale(tmp_path):
     still = scene.scene_hash(still_scene(scene.load(REPO / "experiments" / "scenes" / "fig7.toml"), 34))
     (tmp_path / "frame.json").write_text(json.dumps({"scene": "fig7-frame0034", "scene_hash": still,
                                                     "command": "python -m experiments compare fig7 --frame 34"}))
+    # a study that records only the physical hash (ms-study) is judged by it
+    tiny = scene.load(REPO / "experiments" / "scenes" / "tiny.toml")
+    for name, recorded in (("study-fresh", scene.physical_hash(tiny)), ("study-old", "0000000000000000")):
+        (tmp_path / f"{name}.json").write_text(json.dumps({"physical_hash": recorded, "command":
+                                                           "python -m experiments ms-study tiny --width 8"}))
     stale = stale_results(tmp_path)
-    assert [r["path"] for r in stale] == ["old/r.json"] and stale[0]["current"] == current
+    assert [r["path"] for r in stale] == ["old/r.json", "study-old.json"] and stale[0]["current"] == current
+    assert stale[1]["current"] == scene.physical_hash(tiny)
 
 
 @pytest.mark.parametrize("argv, out", [

@@ -98,3 +98,40 @@ def test_the_estimate_is_consistent_the_radii_shrink_as_the_noise_falls(scale):
     # measured: median 0.11–0.40 √scale, 99th percentile 0.95–3.0 √scale over the three scales
     assert np.median(rel) < 3.0 * np.sqrt(scale)
     assert np.percentile(rel, 99) < 30.0 * np.sqrt(scale) + 1e-6
+
+
+def test_the_spread_of_passes_gives_the_variance_of_correlated_noise():
+    """Passes whose noise is correlated across pixels (a light tracer's splats: here blobs of 3 px): the
+    variance from the passes' spread (spread_variance) matches the spread of F over repeated renders, where
+    the per-pixel variances (filtered's, pixels taken as independent) read several times low."""
+    from scipy.ndimage import gaussian_filter
+
+    from groundtruth.kernel_estimate import spread_variance
+    rng = np.random.default_rng(3)
+    h, w, n_pass = 16, 20, 8
+    truth = _blob(h, w, s=6.0)
+    var_s = np.full(truth.shape, 1e-4)
+    radius = np.where(np.arange(w)[None, :] < w // 2, 2.0, 4.0) * np.ones((h, 1))  # two radii, as chosen
+
+    def noise():  # unit-variance per pixel, correlated over ~3 px
+        z = gaussian_filter(rng.normal(size=truth.shape), (3.0, 3.0, 0.0))
+        return z / z.std()
+    counts = [1, 2] * (n_pass // 2)
+    fs, spread, pixelwise = [], [], []
+    for _ in range(400):
+        passes = [truth + 0.1 * noise() / np.sqrt(c) for c in counts]
+        mean = sum(c * a for c, a in zip(counts, passes)) / sum(counts)
+        s = 0.3 * truth + rng.normal(size=truth.shape) * np.sqrt(var_s)
+        f = np.zeros_like(truth)
+        for r in (2.0, 4.0):
+            f = np.where((radius == r)[..., None], filtered(s, var_s, mean, 0.01 / sum(counts), r)[0], f)
+        fs.append(f)
+        spread.append(spread_variance(var_s, passes, counts, radius))
+    for r in (2.0, 4.0):
+        pixelwise.append(filtered(s, var_s, mean, np.full(truth.shape, 0.01 / sum(counts)), r)[1])
+    truth_var = np.stack(fs).var(axis=0, ddof=1)
+    ratio = np.mean(spread, axis=0) / truth_var
+    assert abs(np.median(ratio) - 1.0) < 0.06  # measured 1.02 (400 renders of 8 passes)
+    assert np.median(pixelwise[1] / truth_var) < 0.3  # independent pixels: measured 0.19
+    with pytest.raises(ValueError, match="at least 2"):
+        spread_variance(var_s, passes[:1], counts[:1], radius)
