@@ -108,7 +108,7 @@ def summarise(images: np.ndarray, seconds: list[float]) -> dict:
     c = images.sum(axis=-1)  # (passes, H, W)
     mean = c.mean(axis=0)
     se = c.std(axis=0, ddof=1) / math.sqrt(n)
-    lit = mean > 1e-6 * max(float(mean.max()), 1e-300)
+    lit = _lit(mean)
     rel = se[lit] / mean[lit]
     med, p95 = float(np.median(rel)), float(np.percentile(rel, 95))
     total = float(sum(seconds))
@@ -129,7 +129,8 @@ def _finite(x: float) -> float | None:
 
 
 def _lit(mean: np.ndarray) -> np.ndarray:
-    return mean > 1e-6 * max(float(mean.max()), 1e-300)
+    from groundtruth.reference import lit_pixels
+    return lit_pixels(mean)
 
 
 def _radius_stats(full: Passes, single: Passes, radii) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

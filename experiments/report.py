@@ -115,15 +115,18 @@ def _figures(results: Path) -> str:
         for row in d["rows"]:
             for mode, r in row["references"].items():
                 if "metrics" in r:
-                    m = r["metrics"]
-                    rows.append([row["scene"], mode, r["reference"]["integrator"], r["reference"]["spp"], m["rel_mse"],
-                                 m.get("rel_mse_debiased"), m["mean_rel_error"], m["flip_hdr"], m["mean_ratio"],
+                    m, ms = r["metrics"], r.get("metrics_ms_approximation") or {}
+                    size = "×".join(str(v) for v in r.get("resolution", row["resolution"]))
+                    rows.append([row["scene"], mode, r["reference"]["integrator"], r["reference"]["spp"], size,
+                                 m["rel_mse"], m.get("rel_mse_debiased"), m["mean_rel_error"], m["flip_hdr"],
+                                 m["mean_ratio"], ms.get("rel_mse"), ms.get("mean_rel_error"),
                                  row["fastpath"]["times_s"]["total"]])
                 else:
-                    rows.append([row["scene"], mode, "missing", r.get("command"), None, None, None, None, None, None])
+                    rows.append([row["scene"], mode, "missing", r.get("command")] + [None] * 9)
         if rows:
-            parts.append(_table(["scene", "vs", "integrator", "spp", "rel MSE", "noise-free", "mean rel err",
-                                 "HDR-FLIP", "Σt/Σr (RGB)", "fast frame s"], rows))
+            parts.append(_table(["scene", "vs", "integrator", "spp", "measured at", "rel MSE", "noise-free",
+                                 "mean rel err", "HDR-FLIP", "Σt/Σr (RGB)", "with the MS approx.: rel MSE",
+                                 "mean rel err", "fast frame s"], rows))
         exrs = sorted((f.parent / "images").glob("*.exr"))
         if exrs:
             parts.append("<p>EXRs: " + " · ".join(_link(results, e) for e in exrs) + "</p>")
@@ -246,8 +249,7 @@ def _stale(results: Path) -> str:
     """The results whose scene changed since they were made (:mod:`experiments.staleness`), each with the
     command that regenerates it."""
     from .staleness import stale_results
-    rows = [[html.escape(r["path"]), r["recorded"], r["current"], f"<code>{html.escape(r['command'])}</code>"]
-            for r in stale_results(results)]
+    rows = [[r["path"], r["recorded"], r["current"], r["command"]] for r in stale_results(results)]  # _fmt escapes
     if not rows:
         return "<p>none: every result's scene hash is that of the scene its command makes today</p>"
     return ("<p class='missing'>these results were made from a scene that has changed since; their numbers "

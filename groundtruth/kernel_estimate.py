@@ -35,6 +35,8 @@ from scipy.ndimage import correlate1d, median_filter
 
 from scene.settings import ImageKernelSettings
 
+from .reference import lit_pixels
+
 RADII = (0.0, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, 32.0, 48.0)
 """The ladder of kernel radii (standard deviations, pixels) the per-pixel choice is made from; 0 is the
 unfiltered all-orders image."""
@@ -111,7 +113,7 @@ class KernelEstimate:
         """The per-pixel relative error of the channel sum (:meth:`sum_error` / Σ F; median, p95 over the lit
         pixels), and the radii chosen there (median, largest)."""
         m = self.mean.sum(axis=-1)
-        lit = m > 1e-6 * max(float(m.max()), 1e-300)
+        lit = lit_pixels(m)
         if not lit.any():
             return {"median": None, "p95": None, "pixels": 0, "radius_median": None, "radius_max": None}
         e = self.sum_error()[lit] / m[lit]

@@ -126,12 +126,23 @@ def split_halves(ref: "Reference") -> tuple[np.ndarray, np.ndarray] | None:
     return halves[0], halves[1]
 
 
+LIT_FRACTION = 1e-6
+"""A pixel has light where its channel sum exceeds this fraction of the image's brightest: the pixels
+whose relative errors are measured (a dark pixel's is undefined)."""
+
+
+def lit_pixels(channel_sum: np.ndarray) -> np.ndarray:
+    """The boolean mask of the pixels with light (:data:`LIT_FRACTION`) of a channel-summed image."""
+    m = np.asarray(channel_sum, dtype=np.float64)
+    return m > LIT_FRACTION * max(float(m.max()), 1e-300)
+
+
 def rel_std_error(mean: np.ndarray, var: np.ndarray) -> dict:
     """How converged a reference is: the per-pixel relative standard error σ / μ of the channel-summed
     radiance (median and 95th percentile over the pixels with light) and that of the image sum."""
     m = np.asarray(mean, dtype=np.float64).sum(axis=-1)
     v = np.asarray(var, dtype=np.float64).sum(axis=-1)
-    lit = m > 1e-6 * max(float(m.max()), 1e-300)
+    lit = lit_pixels(m)
     if not lit.any():
         return {"median": None, "p95": None, "image": None, "pixels": 0}
     r = np.sqrt(v[lit]) / m[lit]
