@@ -21,6 +21,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from groundtruth.reference import lit_pixels
+
 from scene.settings import ImageKernelSettings, ReferenceSettings
 
 _DEFAULT = ReferenceSettings()
@@ -108,7 +110,7 @@ def summarise(images: np.ndarray, seconds: list[float]) -> dict:
     c = images.sum(axis=-1)  # (passes, H, W)
     mean = c.mean(axis=0)
     se = c.std(axis=0, ddof=1) / math.sqrt(n)
-    lit = _lit(mean)
+    lit = lit_pixels(mean)
     rel = se[lit] / mean[lit]
     med, p95 = float(np.median(rel)), float(np.percentile(rel, 95))
     total = float(sum(seconds))
@@ -126,11 +128,6 @@ def summarise(images: np.ndarray, seconds: list[float]) -> dict:
 def _finite(x: float) -> float | None:
     """A JSON-safe time: None where the estimated bias keeps the target out of reach."""
     return x if math.isfinite(x) else None
-
-
-def _lit(mean: np.ndarray) -> np.ndarray:
-    from groundtruth.reference import lit_pixels
-    return lit_pixels(mean)
 
 
 def _radius_stats(full: Passes, single: Passes, radii) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -204,12 +201,12 @@ def calibration(full: Passes, single: Passes, settings: ImageKernelSettings = Im
     rest = full.images[h:].sum(-1)
     truth = rest.mean(0)
     var_t = rest.var(0, ddof=1) / rest.shape[0]
-    lit = _lit(truth)
+    lit = lit_pixels(truth)
     err = est.sum_error()
     f = est.mean.sum(-1)
     z = (f - truth)[lit] / np.sqrt(err[lit] ** 2 + var_t[lit])
     rb = _blocks(rest, block)
-    lit_b = _lit(rb.mean(0))
+    lit_b = lit_pixels(rb.mean(0))
     zb = ((_blocks(f, block) - rb.mean(0)) / np.sqrt(_blocks(err, block) ** 2 + rb.var(0, ddof=1) / rb.shape[0]))[lit_b]
     return {**_z_stats(z), "passes": h, "blocks": {"size": block, **_z_stats(zb.ravel())},
             **{f"estimate_{k}": v for k, v in est.rel_error().items()}}
@@ -226,7 +223,7 @@ def summarise_kernel(full: Passes, single: Passes, settings: ImageKernelSettings
     means, ses, bias2 = _radius_stats(full, single, radii)
     # the standard errors pooled as estimate() pools its variances (there before filtering, here after)
     ses = np.stack([np.sqrt(pooled_variance(se[..., None] ** 2, k.variance_pool)[..., 0]) for se in ses])
-    lit = _lit(full.images.sum(-1).mean(0))
+    lit = lit_pixels(full.images.sum(-1).mean(0))
     limit = ici_limit(list(means), list(ses), k.gamma, k.limit_window)
     err = _kernel_error(means, ses, bias2, lit, limit, 1.0)
     total = float(sum(full.seconds) + sum(single.seconds))

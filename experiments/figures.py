@@ -65,6 +65,8 @@ PAPER = {
                   "time_with_s": 30.0, "speedup": 130.0 / 30.0},
 }
 NOT_REPRODUCED: dict[str, str] = {}
+ROWS = {"fig5": ("fig5",), "fig6": ("fig6a", "fig6b", "fig6c", "fig6d", "fig6e", "fig6f"), "fig7": ("fig7",)}
+"""Each figure's rows: the presets it renders."""
 
 
 def _reference(storm, mode: str, spp: int, width: int, height: int, render: bool, scene_ref: str, executor=None):
@@ -76,30 +78,30 @@ def _reference(storm, mode: str, spp: int, width: int, height: int, render: bool
         return None, e.command
 
 
-def _height(width: int) -> int:
-    """The panels' height at ``width`` (every figure preset's camera is 3:2)."""
-    return round(width * 480 / 720)
-
-
-def ms_factor(width: int, ms_width: int | None) -> int:
-    """The integer factor k = width / ms_width by which the fast path's images are box-filtered to be measured
-    against a multiple-scattering reference ``ms_width`` pixels wide (1 without one). The references' box
-    reconstruction filter makes a k×k block's mean the pixel that covers it."""
+def ms_factor(width: int, height: int, ms_width: int | None) -> int:
+    """The integer factor k = width / ms_width by which the fast path's ``width`` × ``height`` images are
+    box-filtered to be measured against a multiple-scattering reference ``ms_width`` pixels wide (1 without
+    one). The references' box reconstruction filter makes a k×k block's mean the pixel that covers it."""
     if ms_width is None or ms_width == width:
         return 1
     k = width // ms_width
-    if ms_width > width or k * ms_width != width or k * _height(ms_width) != _height(width):
-        raise ValueError(f"--ms-width {ms_width}: must divide --width {width} (width/k for an integer k whose "
-                         f"heights match too, e.g. {width // 2} or {width // 4})")
+    if ms_width > width or k * ms_width != width or height % k:
+        raise ValueError(f"--ms-width {ms_width}: must divide --width {width} and its height {height} by the "
+                         f"same integer (e.g. {width // 2} or {width // 4})")
     return k
+
+
+def _height(s: scene.Scene, width: int) -> int:
+    """The panels' height at ``width``: the camera's aspect."""
+    return round(width * s.camera.height / s.camera.width)
 
 
 def _scene_row(name: str, out: Path, width: int, spp: dict, render_reference: bool, renderer, lod_off: bool,
                executor=None, overrides: dict | None = None, ms_width: int | None = None) -> dict:
     s = scene.load(SCENES / f"{name}.toml")
     s = scene.with_overrides(s, overrides) if overrides else s
-    height = round(width * s.camera.height / s.camera.width)
-    k = ms_factor(width, ms_width)
+    height = _height(s, width)
+    k = ms_factor(width, height, ms_width)
     storm = scene.build_storm(s)
     renderer.render(storm, width, height)  # warm
     frame = renderer.render(storm, width, height)
@@ -175,10 +177,11 @@ def run(which: list[str], out_root: Path, width: int, spp: dict, render_referenc
     from fastpath.renderer import FastRenderer
 
     figs = list(FIGURES) if "all" in which else which
-    ms_factor(width, ms_width)  # before any work
     for f in figs:
         if f not in FIGURES:
             raise ValueError(f"figure {f!r}: must be one of {', '.join(FIGURES)} or all")
+    for name in (n for f in figs for n in ROWS.get(f, ())):  # before any work
+        ms_factor(width, _height(scene.load(SCENES / f"{name}.toml"), width), ms_width)
     renderer = None
     done = {}
     for fig in figs:
@@ -189,7 +192,7 @@ def run(which: list[str], out_root: Path, width: int, spp: dict, render_referenc
             res["flight"] = _flight(out / "flight", flight_width, force, device)
         if fig == "impostors":
             res["impostors"] = _impostor_row(out_root.parent / "impostors" / "fig5-720", force, device)
-        names = {"fig5": ["fig5"], "fig6": ["fig6a", "fig6b", "fig6c", "fig6d", "fig6e", "fig6f"], "fig7": ["fig7"]}.get(fig, [])
+        names = ROWS.get(fig, ())
         if fig == "fig6":
             res["not_reproduced"].update({k: v for k, v in NOT_REPRODUCED.items() if k.startswith("fig6")})
         for name in names:

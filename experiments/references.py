@@ -42,7 +42,9 @@ def settings_for(mode: str, base: ReferenceSettings, **kw) -> ReferenceSettings:
 
 
 MIN_SPREAD_PASSES = 8
-"""The fewest passes whose spread gives the kernel estimate's variance; with fewer, the per-pixel variances."""
+"""The fewest passes whose spread gives the kernel estimate's variance (P − 1 = 7 degrees of freedom per
+pixel, a chi-square's relative spread √(2/7) ≈ 0.53; the medians a caption quotes are far steadier); with
+fewer, the per-pixel variances."""
 
 
 def kernel_panel(single: Reference, multiple: Reference, settings: ImageKernelSettings):

@@ -78,7 +78,7 @@ T15 = {"fastpath.truncation": 15.0}
 FIG5_STORED = {"air.haze_beta_550": 0.3, "strokes.0.start": [0.6, -0.4, 3.2]}
 """fig5 as its cases were stored: thick haze and the stroke in the tower's middle. Issue #30 cleared the
 preset's haze and moved its stroke to the tower's face so the lit cloud shows; the cases keep the scene
-their references (the 49152-spp multiple-scattering one took hours) were rendered from."""
+their stored references were rendered from."""
 
 CASES = (
     Case("tiny", "tiny"),

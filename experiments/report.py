@@ -112,6 +112,8 @@ def _figures(results: Path) -> str:
                          + " · ".join(_link(results, v) for v in viewers) + "</p>")
         parts.append(_table(["quantity", "paper", "ours"], [[r["quantity"], r["paper"], r["ours"]] for r in d["table"]]))
         rows = []
+        header = ["scene", "vs", "integrator", "spp", "measured at", "rel MSE", "noise-free", "mean rel err",
+                  "HDR-FLIP", "Σt/Σr (RGB)", "with the MS approx.: rel MSE", "mean rel err", "fast frame s"]
         for row in d["rows"]:
             for mode, r in row["references"].items():
                 if "metrics" in r:
@@ -122,11 +124,9 @@ def _figures(results: Path) -> str:
                                  m["mean_ratio"], ms.get("rel_mse"), ms.get("mean_rel_error"),
                                  row["fastpath"]["times_s"]["total"]])
                 else:
-                    rows.append([row["scene"], mode, "missing", r.get("command")] + [None] * 9)
+                    rows.append([row["scene"], mode, "missing", r.get("command")] + [None] * (len(header) - 4))
         if rows:
-            parts.append(_table(["scene", "vs", "integrator", "spp", "measured at", "rel MSE", "noise-free",
-                                 "mean rel err", "HDR-FLIP", "Σt/Σr (RGB)", "with the MS approx.: rel MSE",
-                                 "mean rel err", "fast frame s"], rows))
+            parts.append(_table(header, rows))
         exrs = sorted((f.parent / "images").glob("*.exr"))
         if exrs:
             parts.append("<p>EXRs: " + " · ".join(_link(results, e) for e in exrs) + "</p>")

@@ -73,7 +73,7 @@ def stale_results(results: Path) -> list[dict]:
         if now is None:
             continue
         current = now[2] if key == "physical_hash" else now[0]
-        if data[key] not in (now if key == "scene_hash" else now[2:]):
+        if data[key] not in (now[:2] if key == "scene_hash" else now[2:]):
             out.append({"path": str(p.relative_to(results)), "recorded": data[key], "current": current,
                         "command": command_of(data)})
     return out

@@ -85,10 +85,11 @@ def test_a_smaller_multiple_scattering_reference_is_measured_and_shown_at_its_ow
     from experiments.figures import _panel_caption, _panels, ms_factor
     from experiments.metrics import pool
     from scene.exr import write_exr
-    assert (ms_factor(720, None), ms_factor(720, 720), ms_factor(720, 180), ms_factor(180, 45)) == (1, 1, 4, 4)
-    for bad in (200, 1440):
+    assert (ms_factor(720, 480, None), ms_factor(720, 480, 720), ms_factor(720, 480, 180),
+            ms_factor(180, 120, 45)) == (1, 1, 4, 4)
+    for w, h, bad in ((720, 480, 200), (720, 480, 1440), (30, 20, 10)):
         with pytest.raises(ValueError, match=f"--ms-width {bad}"):
-            ms_factor(720, bad)
+            ms_factor(w, h, bad)
     fine = np.random.default_rng(1).random((8, 12, 3))
     assert np.allclose(pool(fine, 4)[1, 2], fine[4:8, 8:12].mean(axis=(0, 1)))
     (tmp_path / "images").mkdir()
