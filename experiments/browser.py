@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import base64
 import json
+import os
 import shutil
+import signal
 import subprocess
 import tempfile
 import time
@@ -46,16 +48,25 @@ class Page:
             [find_chromium(), "--headless=new", "--no-sandbox", "--disable-gpu", "--no-first-run",
              "--disable-extensions", f"--user-data-dir={self._profile.name}", "--remote-debugging-port=0",
              f"--window-size={width},{height}", "about:blank"],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        page = self._page_target(self._port())
-        self._ws = websocket.create_connection(page["webSocketDebuggerUrl"], timeout=timeout,
-                                               suppress_origin=True)
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
         self._id = 0
         self.errors: list[str] = []
-        for domain in ("Page", "Runtime", "Log"):
-            self.call(f"{domain}.enable")
-        self.call("Page.navigate", url=url)
-        self._wait_loaded()
+        try:
+            page = self._page_target(self._port())
+            self._ws = websocket.create_connection(page["webSocketDebuggerUrl"], timeout=timeout,
+                                                   suppress_origin=True)
+        except BaseException:
+            self._stop()
+            self._remove_profile()
+            raise
+        try:
+            for domain in ("Page", "Runtime", "Log"):
+                self.call(f"{domain}.enable")
+            self.call("Page.navigate", url=url)
+            self._wait_loaded()
+        except BaseException:
+            self.close()
+            raise
 
     def _page_target(self, port: int) -> dict:
         """The page's DevTools target, asked for until the browser answers with one."""
@@ -140,12 +151,33 @@ class Page:
         try:
             self._ws.close()
         finally:
-            self._proc.terminate()
+            self._stop()
+            self._remove_profile()
+
+    def _stop(self) -> None:
+        """Chromium and its helpers (renderer, crash handler): its own process group, so that none outlives it and
+        writes into the profile after the browser has exited."""
+        def signal_group(sig):
             try:
-                self._proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self._proc.kill()
-            self._profile.cleanup()
+                os.killpg(self._proc.pid, sig)
+            except ProcessLookupError:
+                pass
+        signal_group(signal.SIGTERM)
+        try:
+            self._proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            signal_group(signal.SIGKILL)
+            self._proc.wait()
+        signal_group(signal.SIGKILL)  # helpers still exiting
+
+    def _remove_profile(self, tries: int = 50) -> None:
+        """The private profile, retried while an exiting helper still writes into it."""
+        for _ in range(tries - 1):
+            try:
+                return self._profile.cleanup()
+            except OSError:
+                time.sleep(0.1)
+        self._profile.cleanup()
 
     def __enter__(self) -> "Page":
         return self

@@ -1,6 +1,8 @@
 """The HDR comparison page (experiments.viewer) in a real headless Chromium: it loads, its images decode, its
 controls work, and it logs no console errors; the page's tone mapping is that of scene.colour_space."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -44,6 +46,25 @@ def test_viewer_draws_what_to_display_draws(chromium, tmp_path):
         assert not pg.errors
     got = np.asarray(px, dtype=np.float64).reshape(12, 18, 4)[..., :3]
     np.testing.assert_allclose(got, np.round(255 * to_display(img, 0.3)), atol=1.0)
+
+
+def test_a_closed_page_leaves_no_browser_and_no_profile(chromium, tmp_path):
+    """Chromium's helpers outlive the browser and write into its profile unless their group is stopped: the
+    profile's removal then failed with 'Directory not empty'."""
+    import os
+    import time
+
+    from experiments.browser import Page
+    p = write_row_viewer(tmp_path / "row.html", "a row", _row(), {"fastpath": "f", "mitsuba_single": "m"}, 0.3,
+                         "mitsuba_single")
+    for _ in range(3):
+        with Page(p.as_uri()) as pg:
+            profile, group = Path(pg._profile.name), pg._proc.pid
+        assert not profile.exists()
+        with pytest.raises(ProcessLookupError):  # the group's last helpers are killed, and gone within seconds
+            for _ in range(100):
+                os.killpg(group, 0)
+                time.sleep(0.05)
 
 
 def test_committed_figure_viewers_work(chromium, tmp_path):
