@@ -51,15 +51,11 @@ class Page:
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
         self._id = 0
         self.errors: list[str] = []
-        try:
+        self._ws = None
+        try:  # a failed start leaves no browser and no profile behind
             page = self._page_target(self._port())
             self._ws = websocket.create_connection(page["webSocketDebuggerUrl"], timeout=timeout,
                                                    suppress_origin=True)
-        except BaseException:
-            self._stop()
-            self._remove_profile()
-            raise
-        try:
             for domain in ("Page", "Runtime", "Log"):
                 self.call(f"{domain}.enable")
             self.call("Page.navigate", url=url)
@@ -149,7 +145,8 @@ class Page:
 
     def close(self) -> None:
         try:
-            self._ws.close()
+            if self._ws is not None:
+                self._ws.close()
         finally:
             self._stop()
             self._remove_profile()

@@ -51,9 +51,6 @@ def test_viewer_draws_what_to_display_draws(chromium, tmp_path):
 def test_a_closed_page_leaves_no_browser_and_no_profile(chromium, tmp_path):
     """Chromium's helpers outlive the browser and write into its profile unless their group is stopped: the
     profile's removal then failed with 'Directory not empty'."""
-    import os
-    import time
-
     from experiments.browser import Page
     p = write_row_viewer(tmp_path / "row.html", "a row", _row(), {"fastpath": "f", "mitsuba_single": "m"}, 0.3,
                          "mitsuba_single")
@@ -61,10 +58,21 @@ def test_a_closed_page_leaves_no_browser_and_no_profile(chromium, tmp_path):
         with Page(p.as_uri()) as pg:
             profile, group = Path(pg._profile.name), pg._proc.pid
         assert not profile.exists()
-        with pytest.raises(ProcessLookupError):  # the group's last helpers are killed, and gone within seconds
-            for _ in range(100):
-                os.killpg(group, 0)
-                time.sleep(0.05)
+        assert _group_gone(group, seconds=5.0)  # its last helpers are killed, and gone within seconds
+
+
+def _group_gone(group: int, seconds: float) -> bool:
+    """Whether no process of ``group`` is left within ``seconds``."""
+    import os
+    import time
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        try:
+            os.killpg(group, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.05)
+    return False
 
 
 def test_committed_figure_viewers_work(chromium, tmp_path):
