@@ -43,6 +43,7 @@ class Estimator:
     sampling: str = "hybrid"
     rr_max: float | None = None
     photons_per_sample: float = _DEFAULT.photons_per_sample
+    vpl_photons: int = _DEFAULT.vpl_photons
     kernel: bool = False
 
     @property
@@ -64,12 +65,10 @@ class Passes:
 
 
 def _scene(storm, vol, est: Estimator, width: int, height: int, spp: int, scattering: str = "multiple"):
-    from groundtruth.equiangular import equiangular_scene
-    from groundtruth.estimators.light_tracing import near_distance
+    from groundtruth.equiangular import equiangular_scene, scene_options
     opts = {} if est.rr_max is None else {"rr_max": float(est.rr_max)}
     sampling = est.sampling if scattering == "multiple" else "product"
-    if sampling == "hybrid":
-        opts["near"] = near_distance(storm.scene.camera.position, vol.lo, vol.hi) if vol is not None else 0.0
+    opts.update(scene_options(storm, vol, sampling))
     return equiangular_scene(storm, vol, scattering=scattering, width=width, height=height, spp=spp,
                              sampling=sampling, options=opts)
 
@@ -79,7 +78,6 @@ def render_passes(storm, est: Estimator, *, width: int, height: int, spp: int, p
     """``passes`` passes of ``spp`` samples per pixel of ``est`` (``scattering`` "single": equiangular
     single scattering), after one uncounted pass that compiles the kernels. Pass p's seed is
     seed · 1000003 + ``stream`` · 500001 + p + 1: streams apart never share a seed (passes ≤ 1000)."""
-    from groundtruth.estimators.light_tracing import add_light_traced
     from groundtruth.mitsuba_scene import render_moments
     from groundtruth.volume import converged_cloud
     vol = converged_cloud(storm)[0] if storm.n_metaballs else None
@@ -89,9 +87,8 @@ def render_passes(storm, est: Estimator, *, width: int, height: int, spp: int, p
         t0 = time.perf_counter()
         pass_seed = seed * 1_000_003 + stream * 500_001 + p + 1
         m1, m2 = render_moments(mscene, spp, pass_seed)
-        if est.sampling == "hybrid" and scattering == "multiple":
-            m1, m2 = add_light_traced(keep[0], storm, width, height, spp, pass_seed, m1, m2,
-                                      photons_per_sample=est.photons_per_sample)
+        m1, m2 = keep[0].add_photons(storm.scene.camera, width, height, spp, pass_seed, m1, m2,
+                                     photons_per_sample=est.photons_per_sample, vpl_photons=est.vpl_photons)
         if p < 0:
             continue
         m1 = np.asarray(m1, dtype=np.float64)

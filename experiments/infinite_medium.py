@@ -18,6 +18,8 @@ import numpy as np
 
 import scene
 
+_DEFAULT = scene.ReferenceSettings()
+
 FACES = (((1, 0, 0), (0, 0, 1)), ((-1, 0, 0), (0, 0, 1)), ((0, 1, 0), (0, 0, 1)), ((0, -1, 0), (0, 0, 1)),
          ((0, 0, 1), (0, 1, 0)), ((0, 0, -1), (0, 1, 0)))
 """(forward, up) of the six cube faces."""
@@ -26,7 +28,7 @@ FACES = (((1, 0, 0), (0, 0, 1)), ((-1, 0, 0), (0, 0, 1)), ((0, 1, 0), (0, 0, 1))
 @dataclass(frozen=True)
 class Estimator:
     """A reference estimator as the probe runs it: ``integrator`` 'equiangular' (``sampling`` product,
-    directed) or 'volpath'; ``rr_depth`` and ``rr_max`` (Russian roulette's start and survival cap, the
+    directed, vpl: its photons from ``photons_per_sample`` and ``vpl_photons``) or 'volpath'; ``rr_depth`` and ``rr_max`` (Russian roulette's start and survival cap, the
     equiangular integrators' only; :data:`groundtruth.estimators.shared.RR_MAX_SURVIVAL`) None keep the
     integrator's own; ``max_depth`` −1 is every order."""
 
@@ -35,6 +37,8 @@ class Estimator:
     rr_depth: int | None = None
     rr_max: float | None = None
     max_depth: int = -1
+    photons_per_sample: float = _DEFAULT.photons_per_sample
+    vpl_photons: int = _DEFAULT.vpl_photons
 
     def __post_init__(self):
         if self.integrator not in ("equiangular", "volpath"):
@@ -75,7 +79,7 @@ def face_solid_angles(n: int) -> np.ndarray:
 
 
 def _face_scenes(storm, eye, est: Estimator, face: int, spp: int):
-    """The Mitsuba scenes (and what must outlive them) of the six faces seen from ``eye``."""
+    """(Mitsuba scene, what must outlive it, camera) of the six faces seen from ``eye``."""
     from groundtruth.mitsuba_scene import Lights, scene_dict
     import mitsuba as mi
 
@@ -90,12 +94,13 @@ def _face_scenes(storm, eye, est: Estimator, face: int, spp: int):
                            spp=spp, max_depth=est.max_depth)
             if est.rr_depth is not None:
                 d["integrator"]["nested"]["rr_depth"] = int(est.rr_depth)
-            out.append((mi.load_dict(d), None))
+            out.append((mi.load_dict(d), None, cam))
         else:
             from groundtruth.equiangular import equiangular_scene
-            out.append(equiangular_scene(storm, None, scattering="multiple", width=face, height=face, spp=spp,
-                                         lights_pos=pos, lights_power=intensity, camera=cam,
-                                         sampling=est.sampling, options=est.options(), max_depth=est.max_depth))
+            out.append((*equiangular_scene(storm, None, scattering="multiple", width=face, height=face, spp=spp,
+                                           lights_pos=pos, lights_power=intensity, camera=cam,
+                                           sampling=est.sampling, options=est.options(), max_depth=est.max_depth),
+                        cam))
     return out
 
 
@@ -109,8 +114,12 @@ def probe_passes(storm, distance: float, est: Estimator, *, face: int, spp: int,
     sums = np.zeros(passes)
     t0 = time.perf_counter()
     for p in range(passes):
-        for k, (s, _keep) in enumerate(faces):
-            m1, _ = render_moments(s, spp, seed * 1_000_003 + 16 * p + k)
+        for k, (s, keep, cam) in enumerate(faces):
+            face_seed = seed * 1_000_003 + 16 * p + k
+            m1, m2 = render_moments(s, spp, face_seed)
+            if keep is not None:  # the photons' part of the estimators that trace them (vpl)
+                m1, _ = keep[0].add_photons(cam, face, face, spp, face_seed, m1, m2,
+                                            photons_per_sample=est.photons_per_sample, vpl_photons=est.vpl_photons)
             sums[p] += float((m1.mean(axis=-1) * omega).sum())
         if progress:
             progress(p + 1, passes)

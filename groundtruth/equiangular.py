@@ -10,7 +10,7 @@ Validation (tests/groundtruth): the quadrature of the paper's Eq. 2 in air (isot
 strategy alone and the first estimator against the default mixture through cloud and air; per pixel
 against a line-integral oracle through the cloud and against stock ``volpath`` at depths 2, 3 and −1 (slow
 tests); the sun's quadrature and ``volpath`` through cloud and ground in a bounded atmosphere; the hybrid
-against the product path tracer.
+and the vpl estimator against the product path tracer.
 """
 
 from __future__ import annotations
@@ -25,9 +25,11 @@ from .estimators.hybrid import HybridIntegrator
 from .estimators.kulla import KullaIntegrator
 from .estimators.path import PathTracer
 from .estimators.product import ProductIntegrator
+from .estimators.vpl import VplIntegrator
 from .volume import CloudVolume
 
-ESTIMATORS = {cls.sampling: cls for cls in (ProductIntegrator, DirectedIntegrator, HybridIntegrator, KullaIntegrator)}
+ESTIMATORS = {cls.sampling: cls for cls in (ProductIntegrator, DirectedIntegrator, HybridIntegrator, VplIntegrator,
+                                                  KullaIntegrator)}
 """``sampling`` → the integrator class of that estimator."""
 
 
@@ -36,8 +38,17 @@ def make_integrator(props=None) -> PathTracer:
     props = props if props is not None else mi.Properties()
     sampling = str(props.get("sampling", "product"))
     if sampling not in ESTIMATORS:
-        raise ValueError(f"sampling = {sampling!r}: must be 'product', 'directed', 'hybrid' or 'kulla'")
+        raise ValueError(f"sampling = {sampling!r}: must be one of {', '.join(ESTIMATORS)}")
     return ESTIMATORS[sampling](props)
+
+
+def scene_options(storm: Storm, volume: CloudVolume | None, sampling: str) -> dict:
+    """The properties the estimator ``sampling`` takes from the scene: the split distance D (``near``, km;
+    :func:`~.estimators.light_tracing.near_distance`) of those that trace photons from the lights."""
+    from .estimators.light_tracing import near_distance
+    if not issubclass(ESTIMATORS.get(sampling, PathTracer), HybridIntegrator):
+        return {}
+    return {"near": near_distance(storm.scene.camera.position, volume.lo, volume.hi) if volume is not None else 0.0}
 
 
 def equiangular_scene(storm: Storm, volume: CloudVolume | None, *, scattering: str = "single", width: int,

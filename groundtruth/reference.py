@@ -352,11 +352,8 @@ def render_pass(scene: Scene, st: ReferenceSettings, p: int, threads: int | None
         per_pass = st.spp // st.passes
         keep = None
         if st.integrator == "equiangular":
-            from .equiangular import equiangular_scene
-            options = {}
-            if st.sampling == "hybrid":
-                from .estimators.light_tracing import near_distance
-                options["near"] = near_distance(storm.scene.camera.position, vol.lo, vol.hi) if vol is not None else 0.0
+            from .equiangular import equiangular_scene, scene_options
+            options = scene_options(storm, vol, st.sampling)
             mscene, keep = equiangular_scene(storm, vol, scattering=st.scattering, width=st.width, height=st.height,
                                              spp=per_pass, seed=st.seed, sampling=st.sampling, options=options)
         else:
@@ -370,11 +367,10 @@ def render_pass(scene: Scene, st: ReferenceSettings, p: int, threads: int | None
     per_pass = st.spp // st.passes
     t0 = time.perf_counter()
     m1, m2 = render_moments(_WORKER["scene"], per_pass, st.seed * 1000 + p)
-    if st.integrator == "equiangular" and st.sampling == "hybrid":
-        from .estimators.light_tracing import add_light_traced
-        m1, m2 = add_light_traced(_WORKER["keep"][0], storm, st.width, st.height, per_pass, st.seed * 1000 + p,
-                                  m1, m2, max_depth=_WORKER["keep"][0].max_depth,
-                                  photons_per_sample=st.photons_per_sample)
+    if st.integrator == "equiangular":
+        m1, m2 = _WORKER["keep"][0].add_photons(storm.scene.camera, st.width, st.height, per_pass, st.seed * 1000 + p, m1, m2,
+                                                photons_per_sample=st.photons_per_sample,
+                                                vpl_photons=st.vpl_photons)
     return {"m1": m1.astype(np.float32), "m2": m2.astype(np.float32), "spp": per_pass, "seed": st.seed * 1000 + p,
             "seconds": time.perf_counter() - t0, "setup_s": setup, "variant": variant, **_WORKER["grid"]}
 

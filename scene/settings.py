@@ -35,8 +35,9 @@ CLOUD_MS = ("none", "octaves", "diffusion")
 GLOW_MS = ("none", "octaves", "transport")
 SCATTERING = ("single", "multiple")
 INTEGRATORS = ("volpath", "equiangular")
-SAMPLINGS = ("product", "directed", "hybrid", "kulla")
-MS_ESTIMATORS = ("equiangular.product", "equiangular.directed", "equiangular.hybrid", "volpath")
+SAMPLINGS = ("product", "directed", "hybrid", "vpl", "kulla")
+MAX_VPL_PHOTONS = 4_194_304
+MS_ESTIMATORS = ("equiangular.product", "equiangular.directed", "equiangular.hybrid", "equiangular.vpl", "volpath")
 """The multiple-scattering references a comparison may render: integrator.sampling, or stock volpath."""
 VARIANTS = ("auto", "cuda_ad_rgb", "llvm_ad_rgb", "scalar_rgb")
 
@@ -350,7 +351,8 @@ class ReferenceSettings:
     integrator: str = "volpath"
     """'volpath' (Mitsuba's stock) or 'equiangular' (the testbed's, :mod:`groundtruth.estimators`)."""
     sampling: str = "product"
-    """The equiangular integrator's estimator: 'product', 'directed', 'hybrid' or 'kulla'."""
+    """The equiangular integrator's estimator: 'product', 'directed', 'hybrid', 'vpl' (the hybrid with the air's
+    higher orders gathered from virtual point lights) or 'kulla'."""
     spp: int = 64
     """Total samples per pixel over all passes, in [1, MAX_SPP = 1048576]; a multiple of ``passes``."""
     passes: int = 4
@@ -366,6 +368,10 @@ class ReferenceSettings:
     halves (the path tracer's and the light tracer's paths), so it changes the variance, not the mean. The
     default is the fastest to a per-pixel error of the values measured on fig5 and tiny
     (``convergence``, results/convergence)."""
+    vpl_photons: int = 2500
+    """The ``vpl`` estimator's photons per pass, in [8, MAX_VPL_PHOTONS = 4194304], whose air vertices are its
+    virtual point lights: like ``photons_per_sample``, it moves time between unbiased parts and changes
+    the variance, not the mean. Its gather costs lights × pixels."""
     ms_estimator: str = "equiangular.hybrid"
     """The multiple-scattering reference a comparison (``compare``, ``figures``) renders beside its
     single-scattering one (always 'equiangular.product'): one of :data:`MS_ESTIMATORS`."""
@@ -384,6 +390,7 @@ class ReferenceSettings:
         V.one_of("variant", self.variant, VARIANTS)
         V.in_range("grid_tolerance", self.grid_tolerance, 0.0, 1.0, lo_open=True, hi_open=True)
         V.in_range("photons_per_sample", self.photons_per_sample, 0.0, 64.0, lo_open=True)
+        V.positive_int("vpl_photons", self.vpl_photons, 8, MAX_VPL_PHOTONS)
         V.one_of("ms_estimator", self.ms_estimator, MS_ESTIMATORS)
 
 

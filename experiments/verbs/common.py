@@ -137,7 +137,7 @@ def user_errors(*extra: type):
 
 def reference_aliases(sp) -> None:
     """The flags of a verb that renders one reference: aliases of the scene's ``[reference]`` fields."""
-    from scene.settings import INTEGRATORS, SAMPLINGS, SCATTERING
+    from scene.settings import INTEGRATORS, MAX_VPL_PHOTONS, SAMPLINGS, SCATTERING
     A.alias(sp, "--scattering", "reference.scattering", "groundtruth: single or multiple scattering",
             choices=SCATTERING)
     A.alias(sp, "--spp", "reference.spp", "groundtruth: total samples per pixel", type=A.spp)
@@ -149,10 +149,13 @@ def reference_aliases(sp) -> None:
             "groundtruth: Mitsuba's stock volpath, or equiangular sampling toward the point lights",
             choices=INTEGRATORS)
     A.alias(sp, "--sampling", "reference.sampling",
-            "groundtruth equiangular: the product sampler, directed, the hybrid with light tracing, or the first "
-            "estimator", choices=SAMPLINGS)
+            "groundtruth equiangular: the product sampler, directed, the hybrid with light tracing, the hybrid with "
+            "virtual point lights in the air (vpl), or the first estimator", choices=SAMPLINGS)
     A.alias(sp, "--photons-per-sample", "reference.photons_per_sample",
-            "groundtruth hybrid: photons per camera sample, in (0, 64]", type=A.number(0.0, 64.0, lo_open=True))
+            "groundtruth hybrid, vpl: photons per camera sample, in (0, 64]", type=A.number(0.0, 64.0, lo_open=True))
+    A.alias(sp, "--vpl-photons", "reference.vpl_photons",
+            f"groundtruth vpl: photons per pass of the virtual point lights, in [8, {MAX_VPL_PHOTONS}]",
+            type=A.integer(8, MAX_VPL_PHOTONS))
 
 
 def fastpath_aliases(sp, multiple_scattering: bool = True) -> None:

@@ -14,7 +14,7 @@ from .common import out_dir, resolve, results_root, scene_arg, user_errors
 
 INTEGRATORS = {"volpath": ("volpath", "", None), "volpath-no-rr": ("volpath", "", 1_000_000),
                "product": ("equiangular", "product", None), "directed": ("equiangular", "directed", None),
-               "hybrid": ("equiangular", "hybrid", None)}
+               "hybrid": ("equiangular", "hybrid", None), "vpl": ("equiangular", "vpl", None)}
 """The furnace's estimators by name: (integrator, sampling, rr_depth; None: the integrator's own)."""
 
 

@@ -18,7 +18,8 @@ def estimators() -> dict:
     ``volpath``."""
     from ..infinite_medium import Estimator
     return {"product": Estimator(), "product-rr0.95": Estimator(rr_max=0.95),
-            "directed": Estimator(sampling="directed"), "volpath": Estimator(integrator="volpath")}
+            "directed": Estimator(sampling="directed"),
+            "vpl": Estimator(sampling="vpl"), "volpath": Estimator(integrator="volpath")}
 
 
 def run(args) -> int:

@@ -26,9 +26,10 @@ def add_options(sp) -> None:
     reference_options(sp, single=1024, multiple=256)
     sp.add_argument("--integrator", choices=("volpath", "equiangular"), default="equiangular",
                     help="the multiple-scattering reference's integrator")
-    sp.add_argument("--sampling", choices=("product", "directed", "hybrid"), default="product",
+    sp.add_argument("--sampling", choices=("product", "directed", "hybrid", "vpl"), default="product",
                     help="the equiangular multiple-scattering reference's estimator (hybrid: light tracing "
-                         "through the cloud, groundtruth.estimators.light_tracing)")
+                         "through the cloud, groundtruth.estimators.light_tracing; vpl: also the air's higher "
+                         "orders from virtual point lights, groundtruth.estimators.vpl)")
     sp.add_argument("--grid", action="store_true", help="also every octave setting of the grid (N, a, b, c)")
     sp.add_argument("--glow-grid", action="store_true", help="also the octave sum on the air's glow, over its grid")
     sp.add_argument("--timing-width", type=A.pixels, default=720, help="width of the timed frames")

@@ -9,6 +9,8 @@
 * :mod:`.directed` (``"directed"``): product, with scattering directions mixed with a light-directed density.
 * :mod:`.hybrid` (``"hybrid"``): directed, for the labelled paths the light tracer (:mod:`.light_tracing`)
   does not count.
+* :mod:`.vpl` (``"vpl"``): the hybrid, less the air's higher orders in air clear of the cloud's occupied
+  cells, which it gathers from the photons' air vertices as virtual point lights.
 * :mod:`.kulla` (``"kulla"``): the first estimator (Kulla & Fajardo 2012), the benchmarks' baseline.
 
 :func:`groundtruth.equiangular.equiangular_scene` builds a Mitsuba scene rendered by one of them. Importing

@@ -36,17 +36,20 @@ class HybridIntegrator(DirectedIntegrator):
     @dr.syntax
     def sample(self, scene, sampler, ray, medium=None, active=True):
         """The walk of :class:`~.path.PathTracer` with labelled vertices (:meth:`sample_component`). The labels
-        so far: ``pure`` (every vertex air) and ``t_full`` (the distance on the segment below which the whole
-        σ_s p is this tracer's: D on the eye's segment, then ∞ if x₁ lies within D of the eye, else 0)."""
+        so far: ``pure`` (every vertex air), ``t_full`` (the distance on the segment below which the whole
+        σ_s p is this tracer's: D on the eye's segment, then ∞ if x₁ lies within D of the eye, else 0) and
+        ``t_given`` (the distance on the segment below which a pure path's point-light share is another
+        estimator's: 0 here, :meth:`_given_away`)."""
         o, d, L, act, limit = self._begin(ray, sampler, active)
         beta = mi.Color3f(1.0)
         depth = mi.UInt32(0)
         pure = mi.Bool(True)
         t_full = mi.Float(self.near)
+        t_given = mi.Float(0.0)
         while act:
             tg = self.medium.ground_t(o, d)
             te = self.medium.air_exit(o, d)
-            L[act] += beta * self._estimate(o, d, sampler, act, tg, te, (t_full, pure))
+            L[act] += beta * self._estimate(o, d, sampler, act, tg, te, (t_full, pure, t_given))
             act &= depth + 3 <= limit
             t, w_null, surf, act = self.medium.next_vertex(o, d, sampler, act, tg, te)
             x = o + t * d
@@ -56,25 +59,38 @@ class HybridIntegrator(DirectedIntegrator):
             beta[act & ~surf] *= w_null * weight / dr.mean(sig_t)
             pure &= ~cloud
             t_full[act & (depth == 0)] = dr.select(t < self.near, dr.inf, 0.0)
-            if dr.hint(not (self.medium.has_sun or self.medium.has_sky), mode="scalar"):
-                act &= pure | (t_full > 0.0)  # nothing of this path is left for this tracer
             if dr.hint(self.medium.has_ground, mode="scalar"):
                 x = self.medium.onto_ground(x, surf)
                 wn, beta = self.medium.bounce(wn, beta, w_null, surf, sampler)
+            t_given[act] = self._given_away(depth, o, d, t, x, wn, surf, pure, t_given, act)
+            if dr.hint(not (self.medium.has_sun or self.medium.has_sky), mode="scalar"):
+                # nothing of this path is left for this tracer
+                act &= (pure & (t_given < dr.inf)) | (t_full > 0.0)
             o[act] = x
             d[act] = wn
             depth[act] += 1
             beta, act = roulette(beta, depth, act, sampler, self.rr_depth, self.rr_max)
         return mi.Spectrum(L), mi.Bool(True), []
 
+    def add_photons(self, camera, width, height, spp, seed, m1, m2, *, photons_per_sample, vpl_photons):
+        """The light tracer's half (:func:`.light_tracing.add_light_traced`, ``photons_per_sample``)."""
+        from .light_tracing import add_light_traced
+        return add_light_traced(self, camera, width, height, spp, seed, m1, m2, max_depth=self.max_depth,
+                                photons_per_sample=photons_per_sample)
+
+    def _given_away(self, depth, o, d, t, x, wn, surf, pure, t_given, active):
+        """The label ``t_given`` of the next segment (from x = o + t d along wn): 0, the hybrid gives nothing
+        of its share away (a subclass's partition does, :mod:`.vpl`)."""
+        return mi.Float(0.0)
+
     def _share(self, x, t, cos, val, ok, tg, labels):
         """This tracer's part of the point lights' σ_s p at x = o + t d: the whole where t < t_full, beyond it
-        the air's σ_s,air p_air alone on the paths still all air (``pure``), else none; the ground (an air
-        vertex) likewise."""
-        t_full, pure = labels
+        the air's σ_s,air p_air alone on the paths still all air (``pure``) at t ≥ t_given, else none; the
+        ground (an air vertex) likewise."""
+        t_full, pure, t_given = labels
         val_air, _ = self.medium.scattering_parts(x, cos, ok)
-        val = dr.select(t < t_full, val, dr.select(pure, val_air, 0.0))
-        g_scale = dr.select(pure | (tg < t_full), 1.0, 0.0)
+        val = dr.select(t < t_full, val, dr.select(pure & (t >= t_given), val_air, 0.0))
+        g_scale = dr.select((pure & (tg >= t_given)) | (tg < t_full), 1.0, 0.0)
         return val, ok & dr.any(val > 0.0), g_scale
 
     def sample_component(self, x, d, sig_s, sc, sampler, active, directed: bool):

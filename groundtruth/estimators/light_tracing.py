@@ -209,21 +209,29 @@ def near_distance(eye, lo, hi) -> float:
     return 0.5 * float(np.linalg.norm(np.maximum(np.maximum(lo - eye, eye - hi), 0.0)))
 
 
-def add_light_traced(integ, storm, width: int, height: int, spp: int, seed: int, m1: np.ndarray, m2: np.ndarray,
+def add_light_traced(integ, camera: CameraSpec, width: int, height: int, spp: int, seed: int, m1: np.ndarray, m2: np.ndarray,
                      *, max_depth: int = -1, photons_per_sample: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
     """A hybrid pass: the path tracer's per-sample moments (m1, m2; (H, W, 3)) plus ``photons_per_sample`` ·
     ``spp`` · W · H photons in :data:`LT_BATCHES` batches. Returns moments whose mean is the sum and whose m2 gives the pass's
     variance, m2 = m1² + n (Var_PT / n + Var_LT) with n = spp, as the merge of passes reads it."""
     if not integ.medium.has_cloud:
         return m1, m2  # no cloud vertex: the path tracer has every path
-    splat = PinholeSplat(storm.scene.camera, width, height)
+    splat = PinholeSplat(camera, width, height)
     n = max(1, int(round(photons_per_sample * spp * width * height)) // LT_BATCHES)
     near = integ.near
-    imgs = np.stack([trace_photons(integ, splat, n, seed * LT_BATCHES + b + 1, max_depth=max_depth,
-                                   partition=True, near=near) for b in range(LT_BATCHES)])
-    lt = imgs.mean(axis=0)
-    var_lt = imgs.var(axis=0, ddof=1) / LT_BATCHES
+    imgs = [trace_photons(integ, splat, n, seed * LT_BATCHES + b + 1, max_depth=max_depth, partition=True,
+                          near=near) for b in range(LT_BATCHES)]
+    return add_batches(m1, m2, spp, imgs)
+
+
+def add_batches(m1: np.ndarray, m2: np.ndarray, spp: int, imgs: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Per-sample moments (m1, m2 of ``spp`` samples) plus the mean of independent batch images ``imgs``
+    (each (H, W, 3)), whose spread is their variance: (mean, m2) with m2 = mean² + spp (Var_m1 / spp +
+    Var_batches), as the merge of passes reads it."""
+    imgs = np.stack(imgs)
+    extra = imgs.mean(axis=0)
+    var_extra = imgs.var(axis=0, ddof=1) / len(imgs)
     m1 = np.asarray(m1, dtype=np.float64)
     var_pt = np.maximum(np.asarray(m2, dtype=np.float64) - m1 * m1, 0.0) / spp
-    mean = m1 + lt
-    return mean, mean * mean + spp * (var_pt + var_lt)
+    mean = m1 + extra
+    return mean, mean * mean + spp * (var_pt + var_extra)

@@ -15,6 +15,7 @@ import drjit as dr
 import mitsuba as mi
 
 from scene import Storm
+from scene.camera import CameraSpec
 
 from ..volume import CloudVolume
 from .shared import RR_MAX_SURVIVAL, Medium, PointLights, roulette
@@ -54,6 +55,12 @@ class PathTracer(mi.SamplingIntegrator):
                                   defensive=self.light_defensive, n_theta=self.n_theta, table=self.light_table,
                                   theta_floor=self.theta_floor)
         return self
+
+    def add_photons(self, camera: CameraSpec, width: int, height: int, spp: int, seed: int, m1, m2, *,
+                    photons_per_sample: float, vpl_photons: int):
+        """A pass's moments (m1, m2 of ``spp`` samples per pixel of ``camera`` at width × height, (H, W, 3))
+        plus those of the paths this estimator traces from the lights (:mod:`.hybrid`, :mod:`.vpl`): none here."""
+        return m1, m2
 
     def _estimate(self, o, d, sampler, active, tg, te):
         """Single scattering along o + t d up to the ground (tg) or the air box (te), W km⁻² sr⁻¹."""

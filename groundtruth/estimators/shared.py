@@ -123,6 +123,10 @@ class Medium:
         self.maj_cloud = self.kappa * float(volume.rho.max()) * 1.0001
         self.maj_box = self.maj_air + self.maj_cloud
         self.bin = bin_cells * float(np.max(volume.cell))
+        occ = occupancy(volume.rho, OCCUPANCY_BLOCK)
+        self.occ_dims = tuple(int(n) for n in occ.shape)
+        self.occ = mi.Bool(np.ascontiguousarray(np.transpose(occ, (2, 1, 0))).ravel())  # x fastest
+        self.occ_cell = mi.ScalarVector3f(*[float(c) * OCCUPANCY_BLOCK for c in volume.cell])
 
     # ------------------------------------------------------------------ density and intersections
     def rho(self, p, active):
@@ -159,6 +163,60 @@ class Medium:
         ta = (self.air_lo - o) * inv
         tb = (self.air_hi - o) * inv
         return dr.maximum(dr.min(dr.maximum(ta, tb)), 0.0)
+
+    def first_occupied(self, o, d, active=True):
+        """t ≥ 0 where o + t d (|d| = 1) enters the first cell of the cloud's occupancy grid that may hold
+        cloud (:func:`occupancy`): 0 if o lies in one, ∞ if the ray meets none or there is no cloud. Before
+        it the ray crosses air alone. A 3D digital differential analyser over the cells (Amanatides & Woo,
+        "A Fast Voxel Traversal Algorithm for Ray Tracing", 1987)."""
+        if not self.has_cloud:
+            return mi.Float(dr.inf)
+        return self._traverse(o, d, active)
+
+    @dr.syntax
+    def _traverse(self, o, d, active):
+        """:meth:`first_occupied`'s walk through the occupancy grid."""
+        nx, ny, nz = self.occ_dims
+        t, act, (ix, iy, iz), (sx, sy, sz), (tx, ty, tz), (dx, dy, dz), tf = self._dda_start(o, d, active)
+        out = mi.Float(dr.inf)
+        while act:
+            idx = mi.UInt32((iz * ny + iy) * nx + ix)
+            hit = act & dr.gather(mi.Bool, self.occ, idx, act)
+            out[hit] = t
+            act &= ~hit
+            t_next = dr.minimum(dr.minimum(tx, ty), tz)
+            mx, my = act & (tx == t_next), act & (ty == t_next) & (tx != t_next)
+            mz = act & ~mx & ~my
+            ix[mx] += sx
+            tx[mx] += dx
+            iy[my] += sy
+            ty[my] += dy
+            iz[mz] += sz
+            tz[mz] += dz
+            t[act] = t_next
+            act &= (t < tf) & (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny) & (iz >= 0) & (iz < nz)
+        return out
+
+    def _dda_start(self, o, d, active):
+        """The traversal's start: (t at the box's entry, active, the cell, its steps, the t of each axis's next
+        boundary, the t across one cell per axis, t at the box's exit)."""
+        nx, ny, nz = self.occ_dims
+        cell = mi.Vector3f(self.occ_cell)
+        tn, tf = self.box(o, d)
+        t = dr.maximum(tn, 0.0)
+        act = mi.Bool(active) & (tf > t)
+        rel = o + t * d - mi.Vector3f(self.lo)
+        orig = o - mi.Vector3f(self.lo)
+        cells, steps, nexts, deltas = [], [], [], []
+        for r, oc, c, w, n in ((rel.x, orig.x, d.x, cell.x, nx), (rel.y, orig.y, d.y, cell.y, ny),
+                               (rel.z, orig.z, d.z, cell.z, nz)):
+            i = dr.clip(mi.Int32(dr.floor(r / w)), 0, n - 1)
+            step = dr.select(c >= 0.0, mi.Int32(1), mi.Int32(-1))
+            cells.append(i)
+            steps.append(step)
+            nexts.append(_next_boundary(oc, c, i, step, w))
+            deltas.append(dr.select(dr.abs(c) > 1e-12, w / dr.abs(c), dr.inf))
+        return t, act, cells, steps, nexts, deltas, tf
 
     # ------------------------------------------------------------------ transmittance
     @dr.syntax
@@ -396,6 +454,31 @@ class Medium:
         tau[rest] = dr.select(by_tau, tau_stop, tau + sa * (t_end - tf))
         t[rest] = t_end
         return t, tau, sig
+
+
+OCCUPANCY_BLOCK = 8
+"""Voxels of the cloud's grid per side of a cell of its occupancy grid (:func:`occupancy`)."""
+
+
+def occupancy(rho: np.ndarray, block: int) -> np.ndarray:
+    """The cells of ``block``³ voxels of the (nx, ny, nz) grid ``rho`` that may hold cloud, (⌈nx/b⌉, …) bool:
+    any voxel of the cell or of its one-voxel border above 0 (trilinear interpolation reaches one voxel
+    beyond a cell). Elsewhere ρ_c is exactly 0."""
+    pad = np.pad(rho > 0, 1)
+    dims = [int(math.ceil(n / block)) for n in rho.shape]
+    occ = np.zeros(dims, dtype=bool)
+    for i in range(dims[0]):
+        for j in range(dims[1]):
+            sl = pad[i * block:(i + 1) * block + 2, j * block:(j + 1) * block + 2]
+            for k in range(dims[2]):
+                occ[i, j, k] = sl[:, :, k * block:(k + 1) * block + 2].any()
+    return occ
+
+
+def _next_boundary(o_rel, d, i, step, cell):
+    """t of the ray's next crossing of a cell boundary along one axis (∞ where it is parallel to them)."""
+    edge = mi.Float(i + dr.select(step > 0, 1, 0)) * cell
+    return dr.select(dr.abs(d) > 1e-12, (edge - o_rel) / d, dr.inf)
 
 
 class PointLights:

@@ -220,8 +220,8 @@ def test_figures_records_missing_references_and_unreproduced_panels(tmp_path):
     # a cache of its own, and a size no reference is stored at (tests/references holds fig5 at 24×16, the
     # references of ms-summary's fig5 study)
     cache = {"TESTBED_CACHE": str(tmp_path / "cache")}
-    r = run("figures", "fig5", "fig7", "--width", "21", "--timing-width", "48", "--repeats", "1",
-            "--flight-width", "16", "--out", str(tmp_path), env=cache)
+    r = run("figures", "fig5", "--width", "21", "--timing-width", "48", "--repeats", "1", "--out", str(tmp_path),
+            env=cache)
     assert r.returncode == 0, r.stderr
     f5 = json.loads((tmp_path / "fig5" / "figure.json").read_text())
     row = f5["rows"][0]
@@ -235,20 +235,28 @@ def test_figures_records_missing_references_and_unreproduced_panels(tmp_path):
     assert (tmp_path / "fig5" / "figure.png").is_file()
     assert (tmp_path / "fig5" / "figure.pdf").read_bytes()[:5] == b"%PDF-"  # the vector copy beside the PNG
     assert (tmp_path / "fig5" / "images" / "fig5.fastpath_no_lod.exr").is_file()
+    again = run("figures", "fig5", "--width", "21", "--timing-width", "48", "--out", str(tmp_path), env=cache)
+    assert again.returncode == 0 and "done in" not in again.stderr  # rows kept
+
+
+@pytest.mark.slow
+def test_figure_7_has_its_terrain_still_and_its_flight(tmp_path):
+    r = run("figures", "fig7", "--width", "21", "--repeats", "1", "--flight-width", "16", "--out", str(tmp_path),
+            env={"TESTBED_CACHE": str(tmp_path / "cache")})
+    assert r.returncode == 0, r.stderr
     f7 = json.loads((tmp_path / "fig7" / "figure.json").read_text())
     assert f7["rows"][0]["scene"] == "fig7" and not f7["not_reproduced"]  # the terrain still beside Mitsuba
     fl = f7["flight"]  # and the flight simulation with its flashes
     assert fl["frames"] == 40 and fl["flashes"] == 12 and 0 < fl["frames_with_light"] < 40
     assert (tmp_path / "fig7" / "flight" / "animation.gif").is_file()
     assert (tmp_path / "fig7" / "flight" / "animation.mp4").is_file()
-    again = run("figures", "fig5", "--width", "21", "--timing-width", "48", "--out", str(tmp_path), env=cache)
-    assert again.returncode == 0 and "done in" not in again.stderr  # rows kept
 
 
 def test_report_shows_every_result_and_links_its_files(tmp_path):
+    """The report over a results tree holding the committed Fig. 6 and tiny comparison (the figures verb that
+    makes them is tested above)."""
     results = tmp_path / "results"
-    r = run("figures", "fig6", "--width", "24", "--out", str(results / "figures"))
-    assert r.returncode == 0, r.stderr
+    shutil.copytree(REPO / "results" / "figures" / "fig6", results / "figures" / "fig6")
     shutil.copytree(REPO / "results" / "compare" / "tiny", results / "compare" / "tiny")
     r = run("report", "--results", str(results))
     assert r.returncode == 0, r.stderr

@@ -25,7 +25,7 @@ def test_furnace_is_closed_and_conservative(furnace_storm):
 
 @pytest.mark.parametrize("integrator, sampling, rr_depth", [
     ("equiangular", "product", None), ("equiangular", "hybrid", None), ("equiangular", "directed", None),
-    ("volpath", "", 1_000_000)])
+    ("equiangular", "vpl", None), ("volpath", "", 1_000_000)])
 def test_the_image_is_the_sky(mitsuba_variant, furnace_storm, integrator, sampling, rr_depth):
     """The image mean per channel within 4 standard errors of the passes, and 6 %, of L_sky (the passes'
     spread, not the per-pixel variance: the walks through an albedo-1 cloud are heavy-tailed). Stock

@@ -34,6 +34,21 @@ def _light_traced(integ, storm, photons, batches, seed, *, max_depth, partition,
     return imgs.mean(axis=0), imgs.var(axis=0, ddof=1) / batches
 
 
+def thin_cloud_parts(variant, tiny_scene, depth, sampling):
+    """On tiny with a cloud thin enough (κ = 1 km⁻¹) for the path tracer to converge: the product path
+    tracer's image and variance, then the path tracer's and the light tracer's parts of ``sampling`` (hybrid,
+    vpl), its integrator and the storm."""
+    from groundtruth.backend import use_variant
+    from groundtruth.estimators.light_tracing import near_distance
+    use_variant(variant)
+    storm, vol = _setup(tiny_scene, {"cloud.kappa": 1.0})
+    near = near_distance(storm.scene.camera.position, vol.lo, vol.hi)
+    ref, var_ref, _ = _path_traced(storm, vol, 1024, 3, max_depth=depth)
+    pt, var_pt, integ = _path_traced(storm, vol, 512, 4, max_depth=depth, sampling=sampling, options={"near": near})
+    lt, var_lt = _light_traced(integ, storm, 50_000, 8, 21, max_depth=depth, partition=True, near=near)
+    return ref, var_ref, pt, var_pt, lt, var_lt, integ, storm
+
+
 def test_pinhole_projection_inverts_the_camera_rays(mitsuba_variant, tiny_scene):
     """A point on the ray through a pixel's centre lands in that pixel, and its importance is
     1 / (r² A_pix cos³ θ) with A_pix the pixel's area on the image plane at focal distance 1."""
@@ -94,14 +109,7 @@ def test_hybrid_matches_the_path_tracer(mitsuba_variant, tiny_scene, depth):
     """The hybrid (the path tracer's all-air and near-eye paths plus the photons' paths through the cloud)
     against the product path tracer, every path, cloud and air, on a cloud thin enough (κ = 1 km⁻¹) for
     the path tracer to converge: any path counted twice or missed shows here."""
-    from groundtruth.backend import use_variant
-    from groundtruth.estimators.light_tracing import near_distance
-    use_variant(mitsuba_variant)
-    storm, vol = _setup(tiny_scene, {"cloud.kappa": 1.0})
-    near = near_distance(storm.scene.camera.position, vol.lo, vol.hi)
-    ref, var_ref, _ = _path_traced(storm, vol, 1024, 3, max_depth=depth)
-    pt, var_pt, integ = _path_traced(storm, vol, 512, 4, max_depth=depth, sampling="hybrid", options={"near": near})
-    lt, var_lt = _light_traced(integ, storm, 50_000, 8, 21, max_depth=depth, partition=True, near=near)
+    ref, var_ref, pt, var_pt, lt, var_lt, _, _ = thin_cloud_parts(mitsuba_variant, tiny_scene, depth, "hybrid")
     assert lt.sum() > 0.02 * pt.sum()  # the photons carry a real share (measured at 32×24: 6.7 %)
     assert_same_mean(ref, pt + lt, var_pt + var_lt, var_ref)
 
@@ -123,5 +131,5 @@ def test_hybrid_reference_pass_without_a_cloud_is_the_path_tracer(mitsuba_varian
     use_variant(mitsuba_variant)
     storm, vol = _setup(tiny_scene, {"cloud.generator": "none"})
     m1, var, integ = _path_traced(storm, vol, 4, 3, max_depth=-1, sampling="hybrid")
-    a, b = add_light_traced(integ, storm, 16, 12, 4, 0, m1, m1 * m1)
+    a, b = add_light_traced(integ, storm.scene.camera, 16, 12, 4, 0, m1, m1 * m1)
     assert a is m1

@@ -1,0 +1,103 @@
+"""The virtual point lights (groundtruth.estimators.vpl): the gather against the path tracer's double
+scattering, and the vpl estimator's three parts against the product path tracer."""
+
+import numpy as np
+import pytest
+
+import scene
+
+from ..stats import assert_same_mean
+from .test_light_tracing import _path_traced, _setup, thin_cloud_parts
+
+
+def _gathered(integ, storm, photons, seed, *, max_depth, width=16, height=12):
+    from groundtruth.estimators.vpl import add_gathered
+    zero = np.zeros((height, width, 3))
+    mean, m2 = add_gathered(integ, storm.scene.camera, width, height, photons, seed, zero, zero, 1,
+                            max_depth=max_depth)
+    return mean, m2 - mean * mean
+
+
+def test_gather_is_the_double_scattering_the_path_tracer_gives_away(mitsuba_variant, tiny_scene):
+    """Without a cloud the gather has every path of order 2 whose first vertex lies at D or farther: the vpl
+    path tracer plus the gather is the product path tracer's orders ≤ 2, pixel by pixel, and the gather
+    carries a real share. (D > 0 keeps the lights near the eye out: there each one's 1/h covers the whole
+    image, a heavy tail that the spread of 8 batches understates.)"""
+    from groundtruth.backend import use_variant
+    use_variant(mitsuba_variant)
+    storm, vol = _setup(tiny_scene, {"cloud.generator": "none"})
+    two, var_two, _ = _path_traced(storm, vol, 2048, 1, max_depth=3)
+    one, _, _ = _path_traced(storm, vol, 256, 2, max_depth=2)
+    pt, var_pt, integ = _path_traced(storm, vol, 1024, 3, max_depth=3, sampling="vpl", options={"near": 1.0})
+    g, var_g = _gathered(integ, storm, 16000, 5, max_depth=3)
+    assert g.sum() > 0.3 * one.sum()  # measured: 0.70 of single scattering
+    assert_same_mean(two, pt + g, var_pt + var_g, var_two)
+
+
+@pytest.mark.parametrize("depth", [3, -1])
+def test_vpl_matches_the_path_tracer(mitsuba_variant, tiny_scene, depth):
+    """The vpl estimator (its path tracer, the light tracer and the gather) against the product path tracer,
+    cloud and air, on a cloud thin enough (κ = 1 km⁻¹) for the path tracer to converge: a path counted
+    twice or missed by the partition shows here."""
+    ref, var_ref, pt, var_pt, lt, var_lt, integ, storm = thin_cloud_parts(mitsuba_variant, tiny_scene, depth, "vpl")
+    g, var_g = _gathered(integ, storm, 8000, 31, max_depth=depth)
+    assert g.sum() > 0.05 * ref.sum()  # the gather carries a real share (measured: 20 % at depth 3)
+    assert_same_mean(ref, pt + lt + g, var_pt + var_lt + var_g, var_ref)
+
+
+def test_vpl_photons_is_validated():
+    with pytest.raises(scene.SceneError, match="vpl_photons"):
+        scene.ReferenceSettings(vpl_photons=4)
+
+
+def test_first_occupied_is_where_a_ray_first_meets_a_cell_that_may_hold_cloud(mitsuba_variant, tiny_scene):
+    """The occupancy grid's traversal against a NumPy march in steps of a fiftieth of a cell, on rays from
+    outside and inside the cloud's box; before that point the interpolated density is exactly 0."""
+    import mitsuba as mi
+
+    from groundtruth.backend import use_variant
+    from groundtruth.estimators.shared import OCCUPANCY_BLOCK, Medium, occupancy
+    use_variant(mitsuba_variant)
+    storm, vol = _setup(tiny_scene, {})
+    med = Medium(storm, vol)
+    occ = occupancy(vol.rho, OCCUPANCY_BLOCK)
+    assert 0.1 < occ.mean() < 0.9  # both kinds of cell on these rays
+    rng = np.random.default_rng(4)
+    centre, size = 0.5 * (vol.lo + vol.hi), vol.hi - vol.lo
+    o = centre + (rng.random((300, 3)) - 0.5) * size * np.where(np.arange(300)[:, None] < 150, 2.5, 0.9)
+    d = rng.normal(size=(300, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    got = np.asarray(med.first_occupied(mi.Point3f(*o.T.astype(np.float32)), mi.Vector3f(*d.T.astype(np.float32))))
+    cell = vol.cell * OCCUPANCY_BLOCK
+    step = cell.min() / 50
+    ts = np.arange(0.0, 3.0 * size.max(), step)
+    for i in range(len(o)):
+        p = o[i] + ts[:, None] * d[i]
+        inside = np.all((p >= vol.lo) & (p <= vol.hi), axis=1)
+        idx = np.clip(((p - vol.lo) / cell).astype(int), 0, np.array(occ.shape) - 1)
+        hit = inside & occ[idx[:, 0], idx[:, 1], idx[:, 2]]
+        expect = ts[np.argmax(hit)] if hit.any() else np.inf
+        if np.isinf(expect):
+            assert np.isinf(got[i]) or got[i] > ts[-1] - step, (i, got[i])
+        else:
+            assert abs(got[i] - expect) <= 1.5 * step, (i, got[i], expect)
+        before = ts < min(got[i], ts[-1])
+        assert np.all(vol.interpolate(p[before]) == 0.0)
+
+
+def test_a_vpl_reference_pass_adds_the_gather(mitsuba_variant, tiny_scene, tmp_path, monkeypatch):
+    """Through the reference's passes (groundtruth.reference): a multiple-scattering vpl reference renders,
+    keyed apart from the hybrid's, and its image sum agrees with the hybrid's."""
+    from groundtruth.reference import ReferenceSettings, reference
+    monkeypatch.setenv("TESTBED_CACHE", str(tmp_path))
+    storm = scene.build_storm(scene.with_overrides(tiny_scene, {"camera.width": 16, "camera.height": 12,
+                                                                "cloud.kappa": 1.0}))
+    refs = {}
+    for sampling in ("hybrid", "vpl"):
+        st = ReferenceSettings(scattering="multiple", integrator="equiangular", sampling=sampling, spp=128,
+                               passes=4, width=16, height=12, variant=mitsuba_variant, vpl_photons=4000)
+        refs[sampling] = reference(storm, st, progress=False)
+    h, v = refs["hybrid"], refs["vpl"]
+    assert h.path != v.path and "equiangular.vpl" in v.path.name
+    diff = v.mean.sum() - h.mean.sum()
+    assert abs(diff) < 4.0 * np.sqrt(h.variance.sum() + v.variance.sum()), diff
