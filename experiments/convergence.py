@@ -35,10 +35,11 @@ error in mind, such as the fast path's, reads off."""
 
 @dataclass(frozen=True)
 class Estimator:
-    """An equiangular estimator of all orders: ``sampling`` (product, directed, hybrid), ``rr_max`` (the
-    roulette's survival cap; None: :data:`groundtruth.estimators.shared.RR_MAX_SURVIVAL`), the hybrid's
-    ``photons_per_sample`` (:class:`scene.ReferenceSettings`), and ``kernel``: the image-space kernel
-    estimate (:mod:`groundtruth.kernel_estimate`) from it and a single-scattering render of equal spp."""
+    """An equiangular estimator of all orders: ``sampling`` (product, directed, hybrid, vpl), ``rr_max`` (the
+    roulette's survival cap; None: :data:`groundtruth.estimators.shared.RR_MAX_SURVIVAL`), the photons
+    ``photons_per_sample`` and ``vpl_photons`` (:class:`scene.ReferenceSettings`), and ``kernel``: the
+    image-space kernel estimate (:mod:`groundtruth.kernel_estimate`) from it and a single-scattering render
+    of equal spp."""
 
     sampling: str = "hybrid"
     rr_max: float | None = None
@@ -50,7 +51,9 @@ class Estimator:
     def name(self) -> str:
         return (self.sampling + ("" if self.rr_max is None else f"-rr{self.rr_max:g}")
                 + ("" if self.photons_per_sample == _DEFAULT.photons_per_sample
-                   else f"-lt{self.photons_per_sample:g}") + ("-kernel" if self.kernel else ""))
+                   else f"-lt{self.photons_per_sample:g}")
+                + ("" if self.sampling != "vpl" or self.vpl_photons == _DEFAULT.vpl_photons
+                   else f"-vpl{self.vpl_photons}") + ("-kernel" if self.kernel else ""))
 
 
 @dataclass(frozen=True)

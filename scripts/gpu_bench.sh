@@ -41,8 +41,11 @@ TESTBED_CACHE="$out/cache" "$py" -m experiments render tiny --renderer groundtru
 "$py" -m experiments infinite-medium tiny --variant cuda_ad_rgb --albedo 0.9 0.99 0.999 --face 32 --spp 64 \
     --passes 32 --out "$out/infinite-medium"
 "$py" -m experiments furnace tiny --variant cuda_ad_rgb --width 64 --passes 32 --out "$out/furnace"
+"$py" -m experiments infinite-medium tiny --variant cuda_ad_rgb --albedo 0.9 0.99 --distance 1 3 --face 16 --spp 32 \
+    --passes 16 --estimator vpl --out "$out/infinite-medium-vpl"
 "$py" -m experiments convergence fig5 --variant cuda_ad_rgb --width 180 --spp 16 --passes 16 \
-    --estimator hybrid hybrid-kernel hybrid-rr0.95 product product-kernel directed-kernel --out "$out/convergence/fig5"
+    --estimator hybrid hybrid-kernel hybrid-rr0.95 product product-kernel directed-kernel vpl vpl-kernel \
+    --out "$out/convergence/fig5"
 # and at the paper's 720×480, where the image-space kernel estimate pools the most pixels
 "$py" -m experiments convergence fig5 --variant cuda_ad_rgb --width 720 --spp 4 --passes 16 \
     --estimator hybrid hybrid-kernel product-kernel --out "$out/convergence/fig5-720"

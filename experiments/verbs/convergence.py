@@ -22,10 +22,12 @@ point lights, ``reference.vpl_photons`` of them), ``-kernel`` for the
 image-space kernel estimate made from it (:mod:`groundtruth.kernel_estimate`)."""
 
 
-def _estimator(name: str):
+def _estimator(name: str, base: scene.ReferenceSettings):
+    """The estimator ``name`` (:data:`ESTIMATORS`), its photons those of the scene's ``[reference]`` unless the
+    name sets them."""
     from ..convergence import Estimator
     sampling, *parts = name.split("-")
-    kw = {}
+    kw = {"photons_per_sample": base.photons_per_sample, "vpl_photons": base.vpl_photons}
     for part in parts:
         if part == "kernel":
             kw["kernel"] = True
@@ -60,7 +62,7 @@ def run(args) -> int:
 
     def progress(name, p, n):
         print(f"\r{name}: pass {p}/{n}", end="", file=sys.stderr, flush=True)
-    rows = measure(storm, [_estimator(n) for n in args.estimator], width=w, height=h, spp=args.spp,
+    rows = measure(storm, [_estimator(n, s.reference) for n in args.estimator], width=w, height=h, spp=args.spp,
                    passes=args.passes, seed=args.seed, progress=progress, calibrate_with=args.calibrate_with)
     print(file=sys.stderr)
     for r in rows:
