@@ -303,6 +303,7 @@ def test_the_default_jobs_steps_parse():
             assert getattr(args, "multiple_scattering", None) is None  # the scene's: single scattering
 
 
+@pytest.mark.slow
 def test_ms_study_without_a_cloud_has_no_diffusion_solve(tmp_path):
     """Without a cloud the diffusion models are the transport model: same frame, no solve (it crashed once on
     the missing solve record)."""

@@ -84,3 +84,16 @@ def test_the_kernel_projection_stops_at_the_bias_of_its_radii():
     assert now == pytest.approx([np.hypot(0.05, 0.2)] * 2 + [np.hypot(0.1, 0.05), 0.3])
     later = _kernel_error(means, ses, bias2, lit, limit, 1e6)
     assert later == pytest.approx([0.2, 0.2, 0.05, 3e-4], rel=1e-3)
+
+
+def test_an_estimators_name_sets_its_photons_and_the_scene_the_rest():
+    """``convergence``'s names: -vplN and -ltX set the photons, otherwise the scene's [reference] does; the
+    row's name says a count that is not the default."""
+    import scene
+    from experiments.verbs.convergence import _estimator
+    base = scene.ReferenceSettings(vpl_photons=600, photons_per_sample=0.5)
+    e = _estimator("vpl-vpl1000", scene.ReferenceSettings())
+    assert (e.sampling, e.vpl_photons, e.name) == ("vpl", 1000, "vpl-vpl1000")
+    e = _estimator("vpl", base)
+    assert (e.vpl_photons, e.photons_per_sample, e.name) == (600, 0.5, "vpl-lt0.5-vpl600")
+    assert _estimator("hybrid-lt1", base).photons_per_sample == 1.0

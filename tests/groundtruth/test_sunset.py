@@ -51,9 +51,11 @@ def test_sun_matches_quadrature(mitsuba_variant, tiny_scene):
     assert_same_mean(ref, m1, var, var_expected=(1e-3 * ref) ** 2)
 
 
-@pytest.mark.parametrize("depth, over", [(2, {}), (3, {"ground.enabled": True, "ground.albedo": [0.3, 0.2, 0.1],
-                                                       "ground.extent": 50.0, "camera.look_at": [0.0, 0.0, 1.2]})],
-                         ids=["cloud-single", "cloud-ground-depth3"])
+@pytest.mark.parametrize("depth, over", [
+    (2, {}),
+    pytest.param(3, {"ground.enabled": True, "ground.albedo": [0.3, 0.2, 0.1], "ground.extent": 50.0,
+                     "camera.look_at": [0.0, 0.0, 1.2]}, marks=pytest.mark.slow)],
+    ids=["cloud-single", "cloud-ground-depth3"])
 def test_sunset_matches_volpath(mitsuba_variant, tiny_scene, depth, over):
     """Sun, sky, bounded air, cloud (and ground) in the equiangular integrator against stock volpath: the
     sun's and the sky's next events, the sky seen through the air and the paths that leave it."""

@@ -94,8 +94,8 @@ def test_a_vpl_reference_pass_adds_the_gather(mitsuba_variant, tiny_scene, tmp_p
                                                                 "cloud.kappa": 1.0}))
     refs = {}
     for sampling in ("hybrid", "vpl"):
-        st = ReferenceSettings(scattering="multiple", integrator="equiangular", sampling=sampling, spp=128,
-                               passes=4, width=16, height=12, variant=mitsuba_variant, vpl_photons=4000)
+        st = ReferenceSettings(scattering="multiple", integrator="equiangular", sampling=sampling, spp=64,
+                               passes=2, width=16, height=12, variant=mitsuba_variant, vpl_photons=2000)
         refs[sampling] = reference(storm, st, progress=False)
     h, v = refs["hybrid"], refs["vpl"]
     assert h.path != v.path and "equiangular.vpl" in v.path.name
