@@ -65,9 +65,9 @@ class VplIntegrator(HybridIntegrator):
 
     def _given_away(self, depth, o, d, t, x, wn, surf, pure, t_given, active):
         """``t_given`` of the segment from x = o + t d along wn: at x₁ (depth 0) the distance to the first
-        occupied cell along wn where x₁ starts a gathered path (a volume vertex at D or farther, reached through air
-        alone, all air so far), else 0; at x₂ (depth 1) ∞ where x₂ lies before that distance and the path is
-        still all air (the gather has the rest), else 0; later, unchanged."""
+        occupied cell along wn where x₁ starts a gathered path (a volume vertex at D or farther, reached
+        through air alone, all air so far), else 0; at x₂ (depth 1) ∞ where x₂ lies before that distance and
+        the path is still all air (the gather has the rest), else 0; later, unchanged."""
         med = self.medium
         first = active & ~surf & (t >= self.near) & pure & (t < med.first_occupied(o, d, active & (depth == 0)))
         second = active & pure & (t_given > 0.0) & (t < t_given)
@@ -88,8 +88,8 @@ class VirtualLights:
 
 def trace_lights(integ, n_photons: int, seed: int, max_depth: int = -1) -> VirtualLights:
     """The virtual lights of ``n_photons`` photon walks (:func:`_walk_step`, one step per wavefront).
-    ``max_depth`` as the path tracer's: vertex m of a walk makes paths of
-    order m + 1, kept while m + 2 ≤ max_depth."""
+    ``max_depth`` as the path tracer's: vertex m of a walk makes paths of order m + 1, kept while
+    m + 2 ≤ max_depth."""
     state = _emit_state(integ, n_photons, seed)
     parts = []
     m = 1
@@ -116,10 +116,10 @@ def thin(lights: VirtualLights, eye, reach: float, seed: int) -> VirtualLights:
                          lights.ground[keep])
 
 
-def reach_of(storm_camera, medium, lights_pos) -> float:
+def reach_of(camera: CameraSpec, medium, lights_pos) -> float:
     """The distance, km, beyond which :func:`thin` thins the lights: the farthest of the point lights and
     the cloud box's corners from the eye."""
-    eye = np.asarray(storm_camera.position, dtype=np.float64)
+    eye = np.asarray(camera.position, dtype=np.float64)
     pts = [np.asarray(lights_pos, dtype=np.float64).reshape(-1, 3)]
     if medium.has_cloud:
         lo, hi = np.array(list(medium.lo)), np.array(list(medium.hi))
