@@ -4,6 +4,7 @@ in grey air (Case & Zweifel), for every albedo and distance asked (results/infin
 from __future__ import annotations
 
 import sys
+from dataclasses import replace
 
 import scene
 from scene.atomic import write_json
@@ -28,7 +29,9 @@ def run(args) -> int:
     from ..infinite_medium import grey_air, measure
     base = resolve(args)
     out = out_dir(args, results_root() / "infinite-medium")
-    table = estimators()
+    # the photons of the estimators that trace them are the scene's [reference] settings
+    table = {k: replace(e, photons_per_sample=base.reference.photons_per_sample,
+                        vpl_photons=base.reference.vpl_photons) for k, e in estimators().items()}
     with user_errors():
         variant = use_variant(args.variant)
     rows = []

@@ -464,15 +464,12 @@ def occupancy(rho: np.ndarray, block: int) -> np.ndarray:
     """The cells of ``block``³ voxels of the (nx, ny, nz) grid ``rho`` that may hold cloud, (⌈nx/b⌉, …) bool:
     any voxel of the cell or of its one-voxel border above 0 (trilinear interpolation reaches one voxel
     beyond a cell). Elsewhere ρ_c is exactly 0."""
-    pad = np.pad(rho > 0, 1)
+    from scipy import ndimage
+    grown = ndimage.binary_dilation(rho > 0, structure=np.ones((3, 3, 3), dtype=bool))
     dims = [int(math.ceil(n / block)) for n in rho.shape]
-    occ = np.zeros(dims, dtype=bool)
-    for i in range(dims[0]):
-        for j in range(dims[1]):
-            sl = pad[i * block:(i + 1) * block + 2, j * block:(j + 1) * block + 2]
-            for k in range(dims[2]):
-                occ[i, j, k] = sl[:, :, k * block:(k + 1) * block + 2].any()
-    return occ
+    full = np.zeros([d * block for d in dims], dtype=bool)
+    full[:rho.shape[0], :rho.shape[1], :rho.shape[2]] = grown
+    return full.reshape(dims[0], block, dims[1], block, dims[2], block).any(axis=(1, 3, 5))
 
 
 def _next_boundary(o_rel, d, i, step, cell):

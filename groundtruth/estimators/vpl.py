@@ -257,6 +257,7 @@ def _pair(integ, vp, j, o, d, t_hi, sampler):
     val_z, _ = med.scattering_parts(z, -dr.dot(dr.gather(mi.Vector3f, d_in, j), wz), ok & ~on_ground)
     f_z = dr.select(on_ground, mi.Color3f(med.g_albedo) * (INV_PI * dr.maximum(-wz.z, 0.0)), val_z)
     tr = dr.exp(-mi.Color3f(med.sig_t_air) * (t + r))
+    # paper Eq. (2)'s integrand with z for the source, over the equiangular density
     return dr.select(ok, tr * val_y * f_z * dr.gather(mi.Color3f, weight, j) * ((th_b - th_a) / h), 0.0)
 
 
