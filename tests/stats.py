@@ -30,8 +30,10 @@ class ZTest:
 
 
 def z_test(expected: np.ndarray, test: np.ndarray, var_test: np.ndarray, var_expected: np.ndarray | float = 0.0,
-           mask: np.ndarray | None = None, alpha: float = 0.01) -> ZTest:
-    """Compare ``test`` (with the variance of its mean) to ``expected``, over ``mask`` pixels (H, W)."""
+           mask: np.ndarray | None = None, alpha: float = 0.01, var_sum: float | None = None) -> ZTest:
+    """Compare ``test`` (with the variance of its mean) to ``expected``, over ``mask`` pixels (H, W).
+    ``var_sum``: the variance of the difference of the image sums where the pixels are not independent
+    (photons shared by many pixels); by default the sum of the pixels' variances."""
     expected = np.asarray(expected, dtype=np.float64)
     test = np.asarray(test, dtype=np.float64)
     var = np.asarray(var_test, dtype=np.float64) + np.asarray(var_expected, dtype=np.float64)
@@ -42,12 +44,12 @@ def z_test(expected: np.ndarray, test: np.ndarray, var_test: np.ndarray, var_exp
     p = special.erfc(z / np.sqrt(2.0))
     n = z.size
     alpha_s = 1.0 - (1.0 - alpha) ** (1.0 / n)
-    global_z = float(abs(t.sum() - e.sum()) / np.sqrt(v.sum()))
+    global_z = float(abs(t.sum() - e.sum()) / np.sqrt(v.sum() if var_sum is None else var_sum))
     return ZTest(float(p.min()), alpha_s, float(np.mean(p < alpha_s)), global_z, z)
 
 
 def assert_same_mean(expected, test, var_test, var_expected=0.0, mask=None, alpha=0.01,
-                     max_reject_fraction=0.005, max_global_z=4.0) -> ZTest:
-    r = z_test(expected, test, var_test, var_expected, mask, alpha)
+                     max_reject_fraction=0.005, max_global_z=4.0, var_sum=None) -> ZTest:
+    r = z_test(expected, test, var_test, var_expected, mask, alpha, var_sum)
     assert r.reject_fraction <= max_reject_fraction and r.global_z <= max_global_z, r.summary()
     return r

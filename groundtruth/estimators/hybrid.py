@@ -27,6 +27,9 @@ class HybridIntegrator(DirectedIntegrator):
     """Property ``near``: the split distance D, km (0 by default; :func:`.light_tracing.near_distance`)."""
 
     sampling = "hybrid"
+    gathers = False
+    """Whether virtual point lights gather the paths whose first two segments cross clear air (:mod:`.vpl`):
+    the light tracer then leaves them out."""
 
     def __init__(self, props=None):
         props = props if props is not None else mi.Properties()
@@ -38,9 +41,11 @@ class HybridIntegrator(DirectedIntegrator):
         """The walk of :class:`~.path.PathTracer` with labelled vertices (:meth:`sample_component`). The labels
         so far: ``pure`` (every vertex air), ``t_full`` (the distance on the segment below which the whole
         σ_s p is this tracer's: D on the eye's segment, then ∞ if x₁ lies within D of the eye, else 0) and
-        ``t_given`` (the distance on the segment below which a pure path's point-light share is another
-        estimator's: 0 here, :meth:`_given_away`)."""
+        ``t_given`` (the distance on the segment below which the point-light share of a vertex at D or
+        farther from the eye is another estimator's, negative where the rest of the path is: 0 here,
+        :meth:`_given_away`)."""
         o, d, L, act, limit = self._begin(ray, sampler, active)
+        eye = mi.Point3f(o)
         beta = mi.Color3f(1.0)
         depth = mi.UInt32(0)
         pure = mi.Bool(True)
@@ -49,7 +54,7 @@ class HybridIntegrator(DirectedIntegrator):
         while act:
             tg = self.medium.ground_t(o, d)
             te = self.medium.air_exit(o, d)
-            L[act] += beta * self._estimate(o, d, sampler, act, tg, te, (t_full, pure, t_given))
+            L[act] += beta * self._estimate(o, d, sampler, act, tg, te, (t_full, pure, t_given, eye))
             act &= depth + 3 <= limit
             t, w_null, surf, act = self.medium.next_vertex(o, d, sampler, act, tg, te)
             x = o + t * d
@@ -62,10 +67,10 @@ class HybridIntegrator(DirectedIntegrator):
             if dr.hint(self.medium.has_ground, mode="scalar"):
                 x = self.medium.onto_ground(x, surf)
                 wn, beta = self.medium.bounce(wn, beta, w_null, surf, sampler)
-            t_given[act] = self._given_away(depth, o, d, t, x, wn, surf, pure, t_given, act)
+            t_given[act] = self._given_away(depth, eye, o, d, t, x, wn, surf, t_given, act)
             if dr.hint(not (self.medium.has_sun or self.medium.has_sky), mode="scalar"):
                 # nothing of this path is left for this tracer
-                act &= (pure & (t_given < dr.inf)) | (t_full > 0.0)
+                act &= (t_given >= 0.0) & (pure | (t_full > 0.0))
             o[act] = x
             d[act] = wn
             depth[act] += 1
@@ -78,19 +83,22 @@ class HybridIntegrator(DirectedIntegrator):
         return add_light_traced(self, camera, width, height, spp, seed, m1, m2, max_depth=self.max_depth,
                                 photons_per_sample=photons_per_sample)
 
-    def _given_away(self, depth, o, d, t, x, wn, surf, pure, t_given, active):
+    def _given_away(self, depth, eye, o, d, t, x, wn, surf, t_given, active):
         """The label ``t_given`` of the next segment (from x = o + t d along wn): 0, the hybrid gives nothing
         of its share away (a subclass's partition does, :mod:`.vpl`)."""
         return mi.Float(0.0)
 
-    def _share(self, x, t, cos, val, ok, tg, labels):
-        """This tracer's part of the point lights' σ_s p at x = o + t d: the whole where t < t_full, beyond it
-        the air's σ_s,air p_air alone on the paths still all air (``pure``) at t ≥ t_given, else none; the
-        ground (an air vertex) likewise."""
-        t_full, pure, t_given = labels
+    def _share(self, o, d, t, x, cos, val, ok, tg, labels):
+        """This tracer's part of the point lights' σ_s p at x = o + t d: none where another estimator has the
+        path (t_given < 0, or t < t_given and x at D or farther from the eye); else the whole where t < t_full, beyond it the
+        air's σ_s,air p_air alone on the paths still all air (``pure``), else none; the ground (an air
+        vertex, at tg) likewise."""
+        t_full, pure, t_given, eye = labels
         val_air, _ = self.medium.scattering_parts(x, cos, ok)
-        val = dr.select(t < t_full, val, dr.select(pure & (t >= t_given), val_air, 0.0))
-        g_scale = dr.select((pure & (tg >= t_given)) | (tg < t_full), 1.0, 0.0)
+        given = (t_given < 0.0) | ((t < t_given) & (dr.norm(x - eye) >= self.near))
+        val = dr.select(given, 0.0, dr.select(t < t_full, val, dr.select(pure, val_air, 0.0)))
+        g_given = (t_given < 0.0) | ((tg < t_given) & (dr.norm(o + tg * d - eye) >= self.near))
+        g_scale = dr.select(~g_given & (pure | (tg < t_full)), 1.0, 0.0)
         return val, ok & dr.any(val > 0.0), g_scale
 
     def sample_component(self, x, d, sig_s, sc, sampler, active, directed: bool):

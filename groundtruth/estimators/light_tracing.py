@@ -21,7 +21,8 @@ The partition (what makes the hybrid unbiased; :mod:`.hybrid`). Every vertex of 
 or *cloud* by the component of σ_s it scatters by. The path tracer (``sampling = "hybrid"``,
 :class:`~.hybrid.HybridIntegrator`) counts the paths whose first vertex x₁ lies within D of the eye (every
 label), and beyond D those whose vertices are all air, and the sun's and sky's. This tracer counts the
-rest: x₁ (the vertex it connects to the eye) at D or farther, and at least one cloud vertex. Its walk draws
+rest: x₁ (the vertex it connects to the eye) at D or farther, and at least one cloud vertex (less, under
+the vpl estimator, the paths its virtual point lights gather: :func:`_gathered`). Its walk draws
 labels as the path tracer's does (:meth:`~.hybrid.HybridIntegrator.sample_component`), without the
 light-directed part; a connection takes the whole σ_s p once the photon has a cloud vertex, and the cloud's
 σ_s,c p_c alone before.
@@ -125,8 +126,10 @@ def _trace(integ, splat, n_photons, seed, max_depth, partition, near):
         sig_t = mi.Color3f(med.sig_t_air)
         if dr.hint(med.has_cloud, mode="scalar"):
             sig_t += med.kappa * med.rho(x, vol)
-        _connect(img, splat, med, x, d, power * beta * w_null, sig_t, act, surf, seen_cloud, partition, near,
-                 sampler)
+        seen = _seen(splat, med, x, act, near)
+        if dr.hint(partition and integ.gathers, mode="scalar"):
+            seen &= ~_gathered(med, splat, x, d, t, depth, surf, near, seen)
+        _connect(img, splat, med, x, d, power * beta * w_null, sig_t, seen, surf, seen_cloud, partition, sampler)
         wn, beta, seen_cloud = _walk_on(integ, x, d, sig_t, w_null, beta, seen_cloud, vol, surf, partition,
                                         sampler)
         o[act] = x
@@ -145,13 +148,30 @@ def _emit(lights, sampler):
     return o, d, 4.0 * math.pi * dr.gather(mi.Color3f, lights.power, k) / pmf
 
 
-def _connect(img, splat, med, x, d, weight, sig_t, act, surf, seen_cloud, partition, near, sampler):
-    """Splat the vertex x (reached along d, photon weight β w_null in W) into ``img``: the intensity it sends
-    toward the eye (:func:`_toward_eye`) times T(x, eye) and the pinhole's importance."""
-    vol = act & ~surf
-    idx, to_eye, r, imp, seen = splat.project(x, act)
-    seen &= r >= near  # nearer vertices are the path tracer's (their 1/r² has an infinite variance here)
-    f_vol, f_g = _toward_eye(med, x, d, to_eye, seen & vol, seen_cloud, partition)
+def _seen(splat, med, x, act, near):
+    """Whether the vertex x projects into the image at ``near`` km or farther from the eye (nearer vertices
+    are the path tracer's: their 1/r² has an infinite variance here)."""
+    _, _, r, _, inside = splat.project(x, act)
+    return inside & (r >= near)
+
+
+def _gathered(med, splat, x, d, t, depth, surf, near, active):
+    """Whether the path connected at x (reached along d from the walk's previous vertex, t km back) is the
+    virtual lights' (:mod:`.vpl`): x a volume vertex after the walk's first, with the segments eye–x and
+    x–(previous vertex) crossing air alone (:meth:`~.shared.Medium.clear_segment`)."""
+    v = x - splat.eye
+    r = dr.norm(v)
+    ok = active & ~surf & (depth >= 1) & (dr.norm(x - t * d - splat.eye) >= near)
+    ok &= med.first_occupied(splat.eye, v / dr.maximum(r, 1e-12), ok) > r
+    return ok & med.clear_segment(x, -d, t, ok)
+
+
+def _connect(img, splat, med, x, d, weight, sig_t, seen, surf, seen_cloud, partition, sampler):
+    """Splat the vertex x (reached along d, photon weight β w_null in W) into ``img`` where ``seen``: the
+    intensity it sends toward the eye (:func:`_toward_eye`) times T(x, eye) and the pinhole's importance."""
+    vol = seen & ~surf
+    idx, to_eye, r, imp, _ = splat.project(x, seen)
+    f_vol, f_g = _toward_eye(med, x, d, to_eye, vol, seen_cloud, partition)
     intensity = dr.select(vol, weight * f_vol / dr.mean(sig_t), 0.0)
     if med.has_ground:
         intensity[surf] = weight * f_g

@@ -104,10 +104,10 @@ class ProductIntegrator(PathTracer):
         r = dr.norm(to_l)
         wl = to_l / r
         val, _, _ = self.medium.scattering(x, dr.dot(wl, d), ok)
-        val, ok, g_scale = self._share(x, t, dr.dot(wl, d), val, ok, tg, labels)
+        val, ok, g_scale = self._share(o, d, t, x, dr.dot(wl, d), val, ok, tg, labels)
         tr = self.medium.transmittance(o, d, t, sampler, ok) * self.medium.transmittance(x, wl, r, sampler, ok)
         return dr.select(ok, tr * val * ik / (r * r * pdf), 0.0), g_scale  # Eq. (2)'s integrand over its pdf
 
-    def _share(self, x, t, cos, val, ok, tg, labels):
+    def _share(self, o, d, t, x, cos, val, ok, tg, labels):
         """The part of σ_s p this tracer counts, and of the ground's point-light term: here all of both."""
         return val, ok, mi.Float(1.0)

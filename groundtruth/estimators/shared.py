@@ -173,6 +173,16 @@ class Medium:
             return mi.Float(dr.inf)
         return self._traverse(o, d, active)
 
+    def clear_segment(self, y, w, r, active=True):
+        """Whether the segment y → y + r w (|w| = 1, r km) meets neither a cell that may hold cloud
+        (:meth:`first_occupied`) nor the ground square before its end: it crosses air alone."""
+        ok = mi.Bool(active)
+        if self.has_cloud:
+            ok &= self.first_occupied(y, w, ok) >= r
+        if self.has_ground:
+            ok &= self.ground_t(y, w) >= r * (1.0 - 1e-5)
+        return ok
+
     @dr.syntax
     def _traverse(self, o, d, active):
         """:meth:`first_occupied`'s walk through the occupancy grid."""

@@ -1,29 +1,31 @@
-"""``sampling = "vpl"``: the hybrid, with the air's higher orders in clear air gathered from virtual point lights.
+"""``sampling = "vpl"``: the hybrid, with every path whose first two segments cross clear air gathered from
+virtual point lights.
 
-Why: on a storm seen through haze most of the multiple-scattering noise is the air's halo around the
-sources (orders ≥ 2 whose vertices are all air), which is smooth on the image. A camera path finds it one
-random bounce at a time; photons from the sources find it where it is, and one photon's vertices serve
-every pixel. Each photon vertex z in the air is a virtual point light (Keller 1997, "Instant radiosity";
-in media Raab, Seibert & Keller 2008), and its single scattering along every camera ray is gathered with
-equiangular sampling (Kulla & Fajardo 2012), which cancels the 1/r² toward z. Nothing is clamped: the
-estimate is unbiased.
+Why: on a storm seen through haze most of the multiple-scattering noise is light that reaches the air in
+front of the cloud (the sources' halo, and the glow the cloud gives off, scattered once more toward the
+eye), which is smooth on the image. A camera path finds it one random bounce at a time, a photon splatted
+to the eye lands in one pixel; photons from the sources find it where it is, and each photon vertex serves
+every pixel. Each photon vertex z outside the cloud is a virtual point light (Keller 1997, "Instant
+radiosity"; in media Raab, Seibert & Keller 2008), and its single scattering along every camera ray is
+gathered with equiangular sampling (Kulla & Fajardo 2012), which cancels the 1/r² toward z. Nothing is
+clamped: the estimate is unbiased.
 
 The partition (extending the hybrid's, :mod:`.hybrid`; the sum is unbiased for any D ≥ 0). A path eye → x₁
-→ x₂ → … → light is this estimator's when every vertex is air-labelled, it has at least two vertices, x₁
-is a volume vertex at distance D or more from the eye, and neither the segment eye–x₁ nor x₁–x₂ meets a
-cell of the cloud's occupancy grid (:meth:`~.shared.Medium.first_occupied`: the cells where ρ_c may be
-above 0). Those two segments then cross air alone, so the gather's transmittance is analytic. The path
-tracer (:class:`VplIntegrator`) gives those paths away: along the segment from such an x₁ it does not
-count the point lights' air share before the segment meets an occupied cell, and it ends a path whose x₂ is
-this estimator's (:meth:`VplIntegrator._given_away`). The light tracer (:mod:`.light_tracing`) keeps every
-path with a cloud vertex and x₁ at D or farther, unchanged.
+→ x₂ → … → light is this estimator's when it has at least two vertices, x₁ is a volume vertex, x₂ lies at
+distance D or more from the eye, and neither the segment eye–x₁ nor x₁–x₂ meets a cell of the cloud's
+occupancy grid (:meth:`~.shared.Medium.first_occupied`: the cells where ρ_c may be above 0), whatever the
+labels of its later vertices. Those two segments then cross air alone, so the gather's transmittance is
+analytic. The path tracer (:class:`VplIntegrator`) gives those paths away: along the segment from such an
+x₁ it does not count the point lights' share before the segment meets an occupied cell (at D or farther
+from the eye), and it ends a path whose x₂ is this estimator's (:meth:`VplIntegrator._given_away`). The
+light tracer (:mod:`.light_tracing`) does not connect such an x₁ to the eye. D keeps the lights near the
+eye out: each one's 1/h covers much of the image there, a heavy tail that the batches' spread understates.
 
 The virtual lights: photons leave the lights as the light tracer's do and walk with the same labels; every
-real collision or ground hit outside the occupied cells, reached while all labels so far are air, is a light
-of intensity W σ_s,air p_air(ω · ω_in) / σ̄_t at a volume vertex (W the photon's weight, W per channel) or
-W (ρ_g / π) cos θ_o on the ground, W sr⁻¹. A walk ends at its first cloud label (its rest is the light
-tracer's). Along a camera ray o + t d, t ∈ [D, t_c) (t_c: the first occupied cell, the ground or the air
-box's end), light z adds
+real collision or ground hit outside the occupied cells is a light of intensity W σ_s,air p_air(ω · ω_in) /
+σ̄_t at a volume vertex (W the photon's weight, W per channel) or W (ρ_g / π) cos θ_o on the ground,
+W sr⁻¹. Along a camera ray o + t d, t ∈ [0, t_c) (t_c: the first occupied cell, the ground or the air box's
+end), light z adds
 
     T_air(t + r) σ_s,air p_air(cos) I_z(ω) / r²,   with pdf(t) = h / ((θ_b − θ_a) r²) from θ ~ U[θ_a, θ_b),
 
@@ -54,6 +56,7 @@ class VplIntegrator(HybridIntegrator):
     """The hybrid's path tracer less the virtual point lights' paths (property ``near``: D, km)."""
 
     sampling = "vpl"
+    gathers = True
 
     def add_photons(self, camera, width, height, spp, seed, m1, m2, *, photons_per_sample, vpl_photons):
         """The light tracer's half (``photons_per_sample``), then the virtual lights' (``vpl_photons``
@@ -63,16 +66,16 @@ class VplIntegrator(HybridIntegrator):
         return add_gathered(self, camera, width, height, vpl_photons, seed, m1, m2, spp,
                             max_depth=self.max_depth)
 
-    def _given_away(self, depth, o, d, t, x, wn, surf, pure, t_given, active):
+    def _given_away(self, depth, eye, o, d, t, x, wn, surf, t_given, active):
         """``t_given`` of the segment from x = o + t d along wn: at x₁ (depth 0) the distance to the first
-        occupied cell along wn where x₁ starts a gathered path (a volume vertex at D or farther, reached
-        through air alone, all air so far), else 0; at x₂ (depth 1) ∞ where x₂ lies before that distance and
-        the path is still all air (the gather has the rest), else 0; later, unchanged."""
+        occupied cell along wn where x₁ is a volume vertex reached through air alone, else 0; at x₂ (depth 1)
+        −1 where x₂ lies before that distance and at D or farther from the eye (the gather has the rest of
+        the path), else 0; later, unchanged."""
         med = self.medium
-        first = active & ~surf & (t >= self.near) & pure & (t < med.first_occupied(o, d, active & (depth == 0)))
-        second = active & pure & (t_given > 0.0) & (t < t_given)
+        first = active & ~surf & (t < med.first_occupied(o, d, active & (depth == 0)))
+        second = active & (t_given > 0.0) & (t < t_given) & (dr.norm(x - eye) >= self.near)
         return dr.select(depth == 0, dr.select(first, med.first_occupied(x, wn, first), 0.0),
-                         dr.select(depth == 1, dr.select(second, dr.inf, 0.0), t_given))
+                         dr.select(depth == 1, dr.select(second, -1.0, 0.0), t_given))
 
 
 class VirtualLights:
@@ -87,30 +90,91 @@ class VirtualLights:
 
 
 def trace_lights(integ, n_photons: int, seed: int, max_depth: int = -1) -> VirtualLights:
-    """The virtual lights of ``n_photons`` photon walks (:func:`_walk_step`, one step per wavefront).
-    ``max_depth`` as the path tracer's: vertex m of a walk makes paths of order m + 1, kept while
-    m + 2 ≤ max_depth."""
-    state = _emit_state(integ, n_photons, seed)
-    parts = []
-    m = 1
-    while state is not None and (max_depth < 0 or m + 2 <= max_depth):
-        lights, state = _walk_step(integ, state, _mix(seed, m), m)
-        parts.append(lights)
-        m += 1
-    cat = [np.concatenate([p[i] for p in parts]) if parts else np.zeros((0, 3)) for i in range(3)]
-    ground = np.concatenate([p[3] for p in parts]) if parts else np.zeros(0, dtype=bool)
-    return VirtualLights(*cat, ground)
+    """The virtual lights of ``n_photons`` photon walks (:func:`_walk`), in a fixed order (photon, then
+    vertex) whatever order the lanes stored them in. ``max_depth`` as the path tracer's: vertex m of a walk
+    makes paths of order m + 1, kept while m + 2 ≤ max_depth."""
+    cap = 4 * n_photons + 64
+    while True:
+        store = _LightStore(cap)
+        _walk(integ, store, int(n_photons), int(seed), int(max_depth))
+        count = int(store.count[0])
+        if count <= cap:
+            break
+        cap = count + count // 4  # the same seed walks the same way: again, with room for all
+    rec = np.asarray(store.data, dtype=np.float64).reshape(cap, _LightStore.FIELDS)[:count]
+    rec = rec[np.lexsort((rec[:, 11], rec[:, 10]))]
+    return VirtualLights(rec[:, 0:3], rec[:, 3:6], rec[:, 6:9], rec[:, 9] > 0.5)
 
 
-def thin(lights: VirtualLights, eye, reach: float, seed: int) -> VirtualLights:
-    """Russian roulette on the lights by distance ρ from the eye: each survives with q = min(1, reach / ρ)
-    and its weight is divided by q, so the estimate stays unbiased.
+class _LightStore:
+    """The walks' lights as flat records (position, direction of arrival, weight, on the ground, photon,
+    vertex), appended through an atomic counter; held by an object so that a symbolic loop scatters into
+    it instead of carrying it."""
 
-    Why: a light at distance ρ adds about W / ρ to the image (its 1/h over the pixels it lies near), so
-    q ∝ 1/ρ keeps the survivors' shares about equal; the walks' many vertices tens of km away in thin air
-    otherwise cost most of the gather and carry a small part of the image."""
+    FIELDS = 12
+
+    def __init__(self, cap: int):
+        self.cap = cap
+        self.count = dr.zeros(mi.UInt32, 1)
+        self.data = dr.zeros(mi.Float, cap * self.FIELDS)
+
+    def add(self, x, d_in, weight, ground, photon, vertex, active):
+        slot = dr.scatter_inc(self.count, mi.UInt32(0), active)
+        ok = active & (slot < self.cap)
+        base = slot * self.FIELDS
+        values = (x.x, x.y, x.z, d_in.x, d_in.y, d_in.z, weight.x, weight.y, weight.z,
+                  dr.select(ground, 1.0, 0.0), mi.Float(photon), mi.Float(vertex))
+        for i, v in enumerate(values):
+            dr.scatter(self.data, v, base + i, ok)
+
+
+@dr.syntax
+def _walk(integ, store: _LightStore, n_photons: int, seed: int, max_depth: int):
+    """The photons' walks (one per lane), labelled as the light tracer's (:func:`.light_tracing._walk_on`):
+    every real collision or ground hit outside the occupied cells is a light (the module's docstring)."""
+    med = integ.medium
+    sampler = mi.load_dict({"type": "independent"})
+    sampler.seed(seed, n_photons)
+    o, d, power = _emit(integ.lights, sampler)
+    beta = mi.Color3f(1.0)
+    photon = dr.arange(mi.UInt32, n_photons)
+    limit = mi.UInt32(2**31 if max_depth < 0 else max_depth)
+    m = mi.UInt32(1)
+    act = mi.Bool(True)
+    while act:
+        act &= m + 2 <= limit
+        t, w_null, surf, act = med.next_vertex(o, d, sampler, act, med.ground_t(o, d), med.air_exit(o, d))
+        x = o + t * d
+        if dr.hint(med.has_ground, mode="scalar"):
+            x = med.onto_ground(x, surf)
+        vol = act & ~surf
+        sig_t = mi.Color3f(med.sig_t_air)
+        if dr.hint(med.has_cloud, mode="scalar"):
+            sig_t += med.kappa * med.rho(x, vol)
+        weight = power * beta * w_null * dr.select(surf, 1.0, dr.rcp(dr.mean(sig_t)))
+        store.add(x, d, weight, surf, photon, m, act & (med.first_occupied(x, d, act) > 0.0))
+        _, sig_s, sc = med.scattering(x, 0.0, vol)
+        wn, _, wgt, _ = integ.sample_component(x, d, sig_s, sc, sampler, vol, directed=False)
+        beta[vol] *= w_null * wgt / dr.mean(sig_t)
+        if dr.hint(med.has_ground, mode="scalar"):
+            wn, beta = med.bounce(wn, beta, w_null, surf, sampler)
+        beta, act = roulette(beta, m, act, sampler, integ.rr_depth, integ.rr_max)
+        o[act] = x
+        d[act] = wn
+        m[act] += 1
+
+
+def thin(lights: VirtualLights, eye, near: float, reach: float, seed: int) -> VirtualLights:
+    """The lights at ``near`` (D, km) or farther from the eye (nearer ones are the path tracer's), after
+    Russian roulette by their distance ρ from the eye: each survives with q = min(1, reach / ρ) and its
+    weight is divided by q, so the estimate stays unbiased.
+
+    Why: a light at distance ρ adds about W / ρ to the image (its 1/h over the pixels it lies near). Near
+    the eye that is a heavy tail that the batches' spread understates; far away, q ∝ 1/ρ keeps the
+    survivors' shares about equal, and the walks' many vertices tens of km away in thin air otherwise cost
+    most of the gather and carry a small part of the image."""
     rho = np.linalg.norm(lights.pos - np.asarray(eye, dtype=np.float64), axis=1)
-    q = np.minimum(1.0, reach / np.maximum(rho, 1e-12))
+    q = np.where(rho >= near, np.minimum(1.0, reach / np.maximum(rho, 1e-12)), 0.0)
     keep = np.random.default_rng(seed).random(len(q)) < q
     return VirtualLights(lights.pos[keep], lights.d_in[keep], lights.weight[keep] / q[keep, None],
                          lights.ground[keep])
@@ -135,48 +199,6 @@ def _mix(a: int, b: int) -> int:
     return (z ^ (z >> 31)) & 0x7FFFFFFF
 
 
-def _emit_state(integ, n, seed):
-    sampler = mi.load_dict({"type": "independent"})
-    sampler.seed(seed, n)
-    o, d, power = _emit(integ.lights, sampler)
-    return o, d, power, mi.Color3f(1.0), dr.full(mi.Bool, True, n)
-
-
-def _walk_step(integ, state, seed, m):
-    """Vertex m of the walks: the lights it makes (NumPy: pos, d_in, weight, ground) and the walks' state
-    after it (None when none is left). The state keeps its width (ended walks are masked, not compacted), so
-    that every step runs one compiled kernel."""
-    med = integ.medium
-    o, d, power, beta, act = state
-    n = dr.width(act)
-    sampler = mi.load_dict({"type": "independent"})
-    sampler.seed(dr.opaque(mi.UInt32, seed), n)
-    t, w_null, surf, act = med.next_vertex(o, d, sampler, act, med.ground_t(o, d), med.air_exit(o, d))
-    x = o + t * d
-    if med.has_ground:
-        x = med.onto_ground(x, surf)
-    vol = act & ~surf
-    sig_t = mi.Color3f(med.sig_t_air)
-    if med.has_cloud:
-        sig_t += med.kappa * med.rho(x, vol)
-    weight = power * beta * w_null * dr.select(surf, 1.0, dr.rcp(dr.mean(sig_t)))
-    keep = act & (med.first_occupied(x, d, act) > 0.0)  # not in a cell that may hold cloud
-    _, sig_s, sc = med.scattering(x, 0.0, vol)
-    wn, _, wgt, cloud = integ.sample_component(x, d, sig_s, sc, sampler, vol, directed=False)
-    beta[vol] *= w_null * wgt / dr.mean(sig_t)
-    if med.has_ground:
-        wn, beta = med.bounce(wn, beta, w_null, surf, sampler)
-    act &= ~cloud  # a cloud label: the rest of the walk is the light tracer's
-    beta, act = roulette(beta, dr.opaque(mi.UInt32, m), act, sampler, integ.rr_depth, integ.rr_max)
-    x, wn = mi.Point3f(x), mi.Vector3f(wn)
-    dr.eval(x, d, weight, keep, surf, wn, beta, act)
-    k = np.asarray(keep, dtype=bool)
-    lights = (_np3(x)[k], _np3(d)[k], _np3(weight)[k], np.broadcast_to(np.asarray(surf, dtype=bool), k.shape)[k])
-    if not dr.any(act):
-        return lights, None
-    return lights, (x, wn, power, beta, act)
-
-
 def _np3(v) -> np.ndarray:
     return np.stack([np.asarray(v.x, dtype=np.float64), np.asarray(v.y, dtype=np.float64),
                      np.asarray(v.z, dtype=np.float64)], axis=-1)
@@ -186,27 +208,77 @@ PAIRS_PER_KERNEL = 1 << 22
 """Ray–light pairs evaluated by one kernel of :func:`gather` (its memory: a few hundred bytes a pair)."""
 
 
-def gather(integ, splat: PinholeSplat, lights: VirtualLights, n_photons: int, seed: int) -> np.ndarray:
+LIGHTS_PER_RAY = 64
+"""Lights each camera ray draws (:func:`gather`) where a batch has more."""
+
+
+def gather(integ, splat: PinholeSplat, lights: VirtualLights, n_photons: int, seed: int,
+           per_ray: int = LIGHTS_PER_RAY) -> np.ndarray:
     """The (H, W, 3) image (W km⁻² sr⁻¹) of the virtual lights' single scattering along one camera ray per
-    pixel (a uniform position in it: the box filter), over ``n_photons`` photons. The pairs (ray, light) run
-    as flat lanes, a chunk of lights at a time, each ray's sum by a block reduction."""
+    pixel (a uniform position in it: the box filter), over ``n_photons`` photons: every light, or where
+    there are more than ``per_ray``, ``per_ray`` lights drawn per ray (:func:`_draw_lights`). The pairs
+    (ray, light) run as flat lanes, a chunk of rays at a time, each ray's sum by a block reduction."""
     h, w = splat.height, splat.width
     n_rays, n = w * h, len(lights)
     if n == 0:
         return np.zeros((h, w, 3))
     o, d, t_end = _camera_rays(integ.medium, splat, seed)
+    k = min(n, per_ray)
+    if k < n:
+        sig_t = float(np.mean(np.asarray(integ.medium.sig_t_air, dtype=np.float64)))
+        j, wgt = _draw_lights(lights, splat.eye, sig_t, _np3(d), np.asarray(t_end, dtype=np.float64), k,
+                              _mix(seed, 7))
+    else:
+        j = np.tile(np.arange(n), n_rays)
+        wgt = np.ones(n_rays * n)
     vp = _to_drjit(lights)
-    chunk = max(1, min(n, PAIRS_PER_KERNEL // n_rays))
+    rays_per_chunk = max(1, PAIRS_PER_KERNEL // k)
     total = np.zeros((n_rays, 3))
-    for c, start in enumerate(range(0, n, chunk)):
-        size = min(chunk, n - start)
-        lane = dr.arange(mi.UInt32, n_rays * size)
-        ray, j = lane // size, start + lane % size
+    for c, r0 in enumerate(range(0, n_rays, rays_per_chunk)):
+        r1 = min(n_rays, r0 + rays_per_chunk)
+        lanes = slice(r0 * k, r1 * k)
+        ray = r0 + dr.arange(mi.UInt32, (r1 - r0) * k) // k
         sampler = mi.load_dict({"type": "independent"})
-        sampler.seed(dr.opaque(mi.UInt32, _mix(seed, c + 1)), n_rays * size)
-        L = _pair(integ, vp, j, o, dr.gather(mi.Vector3f, d, ray), dr.gather(mi.Float, t_end, ray), sampler)
-        total += np.stack([np.asarray(dr.block_sum(v, size), dtype=np.float64) for v in (L.x, L.y, L.z)], axis=-1)
+        sampler.seed(dr.opaque(mi.UInt32, _mix(seed, c + 1)), (r1 - r0) * k)
+        L = _pair(integ, vp, mi.UInt32(j[lanes].astype(np.uint32)), o, dr.gather(mi.Vector3f, d, ray),
+                  dr.gather(mi.Float, t_end, ray), sampler) * mi.Float(wgt[lanes].astype(np.float32))
+        total[r0:r1] = np.stack([np.asarray(dr.block_sum(v, k), dtype=np.float64) for v in (L.x, L.y, L.z)], axis=-1)
     return total.reshape(h, w, 3) / n_photons
+
+
+DRAW_BOUNDS = 1 << 22
+"""Ray–light bounds :func:`_draw_lights` holds at once (a rays × lights array of doubles)."""
+
+
+def _draw_lights(lights: VirtualLights, eye, sig_t: float, d: np.ndarray, t_end: np.ndarray, k: int, seed: int):
+    """``k`` lights per ray (rays d, (R, 3); gathered segment [0, t_end)), drawn in proportion to the bound
+    b_j = W̄_j exp(−σ̄_t ρ_j) ∫ dt / r² = W̄_j exp(−σ̄_t ρ_j) (θ_b − θ_a) / h: the pair's value without its
+    phase functions and shadowing, its transmittance exp(−σ_t (t + r)) bounded by the light's distance ρ_j
+    from the eye (t + r ≥ ρ_j). The k draws are stratified in the bounds' CDF. Returns the lights (R k,) and
+    each draw's weight 1 / (k P(j)): the sum stays unbiased."""
+    rel = lights.pos - np.asarray(list(eye), dtype=np.float64)
+    wbar = np.abs(lights.weight).mean(axis=1) * np.exp(-sig_t * np.linalg.norm(rel, axis=1))
+    rng = np.random.default_rng(seed)
+    n_rays, n = len(d), len(lights)
+    idx = np.empty((n_rays, k), dtype=np.int64)
+    wgt = np.empty((n_rays, k))
+    rows = max(1, DRAW_BOUNDS // n)
+    for r0 in range(0, n_rays, rows):
+        dd, te = d[r0:r0 + rows], np.minimum(t_end[r0:r0 + rows, None], 1e30)
+        t0 = dd @ rel.T
+        h = np.sqrt(np.maximum((rel * rel).sum(axis=1)[None, :] - t0 * t0, 1e-14))
+        b = wbar[None, :] * (np.arctan2(te - t0, h) - np.arctan2(-t0, h)) / h
+        tot = b.sum(axis=1, keepdims=True)
+        safe = np.where(tot > 0, tot, 1.0)
+        m = len(dd)
+        cdf = (np.cumsum(b, axis=1) / safe + np.arange(m)[:, None]).ravel()  # one sorted array of all rows
+        u = (rng.random((m, k)) + np.arange(k)[None, :]) / k + np.arange(m)[:, None]
+        pick = np.searchsorted(cdf, u.ravel(), side="right").reshape(m, k) - (np.arange(m) * n)[:, None]
+        pick = pick.clip(0, n - 1)
+        p = np.take_along_axis(b, pick, axis=1) / safe
+        idx[r0:r0 + m] = pick
+        wgt[r0:r0 + m] = np.where(p > 0, 1.0 / (k * np.maximum(p, 1e-300)), 0.0)
+    return idx.ravel(), wgt.ravel()
 
 
 def _camera_rays(med, splat: PinholeSplat, seed: int):
@@ -235,23 +307,22 @@ def _to_drjit(lights: VirtualLights):
 
 
 def _pair(integ, vp, j, o, d, t_hi, sampler):
-    """Light j's single scattering along o + t d, t ∈ [D, t_hi), from one equiangular sample (the module's
+    """Light j's single scattering along o + t d, t ∈ [0, t_hi), from one equiangular sample (the module's
     docstring), W km⁻² sr⁻¹ per photon."""
     med = integ.medium
     pos, d_in, weight, ground = vp
-    t_lo = integ.near
     z = dr.gather(mi.Point3f, pos, j)
     rel = z - o
     t0 = dr.dot(rel, d)
     h = dr.maximum(dr.norm(rel - t0 * d), 1e-7)
-    th_a = dr.atan2(t_lo - t0, h)
+    th_a = dr.atan2(-t0, h)
     th_b = dr.minimum(dr.atan2(t_hi - t0, h), 0.5 * math.pi - 1e-7)
     t = t0 + h * dr.tan(th_a + sampler.next_1d() * (th_b - th_a))
     y = o + t * d
     to_z = z - y
     r = dr.maximum(dr.norm(to_z), 1e-7)
     wz = to_z / r
-    ok = (th_b > th_a) & (t >= t_lo) & (t < t_hi) & _clear(med, y, wz, r)
+    ok = (th_b > th_a) & (t >= 0.0) & (t < t_hi) & med.clear_segment(y, wz, r)
     val_y, _ = med.scattering_parts(y, dr.dot(wz, d), ok)
     on_ground = dr.gather(mi.Bool, ground, j)
     val_z, _ = med.scattering_parts(z, -dr.dot(dr.gather(mi.Vector3f, d_in, j), wz), ok & ~on_ground)
@@ -261,28 +332,25 @@ def _pair(integ, vp, j, o, d, t_hi, sampler):
     return dr.select(ok, tr * val_y * f_z * dr.gather(mi.Color3f, weight, j) * ((th_b - th_a) / h), 0.0)
 
 
-def _clear(med, y, w, r):
-    """Whether the segment y → y + r w meets neither a cell that may hold cloud nor the ground square."""
-    ok = mi.Bool(True)
-    if med.has_cloud:
-        ok &= med.first_occupied(y, w) >= r
-    if med.has_ground:
-        ok &= med.ground_t(y, w) >= r * (1.0 - 1e-5)
-    return ok
-
-
 def add_gathered(integ, camera: CameraSpec, width: int, height: int, photons: int, seed: int, m1: np.ndarray,
                  m2: np.ndarray, spp: int, *, max_depth: int = -1) -> tuple[np.ndarray, np.ndarray]:
     """The path tracer's per-sample moments (m1, m2 of ``spp`` samples; (H, W, 3)) plus the virtual lights'
-    image from ``photons`` photons in :data:`~.light_tracing.LT_BATCHES` batches, each with its own camera
-    rays. Returns moments as :func:`~.light_tracing.add_light_traced` does: the mean is the sum, and
-    m2 = m1² + spp (Var_PT / spp + Var_VPL)."""
+    image (:func:`gathered_batches`). Returns moments as :func:`~.light_tracing.add_light_traced` does: the
+    mean is the sum, and m2 = m1² + spp (Var_PT / spp + Var_VPL)."""
+    return add_batches(m1, m2, spp, gathered_batches(integ, camera, width, height, photons, seed,
+                                                     max_depth=max_depth))
+
+
+def gathered_batches(integ, camera: CameraSpec, width: int, height: int, photons: int, seed: int, *,
+                     max_depth: int = -1) -> list[np.ndarray]:
+    """The virtual lights' images (H, W, 3; W km⁻² sr⁻¹) of :data:`~.light_tracing.LT_BATCHES` independent
+    batches of ``photons`` / LT_BATCHES photons, each with its own camera rays."""
     splat = PinholeSplat(camera, width, height)
     n = max(1, int(photons) // LT_BATCHES)
     reach = reach_of(camera, integ.medium, _np3(integ.lights.pos))
     imgs = []
     for b in range(LT_BATCHES):
         s = _mix(seed, LT_BATCHES + b)
-        lights = thin(trace_lights(integ, n, s, max_depth), camera.position, reach, _mix(s, 1))
+        lights = thin(trace_lights(integ, n, s, max_depth), camera.position, integ.near, reach, _mix(s, 1))
         imgs.append(gather(integ, splat, lights, n, _mix(s, 0)))
-    return add_batches(m1, m2, spp, imgs)
+    return imgs

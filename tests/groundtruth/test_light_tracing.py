@@ -31,22 +31,45 @@ def _light_traced(integ, storm, photons, batches, seed, *, max_depth, partition,
     splat = PinholeSplat(storm.scene.camera, width, height)
     imgs = np.stack([trace_photons(integ, splat, photons, seed + b, max_depth=max_depth, partition=partition,
                                    near=near) for b in range(batches)])
-    return imgs.mean(axis=0), imgs.var(axis=0, ddof=1) / batches
+    return batch_stats(imgs)
+
+
+def batch_stats(imgs):
+    """Independent batch images (B, H, W, 3): their mean, its per-pixel variance and its image sum's (the
+    pixels share photons, so the sum's variance is not the pixels' sum)."""
+    n = len(imgs)
+    return imgs.mean(axis=0), imgs.var(axis=0, ddof=1) / n, float(np.var(imgs.sum(axis=(1, 2, 3)), ddof=1) / n)
+
+
+def _path_traced_renders(storm, vol, spp, renders, seed, **kw):
+    """The mean of ``renders`` independent path-traced images, its per-pixel variance and the variance of its
+    image sum: the larger of the pixels' sum and the renders' spread (multiple scattering from point lights
+    is heavy-tailed: measured on the thin cloud, the spread of 1024-spp renders is 1.8× the per-pixel
+    estimate's standard deviation)."""
+    runs = [_path_traced(storm, vol, spp, seed + i, **kw)[:2] for i in range(renders)]
+    mean = np.mean([m for m, _ in runs], axis=0)
+    var = np.sum([v for _, v in runs], axis=0) / renders**2
+    spread = np.var([m.sum() for m, _ in runs], ddof=1) / renders
+    return mean, var, max(float(var.sum()), float(spread))
 
 
 def thin_cloud_parts(variant, tiny_scene, depth, sampling):
     """On tiny with a cloud thin enough (κ = 1 km⁻¹) for the path tracer to converge: the product path
-    tracer's image and variance, then the path tracer's and the light tracer's parts of ``sampling`` (hybrid,
-    vpl), its integrator and the storm."""
+    tracer's image, variance and image-sum variance (``ref``, ``var_ref``, ``var_sum_ref``), then the path
+    tracer's and the light tracer's parts of ``sampling`` (hybrid, vpl; ``pt``, ``var_pt``, ``lt``,
+    ``var_lt``, ``var_sum_lt``), its integrator and the storm."""
+    from types import SimpleNamespace
+
     from groundtruth.backend import use_variant
     from groundtruth.estimators.light_tracing import near_distance
     use_variant(variant)
     storm, vol = _setup(tiny_scene, {"cloud.kappa": 1.0})
     near = near_distance(storm.scene.camera.position, vol.lo, vol.hi)
-    ref, var_ref, _ = _path_traced(storm, vol, 1024, 3, max_depth=depth)
+    ref, var_ref, var_sum_ref = _path_traced_renders(storm, vol, 512, 6, 3, max_depth=depth)
     pt, var_pt, integ = _path_traced(storm, vol, 512, 4, max_depth=depth, sampling=sampling, options={"near": near})
-    lt, var_lt = _light_traced(integ, storm, 50_000, 8, 21, max_depth=depth, partition=True, near=near)
-    return ref, var_ref, pt, var_pt, lt, var_lt, integ, storm
+    lt, var_lt, var_sum_lt = _light_traced(integ, storm, 50_000, 8, 21, max_depth=depth, partition=True, near=near)
+    return SimpleNamespace(ref=ref, var_ref=var_ref, var_sum_ref=var_sum_ref, pt=pt, var_pt=var_pt, lt=lt,
+                           var_lt=var_lt, var_sum_lt=var_sum_lt, integ=integ, storm=storm)
 
 
 def test_pinhole_projection_inverts_the_camera_rays(mitsuba_variant, tiny_scene):
@@ -92,7 +115,7 @@ def test_light_tracing_single_scattering_matches_the_path_tracer(mitsuba_variant
     use_variant(mitsuba_variant)
     storm, vol = _setup(tiny_scene, {"air.density": 0.0})
     ref, var_ref, integ = _path_traced(storm, vol, 1024, 3, max_depth=2)
-    test, var = _light_traced(integ, storm, 100_000, 8, 11, max_depth=2, partition=False)
+    test, var, _ = _light_traced(integ, storm, 100_000, 8, 11, max_depth=2, partition=False)
     # Where a source lies in a pixel's footprint the path tracer's estimate (the footprint average of a 1/h
     # singularity) has an infinite variance: the sum of two such pixels was 11.5 and 3.9 with two seeds,
     # the photons' 7.5 and 7.4. The test keeps the pixels more than 2 px from every source.
@@ -109,9 +132,10 @@ def test_hybrid_matches_the_path_tracer(mitsuba_variant, tiny_scene, depth):
     """The hybrid (the path tracer's all-air and near-eye paths plus the photons' paths through the cloud)
     against the product path tracer, every path, cloud and air, on a cloud thin enough (κ = 1 km⁻¹) for
     the path tracer to converge: any path counted twice or missed shows here."""
-    ref, var_ref, pt, var_pt, lt, var_lt, _, _ = thin_cloud_parts(mitsuba_variant, tiny_scene, depth, "hybrid")
-    assert lt.sum() > 0.02 * pt.sum()  # the photons carry a real share (measured at 32×24: 6.7 %)
-    assert_same_mean(ref, pt + lt, var_pt + var_lt, var_ref)
+    p = thin_cloud_parts(mitsuba_variant, tiny_scene, depth, "hybrid")
+    assert p.lt.sum() > 0.02 * p.pt.sum()  # the photons carry a real share (measured at 32×24: 6.7 %)
+    assert_same_mean(p.ref, p.pt + p.lt, p.var_pt + p.var_lt, p.var_ref,
+                     var_sum=p.var_pt.sum() + p.var_sum_lt + p.var_sum_ref)
 
 
 def test_directed_sampling_matches_the_product_sampler(mitsuba_variant, tiny_scene):

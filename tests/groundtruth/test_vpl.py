@@ -7,15 +7,14 @@ import pytest
 import scene
 
 from ..stats import assert_same_mean
-from .test_light_tracing import _path_traced, _setup, thin_cloud_parts
+from .test_light_tracing import _path_traced, _setup, batch_stats, thin_cloud_parts
 
 
 def _gathered(integ, storm, photons, seed, *, max_depth, width=16, height=12):
-    from groundtruth.estimators.vpl import add_gathered
-    zero = np.zeros((height, width, 3))
-    mean, m2 = add_gathered(integ, storm.scene.camera, width, height, photons, seed, zero, zero, 1,
-                            max_depth=max_depth)
-    return mean, m2 - mean * mean
+    """The gather's image, its per-pixel variance and its image sum's (:func:`.test_light_tracing.batch_stats`)."""
+    from groundtruth.estimators.vpl import gathered_batches
+    return batch_stats(np.stack(gathered_batches(integ, storm.scene.camera, width, height, photons, seed,
+                                                 max_depth=max_depth)))
 
 
 def test_gather_is_the_double_scattering_the_path_tracer_gives_away(mitsuba_variant, tiny_scene):
@@ -29,9 +28,9 @@ def test_gather_is_the_double_scattering_the_path_tracer_gives_away(mitsuba_vari
     two, var_two, _ = _path_traced(storm, vol, 2048, 1, max_depth=3)
     one, _, _ = _path_traced(storm, vol, 256, 2, max_depth=2)
     pt, var_pt, integ = _path_traced(storm, vol, 1024, 3, max_depth=3, sampling="vpl", options={"near": 1.0})
-    g, var_g = _gathered(integ, storm, 16000, 5, max_depth=3)
+    g, var_g, var_sum_g = _gathered(integ, storm, 16000, 5, max_depth=3)
     assert g.sum() > 0.3 * one.sum()  # measured: 0.70 of single scattering
-    assert_same_mean(two, pt + g, var_pt + var_g, var_two)
+    assert_same_mean(two, pt + g, var_pt + var_g, var_two, var_sum=var_pt.sum() + var_sum_g + var_two.sum())
 
 
 @pytest.mark.parametrize("depth", [3, -1])
@@ -39,10 +38,11 @@ def test_vpl_matches_the_path_tracer(mitsuba_variant, tiny_scene, depth):
     """The vpl estimator (its path tracer, the light tracer and the gather) against the product path tracer,
     cloud and air, on a cloud thin enough (κ = 1 km⁻¹) for the path tracer to converge: a path counted
     twice or missed by the partition shows here."""
-    ref, var_ref, pt, var_pt, lt, var_lt, integ, storm = thin_cloud_parts(mitsuba_variant, tiny_scene, depth, "vpl")
-    g, var_g = _gathered(integ, storm, 8000, 31, max_depth=depth)
-    assert g.sum() > 0.05 * ref.sum()  # the gather carries a real share (measured: 20 % at depth 3)
-    assert_same_mean(ref, pt + lt + g, var_pt + var_lt + var_g, var_ref)
+    p = thin_cloud_parts(mitsuba_variant, tiny_scene, depth, "vpl")
+    g, var_g, var_sum_g = _gathered(p.integ, p.storm, 8000, 31, max_depth=depth)
+    assert g.sum() > 0.05 * p.ref.sum()  # the gather carries a real share (measured: 20 % at depth 3)
+    assert_same_mean(p.ref, p.pt + p.lt + g, p.var_pt + p.var_lt + var_g, p.var_ref,
+                     var_sum=p.var_pt.sum() + p.var_sum_lt + var_sum_g + p.var_sum_ref)
 
 
 def test_vpl_photons_is_validated():
