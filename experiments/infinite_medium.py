@@ -96,10 +96,11 @@ def _face_scenes(storm, eye, est: Estimator, face: int, spp: int):
                 d["integrator"]["nested"]["rr_depth"] = int(est.rr_depth)
             out.append((mi.load_dict(d), None, cam))
         else:
-            from groundtruth.equiangular import equiangular_scene
+            from groundtruth.equiangular import equiangular_scene, scene_options
+            opts = {**scene_options(storm, None, est.sampling, eye=cam.position, lights_pos=pos), **est.options()}
             out.append((*equiangular_scene(storm, None, scattering="multiple", width=face, height=face, spp=spp,
                                            lights_pos=pos, lights_power=intensity, camera=cam,
-                                           sampling=est.sampling, options=est.options(), max_depth=est.max_depth),
+                                           sampling=est.sampling, options=opts, max_depth=est.max_depth),
                         cam))
     return out
 

@@ -42,13 +42,19 @@ def make_integrator(props=None) -> PathTracer:
     return ESTIMATORS[sampling](props)
 
 
-def scene_options(storm: Storm, volume: CloudVolume | None, sampling: str) -> dict:
+def scene_options(storm: Storm, volume: CloudVolume | None, sampling: str, *, eye=None, lights_pos=None) -> dict:
     """The properties the estimator ``sampling`` takes from the scene: the split distance D (``near``, km;
-    :func:`~.estimators.light_tracing.near_distance`) of those that trace photons from the lights."""
+    :func:`~.estimators.light_tracing.near_distance`) of those that trace photons from the lights, half the
+    distance from the eye (``eye``, default the storm's camera) to the cloud's box, or without a cloud to the
+    box of the point lights (``lights_pos``, default the storm's sources)."""
     from .estimators.light_tracing import near_distance
     if not issubclass(ESTIMATORS.get(sampling, PathTracer), HybridIntegrator):
         return {}
-    return {"near": near_distance(storm.scene.camera.position, volume.lo, volume.hi) if volume is not None else 0.0}
+    eye = storm.scene.camera.position if eye is None else eye
+    if volume is not None:
+        return {"near": near_distance(eye, volume.lo, volume.hi)}
+    pos = np.asarray(storm.sources.position if lights_pos is None else lights_pos, dtype=np.float64).reshape(-1, 3)
+    return {"near": near_distance(eye, pos.min(axis=0), pos.max(axis=0)) if len(pos) else 0.0}
 
 
 def equiangular_scene(storm: Storm, volume: CloudVolume | None, *, scattering: str = "single", width: int,

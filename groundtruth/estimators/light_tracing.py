@@ -219,7 +219,8 @@ LT_BATCHES = 8
 
 
 def near_distance(eye, lo, hi) -> float:
-    """The hybrid's split distance D, km: half the distance from the eye to the cloud's box [lo, hi].
+    """The hybrid's split distance D, km: half the distance from the eye to the box [lo, hi] (the cloud's, or
+    without a cloud the point lights').
 
     A light-traced vertex at distance r from the eye weighs 1/r², whose second moment over the air near
     the eye, ∫ r⁻⁴ r² dr, diverges: the paths whose first vertex from the eye lies within D are the path
