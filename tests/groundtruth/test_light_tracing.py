@@ -53,8 +53,8 @@ def _path_traced_renders(storm, vol, spp, renders, seed, **kw):
     return mean, var, max(float(var.sum()), float(spread))
 
 
-def thin_cloud_parts(variant, tiny_scene, depth, sampling):
-    """On tiny with a cloud thin enough (κ = 1 km⁻¹) for the path tracer to converge: the product path
+def thin_cloud_parts(variant, tiny_scene, depth, sampling, overrides=None):
+    """On tiny (with ``overrides``) and a cloud thin enough (κ = 1 km⁻¹) for the path tracer to converge: the product path
     tracer's image, variance and image-sum variance (``ref``, ``var_ref``, ``var_sum_ref``), then the path
     tracer's and the light tracer's parts of ``sampling`` (hybrid, vpl; ``pt``, ``var_pt``, ``lt``,
     ``var_lt``, ``var_sum_lt``), its integrator and the storm."""
@@ -63,7 +63,7 @@ def thin_cloud_parts(variant, tiny_scene, depth, sampling):
     from groundtruth.backend import use_variant
     from groundtruth.estimators.light_tracing import near_distance
     use_variant(variant)
-    storm, vol = _setup(tiny_scene, {"cloud.kappa": 1.0})
+    storm, vol = _setup(tiny_scene, {"cloud.kappa": 1.0, **(overrides or {})})
     near = near_distance(storm.scene.camera.position, vol.lo, vol.hi)
     ref, var_ref, var_sum_ref = _path_traced_renders(storm, vol, 512, 6, 3, max_depth=depth)
     pt, var_pt, integ = _path_traced(storm, vol, 512, 4, max_depth=depth, sampling=sampling, options={"near": near})

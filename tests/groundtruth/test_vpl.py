@@ -45,6 +45,25 @@ def test_vpl_matches_the_path_tracer(mitsuba_variant, tiny_scene, depth):
                      var_sum=p.var_pt.sum() + p.var_sum_lt + var_sum_g + p.var_sum_ref)
 
 
+GROUND = {"ground.enabled": True, "ground.albedo": [0.3, 0.2, 0.1], "ground.extent": 50.0,
+          "camera.look_at": [0.0, 0.0, 1.2]}
+SUNSET = {"atmosphere.bounded": True, "atmosphere.top": 8.0, "atmosphere.extent": 60.0,
+          "atmosphere.sky_radiance": [0.02, 0.04, 0.08], "sun.enabled": True, "sun.elevation_deg": 10.0,
+          "sun.azimuth_deg": 60.0}
+
+
+@pytest.mark.parametrize("over", [GROUND, {**GROUND, **SUNSET}], ids=["ground", "sunset-over-ground"])
+def test_vpl_matches_the_path_tracer_over_the_ground_and_at_sunset(mitsuba_variant, tiny_scene, over):
+    """As above at every order, with the ground (its hits are virtual lights; the pairs end on it) and with
+    the bounded air, the sun and the sky (the path tracer keeps their paths whole; the pairs end at the air's
+    box)."""
+    p = thin_cloud_parts(mitsuba_variant, tiny_scene, -1, "vpl", over)
+    g, var_g, var_sum_g = _gathered(p.integ, p.storm, 8000, 31, max_depth=-1)
+    assert g.sum() > 0.2 * p.ref.sum()  # measured: 0.50 over the ground, 0.46 at sunset
+    assert_same_mean(p.ref, p.pt + p.lt + g, p.var_pt + p.var_lt + var_g, p.var_ref,
+                     var_sum=p.var_pt.sum() + p.var_sum_lt + var_sum_g + p.var_sum_ref)
+
+
 def test_vpl_photons_is_validated():
     with pytest.raises(scene.SceneError, match="vpl_photons"):
         scene.ReferenceSettings(vpl_photons=4)
