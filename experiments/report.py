@@ -331,12 +331,14 @@ def _reference_checks(results: Path) -> str:
     """The multiple-scattering reference against exact answers (docs/multiple-scattering.md): the fluence
     around a point source in grey air, the white furnace, and the estimators' convergence."""
     parts = []
-    d = _load(results / "infinite-medium" / "infinite-medium.json")
-    if d:
+    for f in sorted(results.glob("infinite-medium/**/infinite-medium.json")):
+        d = _load(f)
+        if not d:
+            continue
         rows = [[r["name"], r["albedo"], r["distance_mfp"], r["ratio"], r["ratio_se"], r["z"], r["median_ratio"],
                  r["max_over_median"], r["seconds"]] for r in d["rows"]]
-        parts.append("<h3>Point source in grey air: collided fluence against Case &amp; Zweifel's exact value</h3>"
-                     "<p>1 is exact; the error is the spread of the passes.</p>"
+        parts.append("<h3>Point source in grey air: collided fluence against Case &amp; Zweifel's exact value, "
+                     "one run</h3><p>1 is exact; the error is the spread of the passes.</p>"
                      + _table(["estimator", "albedo", "distance (mfp)", "mean / exact", "± (1σ)", "z",
                                "median pass / exact", "largest / median pass", "s"], rows) + _cmd(d))
     for f in sorted((results / "furnace").glob("*/furnace.json")):

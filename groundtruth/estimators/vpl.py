@@ -294,6 +294,7 @@ def _camera_rays(med, splat: PinholeSplat, seed: int):
     d = dr.normalize(mi.Vector3f(splat.f) + sx * mi.Vector3f(splat.r) + sy * mi.Vector3f(splat.u))
     o = mi.Point3f(splat.eye)
     t_end = dr.minimum(dr.minimum(med.first_occupied(o, d), med.ground_t(o, d)), med.air_exit(o, d))
+    t_end = dr.minimum(t_end, dr.full(mi.Float, dr.inf, w * h))  # one per ray, also where no bound depends on it
     dr.eval(d, t_end)
     return o, d, t_end
 

@@ -54,10 +54,10 @@ def _path_traced_renders(storm, vol, spp, renders, seed, **kw):
 
 
 def thin_cloud_parts(variant, tiny_scene, depth, sampling, overrides=None):
-    """On tiny (with ``overrides``) and a cloud thin enough (κ = 1 km⁻¹) for the path tracer to converge: the product path
-    tracer's image, variance and image-sum variance (``ref``, ``var_ref``, ``var_sum_ref``), then the path
-    tracer's and the light tracer's parts of ``sampling`` (hybrid, vpl; ``pt``, ``var_pt``, ``lt``,
-    ``var_lt``, ``var_sum_lt``), its integrator and the storm."""
+    """On tiny (with ``overrides``) and a cloud thin enough (κ = 1 km⁻¹) for the path tracer to converge: the
+    product path tracer's image, variance and image-sum variance (``ref``, ``var_ref``, ``var_sum_ref``),
+    then the path tracer's and the light tracer's parts of ``sampling`` (hybrid, vpl; ``pt``, ``var_pt``,
+    ``lt``, ``var_lt``, ``var_sum_lt``), its integrator and the storm."""
     from types import SimpleNamespace
 
     from groundtruth.backend import use_variant

@@ -64,6 +64,21 @@ def test_vpl_matches_the_path_tracer_over_the_ground_and_at_sunset(mitsuba_varia
                      var_sum=p.var_pt.sum() + p.var_sum_lt + var_sum_g + p.var_sum_ref)
 
 
+def test_the_lights_drawn_in_chunks_are_the_lights_drawn_at_once(mitsuba_variant, tiny_scene, monkeypatch):
+    """The light draw holds DRAW_BOUNDS ray–light bounds at a time; in chunks of one ray it gives the same
+    image, also without a cloud, the ground or a bounded air (where no ray's segment end depends on it)."""
+    from groundtruth.backend import use_variant
+    from groundtruth.estimators import vpl
+    use_variant(mitsuba_variant)
+    storm, vol = _setup(tiny_scene, {"cloud.generator": "none"})
+    _, _, integ = _path_traced(storm, vol, 4, 3, max_depth=-1, sampling="vpl", options={"near": 1.0})
+    at_once = np.stack(vpl.gathered_batches(integ, storm.scene.camera, 16, 12, 2000, 5, max_depth=-1))
+    monkeypatch.setattr(vpl, "DRAW_BOUNDS", 1)
+    chunked = np.stack(vpl.gathered_batches(integ, storm.scene.camera, 16, 12, 2000, 5, max_depth=-1))
+    assert at_once.sum() > 0
+    np.testing.assert_allclose(chunked, at_once, rtol=1e-6)
+
+
 def test_vpl_photons_is_validated():
     with pytest.raises(scene.SceneError, match="vpl_photons"):
         scene.ReferenceSettings(vpl_photons=4)
