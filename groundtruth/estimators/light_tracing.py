@@ -118,14 +118,7 @@ def _trace(integ, splat, n_photons, seed, max_depth, partition, near):
     act = mi.Bool(True)
     while act:
         act &= depth + 2 <= limit
-        t, w_null, surf, act = med.next_vertex(o, d, sampler, act, med.ground_t(o, d), med.air_exit(o, d))
-        x = o + t * d
-        if dr.hint(med.has_ground, mode="scalar"):
-            x = med.onto_ground(x, surf)
-        vol = act & ~surf
-        sig_t = mi.Color3f(med.sig_t_air)
-        if dr.hint(med.has_cloud, mode="scalar"):
-            sig_t += med.kappa * med.rho(x, vol)
+        t, w_null, surf, act, x, vol, sig_t = _collide(med, o, d, sampler, act)
         seen = _seen(splat, med, x, act, near)
         if dr.hint(partition and integ.gathers, mode="scalar"):
             seen &= ~_gathered(med, splat, x, d, t, depth, surf, near, seen)
@@ -146,6 +139,20 @@ def _emit(lights, sampler):
     o = dr.gather(mi.Point3f, lights.pos, k)
     d = mi.warp.square_to_uniform_sphere(sampler.next_2d())
     return o, d, 4.0 * math.pi * dr.gather(mi.Color3f, lights.power, k) / pmf
+
+
+def _collide(med, o, d, sampler, act):
+    """A photon's next vertex from o along d (:meth:`~.shared.Medium.next_vertex`, snapped onto the ground
+    where it hits it): (t, w_null, on the ground, still active, x, a volume vertex, σ_t at x in km⁻¹)."""
+    t, w_null, surf, act = med.next_vertex(o, d, sampler, act, med.ground_t(o, d), med.air_exit(o, d))
+    x = o + t * d
+    if med.has_ground:
+        x = med.onto_ground(x, surf)
+    vol = act & ~surf
+    sig_t = mi.Color3f(med.sig_t_air)
+    if med.has_cloud:
+        sig_t += med.kappa * med.rho(x, vol)
+    return t, w_null, surf, act, x, vol, sig_t
 
 
 def _seen(splat, med, x, act, near):

@@ -48,7 +48,7 @@ import numpy as np
 from scene.camera import CameraSpec
 
 from .hybrid import HybridIntegrator
-from .light_tracing import LT_BATCHES, PinholeSplat, _emit, add_batches
+from .light_tracing import LT_BATCHES, PinholeSplat, _collide, _emit, add_batches
 from .shared import INV_PI, roulette
 
 
@@ -143,14 +143,7 @@ def _walk(integ, store: _LightStore, n_photons: int, seed: int, max_depth: int):
     act = mi.Bool(True)
     while act:
         act &= m + 2 <= limit
-        t, w_null, surf, act = med.next_vertex(o, d, sampler, act, med.ground_t(o, d), med.air_exit(o, d))
-        x = o + t * d
-        if dr.hint(med.has_ground, mode="scalar"):
-            x = med.onto_ground(x, surf)
-        vol = act & ~surf
-        sig_t = mi.Color3f(med.sig_t_air)
-        if dr.hint(med.has_cloud, mode="scalar"):
-            sig_t += med.kappa * med.rho(x, vol)
+        t, w_null, surf, act, x, vol, sig_t = _collide(med, o, d, sampler, act)
         weight = power * beta * w_null * dr.select(surf, 1.0, dr.rcp(dr.mean(sig_t)))
         store.add(x, d, weight, surf, photon, m, act & (med.first_occupied(x, d, act) > 0.0))
         _, sig_s, sc = med.scattering(x, 0.0, vol)
