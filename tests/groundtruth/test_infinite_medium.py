@@ -17,10 +17,15 @@ def test_small_albedo_is_single_scattering(r):
     assert collided_fluence(r, c) / single_scattered_fluence(r, c) == pytest.approx(1.0, abs=5e-4)
 
 
-@pytest.mark.parametrize("c", [0.5, 0.9])
+@pytest.mark.parametrize("c", [0.5, 0.9, 0.99, 0.999])
 def test_collided_energy_is_absorbed_power(c):
-    """Absorption takes all the source's power: (1 − c) ∫ φ dV = 1, so ∫ φ_c dV = c / (1 − c)."""
-    e = integrate.quad(lambda r: 4 * math.pi * r * r * collided_fluence(r, c), 1e-6, 200.0, limit=400)[0]
+    """Absorption takes all the source's power: (1 − c) ∫ φ dV = 1, so ∫ φ_c dV = c / (1 − c). Near c = 1
+    the fluence reaches far (its diffusion length is about 1 / √(3 (1 − c)) mean free paths), so the
+    integral runs in pieces out to 60 diffusion lengths."""
+    far = 60.0 / math.sqrt(3.0 * (1.0 - c))
+    edges = [1e-6] + [e for e in (1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0) if e < far] + [far]
+    e = sum(integrate.quad(lambda r: 4 * math.pi * r * r * collided_fluence(r, c), a, b, limit=400)[0]
+            for a, b in zip(edges[:-1], edges[1:]))
     assert e == pytest.approx(c / (1 - c), rel=1e-6)
 
 
