@@ -374,9 +374,9 @@ class ReferenceSettings:
     the variance, not the mean. Its gather costs lights × pixels."""
     ms_estimator: str = "equiangular.hybrid"
     """The multiple-scattering reference a comparison (``compare``, ``figures``) renders beside its
-    single-scattering one (always 'equiangular.product'): one of :data:`MS_ESTIMATORS`. Not 'vpl' yet: it is
-    the faster on fig5 (results/convergence), but it reads below the exact fluence in grey air at albedo
-    0.999 (results/infinite-medium/vpl-0.999-seed1), a deviation not yet explained."""
+    single-scattering one (always 'equiangular.product'): one of :data:`MS_ESTIMATORS`. It stays the hybrid
+    while the path tracer that the hybrid and 'vpl' share (directed sampling) reads below the exact fluence
+    in grey air at high albedo (results/infinite-medium/directed-0.999-seed1, vpl-0.999-seed1)."""
     image_kernel: ImageKernelSettings = field(default_factory=ImageKernelSettings)
     """How a comparison filters its multiple-scattering reference."""
 
