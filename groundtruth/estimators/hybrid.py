@@ -90,9 +90,9 @@ class HybridIntegrator(DirectedIntegrator):
 
     def _share(self, o, d, t, x, cos, val, ok, tg, labels):
         """This tracer's part of the point lights' σ_s p at x = o + t d: none where another estimator has the
-        path (t_given < 0, or t < t_given and x at D or farther from the eye); else the whole where t < t_full, beyond it the
-        air's σ_s,air p_air alone on the paths still all air (``pure``), else none; the ground (an air
-        vertex, at tg) likewise."""
+        path (t_given < 0, or t < t_given and x at D or farther from the eye); else the whole where
+        t < t_full, beyond it the air's σ_s,air p_air alone on the paths still all air (``pure``), else none;
+        the ground (an air vertex, at tg) likewise."""
         t_full, pure, t_given, eye = labels
         val_air, _ = self.medium.scattering_parts(x, cos, ok)
         given = (t_given < 0.0) | ((t < t_given) & (dr.norm(x - eye) >= self.near))

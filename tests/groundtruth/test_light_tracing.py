@@ -44,8 +44,7 @@ def batch_stats(imgs):
 def _path_traced_renders(storm, vol, spp, renders, seed, **kw):
     """The mean of ``renders`` independent path-traced images, its per-pixel variance and the variance of its
     image sum: the larger of the pixels' sum and the renders' spread (multiple scattering from point lights
-    is heavy-tailed: measured on the thin cloud, the spread of 1024-spp renders is 1.8× the per-pixel
-    estimate's standard deviation)."""
+    is heavy-tailed, so the renders' spread can exceed what the per-pixel variances say)."""
     runs = [_path_traced(storm, vol, spp, seed + i, **kw)[:2] for i in range(renders)]
     mean = np.mean([m for m, _ in runs], axis=0)
     var = np.sum([v for _, v in runs], axis=0) / renders**2
