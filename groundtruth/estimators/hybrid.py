@@ -60,7 +60,8 @@ class HybridIntegrator(DirectedIntegrator):
             x = o + t * d
             sig_t = self.medium.extinction(o, d, t, x, act)
             _, sig_s, sc = self.medium.scattering(x, 0.0, act)
-            wn, cos, weight, cloud = self.sample_component(x, d, sig_s, sc, sampler, act & ~surf, directed=True)
+            wn, cos, weight, cloud = self.sample_component(x, d, sig_s, sc, sampler, act & ~surf, directed=True,
+                                                           depth=depth)
             beta[act & ~surf] *= w_null * weight / dr.mean(sig_t)
             pure &= ~cloud
             t_full[act & (depth == 0)] = dr.select(t < self.near, dr.inf, 0.0)
@@ -101,13 +102,13 @@ class HybridIntegrator(DirectedIntegrator):
         g_scale = dr.select(~g_given & (pure | (tg < t_full)), 1.0, 0.0)
         return val, ok & dr.any(val > 0.0), g_scale
 
-    def sample_component(self, x, d, sig_s, sc, sampler, active, directed: bool):
+    def sample_component(self, x, d, sig_s, sc, sampler, active, directed: bool, depth=None):
         """A scattering component and a direction from it (a labelled vertex): (ω, cos θ, weight σ_s,comp
         p_comp / pdf per channel, cloud?).
 
         The cloud's lobe with probability p_c = σ̄_s,c / σ̄_s (weight σ_s,c / p_c: its phase cancels), else the
-        air's: its mixture phase, mixed with the light-directed density when ``directed`` (the light tracer's
-        walk is not), weight σ_s,air p_air / ((1 − p_c) pdf). Both weights are bounded."""
+        air's: its mixture phase, mixed with the light-directed density when ``directed`` at the path's vertex
+        ``depth`` (the light tracer's walk is not), weight σ_s,air p_air / ((1 − p_c) pdf). Both weights are bounded."""
         med = self.medium
         inv = dr.select(sig_s > 0, dr.rcp(sig_s), 0.0)
         p_c = dr.mean(sc * inv)
@@ -115,7 +116,7 @@ class HybridIntegrator(DirectedIntegrator):
         air = active & ~cloud
         sig_air = sig_s - sc
         if directed:
-            w, cos, pdf = self._sample_direction(x, d, sig_air, mi.Color3f(0.0), sampler, air)
+            w, cos, pdf = self._sample_direction(x, d, sig_air, mi.Color3f(0.0), sampler, air, depth)
         else:
             w, cos, pdf = med.sample_phase(d, sig_air, mi.Color3f(0.0), sampler, air)
         if med.has_cloud:

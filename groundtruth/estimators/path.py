@@ -66,8 +66,9 @@ class PathTracer(mi.SamplingIntegrator):
         """Single scattering along o + t d up to the ground (tg) or the air box (te), W km⁻² sr⁻¹."""
         raise NotImplementedError
 
-    def _sample_direction(self, x, d, sig_s, sc, sampler, active):
-        """The next direction at the volume vertex x: (ω, cos θ, pdf), from the mixture phase."""
+    def _sample_direction(self, x, d, sig_s, sc, sampler, active, depth):
+        """The next direction at the volume vertex x, the path's vertex ``depth`` (0 the eye's first):
+        (ω, cos θ, pdf), from the mixture phase."""
         return self.medium.sample_phase(d, sig_s, sc, sampler, active)
 
     def _begin(self, ray, sampler, active):
@@ -97,7 +98,7 @@ class PathTracer(mi.SamplingIntegrator):
             x = o + t * d
             sig_t = self.medium.extinction(o, d, t, x, act)
             _, sig_s, sc = self.medium.scattering(x, 0.0, act)
-            wn, cos, pdf = self._sample_direction(x, d, sig_s, sc, sampler, act)
+            wn, cos, pdf = self._sample_direction(x, d, sig_s, sc, sampler, act, depth)
             val, _, _ = self.medium.scattering(x, cos, act)
             beta[act & ~surf] *= w_null * val / (dr.mean(sig_t) * pdf)
             if dr.hint(self.medium.has_ground, mode="scalar"):
