@@ -37,9 +37,7 @@ error in mind, such as the fast path's, reads off."""
 class Estimator:
     """An equiangular estimator of all orders: ``sampling`` (product, directed, hybrid, vpl), ``rr_max`` (the
     roulette's survival cap; None: :data:`groundtruth.estimators.shared.RR_MAX_SURVIVAL`), the photons
-    ``photons_per_sample`` and ``vpl_photons`` (:class:`scene.ReferenceSettings`), ``directed_depth`` (the
-    vertices that mix in the light-directed density, :mod:`groundtruth.estimators.directed`; None: the
-    integrator's own), and ``kernel``: the
+    ``photons_per_sample`` and ``vpl_photons`` (:class:`scene.ReferenceSettings`), and ``kernel``: the
     image-space kernel estimate (:mod:`groundtruth.kernel_estimate`) from it and a single-scattering render
     of equal spp."""
 
@@ -47,7 +45,6 @@ class Estimator:
     rr_max: float | None = None
     photons_per_sample: float = _DEFAULT.photons_per_sample
     vpl_photons: int = _DEFAULT.vpl_photons
-    directed_depth: int | None = None
     kernel: bool = False
 
     @property
@@ -56,9 +53,7 @@ class Estimator:
                 + ("" if self.photons_per_sample == _DEFAULT.photons_per_sample
                    else f"-lt{self.photons_per_sample:g}")
                 + ("" if self.sampling != "vpl" or self.vpl_photons == _DEFAULT.vpl_photons
-                   else f"-vpl{self.vpl_photons}")
-                + ("" if self.directed_depth is None else f"-dd{self.directed_depth}")
-                + ("-kernel" if self.kernel else ""))
+                   else f"-vpl{self.vpl_photons}") + ("-kernel" if self.kernel else ""))
 
 
 @dataclass(frozen=True)
@@ -75,8 +70,6 @@ class Passes:
 def _scene(storm, vol, est: Estimator, width: int, height: int, spp: int, scattering: str = "multiple"):
     from groundtruth.equiangular import equiangular_scene, scene_options
     opts = {} if est.rr_max is None else {"rr_max": float(est.rr_max)}
-    if est.directed_depth is not None and scattering == "multiple":
-        opts["directed_depth"] = int(est.directed_depth)
     sampling = est.sampling if scattering == "multiple" else "product"
     opts.update(scene_options(storm, vol, sampling))
     return equiangular_scene(storm, vol, scattering=scattering, width=width, height=height, spp=spp,

@@ -15,12 +15,10 @@ from .common import out_dir, resolution, resolve, results_root, scene_arg, size_
 
 ESTIMATORS = ("hybrid", "hybrid-lt1", "hybrid-lt0.25", "hybrid-lt0.03", "hybrid-rr0.95", "hybrid-lt1-rr0.95",
               "product", "product-rr0.95", "directed", "hybrid-kernel", "hybrid-lt0.03-kernel", "product-kernel",
-              "directed-kernel", "vpl", "vpl-vpl1000", "vpl-vpl5000", "vpl-vpl10000", "vpl-lt0.3", "vpl-kernel",
-              "hybrid-dd1", "hybrid-dd1000", "vpl-dd1", "vpl-dd1000")
+              "directed-kernel", "vpl", "vpl-vpl1000", "vpl-vpl5000", "vpl-vpl10000", "vpl-lt0.3", "vpl-kernel")
 """The estimators by name: a sampling, ``-rr0.95`` for Mitsuba's survival cap, ``-ltX`` for the hybrid's X
 photons per camera sample (the default is ``reference.photons_per_sample``; ``vpl``: the hybrid with virtual
-point lights, ``reference.vpl_photons`` of them or ``-vplN``), ``-ddN`` for N vertices that mix in the
-light-directed density (:mod:`groundtruth.estimators.directed`), ``-kernel`` for the
+point lights, ``reference.vpl_photons`` of them or ``-vplN``), ``-kernel`` for the
 image-space kernel estimate made from it (:mod:`groundtruth.kernel_estimate`)."""
 
 
@@ -35,8 +33,6 @@ def _estimator(name: str, base: scene.ReferenceSettings):
             kw["kernel"] = True
         elif part.startswith("vpl"):
             kw["vpl_photons"] = int(part[3:])
-        elif part.startswith("dd"):
-            kw["directed_depth"] = int(part[2:])
         else:
             kw["rr_max" if part.startswith("rr") else "photons_per_sample"] = float(part[2:])
     return Estimator(sampling=sampling, **kw)

@@ -38,7 +38,8 @@ class HybridIntegrator(DirectedIntegrator):
 
     @dr.syntax
     def sample(self, scene, sampler, ray, medium=None, active=True):
-        """The walk of :class:`~.path.PathTracer` with labelled vertices (:meth:`sample_component`). The labels
+        """The walk of :class:`~.path.PathTracer` with labelled vertices (:meth:`sample_component`; the next
+        event's vertex is drawn apart from the path's, with its own labels, as in :mod:`.directed`). The labels
         so far: ``pure`` (every vertex air), ``t_full`` (the distance on the segment below which the whole
         σ_s p is this tracer's: D on the eye's segment, then ∞ if x₁ lies within D of the eye, else 0) and
         ``t_given`` (the distance on the segment below which the point-light share of a vertex at D or
@@ -51,23 +52,32 @@ class HybridIntegrator(DirectedIntegrator):
         pure = mi.Bool(True)
         t_full = mi.Float(self.near)
         t_given = mi.Float(0.0)
+        L[act] += self._estimate(o, d, sampler, act, self.medium.ground_t(o, d), self.medium.air_exit(o, d),
+                                 (t_full, pure, t_given, eye))
         while act:
-            tg = self.medium.ground_t(o, d)
-            te = self.medium.air_exit(o, d)
-            L[act] += beta * self._estimate(o, d, sampler, act, tg, te, (t_full, pure, t_given, eye))
             act &= depth + 3 <= limit
-            t, w_null, surf, act = self.medium.next_vertex(o, d, sampler, act, tg, te)
+            t, w_null, surf, act = self.medium.next_vertex(o, d, sampler, act, self.medium.ground_t(o, d),
+                                                           self.medium.air_exit(o, d))
             x = o + t * d
-            sig_t = self.medium.extinction(o, d, t, x, act)
+            f = w_null / dr.mean(self.medium.extinction(o, d, t, x, act))
             _, sig_s, sc = self.medium.scattering(x, 0.0, act)
-            wn, cos, weight, cloud = self.sample_component(x, d, sig_s, sc, sampler, act & ~surf, directed=True,
-                                                           depth=depth)
-            beta[act & ~surf] *= w_null * weight / dr.mean(sig_t)
-            pure &= ~cloud
+            vol = act & ~surf
+            wn, _, weight, cloud = self.sample_component(x, d, sig_s, sc, sampler, vol, directed=False)
+            we, _, weight_e, cloud_e = self.sample_component(x, d, sig_s, sc, sampler, vol, directed=True)
+            beta_e = beta * f * weight_e
+            beta[vol] *= f * weight
             t_full[act & (depth == 0)] = dr.select(t < self.near, dr.inf, 0.0)
             if dr.hint(self.medium.has_ground, mode="scalar"):
                 x = self.medium.onto_ground(x, surf)
                 wn, beta = self.medium.bounce(wn, beta, w_null, surf, sampler)
+                we[surf] = wn
+                beta_e[surf] = beta
+            labels_e = (t_full, pure & ~cloud_e, self._given_away(depth, eye, o, d, t, x, we, surf, t_given, act),
+                        eye)
+            ev = act & dr.any(beta_e > 0.0)  # a direction left out (directed.SIN_ALPHA_MIN) has no estimate
+            L[ev] += beta_e * self._estimate(x, we, sampler, ev, self.medium.ground_t(x, we),
+                                             self.medium.air_exit(x, we), labels_e)
+            pure &= ~cloud
             t_given[act] = self._given_away(depth, eye, o, d, t, x, wn, surf, t_given, act)
             if dr.hint(not (self.medium.has_sun or self.medium.has_sky), mode="scalar"):
                 # nothing of this path is left for this tracer
@@ -102,21 +112,23 @@ class HybridIntegrator(DirectedIntegrator):
         g_scale = dr.select(~g_given & (pure | (tg < t_full)), 1.0, 0.0)
         return val, ok & dr.any(val > 0.0), g_scale
 
-    def sample_component(self, x, d, sig_s, sc, sampler, active, directed: bool, depth=None):
+    def sample_component(self, x, d, sig_s, sc, sampler, active, directed: bool):
         """A scattering component and a direction from it (a labelled vertex): (ω, cos θ, weight σ_s,comp
         p_comp / pdf per channel, cloud?).
 
         The cloud's lobe with probability p_c = σ̄_s,c / σ̄_s (weight σ_s,c / p_c: its phase cancels), else the
-        air's: its mixture phase, mixed with the light-directed density when ``directed`` at the path's vertex
-        ``depth`` (the light tracer's walk is not), weight σ_s,air p_air / ((1 − p_c) pdf). Both weights are bounded."""
+        air's: its mixture phase, mixed with the light-directed density when ``directed`` (a next event's
+        vertex; the path's own and the light tracer's are not), weight σ_s,air p_air / ((1 − p_c) pdf), 0 for a
+        direction within :data:`~.directed.SIN_ALPHA_MIN` of a light. Both weights are bounded."""
         med = self.medium
         inv = dr.select(sig_s > 0, dr.rcp(sig_s), 0.0)
         p_c = dr.mean(sc * inv)
         cloud = active & (sampler.next_1d(active) < p_c)
         air = active & ~cloud
         sig_air = sig_s - sc
+        clear = mi.Bool(True)
         if directed:
-            w, cos, pdf = self._sample_direction(x, d, sig_air, mi.Color3f(0.0), sampler, air, depth)
+            w, cos, pdf, clear = self._directed_direction(x, d, sig_air, mi.Color3f(0.0), sampler, air)
         else:
             w, cos, pdf = med.sample_phase(d, sig_air, mi.Color3f(0.0), sampler, air)
         if med.has_cloud:
@@ -128,4 +140,4 @@ class HybridIntegrator(DirectedIntegrator):
             cos[cloud] = cos_c
         val_air, _ = med.scattering_parts(x, cos, air)
         weight = dr.select(cloud, sc / dr.maximum(p_c, 1e-30), val_air / dr.maximum((1.0 - p_c) * pdf, 1e-30))
-        return w, cos, dr.select(active, weight, 0.0), cloud
+        return w, cos, dr.select(active & (cloud | clear), weight, 0.0), cloud

@@ -1,9 +1,11 @@
 """The path tracer every equiangular estimator runs: a camera path through the medium, one estimate per segment.
 
-Along a path segment o + t d the estimator (a subclass's :meth:`PathTracer._estimate`) adds single
-scattering from the lights; the path then continues from a real collision found by delta tracking
-(:meth:`~groundtruth.estimators.shared.Medium.collide`), its direction drawn by
-:meth:`PathTracer._sample_direction` (the mixture phase here), or from the ground by cosine sampling.
+Along the camera ray, and from every vertex along a direction of its own, the estimator (a subclass's
+:meth:`PathTracer._estimate`) adds single scattering from the lights; the path continues from a real
+collision found by delta tracking (:meth:`~groundtruth.estimators.shared.Medium.collide`), its direction
+drawn from the mixture phase, or from the ground by cosine sampling. :meth:`PathTracer._vertex_directions`
+draws both directions at a vertex: here they are one, a subclass may draw the next event's from another
+density (:mod:`.directed`) so that its weight never enters the path's throughput.
 Russian roulette after ``rr_depth`` vertices. ``max_depth`` means what it means for Mitsuba's ``volpath``:
 2 is single scattering, −1 unbounded. In a bounded atmosphere (paper Fig. 6e,f; :mod:`scene.atmosphere`)
 every segment ends at the ground or where it leaves the air box, and the camera sees the sky through the air.
@@ -66,10 +68,13 @@ class PathTracer(mi.SamplingIntegrator):
         """Single scattering along o + t d up to the ground (tg) or the air box (te), W km⁻² sr⁻¹."""
         raise NotImplementedError
 
-    def _sample_direction(self, x, d, sig_s, sc, sampler, active, depth):
-        """The next direction at the volume vertex x, the path's vertex ``depth`` (0 the eye's first):
-        (ω, cos θ, pdf), from the mixture phase."""
-        return self.medium.sample_phase(d, sig_s, sc, sampler, active)
+    def _vertex_directions(self, x, d, sig_s, sc, sampler, active):
+        """At the volume vertex x reached along d: (the path's next direction ω, its weight σ_s p / pdf, the
+        next event's direction ω', its weight) per channel, km⁻¹. Here both are one draw of the mixture phase."""
+        w, cos, pdf = self.medium.sample_phase(d, sig_s, sc, sampler, active)
+        val, _, _ = self.medium.scattering(x, cos, active)
+        weight = dr.select(active, val / pdf, 0.0)
+        return w, weight, w, weight
 
     def _begin(self, ray, sampler, active):
         """(o, d, L, still active, the vertex limit): the camera ray and, in a bounded atmosphere, the sky
@@ -87,23 +92,27 @@ class PathTracer(mi.SamplingIntegrator):
     @dr.syntax
     def sample(self, scene, sampler, ray, medium=None, active=True):
         o, d, L, act, limit = self._begin(ray, sampler, active)
+        L[act] += self._estimate(o, d, sampler, act, self.medium.ground_t(o, d), self.medium.air_exit(o, d))
         beta = mi.Color3f(1.0)
         depth = mi.UInt32(0)
         while act:
-            tg = self.medium.ground_t(o, d)  # once per segment: the estimate and the tracking both end there
-            te = self.medium.air_exit(o, d)
-            L[act] += beta * self._estimate(o, d, sampler, act, tg, te)
             act &= depth + 3 <= limit
-            t, w_null, surf, act = self.medium.next_vertex(o, d, sampler, act, tg, te)
+            t, w_null, surf, act = self.medium.next_vertex(o, d, sampler, act, self.medium.ground_t(o, d),
+                                                           self.medium.air_exit(o, d))
             x = o + t * d
-            sig_t = self.medium.extinction(o, d, t, x, act)
+            f = w_null / dr.mean(self.medium.extinction(o, d, t, x, act))
             _, sig_s, sc = self.medium.scattering(x, 0.0, act)
-            wn, cos, pdf = self._sample_direction(x, d, sig_s, sc, sampler, act, depth)
-            val, _, _ = self.medium.scattering(x, cos, act)
-            beta[act & ~surf] *= w_null * val / (dr.mean(sig_t) * pdf)
+            wn, weight, we, weight_e = self._vertex_directions(x, d, sig_s, sc, sampler, act & ~surf)
+            beta_e = beta * f * weight_e
+            beta[act & ~surf] *= f * weight
             if dr.hint(self.medium.has_ground, mode="scalar"):
                 x = self.medium.onto_ground(x, surf)
                 wn, beta = self.medium.bounce(wn, beta, w_null, surf, sampler)
+                we[surf] = wn
+                beta_e[surf] = beta
+            ev = act & dr.any(beta_e > 0.0)  # a direction left out (directed.SIN_ALPHA_MIN) has no estimate
+            L[ev] += beta_e * self._estimate(x, we, sampler, ev, self.medium.ground_t(x, we),
+                                             self.medium.air_exit(x, we))
             o[act] = x
             d[act] = wn
             depth[act] += 1
