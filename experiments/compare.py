@@ -3,7 +3,7 @@
 For each scattering mode the reference comes from the cache (``--render-reference``
 renders a missing one): single scattering with the equiangular integrator
 (what the paper computes), multiple scattering with ``--ms-estimator`` (the
-equiangular hybrid by default). With both modes, the multiple-scattering image
+equiangular vpl estimator by default). With both modes, the multiple-scattering image
 compared against is the image-space kernel estimate from the two references
 (:mod:`groundtruth.kernel_estimate`), its variance the noise the metrics
 subtract (its estimated bias is in the row's ``kernel`` record).

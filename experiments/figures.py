@@ -17,8 +17,8 @@
   (``results/impostors/fig5-720/``; run there if it is missing).
 
 Each scene row holds the fast path's image and the Mitsuba single-scattering
-(equiangular) and multiple-scattering (``--ms-estimator``, the equiangular hybrid
-by default) references at the figure's width, all tone-mapped with one exposure
+(equiangular) and multiple-scattering (``--ms-estimator``, the equiangular vpl
+estimator by default) references at the figure's width, all tone-mapped with one exposure
 (the single-scattering reference's). The multiple-scattering panel is the
 image-space kernel estimate from the two (:mod:`groundtruth.kernel_estimate`:
 single scattering as rendered, the higher orders filtered, its per-pixel error

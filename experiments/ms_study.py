@@ -224,7 +224,7 @@ def _timing(r, s: scene.Scene, storm, timing_width: int, repeats: int) -> dict:
 
 def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, spp_single: int, integrator: str,
         render_reference: bool, scene_ref: str, grid: bool, timing_width: int, repeats: int, force: bool,
-        device: str = "auto", glow_grid: bool = False, sampling: str = "product") -> dict:
+        device: str = "auto", glow_grid: bool = False, sampling: str = "vpl") -> dict:
     """The study (``study.json`` in ``out``; a finished one is returned unless ``force``)."""
     from fastpath.renderer import FastRenderer
     from groundtruth.reference import split_halves

@@ -372,11 +372,11 @@ class ReferenceSettings:
     """The ``vpl`` estimator's photons per pass, in [8, MAX_VPL_PHOTONS = 4194304], whose air vertices are its
     virtual point lights: like ``photons_per_sample``, it moves time between unbiased parts and changes
     the variance, not the mean. Its gather costs lights × pixels."""
-    ms_estimator: str = "equiangular.hybrid"
+    ms_estimator: str = "equiangular.vpl"
     """The multiple-scattering reference a comparison (``compare``, ``figures``) renders beside its
-    single-scattering one (always 'equiangular.product'): one of :data:`MS_ESTIMATORS`. It stays the hybrid
-    while the path tracer that the hybrid and 'vpl' share (directed sampling) reads below the exact fluence
-    in grey air at high albedo (results/infinite-medium/directed-0.999-seed1, vpl-0.999-seed1)."""
+    single-scattering one (always 'equiangular.product'): one of :data:`MS_ESTIMATORS`; 'vpl', the fastest to
+    a per-pixel error on fig5 (``convergence``, results/convergence/fig5-90-vpl) and exact in grey air
+    (results/infinite-medium/vpl-0.999-seed1)."""
     image_kernel: ImageKernelSettings = field(default_factory=ImageKernelSettings)
     """How a comparison filters its multiple-scattering reference."""
 

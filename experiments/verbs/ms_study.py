@@ -26,7 +26,7 @@ def add_options(sp) -> None:
     reference_options(sp, single=1024, multiple=256)
     sp.add_argument("--integrator", choices=("volpath", "equiangular"), default="equiangular",
                     help="the multiple-scattering reference's integrator")
-    sp.add_argument("--sampling", choices=("product", "directed", "hybrid", "vpl"), default="product",
+    sp.add_argument("--sampling", choices=("product", "directed", "hybrid", "vpl"), default="vpl",
                     help="the equiangular multiple-scattering reference's estimator (hybrid: light tracing "
                          "through the cloud, groundtruth.estimators.light_tracing; vpl: also the air's higher "
                          "orders from virtual point lights, groundtruth.estimators.vpl)")
