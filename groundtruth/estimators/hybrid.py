@@ -72,13 +72,13 @@ class HybridIntegrator(DirectedIntegrator):
                 wn, beta = self.medium.bounce(wn, beta, w_null, surf, sampler)
                 we[surf] = wn
                 beta_e[surf] = beta
-            labels_e = (t_full, pure & ~cloud_e, self._given_away(depth, eye, o, d, t, x, we, surf, t_given, act),
-                        eye)
+            given_e, given = self._given_away(depth, eye, o, d, t, x, (we, wn), surf, t_given, act)
+            labels_e = (t_full, pure & ~cloud_e, given_e, eye)
             ev = act & dr.any(beta_e > 0.0)  # a direction left out (directed.SIN_ALPHA_MIN) has no estimate
             L[ev] += beta_e * self._estimate(x, we, sampler, ev, self.medium.ground_t(x, we),
                                              self.medium.air_exit(x, we), labels_e)
             pure &= ~cloud
-            t_given[act] = self._given_away(depth, eye, o, d, t, x, wn, surf, t_given, act)
+            t_given[act] = given
             if dr.hint(not (self.medium.has_sun or self.medium.has_sky), mode="scalar"):
                 # nothing of this path is left for this tracer
                 act &= (t_given >= 0.0) & (pure | (t_full > 0.0))
@@ -94,10 +94,10 @@ class HybridIntegrator(DirectedIntegrator):
         return add_light_traced(self, camera, width, height, spp, seed, m1, m2, max_depth=self.max_depth,
                                 photons_per_sample=photons_per_sample)
 
-    def _given_away(self, depth, eye, o, d, t, x, wn, surf, t_given, active):
-        """The label ``t_given`` of the next segment (from x = o + t d along wn): 0, the hybrid gives nothing
-        of its share away (a subclass's partition does, :mod:`.vpl`)."""
-        return mi.Float(0.0)
+    def _given_away(self, depth, eye, o, d, t, x, ws, surf, t_given, active):
+        """The label ``t_given`` of each segment from x = o + t d along a direction of ``ws``: 0, the hybrid
+        gives nothing of its share away (a subclass's partition does, :mod:`.vpl`)."""
+        return tuple(mi.Float(0.0) for _ in ws)
 
     def _share(self, o, d, t, x, cos, val, ok, tg, labels):
         """This tracer's part of the point lights' σ_s p at x = o + t d: none where another estimator has the

@@ -66,16 +66,17 @@ class VplIntegrator(HybridIntegrator):
         return add_gathered(self, camera, width, height, vpl_photons, seed, m1, m2, spp,
                             max_depth=self.max_depth)
 
-    def _given_away(self, depth, eye, o, d, t, x, wn, surf, t_given, active):
-        """``t_given`` of the segment from x = o + t d along wn: at x₁ (depth 0) the distance to the first
-        occupied cell along wn where x₁ is a volume vertex reached through air alone, else 0; at x₂ (depth 1)
-        −1 where x₂ lies before that distance and at D or farther from the eye (the gather has the rest of
-        the path), else 0; later, unchanged."""
+    def _given_away(self, depth, eye, o, d, t, x, ws, surf, t_given, active):
+        """``t_given`` of each segment from x = o + t d along a direction of ``ws``: at x₁ (depth 0) the
+        distance to the first occupied cell along it where x₁ is a volume vertex reached through air alone,
+        else 0; at x₂ (depth 1) −1 where x₂ lies before that distance and at D or farther from the eye (the
+        gather has the rest of the path), else 0; later, unchanged."""
         med = self.medium
         first = active & ~surf & (t < med.first_occupied(o, d, active & (depth == 0)))
         second = active & (t_given > 0.0) & (t < t_given) & (dr.norm(x - eye) >= self.near)
-        return dr.select(depth == 0, dr.select(first, med.first_occupied(x, wn, first), 0.0),
-                         dr.select(depth == 1, dr.select(second, -1.0, 0.0), t_given))
+        later = dr.select(depth == 1, dr.select(second, -1.0, 0.0), t_given)
+        return tuple(dr.select(depth == 0, dr.select(first, med.first_occupied(x, w, first), 0.0), later)
+                     for w in ws)
 
 
 class VirtualLights:

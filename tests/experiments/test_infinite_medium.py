@@ -101,6 +101,7 @@ def test_an_estimators_name_sets_its_photons_and_the_scene_the_rest():
 
 def test_directed_next_events_keep_the_exact_fluence_at_albedo_0999(mitsuba_variant, tiny_scene):
     """The light-directed density in the path's throughput made the variance infinite over ~1000 vertices
-    (docs/multiple-scattering.md, Finding 3; it read 0.97 of exact); as each vertex's next event it cannot."""
+    (docs/multiple-scattering.md, Finding 3); as each vertex's next event it cannot."""
     row = measure(tiny_scene, 0.999, 1.0, Estimator(sampling="directed"), face=8, spp=32, passes=16)
+    # measured 0.9987 ± 0.0048; the old path tracer 0.948 ± 0.0088 (z −5.9)
     assert abs(row["z"]) < 4.0 and row["ratio"] == pytest.approx(1.0, abs=0.015)
