@@ -222,6 +222,34 @@ def _timing(r, s: scene.Scene, storm, timing_width: int, repeats: int) -> dict:
     return timing
 
 
+def reference_machine_seconds(ref) -> float | None:
+    """The reference's render time on this machine: the sum of its pass clocks over the executor's workers,
+    which run their passes side by side on cores of their own (s; None where the sidecar lacks it)."""
+    wall = ref.sidecar.get("wall_time_s")
+    workers = int((ref.sidecar.get("executor") or {}).get("workers", 1))
+    return None if wall is None else float(wall) / max(1, workers)
+
+
+def time_to_error(rows: list[dict], noise: dict, ref_seconds: float | None, timing: dict) -> dict | None:
+    """What a user of the fast path asks: its frame time at its error against the multiple-scattering
+    reference, beside the time the reference itself needs for its noise alone to give that mean relative
+    error, T_ref · (floor / e)² by the 1/√t law (floor: the reference's own noise-only mean relative error,
+    split halves). The model is :data:`scene.settings.DEFAULT_MS_MODEL`; e is measured against the noisy
+    reference, so it is high by up to the floor, which shortens the reference's time (in its favour).
+    Times in s; the fast path's at the study's ``--timing-width``, cold (its solve included) and warm."""
+    from scene.settings import DEFAULT_MS_MODEL
+    row = next((r for r in rows if r.get("model") == DEFAULT_MS_MODEL), None)
+    floor = noise.get("multiple_mean_rel_error_floor")
+    if row is None or floor is None or ref_seconds is None:
+        return None
+    e = row["vs_multiple"]["mean_rel_error"]
+    t_ref = ref_seconds * (floor / e) ** 2
+    return {"model": DEFAULT_MS_MODEL, "mean_rel_error": e, "reference_floor": floor,
+            "reference_seconds": ref_seconds, "reference_seconds_to_error": t_ref,
+            "fast_path_first_frame_s": timing["diffusion_first_frame_s"], "fast_path_frame_s": timing["diffusion"],
+            "reference_over_fast_path_first_frame": t_ref / timing["diffusion_first_frame_s"]}
+
+
 def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, spp_single: int, integrator: str,
         render_reference: bool, scene_ref: str, grid: bool, timing_width: int, repeats: int, force: bool,
         device: str = "auto", glow_grid: bool = False, sampling: str = "vpl") -> dict:
@@ -248,18 +276,20 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
     best = min(rows[1:], key=lambda row: row["vs_multiple"]["rel_mse_debiased"]) if len(rows) > 1 else None
     best_glow = (min((row for row in rows if row["glow_ms"] and row["glow_ms"]["model"] == "octaves"),
                      key=lambda row: row["vs_multiple"]["mean_rel_error"]) if glow else None)
+    noise = {**_floor(m_ref, split_halves(refs["multiple"]), cloud),
+             "multiple_rel_mse": float(m_var.sum() / (m_ref ** 2).sum()),
+             "multiple_median_rel_std_error": float(np.median(np.sqrt(m_var.mean(-1)) /
+                                                              np.maximum(m_ref.mean(-1), 1e-30))),
+             "single_rel_mse": float(s_var.sum() / (s_ref ** 2).sum())}
+    timing["width"], timing["repeats"] = timing_width, repeats
     res = {"scene": s.name, "physical_hash": storm.physical_hash, "resolution": [width, height],
-           "references": {k: v.summary() for k, v in refs.items()},
-           "reference_noise": {**_floor(m_ref, split_halves(refs["multiple"]), cloud),
-                               "multiple_rel_mse": float(m_var.sum() / (m_ref ** 2).sum()),
-                               "multiple_median_rel_std_error": float(np.median(np.sqrt(m_var.mean(-1)) /
-                                                                                np.maximum(m_ref.mean(-1), 1e-30))),
-                               "single_rel_mse": float(s_var.sum() / (s_ref ** 2).sum())},
+           "references": {k: v.summary() for k, v in refs.items()}, "reference_noise": noise,
            "multiple_over_single_brightness": (m_ref.sum(axis=(0, 1)) / s_ref.sum(axis=(0, 1))).tolist(),
            "default": vars(OctaveSettings()).copy(), "rows": rows, "best_by_rel_mse_debiased": best,
            "best_by_mean_rel_error": min(rows, key=lambda row: row["vs_multiple"]["mean_rel_error"]),
            "best_glow_by_mean_rel_error": best_glow, "truncation_km": s.fastpath.truncation,
-           "timing": {"width": timing_width, "repeats": repeats, **timing},
+           "timing": timing,
+           "time_to_error": time_to_error(rows, noise, reference_machine_seconds(refs["multiple"]), timing),
            "command": "python -m " + " ".join(["experiments"] + sys.argv[1:]), "provenance": provenance()}
     out.mkdir(parents=True, exist_ok=True)
     write_json(path, res)
@@ -298,3 +328,9 @@ def _print_summary(s: scene.Scene, res: dict, rows: list, best_glow: dict | None
           f"{timing['transport_table_precompute_s']:.1f} s), {timing['diffusion']:.3f} s diffusion "
           f"(×{timing['ratio_diffusion_over_single']:.2f}; its solve once per lighting: "
           f"{timing['diffusion_solve_s']:.2f} s)", file=sys.stderr)
+    if res.get("time_to_error"):
+        t = res["time_to_error"]
+        print(f"{t['model']} at mean rel. error {t['mean_rel_error']:.3f}: first frame "
+              f"{t['fast_path_first_frame_s']:.2f} s at {timing_width} px; the reference needs "
+              f"{t['reference_seconds_to_error']:.1f} s for its noise alone to give that error "
+              f"(×{t['reference_over_fast_path_first_frame']:.0f})", file=sys.stderr)

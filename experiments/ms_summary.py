@@ -25,13 +25,11 @@ from scene.atomic import write_json
 
 from .provenance import provenance
 
-STUDIES = ("tiny-T15-32x24-65536spp-hybrid", "fig5-24x16-49152spp-hybrid", "fig6e-T15-45x30-4096spp-hybrid")
-"""The default studies: the lowest-noise reference of each of tiny, fig5 and the sunset, all three with the
-glow table's T = 15 km (``min_truncation_km`` of the ``ms-*`` fragments, as ``compare`` and ``figures``
-render them), each with the hybrid estimator (:mod:`groundtruth.estimators.light_tracing`: a lower noise floor per sample
-than the path tracer's). fig5's noise is in the air's own paths, so its study takes 24×16 pixels, where a
-floor low enough to rank the models is affordable. Each was resumed from the reference before it (the same
-seeds), whose study stays beside it. Their floors are each study's ``reference_noise`` and the summary's
+STUDIES = ("tiny-T15-32x24-16384spp-vpl", "fig5-T15-45x30-2048spp-vpl", "fig6e-T15-45x30-2048spp-vpl")
+"""The default studies: the stored multiple-scattering reference of each of tiny, fig5 and the sunset
+(:data:`experiments.regression.CASES`), all three with the glow table's T = 15 km (``min_truncation_km`` of
+the ``ms-*`` fragments, as ``compare`` and ``figures`` render them), each by the default estimator
+(:mod:`groundtruth.estimators.vpl`). Their floors are each study's ``reference_noise`` and the summary's
 (results/ms-study/, docs/method.md)."""
 
 

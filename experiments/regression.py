@@ -77,8 +77,8 @@ T15 = {"fastpath.truncation": 15.0}
 
 FIG5_STORED = {"air.haze_beta_550": 0.3, "strokes.0.start": [0.6, -0.4, 3.2]}
 """fig5 as its cases were stored: thick haze and the stroke in the tower's middle. Issue #30 cleared the
-preset's haze and moved its stroke to the tower's face so the lit cloud shows; the cases keep the scene
-their stored references were rendered from."""
+preset's haze and moved its stroke to the tower's face so the lit cloud shows; ``fig5-T15`` keeps the scene
+its stored reference was rendered from."""
 
 CASES = (
     Case("tiny", "tiny"),
@@ -86,17 +86,15 @@ CASES = (
     Case("fig5-T15", "fig5", {**FIG5_STORED, "fastpath.truncation": 15.0}, width=90, spp=1024, passes=16),
     Case("tiny-cloud-only", "tiny", {"air.density": 0.0}),
     # the references of ``ms-summary``'s three studies (experiments.ms_summary.STUDIES), multiple scattering
-    # with the passes kept, and the single-scattering references beside them in those studies
-    # (passes of 2048, 1024 and 64 spp: the first 16 of each are the earlier 32768-, 16384- and 1024-spp
-    # references' own, same seeds, so those renders were resumed, not redone)
-    Case("tiny-ms", "tiny", T15, width=32, spp=65536, passes=32, scattering="multiple", sampling="hybrid",
+    # by the default estimator (vpl) with the passes kept, and the single-scattering references beside them
+    Case("tiny-ms", "tiny", T15, width=32, spp=16384, passes=16, scattering="multiple", sampling="vpl",
          model="diffusion", keep_passes=True),
-    Case("fig5-ms", "fig5", {**FIG5_STORED, **T15}, width=24, spp=49152, passes=48, scattering="multiple", sampling="hybrid",
+    Case("fig5-ms", "fig5", T15, width=45, spp=2048, passes=16, scattering="multiple", sampling="vpl",
          model="diffusion", keep_passes=True),
-    Case("fig6e-ms", "fig6e", T15, width=45, spp=4096, passes=64, scattering="multiple", sampling="hybrid",
+    Case("fig6e-ms", "fig6e", T15, width=45, spp=2048, passes=16, scattering="multiple", sampling="vpl",
          model="diffusion", keep_passes=True),
     Case("tiny-ms-single", "tiny", T15, width=32, spp=4096),
-    Case("fig5-ms-single", "fig5", {**FIG5_STORED, **T15}, width=24, spp=1024),
+    Case("fig5-ms-single", "fig5", T15, width=45, spp=1024),
     Case("fig6e-ms-single", "fig6e", T15, width=45, spp=1024),
 )
 """The stored cases: the paper's settings on tiny; the untruncated glow (T = 15 km), where the fast path

@@ -114,6 +114,12 @@ def test_ms_study_measures_the_models_against_its_reference(tmp_path):
     assert res["timing"]["transport_table_precompute_s"] > 0 and res["timing"]["ratio_transport_over_single"] > 0
     assert res["timing"]["diffusion_solve_s"] > 0 and res["timing"]["ratio_diffusion_over_single"] > 0
     assert res["truncation_km"] == 6.0 and (tmp_path / "s" / "scene.toml").is_file()
+    # the default model's time to its error against the reference's time to the same error by its noise alone
+    tte, floor = res["time_to_error"], res["reference_noise"]["multiple_mean_rel_error_floor"]
+    assert tte["model"] == "diffusion" and tte["mean_rel_error"] == res["rows"][4]["vs_multiple"]["mean_rel_error"]
+    assert tte["reference_seconds"] > 0 and tte["fast_path_first_frame_s"] == res["timing"]["diffusion_first_frame_s"]
+    assert tte["reference_seconds_to_error"] == pytest.approx(
+        tte["reference_seconds"] * (floor / tte["mean_rel_error"]) ** 2, rel=1e-12)
 
 
 def test_animate_renders_the_camera_path_and_resumes(tmp_path):
