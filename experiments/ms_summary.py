@@ -25,7 +25,7 @@ from scene.atomic import write_json
 
 from .provenance import provenance
 
-STUDIES = ("tiny-T15-32x24-16384spp-vpl", "fig5-T15-45x30-2048spp-vpl", "fig6e-T15-45x30-2048spp-vpl")
+STUDIES = ("tiny-T15-32x24-32768spp-vpl", "fig5-T15-45x30-4096spp-vpl", "fig6e-T15-45x30-2048spp-vpl")
 """The default studies: the stored multiple-scattering reference of each of tiny, fig5 and the sunset
 (:data:`experiments.regression.CASES`), all three with the glow table's T = 15 km (``min_truncation_km`` of
 the ``ms-*`` fragments, as ``compare`` and ``figures`` render them), each by the default estimator

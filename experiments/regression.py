@@ -87,9 +87,9 @@ CASES = (
     Case("tiny-cloud-only", "tiny", {"air.density": 0.0}),
     # the references of ``ms-summary``'s three studies (experiments.ms_summary.STUDIES), multiple scattering
     # by the default estimator (vpl) with the passes kept, and the single-scattering references beside them
-    Case("tiny-ms", "tiny", T15, width=32, spp=16384, passes=16, scattering="multiple", sampling="vpl",
+    Case("tiny-ms", "tiny", T15, width=32, spp=32768, passes=32, scattering="multiple", sampling="vpl",
          model="diffusion", keep_passes=True),
-    Case("fig5-ms", "fig5", T15, width=45, spp=2048, passes=16, scattering="multiple", sampling="vpl",
+    Case("fig5-ms", "fig5", T15, width=45, spp=4096, passes=32, scattering="multiple", sampling="vpl",
          model="diffusion", keep_passes=True),
     Case("fig6e-ms", "fig6e", T15, width=45, spp=2048, passes=16, scattering="multiple", sampling="vpl",
          model="diffusion", keep_passes=True),

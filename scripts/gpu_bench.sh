@@ -32,10 +32,11 @@ TESTBED_CACHE="$out/cache" "$py" -m experiments render fig5 --renderer groundtru
 # the converged 720×480 single-scattering reference of fig5 (issue #4): time and reached standard error
 TESTBED_CACHE="$out/cache" "$py" -m experiments render fig5 --renderer groundtruth --integrator equiangular \
     --scattering single --spp 1024 --passes 8 --width 720 --variant cuda_ad_rgb --out "$out/reference/fig5-720"
-# the hybrid multiple-scattering reference (light tracing through the cloud) on cuda_ad_rgb
+# the default multiple-scattering reference (vpl: light tracing through the cloud, virtual point lights in
+# the air) on cuda_ad_rgb
 TESTBED_CACHE="$out/cache" "$py" -m experiments render tiny --renderer groundtruth --integrator equiangular \
-    --sampling hybrid --scattering multiple --spp 1024 --passes 4 --width 64 --variant cuda_ad_rgb \
-    --out "$out/reference/tiny-hybrid"
+    --sampling vpl --scattering multiple --spp 1024 --passes 4 --width 64 --variant cuda_ad_rgb \
+    --out "$out/reference/tiny-vpl"
 # the multiple-scattering reference's checks (docs/multiple-scattering.md) on cuda_ad_rgb: the exact fluence
 # around a point source, the white furnace, and fig5's convergence of all orders at 180×120
 "$py" -m experiments infinite-medium tiny --variant cuda_ad_rgb --albedo 0.9 0.99 0.999 --face 32 --spp 64 \
@@ -48,5 +49,5 @@ TESTBED_CACHE="$out/cache" "$py" -m experiments render tiny --renderer groundtru
     --out "$out/convergence/fig5"
 # and at the paper's 720×480, where the image-space kernel estimate pools the most pixels
 "$py" -m experiments convergence fig5 --variant cuda_ad_rgb --width 720 --spp 4 --passes 16 \
-    --estimator hybrid hybrid-kernel product-kernel --out "$out/convergence/fig5-720"
+    --estimator vpl hybrid hybrid-kernel product-kernel --out "$out/convergence/fig5-720"
 echo "gpu_bench: wrote $out"
