@@ -223,7 +223,7 @@ def test_pareto_front_keeps_the_undominated_points():
 
 
 def test_figures_records_missing_references_and_unreproduced_panels(tmp_path):
-    # a cache of its own, and a size no reference is stored at (tests/references holds fig5 at 24×16, the
+    # a cache of its own, and a size no reference is stored at (tests/references holds fig5 at 45×30, the
     # references of ms-summary's fig5 study)
     cache = {"TESTBED_CACHE": str(tmp_path / "cache")}
     r = run("figures", "fig5", "--width", "21", "--timing-width", "48", "--repeats", "1", "--out", str(tmp_path),

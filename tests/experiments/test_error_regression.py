@@ -37,19 +37,19 @@ BOUNDS = {
     # and the default multiple-scattering model (diffusion) against all orders, with its mean relative error
     # as ms-study measures it (the target is 0.10)
     "tiny-ms-single": {"rel_mse": (7.9814, 8.2), "away": (0.0007, 0.002), "cloud": (0.0098, 0.014)},
-    "fig5-ms-single": {"rel_mse": (0.0666, 0.072), "away": (0.0017, 0.003), "cloud": (0.0145, 0.019)},
+    "fig5-ms-single": {"rel_mse": (0.1142, 0.12), "away": (0.0017, 0.00372), "cloud": (0.0079, 0.00992)},
     # fig6e re-measured 2026-12-14 after the sky pass's exact sky light, its higher orders and the cloud's
     # shadow on the sunlit air (fastpath.beyond.sky_light, sky_transport, sun_shadow) and the glow's end at the air
     # box (fastpath.paper.glow.GlowSplat's air_box): single scattering in the cloud 0.0365 → 0.0392 (a too-dark
     # sky had hidden some of the glow's excess there)
     "fig6e-ms-single": {"rel_mse": (0.1689, 0.18), "away": (0.0084, 0.011), "cloud": (0.0392, 0.045)},
-    # (re-stored 2026-12-14 with 2, 3 and 4 times the samples: 65536, 49152 and 4096 spp)
-    "tiny-ms": {"mean_rel_error": (0.0907, 0.096), "mean_rel_error_pooled4": (0.0645, 0.070),
-                "rel_mse": (1.3562, 1.385), "away": (0.0022, 0.004), "cloud": (0.0055, 0.008)},
-    "fig5-ms": {"mean_rel_error": (0.0938, 0.099), "mean_rel_error_pooled4": (0.0722, 0.078),
-                "rel_mse": (0.0163, 0.020), "away": (0.0037, 0.006), "cloud": (-0.0003, 0.003)},
-    "fig6e-ms": {"mean_rel_error": (0.0910, 0.096), "mean_rel_error_pooled4": (0.0805, 0.086),
-                 "rel_mse": (0.2941, 0.31), "away": (0.0300, 0.034), "cloud": (0.0763, 0.082)},
+    # (re-stored 2026-12-24 by the vpl estimator; fig5 at the current preset, 45×30)
+    "tiny-ms": {"mean_rel_error": (0.0840, 0.0882), "mean_rel_error_pooled4": (0.0619, 0.0651),
+                "rel_mse": (1.3113, 1.38), "away": (0.0025, 0.00449), "cloud": (0.0033, 0.00526)},
+    "fig5-ms": {"mean_rel_error": (0.1101, 0.116), "mean_rel_error_pooled4": (0.0868, 0.0912),
+                "rel_mse": (0.5362, 0.563), "away": (0.0088, 0.0109), "cloud": (0.0328, 0.0349)},
+    "fig6e-ms": {"mean_rel_error": (0.1022, 0.108), "mean_rel_error_pooled4": (0.0838, 0.088),
+                 "rel_mse": (0.2647, 0.278), "away": (0.0252, 0.0273), "cloud": (0.0750, 0.0788)},
 }
 
 
