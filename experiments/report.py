@@ -314,12 +314,33 @@ def _ms_study(results: Path) -> str:
                              "rel MSE less noise", "Σt/Σr"], rows))
         parts.append("<p>Each row's command is in its <code>study.json</code> (<code>command</code>); docs/results.md "
                      "lists them.</p>")
+    parts.append(_time_to_error(studies))
     summary = _load(results / "ms-study" / "summary.json")
     if summary:
         c = summary["chosen"]
         parts.append(f"<p>The cloud's octaves chosen across {', '.join(map(html.escape, summary['studies']))}: "
                      f"{_fmt(c['octaves'])}, mean relative error {_fmt(c['mean_over_scenes'])}.</p>" + _cmd(summary))
     return "".join(parts)
+
+
+def _time_to_error(studies: list[Path]) -> str:
+    """Per study with a ``time_to_error``: the default model's first frame at its error against the time the
+    multiple-scattering reference needs for its own noise to give that error."""
+    rows = []
+    for f in studies:
+        d = _load(f)
+        t = (d or {}).get("time_to_error")
+        if t:
+            rows.append([f.parent.name, t["model"], t["mean_rel_error"], f"{_fmt(d['timing']['width'])} px",
+                         t["fast_path_first_frame_s"], t["reference_seconds_to_error"],
+                         t["reference_over_fast_path_first_frame"]])
+    if not rows:
+        return ""
+    return ("<p>Time to the fast path's error: its first frame (the diffusion's solve included) at the study's "
+            "timing width, against the seconds the reference needs for its noise alone to give the same mean "
+            "relative error (1/√t from its floor). Compare like sizes: a study timed at its own width.</p>"
+            + _table(["study", "model", "mean rel err", "timed at", "fast path first frame, s",
+                      "reference to that error, s", "ratio"], rows))
 
 
 def _calibration(c: dict | None) -> str:
