@@ -223,8 +223,9 @@ def _timing(r, s: scene.Scene, storm, timing_width: int, repeats: int) -> dict:
 
 
 def reference_machine_seconds(ref) -> float | None:
-    """The reference's render time on this machine: the sum of its pass clocks over the executor's workers,
-    which run their passes side by side on cores of their own (s; None where the sidecar lacks it)."""
+    """The reference's render time with its executor fully occupied: the sum of its pass clocks over the
+    executor's workers, which run their passes side by side on cores of their own (s; None where the sidecar
+    lacks it)."""
     wall = ref.sidecar.get("wall_time_s")
     workers = int((ref.sidecar.get("executor") or {}).get("workers", 1))
     return None if wall is None else float(wall) / max(1, workers)

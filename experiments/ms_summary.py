@@ -30,9 +30,8 @@ STUDIES = ("tiny-T15-32x24-32768spp-vpl", "fig5-T15-45x30-4096spp-vpl", "fig6e-T
 (:data:`experiments.regression.CASES`), all three with the glow table's T = 15 km (``min_truncation_km`` of
 the ``ms-*`` fragments, as ``compare`` and ``figures`` render them), each by the default estimator
 (:mod:`groundtruth.estimators.vpl`). Their floors are each study's ``reference_noise`` and the summary's
-(results/ms-study/, docs/method.md). At 45×30 the fast path's cloud octaves make fig6e brighter than at
-90×60 and above, where its frames agree: the 180×120 studies measure the models where the size does not
-move them."""
+(results/ms-study/, docs/method.md). The fast path's frame depends on its size at the smallest sizes: the
+``*-180x120-*`` studies measure the same models larger, to check a 45×30 row against."""
 
 
 def _transport_rows(study: dict) -> dict[tuple, dict]:
