@@ -131,7 +131,8 @@ def _references(storm, width: int, height: int, spp_multiple: int, spp_single: i
     one, at this size."""
     from .references import ReferenceSettings, reference
     refs = {}
-    for mode, spp, integ, samp in (("multiple", spp_multiple, integrator, sampling),
+    for mode, spp, integ, samp in (("multiple", spp_multiple, integrator,
+                                    sampling if integrator == "equiangular" else "product"),
                                    ("single", spp_single, "equiangular", "product")):
         st = ReferenceSettings(scattering=mode, spp=spp, passes=min(16, spp), width=width, height=height,
                                integrator=integ, sampling=samp)

@@ -352,7 +352,7 @@ class ReferenceSettings:
     """'volpath' (Mitsuba's stock) or 'equiangular' (the testbed's, :mod:`groundtruth.estimators`)."""
     sampling: str = "product"
     """The equiangular integrator's estimator: 'product', 'directed', 'hybrid', 'vpl' (the hybrid with the air's
-    higher orders gathered from virtual point lights) or 'kulla'."""
+    higher orders gathered from virtual point lights) or 'kulla'; 'product' with ``integrator = 'volpath'``."""
     spp: int = 64
     """Total samples per pixel over all passes, in [1, MAX_SPP = 1048576]; a multiple of ``passes``."""
     passes: int = 4
@@ -384,6 +384,9 @@ class ReferenceSettings:
         V.one_of("scattering", self.scattering, SCATTERING)
         V.one_of("integrator", self.integrator, INTEGRATORS)
         V.one_of("sampling", self.sampling, SAMPLINGS)
+        if self.integrator == "volpath" and self.sampling != "product":
+            raise SceneError("sampling", self.sampling, "applies to integrator = 'equiangular' only; with "
+                                                        "'volpath' it must be 'product' (the default)")
         V.positive_int("spp", self.spp, 1, MAX_SPP)
         V.positive_int("passes", self.passes, 1, 1000)
         if self.spp % self.passes:

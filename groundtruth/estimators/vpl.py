@@ -211,68 +211,96 @@ def gather(integ, splat: PinholeSplat, lights: VirtualLights, n_photons: int, se
     """The (H, W, 3) image (W km⁻² sr⁻¹) of the virtual lights' single scattering along one camera ray per
     pixel (a uniform position in it: the box filter), over ``n_photons`` photons: every light, or where
     there are more than ``per_ray``, ``per_ray`` lights drawn per ray (:func:`_draw_lights`). The pairs
-    (ray, light) run as flat lanes, a chunk of rays at a time, each ray's sum by a block reduction."""
+    (ray, light) run as flat lanes, a chunk of rays at a time, each ray's sum by a block reduction. Every
+    random number is keyed by the ray's (or the pair's) global index, so the image does not depend on the
+    chunks."""
     h, w = splat.height, splat.width
     n_rays, n = w * h, len(lights)
     if n == 0:
         return np.zeros((h, w, 3))
     o, d, t_end = _camera_rays(integ.medium, splat, seed)
     k = min(n, per_ray)
+    vp = _to_drjit(lights)
     if k < n:
         sig_t = float(np.mean(np.asarray(integ.medium.sig_t_air, dtype=np.float64)))
-        j, wgt = _draw_lights(lights, splat.eye, sig_t, _np3(d), np.asarray(t_end, dtype=np.float64), k,
-                              _mix(seed, 7))
-    else:
-        j = np.tile(np.arange(n), n_rays)
-        wgt = np.ones(n_rays * n)
-    vp = _to_drjit(lights)
+        wbar = mi.Float(_bound_weights(lights, splat.eye, sig_t))
     rays_per_chunk = max(1, PAIRS_PER_KERNEL // k)
     total = np.zeros((n_rays, 3))
-    for c, r0 in enumerate(range(0, n_rays, rays_per_chunk)):
+    for r0 in range(0, n_rays, rays_per_chunk):
         r1 = min(n_rays, r0 + rays_per_chunk)
-        lanes = slice(r0 * k, r1 * k)
         ray = r0 + dr.arange(mi.UInt32, (r1 - r0) * k) // k
-        sampler = mi.load_dict({"type": "independent"})
-        sampler.seed(dr.opaque(mi.UInt32, _mix(seed, c + 1)), (r1 - r0) * k)
-        L = _pair(integ, vp, mi.UInt32(j[lanes].astype(np.uint32)), o, dr.gather(mi.Vector3f, d, ray),
-                  dr.gather(mi.Float, t_end, ray), sampler) * mi.Float(wgt[lanes].astype(np.float32))
+        if k < n:
+            rays = dr.arange(mi.UInt32, r0, r1)
+            j, wgt = _draw_lights(vp[0], wbar, o, dr.gather(mi.Vector3f, d, rays),
+                                  dr.gather(mi.Float, t_end, rays), k, _rng(seed, 7, r0, r1 - r0))
+        else:
+            j, wgt = dr.arange(mi.UInt32, (r1 - r0) * k) % k, mi.Float(1.0)
+        xi = _rng(seed, 1, r0 * k, (r1 - r0) * k).next_float32()
+        L = _pair(integ, vp, j, o, dr.gather(mi.Vector3f, d, ray), dr.gather(mi.Float, t_end, ray), xi) * wgt
         total[r0:r1] = np.stack([np.asarray(dr.block_sum(v, k), dtype=np.float64) for v in (L.x, L.y, L.z)], axis=-1)
     return total.reshape(h, w, 3) / n_photons
 
 
-DRAW_BOUNDS = 1 << 22
-"""Ray–light bounds :func:`_draw_lights` holds at once (a rays × lights array of doubles)."""
+def _rng(seed: int, stream: int, first: int, size: int):
+    """PCG32 streams for lanes ``first`` … ``first + size − 1`` of a global numbering (the constructor adds
+    each lane's offset to both state and sequence), so a lane's numbers do not depend on the chunk."""
+    return mi.PCG32(size, mi.UInt64(_mix(seed, stream) + first), mi.UInt64(first))
 
 
-def _draw_lights(lights: VirtualLights, eye, sig_t: float, d: np.ndarray, t_end: np.ndarray, k: int, seed: int):
-    """``k`` lights per ray (rays d, (R, 3); gathered segment [0, t_end)), drawn in proportion to the bound
-    b_j = W̄_j exp(−σ̄_t ρ_j) ∫ dt / r² = W̄_j exp(−σ̄_t ρ_j) (θ_b − θ_a) / h: the pair's value without its
-    phase functions and shadowing, its transmittance exp(−σ_t (t + r)) bounded by the light's distance ρ_j
-    from the eye (t + r ≥ ρ_j). The k draws are stratified in the bounds' CDF. Returns the lights (R k,) and
-    each draw's weight 1 / (k P(j)): the sum stays unbiased."""
+def _bound_weights(lights: VirtualLights, eye, sig_t: float) -> np.ndarray:
+    """W̄_j exp(−σ̄_t ρ_j) of :func:`_draw_lights` over its maximum (float32-safe: only ratios matter), and
+    at least 1e-30 where the light's weight is not zero, so that no light with a share is never drawn."""
     rel = lights.pos - np.asarray(list(eye), dtype=np.float64)
     wbar = np.abs(lights.weight).mean(axis=1) * np.exp(-sig_t * np.linalg.norm(rel, axis=1))
-    rng = np.random.default_rng(seed)
-    n_rays, n = len(d), len(lights)
-    idx = np.empty((n_rays, k), dtype=np.int64)
-    wgt = np.empty((n_rays, k))
-    rows = max(1, DRAW_BOUNDS // n)
-    for r0 in range(0, n_rays, rows):
-        dd, te = d[r0:r0 + rows], np.minimum(t_end[r0:r0 + rows, None], 1e30)
-        t0 = dd @ rel.T
-        h = np.sqrt(np.maximum((rel * rel).sum(axis=1)[None, :] - t0 * t0, 1e-14))
-        b = wbar[None, :] * (np.arctan2(te - t0, h) - np.arctan2(-t0, h)) / h
-        tot = b.sum(axis=1, keepdims=True)
-        safe = np.where(tot > 0, tot, 1.0)
-        m = len(dd)
-        cdf = (np.cumsum(b, axis=1) / safe + np.arange(m)[:, None]).ravel()  # one sorted array of all rows
-        u = (rng.random((m, k)) + np.arange(k)[None, :]) / k + np.arange(m)[:, None]
-        pick = np.searchsorted(cdf, u.ravel(), side="right").reshape(m, k) - (np.arange(m) * n)[:, None]
-        pick = pick.clip(0, n - 1)
-        p = np.take_along_axis(b, pick, axis=1) / safe
-        idx[r0:r0 + m] = pick
-        wgt[r0:r0 + m] = np.where(p > 0, 1.0 / (k * np.maximum(p, 1e-300)), 0.0)
-    return idx.ravel(), wgt.ravel()
+    wbar = wbar / max(float(wbar.max()), 1e-300)
+    return np.where(wbar > 0, np.maximum(wbar, 1e-30), 0.0).astype(np.float32)
+
+
+def _bound(pos, wbar, eye, d, t_end, j):
+    """b_j of :func:`_draw_lights` for rays (eye, d) over [0, t_end): W̄_j (θ_b − θ_a) / h, with
+    θ_b − θ_a = atan((t_end − t₀)/h) − atan(−t₀/h) as one atan2 of |z − eye|² = h² + t₀² (no cancellation
+    between two angles near ±π/2)."""
+    rel = dr.gather(mi.Point3f, pos, j) - eye
+    t0 = dr.dot(rel, d)
+    h = dr.maximum(dr.norm(rel - t0 * d), 1e-7)
+    te = dr.minimum(t_end, 1e30)
+    return dr.gather(mi.Float, wbar, j) * dr.atan2(te * h, dr.squared_norm(rel) - t0 * te) / h
+
+
+@dr.syntax
+def _draw_lights(pos, wbar, eye, d, t_end, k: int, rng):
+    """``k`` lights per ray (rays d, (R,); gathered segment [0, t_end)), drawn in proportion to the bound
+    b_j = W̄_j exp(−σ̄_t ρ_j) ∫ dt / r² = W̄_j exp(−σ̄_t ρ_j) (θ_b − θ_a) / h (:func:`_bound`): the pair's value
+    without its phase functions and shadowing, its transmittance exp(−σ_t (t + r)) bounded by the light's
+    distance ρ_j from the eye (t + r ≥ ρ_j). The k draws are stratified in the bounds' CDF, which is summed in
+    double precision and walked once per ray. Returns the lights (R k,) and each draw's weight
+    1 / (k P(j)), P(j) = b_j / Σ b: the sum stays unbiased. A ray whose bounds are all 0 gets weight 0."""
+    n = dr.width(wbar)
+    lanes = dr.width(d)
+    f64 = dr.float64_array_t(mi.Float)
+    tot = dr.zeros(f64, lanes)
+    j = dr.zeros(mi.UInt32, lanes)
+    while j < n:
+        tot += f64(_bound(pos, wbar, eye, d, t_end, j))
+        j += 1
+    out_j = dr.zeros(mi.UInt32, lanes * k)
+    out_w = dr.zeros(mi.Float, lanes * k)
+    base = dr.arange(mi.UInt32, lanes) * k
+    cum = dr.zeros(f64, lanes)
+    i = dr.zeros(mi.UInt32, lanes)
+    u = rng.next_float64() * tot / k
+    j = dr.zeros(mi.UInt32, lanes)
+    while j < n:
+        b = f64(_bound(pos, wbar, eye, d, t_end, j))
+        nxt = cum + b
+        while (i < k) & (u < nxt):
+            dr.scatter(out_j, j, base + i)
+            dr.scatter(out_w, mi.Float(tot / (k * b)), base + i)
+            i += 1
+            u = (f64(i) + rng.next_float64()) * tot / k
+        cum = nxt
+        j += 1
+    return out_j, out_w
 
 
 def _camera_rays(med, splat: PinholeSplat, seed: int):
@@ -301,9 +329,9 @@ def _to_drjit(lights: VirtualLights):
             mi.Bool(np.asarray(lights.ground, dtype=bool)))
 
 
-def _pair(integ, vp, j, o, d, t_hi, sampler):
-    """Light j's single scattering along o + t d, t ∈ [0, t_hi), from one equiangular sample (the module's
-    docstring), W km⁻² sr⁻¹ per photon."""
+def _pair(integ, vp, j, o, d, t_hi, xi):
+    """Light j's single scattering along o + t d, t ∈ [0, t_hi), from one equiangular sample (uniform ``xi``;
+    the module's docstring), W km⁻² sr⁻¹ per photon."""
     med = integ.medium
     pos, d_in, weight, ground = vp
     z = dr.gather(mi.Point3f, pos, j)
@@ -312,7 +340,7 @@ def _pair(integ, vp, j, o, d, t_hi, sampler):
     h = dr.maximum(dr.norm(rel - t0 * d), 1e-7)
     th_a = dr.atan2(-t0, h)
     th_b = dr.minimum(dr.atan2(t_hi - t0, h), 0.5 * math.pi - 1e-7)
-    t = t0 + h * dr.tan(th_a + sampler.next_1d() * (th_b - th_a))
+    t = t0 + h * dr.tan(th_a + xi * (th_b - th_a))
     y = o + t * d
     to_z = z - y
     r = dr.maximum(dr.norm(to_z), 1e-7)

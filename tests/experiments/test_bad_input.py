@@ -118,6 +118,7 @@ def _hand_cases():
         (["animate", "tiny", "--c-dist", "1"], "--c-dist"),
         (["nosuchverb"], "nosuchverb"),
         (["store-references", "nope"], "store-references nope"),
+        (["refine-reference", "tiny", "--sampling", "vpl", "--into", "{tmp}/r"], "reference.sampling"),  # volpath's
         (["figures", "nope"], "figure 'nope'"),
         (["convergence", "tiny", "--passes", "4", "--calibrate-with", "3"], "--calibrate-with 3"),
         (["convergence", "tiny", "--estimator", "hybrid-kernel", "--passes", "2"], "--passes 2"),

@@ -64,19 +64,63 @@ def test_vpl_matches_the_path_tracer_over_the_ground_and_at_sunset(mitsuba_varia
                      var_sum=p.var_pt.sum() + p.var_sum_lt + var_sum_g + p.var_sum_ref)
 
 
-def test_the_lights_drawn_in_chunks_are_the_lights_drawn_at_once(mitsuba_variant, tiny_scene, monkeypatch):
-    """The light draw holds DRAW_BOUNDS ray–light bounds at a time; in chunks of one ray it gives the same
-    image, also without a cloud, the ground or a bounded air (where no ray's segment end depends on it)."""
+def test_the_gather_in_chunks_is_the_gather_at_once(mitsuba_variant, tiny_scene, monkeypatch):
+    """The gather runs PAIRS_PER_KERNEL ray–light pairs at a time; in chunks of five rays it gives the same
+    image (its random numbers are keyed by global ray and pair indices), also without a cloud, the ground or
+    a bounded air (where no ray's segment end depends on it)."""
     from groundtruth.backend import use_variant
     from groundtruth.estimators import vpl
     use_variant(mitsuba_variant)
     storm, vol = _setup(tiny_scene, {"cloud.generator": "none"})
     _, _, integ = _path_traced(storm, vol, 4, 3, max_depth=-1, sampling="vpl", options={"near": 1.0})
     at_once = np.stack(vpl.gathered_batches(integ, storm.scene.camera, 16, 12, 2000, 5, max_depth=-1))
-    monkeypatch.setattr(vpl, "DRAW_BOUNDS", 1)
+    monkeypatch.setattr(vpl, "PAIRS_PER_KERNEL", 5 * vpl.LIGHTS_PER_RAY)
     chunked = np.stack(vpl.gathered_batches(integ, storm.scene.camera, 16, 12, 2000, 5, max_depth=-1))
     assert at_once.sum() > 0
     np.testing.assert_allclose(chunked, at_once, rtol=1e-6)
+
+
+def _bounds_oracle(pos, wbar, eye, d, t_end):
+    """The light draw's bounds b_j (rays × lights) in float64 NumPy, as two angles: W̄_j (θ_b − θ_a) / h."""
+    rel = pos - eye
+    t0 = d @ rel.T
+    h = np.sqrt(np.maximum((rel * rel).sum(axis=1)[None, :] - t0 * t0, 1e-14))
+    return wbar[None, :] * (np.arctan2(t_end[:, None] - t0, h) - np.arctan2(-t0, h)) / h
+
+
+def test_the_light_draw_is_stratified_in_the_bounds_of_a_numpy_oracle(mitsuba_variant):
+    """The Dr.Jit light draw against the bounds computed in NumPy: each draw's weight is 1 / (k P(j)) with
+    P(j) = b_j / Σ b, a ray's k draws are stratified (light j is drawn within 2 of k P(j) times, in order),
+    a light with k P(j) > 2 is always drawn, and a ray with no bound (t_end = 0) weighs 0."""
+    import drjit as dr
+    import mitsuba as mi
+
+    from groundtruth.backend import use_variant
+    from groundtruth.estimators import vpl
+    use_variant(mitsuba_variant)
+    rng = np.random.default_rng(3)
+    n, rays, k = 300, 40, 16
+    pos = rng.normal(size=(n, 3)) * [4.0, 4.0, 2.0] + [0.0, 10.0, 1.0]
+    wbar = rng.random(n) ** 3
+    eye = np.array([0.0, 0.0, 1.0])
+    d = rng.normal(size=(rays, 3)) * 0.2 + [0.0, 1.0, 0.0]
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    t_end = np.where(np.arange(rays) % 3 == 0, np.inf, rng.uniform(2.0, 20.0, rays))
+    t_end[-1] = 0.0
+    p3 = lambda a, cls: cls(*np.asarray(a, dtype=np.float32).T)  # noqa: E731
+    j, w = vpl._draw_lights(p3(pos, mi.Point3f), mi.Float(wbar.astype(np.float32)), mi.Point3f(*eye.tolist()),
+                            p3(d, mi.Vector3f), mi.Float(t_end.astype(np.float32)), k, vpl._rng(1, 7, 0, rays))
+    j, w = np.asarray(j).reshape(rays, k), np.asarray(w).reshape(rays, k)
+    b = _bounds_oracle(pos, wbar, eye, d, np.minimum(t_end, 1e30))
+    p = b / b.sum(axis=1, keepdims=True).clip(1e-300)
+    live = slice(0, rays - 1)
+    np.testing.assert_allclose(w[live], 1.0 / (k * np.take_along_axis(p[live], j[live], axis=1)), rtol=2e-3)
+    assert np.all(np.diff(j[live], axis=1) >= 0)
+    counts = np.stack([np.bincount(r, minlength=n) for r in j[live]])
+    assert np.abs(counts - k * p[live]).max() < 2.0
+    assert (k * p[live] > 2.0).any() and (counts[k * p[live] > 2.0] >= 1).all()
+    assert np.all(w[-1] == 0.0)
+    dr.eval()
 
 
 def test_vpl_photons_is_validated():
