@@ -106,10 +106,11 @@ def _write(root: Path, key: str, merged: Merged, sidecar: dict) -> dict:
 
 
 def refine(storm: Storm, settings: ReferenceSettings, root: Path, *, passes: int, spp_per_pass: int,
-           seconds: float | None = None, progress=None) -> Reference:
+           seconds: float | None = None, progress=None, command: str | None = None) -> Reference:
     """Add up to ``passes`` passes of ``spp_per_pass`` samples to the merged reference in ``root`` (made if
     absent), stopping early once ``seconds`` have passed; each pass is merged and written before the next
-    starts. Returns the merged reference."""
+    starts. ``command``, the caller's command line, is kept with this run and as the sidecar's ``command``
+    (the latest run's: what refines it further). Returns the merged reference."""
     from .reference import render_pass
     key = merged_key(settings, storm.physical_hash)
     found = load_merged(root, key, settings)
@@ -126,7 +127,10 @@ def refine(storm: Storm, settings: ReferenceSettings, root: Path, *, passes: int
     root.mkdir(parents=True, exist_ok=True)  # only once the request is known to be valid
     one = replace(settings, spp=spp_per_pass, passes=1)
     t_run = time.perf_counter()
-    run = {"git_commit": _git_commit(), "first_pass": start, "passes": 0, "seconds": 0.0}
+    run = {"git_commit": _git_commit(), "first_pass": start, "passes": 0, "seconds": 0.0,
+           **({"command": command} if command else {})}
+    if command:
+        sidecar = {**sidecar, "command": command}
     for p in range(start, start + passes):
         res = render_pass(storm.scene, one, p)
         merged = merged.add(res["m1"], res["m2"], res["spp"])  # from N = 0, the first pass's own moments

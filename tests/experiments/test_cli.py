@@ -411,3 +411,21 @@ def test_animate_keeps_the_aspect_and_writes_an_mp4(tmp_path):
     assert Image.open(tmp_path / "frame-0000.png").size == (33, 22)
     assert imageio_ffmpeg.count_frames_and_secs(str(tmp_path / "animation.mp4"))[0] == 3
     assert json.loads((tmp_path / "frames.json").read_text())["mp4"] == "animation.mp4"
+
+
+def test_refine_reference_merges_runs_and_records_their_command(mitsuba_variant, tmp_path, monkeypatch):
+    """Two runs of ``refine-reference`` add their passes to one merged reference, whose sidecar names the
+    command that refines it and the scene hash that command resolves (so the staleness check can replay it)."""
+    from experiments.cli import main
+    from experiments.staleness import scene_hashes_of_command
+    argv = ["refine-reference", "tiny", "--width", "8", "--scattering", "single", "--integrator", "equiangular",
+            "--passes-per-run", "2", "--spp-per-pass", "1", "--variant", mitsuba_variant, "--into", str(tmp_path)]
+    monkeypatch.setattr(sys, "argv", ["experiments", *argv])
+    assert main(argv) == 0 and main(argv) == 0
+    (folder,) = tmp_path.iterdir()
+    side = json.loads((folder / "sidecar.json").read_text())
+    assert side["spp"] == 4 and side["passes"] == 4 and len(side["runs"]) == 2
+    cmd = "python -m experiments " + " ".join(argv)
+    assert side["command"] == cmd and all(r["command"] == cmd for r in side["runs"])
+    assert side["scene_hash"] in scene_hashes_of_command(cmd)
+    assert (folder / "scene.toml").is_file()
