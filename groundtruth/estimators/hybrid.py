@@ -56,11 +56,7 @@ class HybridIntegrator(DirectedIntegrator):
                                  (t_full, pure, t_given, eye))
         while act:
             act &= depth + 3 <= limit
-            t, w_null, surf, act = self.medium.next_vertex(o, d, sampler, act, self.medium.ground_t(o, d),
-                                                           self.medium.air_exit(o, d))
-            x = o + t * d
-            f = w_null / dr.mean(self.medium.extinction(o, d, t, x, act))
-            _, sig_s, sc = self.medium.scattering(x, 0.0, act)
+            t, w_null, surf, act, x, f, sig_s, sc = self._next_vertex(o, d, sampler, act)
             vol = act & ~surf
             wn, _, weight, cloud = self.sample_component(x, d, sig_s, sc, sampler, vol, directed=False)
             we, _, weight_e, cloud_e = self.sample_component(x, d, sig_s, sc, sampler, vol, directed=True)

@@ -89,6 +89,17 @@ class PathTracer(mi.SamplingIntegrator):
         limit = mi.UInt32(2**31 if self.max_depth < 0 else self.max_depth)
         return o, d, L, act, limit
 
+    def _next_vertex(self, o, d, sampler, active):
+        """The walk's next vertex x = o + t d before the ground or the air box's end: (t, the null-collision
+        weight, on the ground, still active, x, the weight's factor w_null / σ̄_t at x in km, σ_s and the
+        scattering coefficients' parts at x)."""
+        med = self.medium
+        t, w_null, surf, act = med.next_vertex(o, d, sampler, active, med.ground_t(o, d), med.air_exit(o, d))
+        x = o + t * d
+        f = w_null / dr.mean(med.extinction(o, d, t, x, act))
+        _, sig_s, sc = med.scattering(x, 0.0, act)
+        return t, w_null, surf, act, x, f, sig_s, sc
+
     @dr.syntax
     def sample(self, scene, sampler, ray, medium=None, active=True):
         o, d, L, act, limit = self._begin(ray, sampler, active)
@@ -97,11 +108,7 @@ class PathTracer(mi.SamplingIntegrator):
         depth = mi.UInt32(0)
         while act:
             act &= depth + 3 <= limit
-            t, w_null, surf, act = self.medium.next_vertex(o, d, sampler, act, self.medium.ground_t(o, d),
-                                                           self.medium.air_exit(o, d))
-            x = o + t * d
-            f = w_null / dr.mean(self.medium.extinction(o, d, t, x, act))
-            _, sig_s, sc = self.medium.scattering(x, 0.0, act)
+            t, w_null, surf, act, x, f, sig_s, sc = self._next_vertex(o, d, sampler, act)
             wn, weight, we, weight_e = self._vertex_directions(x, d, sig_s, sc, sampler, act & ~surf)
             beta_e = beta * f * weight_e
             beta[act & ~surf] *= f * weight
