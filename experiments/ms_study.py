@@ -1,8 +1,8 @@
 """``ms-study``: the fast path's multiple-scattering approximation against the multiple-scattering reference.
 
-For one scene: the Mitsuba multiple-scattering reference (``--integrator``:
-stock ``volpath`` or the equiangular integrator at all orders, ``--sampling``
-its estimator: ``hybrid`` light-traces the paths through the cloud) and the
+For one scene: the Mitsuba multiple-scattering reference (``--ms-estimator``,
+``reference.ms_estimator``: stock ``volpath`` or an equiangular estimator at all
+orders; ``hybrid`` light-traces the paths through the cloud) and the
 single-scattering one, at a reduced resolution; the fast path without the
 approximation (the paper's single scattering); with the cloud's octave sum
 (:mod:`fastpath.beyond.multiple_scattering`) at the default parameters; with the

@@ -190,12 +190,14 @@ def size_options(sp, width: int | None = None) -> None:
     sp.add_argument("--height", type=A.pixels, help="image height (default: the camera's aspect)")
 
 
-def ms_estimator_option(sp) -> None:
-    """``--ms-estimator``: the multiple-scattering reference's estimator (alias of ``reference.ms_estimator``)."""
+def ms_estimator_option(sp, kernel: bool = True) -> None:
+    """``--ms-estimator``: the multiple-scattering reference's estimator (alias of ``reference.ms_estimator``);
+    ``kernel``: the verb shows the image-space kernel estimate from it."""
     from scene.settings import MS_ESTIMATORS
     A.alias(sp, "--ms-estimator", "reference.ms_estimator",
-            "the multiple-scattering reference's estimator; with reference.image_kernel.enabled the image shown "
-            "and measured is the image-space kernel estimate from it and the single-scattering reference",
+            "the multiple-scattering reference's estimator" + (
+                "; with reference.image_kernel.enabled the image shown and measured is the image-space kernel "
+                "estimate from it and the single-scattering reference" if kernel else ""),
             choices=MS_ESTIMATORS)
 
 

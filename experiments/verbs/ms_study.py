@@ -2,34 +2,50 @@
 
 from __future__ import annotations
 
+import argparse
+
 from .. import cliargs as A
-from .common import (gl_device_option, out_dir, reference_options, resolution, resolve, results_root, scene_arg,
-                    size_options, user_errors)
+from .common import (gl_device_option, ms_estimator_option, out_dir, reference_options, resolution, resolve,
+                     results_root, scene_arg, size_options, user_errors)
 
 
 def run(args) -> int:
     from ..ms_study import run
+    former = _former_estimator(args)
+    if former is not None and getattr(args, "ms_estimator", None) is None:
+        args.ms_estimator = former
     s = resolve(args)
     w, h = resolution(args, s)
     out = out_dir(args, results_root() / "ms-study" / s.name)
+    integrator, _, sampling = s.reference.ms_estimator.partition(".")
     with user_errors(ValueError):
-        run(s, out, w, h, args.spp_multiple, args.spp_single, args.integrator, args.render_reference, args.scene,
+        run(s, out, w, h, args.spp_multiple, args.spp_single, integrator, args.render_reference, args.scene,
             args.grid, args.timing_width, args.repeats, args.force, device=args.gl_device, glow_grid=args.glow_grid,
-            sampling=args.sampling)
+            sampling=sampling or "product")
     print(f"wrote {out / 'study.json'}")
     return 0
+
+
+def _former_estimator(args) -> str | None:
+    """``reference.ms_estimator`` as the former ``--integrator`` / ``--sampling`` pair spelt it (their
+    defaults: equiangular, vpl), or None when neither is given."""
+    integrator, sampling = getattr(args, "integrator", None), getattr(args, "sampling", None)
+    if integrator is None and sampling is None:
+        return None
+    if integrator == "volpath":
+        return "volpath"
+    return f"equiangular.{sampling or 'vpl'}"
 
 
 def add_options(sp) -> None:
     scene_arg(sp)
     size_options(sp, 64)
     reference_options(sp, single=1024, multiple=256)
-    sp.add_argument("--integrator", choices=("volpath", "equiangular"), default="equiangular",
-                    help="the multiple-scattering reference's integrator")
-    sp.add_argument("--sampling", choices=("product", "directed", "hybrid", "vpl"), default="vpl",
-                    help="the equiangular multiple-scattering reference's estimator (hybrid: light tracing "
-                         "through the cloud, groundtruth.estimators.light_tracing; vpl: also the air's higher "
-                         "orders from virtual point lights, groundtruth.estimators.vpl)")
+    ms_estimator_option(sp, kernel=False)
+    # former spellings of --ms-estimator (the commands older studies recorded still run); not in --help
+    sp.add_argument("--integrator", choices=("volpath", "equiangular"), default=None, help=argparse.SUPPRESS)
+    sp.add_argument("--sampling", choices=("product", "directed", "hybrid", "vpl"), default=None,
+                    help=argparse.SUPPRESS)
     sp.add_argument("--grid", action="store_true", help="also every octave setting of the grid (N, a, b, c)")
     sp.add_argument("--glow-grid", action="store_true", help="also the octave sum on the air's glow, over its grid")
     sp.add_argument("--timing-width", type=A.pixels, default=720, help="width of the timed frames")

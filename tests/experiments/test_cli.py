@@ -76,7 +76,7 @@ def test_ms_study_measures_the_models_against_its_reference(tmp_path):
     import os
     env_cache = tmp_path / "cache"
     r = subprocess.run([sys.executable, "-m", "experiments", "ms-study", "tiny", "--set", "fastpath.truncation=6",
-                        "--width", "16", "--spp-multiple", "16", "--spp-single", "16", "--integrator", "equiangular",
+                        "--width", "16", "--spp-multiple", "16", "--spp-single", "16", "--ms-estimator", "equiangular.vpl",
                         "--render-reference", "--timing-width", "32", "--repeats", "1", "--out", str(tmp_path / "s")],
                        capture_output=True, text=True, cwd=REPO, timeout=300,
                        env={**os.environ, "TESTBED_CACHE": str(env_cache)})
@@ -114,6 +114,8 @@ def test_ms_study_measures_the_models_against_its_reference(tmp_path):
     assert res["timing"]["transport_table_precompute_s"] > 0 and res["timing"]["ratio_transport_over_single"] > 0
     assert res["timing"]["diffusion_solve_s"] > 0 and res["timing"]["ratio_diffusion_over_single"] > 0
     assert res["truncation_km"] == 6.0 and (tmp_path / "s" / "scene.toml").is_file()
+    ms = res["references"]["multiple"]
+    assert (ms["integrator"], ms["sampling"]) == ("equiangular", "vpl")
     # the default model's time to its error against the reference's time to the same error by its noise alone
     tte, floor = res["time_to_error"], res["reference_noise"]["multiple_mean_rel_error_floor"]
     assert tte["model"] == "diffusion" and tte["mean_rel_error"] == res["rows"][4]["vs_multiple"]["mean_rel_error"]
