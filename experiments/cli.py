@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 
 import scene
@@ -34,9 +35,22 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread as an interrupt, so that the verb's clean-up runs (its executor's
+    workers are ended, :func:`experiments.verbs.common.executor_of`) before the process exits."""
+
+
+def _raise_terminated(signum, frame):
+    raise Terminated()
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     before = {env: os.environ.get(env) for _, env, _, _ in ROOTS}
+    try:
+        previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    except ValueError:  # not the main thread: leave the signal as it is
+        previous = None
     try:
         for flag, env, _, _ in ROOTS:  # a root given as a flag sets its variable, which the libraries read
             value = getattr(args, flag[2:], None)
@@ -46,10 +60,15 @@ def main(argv: list[str] | None = None) -> int:
     except (scene.SceneError, UserError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except Terminated:
+        print("terminated", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
     finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
         for env, value in before.items():  # this call's roots end with it (the tests call main in-process)
             if value is None:
                 os.environ.pop(env, None)

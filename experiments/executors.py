@@ -65,7 +65,7 @@ class InlineExecutor:
     def describe(self) -> dict:
         return {"executor": self.name, "workers": 1}
 
-    def close(self) -> None:
+    def close(self, abort: bool = False) -> None:
         pass
 
 
@@ -114,10 +114,21 @@ class LocalExecutor:
     def describe(self) -> dict:
         return {"executor": self.name, "workers": self.workers, "threads_per_worker": self.threads}
 
-    def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown()
-            self._pool = None
+    def close(self, abort: bool = False) -> None:
+        """Shut the pool down once its tasks are done; ``abort`` (the run was interrupted or failed): cancel
+        what has not started and end the workers now, so none goes on computing for a run that is over."""
+        if self._pool is None:
+            return
+        pool, self._pool = self._pool, None
+        if not abort:
+            pool.shutdown()
+            return
+        workers = list((getattr(pool, "_processes", None) or {}).values())  # no public handle before 3.14
+        pool.shutdown(wait=False, cancel_futures=True)
+        for w in workers:
+            w.terminate()
+        for w in workers:
+            w.join(5)
 
 
 class RayExecutor:
@@ -163,7 +174,7 @@ class RayExecutor:
     def describe(self) -> dict:
         return {"executor": self.name, "address": self.address, "workers": self.workers, "gpus": self.gpus}
 
-    def close(self) -> None:
+    def close(self, abort: bool = False) -> None:
         pass
 
 

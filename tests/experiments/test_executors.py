@@ -103,3 +103,53 @@ def test_ray_fastpath_points_equal_inline(tiny_scene, ray_executor):
         assert np.array_equal(here[k]["view"], there[k]["view"])
         assert np.array_equal(here[k]["transmittance"], there[k]["transmittance"])
     assert not np.array_equal(here["epsilon=0"]["view"], here["epsilon=1"]["view"])
+
+
+def _children(pid: int) -> list[int]:
+    """The live child processes of ``pid`` (from /proc)."""
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid and fields[0] != "Z":
+            out.append(int(stat.parent.name))
+    return out
+
+
+def test_sigterm_ends_the_pool_workers_with_the_run(tmp_path):
+    """SIGTERM to a verb rendering in a local pool: it exits with 143 and its workers end with it (they went on
+    computing passes for a run that was over)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from ..conftest import REPO
+    proc = subprocess.Popen([sys.executable, "-m", "experiments", "render", "tiny", "--renderer", "groundtruth",
+                             "--executor", "local", "--workers", "2", "--spp", "65536", "--passes", "2",
+                             "--width", "32", "--cache", str(tmp_path / "cache"), "--out", str(tmp_path / "out")],
+                            cwd=REPO, stdout=subprocess.DEVNULL, stderr=(tmp_path / "stderr").open("w"))
+    workers = []
+    try:
+        deadline = time.time() + 120
+        while time.time() < deadline and len(workers) < 2 and proc.poll() is None:
+            time.sleep(0.5)
+            workers = [c for c in _children(proc.pid)
+                       if "spawn_main" in Path(f"/proc/{c}/cmdline").read_bytes().decode(errors="replace")]
+        assert len(workers) >= 2, "the pool's workers did not start"
+        time.sleep(2.0)  # into their passes
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(60) == 143, (tmp_path / "stderr").read_text()
+        end = time.time() + 15
+        while time.time() < end and any(Path(f"/proc/{w}/stat").exists() for w in workers):
+            time.sleep(0.2)
+        assert not any(Path(f"/proc/{w}/stat").exists() for w in workers), "a worker outlived the run"
+    finally:
+        for pid in [proc.pid] + workers:  # whatever is left of a failed run
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass
+        proc.wait(10)
