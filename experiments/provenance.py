@@ -16,14 +16,22 @@ PACKAGES = ("numpy", "scipy", "mitsuba", "drjit", "moderngl", "glcontext", "Open
             "matplotlib")
 
 
+OUTPUTS = ("results", "tests/references")
+"""Folders of the testbed's outputs: a change there is a result rewritten, not a change to the code that made
+it, so it does not make the commit '+dirty' (a verb that regenerates tracked results would otherwise record
+its own outputs as uncommitted changes)."""
+
+
 def git_commit() -> str:
-    """HEAD's commit id, with '+dirty' when the work tree has uncommitted changes; 'unknown' outside git."""
+    """HEAD's commit id, with '+dirty' when tracked files outside :data:`OUTPUTS` have uncommitted changes;
+    'unknown' outside git."""
     try:
         head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True,
                               timeout=10)
         if head.returncode != 0:
             return "unknown"
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=REPO,
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ".",
+                                *(f":(exclude){d}" for d in OUTPUTS)], cwd=REPO,
                                capture_output=True, text=True, timeout=10).stdout.strip()
         return head.stdout.strip() + ("+dirty" if dirty else "")
     except (OSError, subprocess.SubprocessError):

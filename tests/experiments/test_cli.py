@@ -431,3 +431,24 @@ def test_refine_reference_merges_runs_and_records_their_command(mitsuba_variant,
     assert side["command"] == cmd and all(r["command"] == cmd for r in side["runs"])
     assert side["scene_hash"] in scene_hashes_of_command(cmd)
     assert (folder / "scene.toml").is_file()
+
+
+def test_a_rewritten_result_does_not_make_the_commit_dirty(tmp_path, monkeypatch):
+    """provenance.git_commit: '+dirty' means the code changed; a verb rewriting tracked results (or the
+    stored references) is not a change to the code that made them."""
+    from experiments import provenance
+    git = ["git", "-c", "user.email=t@t", "-c", "user.name=t"]
+    (tmp_path / "results").mkdir()
+    (tmp_path / "tests" / "references").mkdir(parents=True)
+    for f in ("code.py", "results/r.json", "tests/references/x.json"):
+        (tmp_path / f).write_text("0")
+    for cmd in (["init", "-q"], ["add", "-A"], ["commit", "-qm", "c"]):
+        subprocess.run(git + cmd, cwd=tmp_path, check=True)
+    monkeypatch.setattr(provenance, "REPO", tmp_path)
+    head = provenance.git_commit()
+    assert len(head) == 40
+    (tmp_path / "results" / "r.json").write_text("1")
+    (tmp_path / "tests" / "references" / "x.json").write_text("1")
+    assert provenance.git_commit() == head
+    (tmp_path / "code.py").write_text("1")
+    assert provenance.git_commit() == head + "+dirty"
