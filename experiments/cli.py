@@ -48,9 +48,9 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     before = {env: os.environ.get(env) for _, env, _, _ in ROOTS}
     try:
-        previous = signal.signal(signal.SIGTERM, _raise_terminated)
+        previous, installed = signal.signal(signal.SIGTERM, _raise_terminated), True
     except ValueError:  # not the main thread: leave the signal as it is
-        previous = None
+        previous, installed = None, False
     try:
         for flag, env, _, _ in ROOTS:  # a root given as a flag sets its variable, which the libraries read
             value = getattr(args, flag[2:], None)
@@ -67,8 +67,8 @@ def main(argv: list[str] | None = None) -> int:
         print("interrupted", file=sys.stderr)
         return 130
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        if installed:
+            signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)
         for env, value in before.items():  # this call's roots end with it (the tests call main in-process)
             if value is None:
                 os.environ.pop(env, None)

@@ -119,10 +119,11 @@ class LocalExecutor:
         what has not started and end the workers now, so none goes on computing for a run that is over."""
         if self._pool is None:
             return
-        pool, self._pool = self._pool, None
         if not abort:
-            pool.shutdown()
+            self._pool.shutdown()  # an interrupt while it waits leaves the pool here for the abort
+            self._pool = None
             return
+        pool, self._pool = self._pool, None
         workers = list((getattr(pool, "_processes", None) or {}).values())  # no public handle before 3.14
         pool.shutdown(wait=False, cancel_futures=True)
         for w in workers:
@@ -175,7 +176,7 @@ class RayExecutor:
         return {"executor": self.name, "address": self.address, "workers": self.workers, "gpus": self.gpus}
 
     def close(self, abort: bool = False) -> None:
-        pass
+        """Nothing to end here: tasks already on the cluster run to their end even when ``abort``."""
 
 
 _REMOTE = None

@@ -61,11 +61,15 @@ def machine() -> dict[str, str | int]:
     return {"host": platform.node(), "os": platform.platform(), "cpu": cpu, "cores": os.cpu_count() or 0}
 
 
+def command_line(command: list[str] | None = None) -> str:
+    """This run's command line (``command``: the one given instead) as ``python -m experiments ...``."""
+    return shlex.join(command if command is not None else ["python", "-m", "experiments", *sys.argv[1:]])
+
+
 def provenance(command: list[str] | None = None) -> dict:
     """The provenance block of a result sidecar."""
-    cmd = command if command is not None else ["python", "-m", "experiments", *sys.argv[1:]]
     return {
-        "command": shlex.join(cmd),
+        "command": command_line(command),
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "git_commit": git_commit(),
         "versions": versions(),

@@ -110,7 +110,7 @@ def refine(storm: Storm, settings: ReferenceSettings, root: Path, *, passes: int
     """Add up to ``passes`` passes of ``spp_per_pass`` samples to the merged reference in ``root`` (made if
     absent), stopping early once ``seconds`` have passed; each pass is merged and written before the next
     starts. ``command``, the caller's command line, is kept with this run and as the sidecar's ``command``
-    (the latest run's: what refines it further). Returns the merged reference."""
+    (that of the latest run that gave one: what refines it further). Returns the merged reference."""
     from .reference import render_pass
     key = merged_key(settings, storm.physical_hash)
     found = load_merged(root, key, settings)

@@ -116,10 +116,10 @@ def executor_of(args, default_workers: int | None = None):
         ex = make_executor(args.executor, args.address, args.workers or default_workers)
     try:
         yield ex
+        ex.close()
     except BaseException:  # interrupted (Ctrl-C, SIGTERM: experiments.cli) or failed: no worker outlives it
         ex.close(abort=True)
         raise
-    ex.close()
 
 
 @contextmanager

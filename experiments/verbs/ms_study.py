@@ -11,10 +11,7 @@ from .common import (gl_device_option, ms_estimator_option, out_dir, reference_o
 
 def run(args) -> int:
     from ..ms_study import run
-    former = _former_estimator(args)
-    if former is not None and getattr(args, "ms_estimator", None) is None:
-        args.ms_estimator = former
-    s = resolve(args)
+    s = resolve_study(args)
     w, h = resolution(args, s)
     out = out_dir(args, results_root() / "ms-study" / s.name)
     integrator, _, sampling = s.reference.ms_estimator.partition(".")
@@ -26,15 +23,25 @@ def run(args) -> int:
     return 0
 
 
+def resolve_study(args):
+    """The study's scene (:func:`.common.resolve`), with the former flags' estimator where ``--ms-estimator``
+    is not given."""
+    former = _former_estimator(args)
+    if former is not None and getattr(args, "ms_estimator", None) is None:
+        args.ms_estimator = former
+    return resolve(args)
+
+
 def _former_estimator(args) -> str | None:
-    """``reference.ms_estimator`` as the former ``--integrator`` / ``--sampling`` pair spelt it (their
-    defaults: equiangular, vpl), or None when neither is given."""
+    """``reference.ms_estimator`` as the former ``--integrator`` / ``--sampling`` pair spelt it, or None when
+    neither is given. ``--integrator equiangular`` alone means 'product', the default of ``--sampling`` when
+    the studies that spell it so were made (their study.json records it)."""
     integrator, sampling = getattr(args, "integrator", None), getattr(args, "sampling", None)
     if integrator is None and sampling is None:
         return None
     if integrator == "volpath":
         return "volpath"
-    return f"equiangular.{sampling or 'vpl'}"
+    return f"equiangular.{sampling or 'product'}"
 
 
 def add_options(sp) -> None:

@@ -8,7 +8,7 @@ import sys
 import scene
 
 from .. import cliargs as A
-from ..provenance import provenance
+from ..provenance import command_line
 from .common import resolution, resolve, results_root, scene_arg, size_options, user_errors
 
 
@@ -31,7 +31,7 @@ def run(args) -> int:
               f"p95 {e['p95']:.4f}", end="", file=sys.stderr, flush=True)
     with user_errors(RefinementError):
         ref = refine(storm, settings, folder, passes=args.passes_per_run, spp_per_pass=args.spp_per_pass,
-                     seconds=args.seconds, progress=progress, command=provenance()["command"])
+                     seconds=args.seconds, progress=progress, command=command_line())
     print(file=sys.stderr)
     scene.save(s, folder / "scene.toml")
     print(f"{ref.sidecar['spp']} spp in {folder}")

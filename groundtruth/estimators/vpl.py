@@ -221,7 +221,8 @@ def gather(integ, splat: PinholeSplat, lights: VirtualLights, n_photons: int, se
     o, d, t_end = _camera_rays(integ.medium, splat, seed)
     k = min(n, per_ray)
     vp = _to_drjit(lights)
-    if k < n:
+    draw = k < n
+    if draw:
         sig_t = float(np.mean(np.asarray(integ.medium.sig_t_air, dtype=np.float64)))
         wbar = mi.Float(_bound_weights(lights, splat.eye, sig_t))
     rays_per_chunk = max(1, PAIRS_PER_KERNEL // k)
@@ -229,7 +230,7 @@ def gather(integ, splat: PinholeSplat, lights: VirtualLights, n_photons: int, se
     for r0 in range(0, n_rays, rays_per_chunk):
         r1 = min(n_rays, r0 + rays_per_chunk)
         ray = r0 + dr.arange(mi.UInt32, (r1 - r0) * k) // k
-        if k < n:
+        if draw:
             rays = dr.arange(mi.UInt32, r0, r1)
             j, wgt = _draw_lights(vp[0], wbar, o, dr.gather(mi.Vector3f, d, rays),
                                   dr.gather(mi.Float, t_end, rays), k, _rng(seed, 7, r0, r1 - r0))
@@ -249,7 +250,7 @@ def _rng(seed: int, stream: int, first: int, size: int):
 
 def _bound_weights(lights: VirtualLights, eye, sig_t: float) -> np.ndarray:
     """W̄_j exp(−σ̄_t ρ_j) of :func:`_draw_lights` over its maximum (float32-safe: only ratios matter), and
-    at least 1e-30 where the light's weight is not zero, so that no light with a share is never drawn."""
+    at least 1e-30 where it is above 0, so that float32 rounding does not take a light out of the draw."""
     rel = lights.pos - np.asarray(list(eye), dtype=np.float64)
     wbar = np.abs(lights.weight).mean(axis=1) * np.exp(-sig_t * np.linalg.norm(rel, axis=1))
     wbar = wbar / max(float(wbar.max()), 1e-300)
@@ -273,8 +274,9 @@ def _draw_lights(pos, wbar, eye, d, t_end, k: int, rng):
     b_j = W̄_j exp(−σ̄_t ρ_j) ∫ dt / r² = W̄_j exp(−σ̄_t ρ_j) (θ_b − θ_a) / h (:func:`_bound`): the pair's value
     without its phase functions and shadowing, its transmittance exp(−σ_t (t + r)) bounded by the light's
     distance ρ_j from the eye (t + r ≥ ρ_j). The k draws are stratified in the bounds' CDF, which is summed in
-    double precision and walked once per ray. Returns the lights (R k,) and each draw's weight
-    1 / (k P(j)), P(j) = b_j / Σ b: the sum stays unbiased. A ray whose bounds are all 0 gets weight 0."""
+    double precision and walked once per ray (both walks compute the same b_j, so the second ends at the
+    first's sum). Returns the lights (R k,) and each draw's weight 1 / (k P(j)), P(j) = b_j / Σ b (the width
+    of j's interval of the CDF as walked): the sum stays unbiased. A ray whose bounds are all 0 gets weight 0."""
     n = dr.width(wbar)
     lanes = dr.width(d)
     f64 = dr.float64_array_t(mi.Float)
@@ -295,7 +297,7 @@ def _draw_lights(pos, wbar, eye, d, t_end, k: int, rng):
         nxt = cum + b
         while (i < k) & (u < nxt):
             dr.scatter(out_j, j, base + i)
-            dr.scatter(out_w, mi.Float(tot / (k * b)), base + i)
+            dr.scatter(out_w, mi.Float(tot / (k * (nxt - cum))), base + i)  # the interval walked: P(j) exactly
             i += 1
             u = (f64(i) + rng.next_float64()) * tot / k
         cum = nxt

@@ -437,7 +437,7 @@ def test_a_rewritten_result_does_not_make_the_commit_dirty(tmp_path, monkeypatch
     """provenance.git_commit: '+dirty' means the code changed; a verb rewriting tracked results (or the
     stored references) is not a change to the code that made them."""
     from experiments import provenance
-    git = ["git", "-c", "user.email=t@t", "-c", "user.name=t"]
+    git = ["git", "-c", "user.email=t@t", "-c", "user.name=t", "-c", "commit.gpgsign=false"]
     (tmp_path / "results").mkdir()
     (tmp_path / "tests" / "references").mkdir(parents=True)
     for f in ("code.py", "results/r.json", "tests/references/x.json"):
@@ -452,3 +452,17 @@ def test_a_rewritten_result_does_not_make_the_commit_dirty(tmp_path, monkeypatch
     assert provenance.git_commit() == head
     (tmp_path / "code.py").write_text("1")
     assert provenance.git_commit() == head + "+dirty"
+
+
+@pytest.mark.parametrize("argv, estimator", [
+    ([], "equiangular.vpl"), (["--ms-estimator", "equiangular.hybrid"], "equiangular.hybrid"),
+    (["--integrator", "volpath"], "volpath"), (["--integrator", "equiangular"], "equiangular.product"),
+    (["--sampling", "hybrid"], "equiangular.hybrid"),
+    (["--integrator", "equiangular", "--sampling", "vpl"], "equiangular.vpl")])
+def test_ms_study_reads_its_estimator_from_the_scene_and_its_former_flags(argv, estimator):
+    """ms-study's reference estimator is ``reference.ms_estimator`` (``--ms-estimator``); the former
+    ``--integrator`` / ``--sampling`` that recorded commands spell still give the estimator they recorded."""
+    from experiments.cli import build_parser
+    from experiments.verbs.ms_study import resolve_study
+    args = build_parser().parse_args(["ms-study", "tiny", *argv])
+    assert resolve_study(args).reference.ms_estimator == estimator

@@ -127,29 +127,39 @@ def test_sigterm_ends_the_pool_workers_with_the_run(tmp_path):
     import time
 
     from ..conftest import REPO
+    err = (tmp_path / "stderr").open("w")
     proc = subprocess.Popen([sys.executable, "-m", "experiments", "render", "tiny", "--renderer", "groundtruth",
                              "--executor", "local", "--workers", "2", "--spp", "65536", "--passes", "2",
                              "--width", "32", "--cache", str(tmp_path / "cache"), "--out", str(tmp_path / "out")],
-                            cwd=REPO, stdout=subprocess.DEVNULL, stderr=(tmp_path / "stderr").open("w"))
+                            cwd=REPO, stdout=subprocess.DEVNULL, stderr=err)
     workers = []
     try:
         deadline = time.time() + 120
         while time.time() < deadline and len(workers) < 2 and proc.poll() is None:
             time.sleep(0.5)
-            workers = [c for c in _children(proc.pid)
-                       if "spawn_main" in Path(f"/proc/{c}/cmdline").read_bytes().decode(errors="replace")]
+            workers = [c for c in _children(proc.pid) if _is_worker(c)]
         assert len(workers) >= 2, "the pool's workers did not start"
         time.sleep(2.0)  # into their passes
         proc.send_signal(signal.SIGTERM)
         assert proc.wait(60) == 143, (tmp_path / "stderr").read_text()
         end = time.time() + 15
-        while time.time() < end and any(Path(f"/proc/{w}/stat").exists() for w in workers):
+        while time.time() < end and any(_is_worker(w) for w in workers):
             time.sleep(0.2)
-        assert not any(Path(f"/proc/{w}/stat").exists() for w in workers), "a worker outlived the run"
+        assert not any(_is_worker(w) for w in workers), "a worker outlived the run"
     finally:
-        for pid in [proc.pid] + workers:  # whatever is left of a failed run
-            try:
-                os.kill(pid, signal.SIGKILL)
-            except OSError:
-                pass
+        if proc.poll() is None:
+            proc.kill()
+        for w in workers:  # whatever is left of a failed run
+            if _is_worker(w):
+                os.kill(w, signal.SIGKILL)
         proc.wait(10)
+        err.close()
+
+
+def _is_worker(pid: int) -> bool:
+    """Whether ``pid`` is a live (not zombie) process pool worker (a spawned interpreter)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        return state != "Z" and "spawn_main" in Path(f"/proc/{pid}/cmdline").read_bytes().decode(errors="replace")
+    except OSError:
+        return False

@@ -66,17 +66,23 @@ def test_vpl_matches_the_path_tracer_over_the_ground_and_at_sunset(mitsuba_varia
 
 def test_the_gather_in_chunks_is_the_gather_at_once(mitsuba_variant, tiny_scene, monkeypatch):
     """The gather runs PAIRS_PER_KERNEL ray–light pairs at a time; in chunks of five rays it gives the same
-    image (its random numbers are keyed by global ray and pair indices), also without a cloud, the ground or
-    a bounded air (where no ray's segment end depends on it)."""
+    image (its random numbers are keyed by global ray and pair indices), with the lights drawn (8 a ray, from
+    more), also without a cloud, the ground or a bounded air (where no ray's segment end depends on it)."""
     from groundtruth.backend import use_variant
     from groundtruth.estimators import vpl
     use_variant(mitsuba_variant)
     storm, vol = _setup(tiny_scene, {"cloud.generator": "none"})
     _, _, integ = _path_traced(storm, vol, 4, 3, max_depth=-1, sampling="vpl", options={"near": 1.0})
+    gather, counts = vpl.gather, []
+
+    def drawing(integ, splat, lights, n, seed):
+        counts.append(len(lights))
+        return gather(integ, splat, lights, n, seed, per_ray=8)
+    monkeypatch.setattr(vpl, "gather", drawing)
     at_once = np.stack(vpl.gathered_batches(integ, storm.scene.camera, 16, 12, 2000, 5, max_depth=-1))
-    monkeypatch.setattr(vpl, "PAIRS_PER_KERNEL", 5 * vpl.LIGHTS_PER_RAY)
+    monkeypatch.setattr(vpl, "PAIRS_PER_KERNEL", 5 * 8)
     chunked = np.stack(vpl.gathered_batches(integ, storm.scene.camera, 16, 12, 2000, 5, max_depth=-1))
-    assert at_once.sum() > 0
+    assert at_once.sum() > 0 and min(counts) > 8
     np.testing.assert_allclose(chunked, at_once, rtol=1e-6)
 
 
@@ -91,8 +97,9 @@ def _bounds_oracle(pos, wbar, eye, d, t_end):
 def test_the_light_draw_is_stratified_in_the_bounds_of_a_numpy_oracle(mitsuba_variant):
     """The Dr.Jit light draw against the bounds computed in NumPy: each draw's weight is 1 / (k P(j)) with
     P(j) = b_j / Σ b, a ray's k draws are stratified (light j is drawn within 2 of k P(j) times, in order),
-    a light with k P(j) > 2 is always drawn, and a ray with no bound (t_end = 0) weighs 0."""
-    import drjit as dr
+    a light with k P(j) > 2 is always drawn, and a ray with no bound (t_end = 0) weighs 0. Over many copies
+    of one ray each light is drawn k P(j) times on average, which holds only if every stratum is jittered
+    apart (one ξ for all strata, or ξ = ½, fails it where k P(j) < 1)."""
     import mitsuba as mi
 
     from groundtruth.backend import use_variant
@@ -120,7 +127,12 @@ def test_the_light_draw_is_stratified_in_the_bounds_of_a_numpy_oracle(mitsuba_va
     assert np.abs(counts - k * p[live]).max() < 2.0
     assert (k * p[live] > 2.0).any() and (counts[k * p[live] > 2.0] >= 1).all()
     assert np.all(w[-1] == 0.0)
-    dr.eval()
+    copies = 4000
+    jc, _ = vpl._draw_lights(p3(pos, mi.Point3f), mi.Float(wbar.astype(np.float32)), mi.Point3f(*eye.tolist()),
+                             p3(np.repeat(d[:1], copies, axis=0), mi.Vector3f),
+                             mi.Float(np.full(copies, t_end[0], dtype=np.float32)), k, vpl._rng(2, 7, 0, copies))
+    mean = np.bincount(np.asarray(jc), minlength=n) / copies
+    assert np.abs(mean - k * p[0]).max() < 0.05  # a count's std ≤ ½: the mean's is ≤ 0.008
 
 
 def test_vpl_photons_is_validated():
