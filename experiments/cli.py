@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import sys
 
 import scene
@@ -18,7 +17,7 @@ import scene
 from . import cliargs as A
 from .errors import UserError
 from .verbs import VERBS
-from .verbs.common import ROOTS, resolve, results_root  # noqa: F401 (the API the tests and the default job use)
+from .verbs.common import ROOTS, Terminated, resolve, results_root  # noqa: F401 (the API the tests and the default job use)
 from .verbs.default_job import default_steps  # noqa: F401
 
 
@@ -35,22 +34,9 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised in the main thread as an interrupt, so that the verb's clean-up runs (its executor's
-    workers are ended, :func:`experiments.verbs.common.executor_of`) before the process exits."""
-
-
-def _raise_terminated(signum, frame):
-    raise Terminated()
-
-
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     before = {env: os.environ.get(env) for _, env, _, _ in ROOTS}
-    try:
-        previous, installed = signal.signal(signal.SIGTERM, _raise_terminated), True
-    except ValueError:  # not the main thread: leave the signal as it is
-        previous, installed = None, False
     try:
         for flag, env, _, _ in ROOTS:  # a root given as a flag sets its variable, which the libraries read
             value = getattr(args, flag[2:], None)
@@ -67,8 +53,6 @@ def main(argv: list[str] | None = None) -> int:
         print("interrupted", file=sys.stderr)
         return 130
     finally:
-        if installed:
-            signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)
         for env, value in before.items():  # this call's roots end with it (the tests call main in-process)
             if value is None:
                 os.environ.pop(env, None)

@@ -3,8 +3,9 @@ of scene fields), its output folder, its executor, and the errors it turns into 
 
 from __future__ import annotations
 
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 import os
+import signal
 from pathlib import Path
 import tomllib
 
@@ -108,18 +109,46 @@ def executor_args(sp) -> None:
     sp.add_argument("--workers", type=A.workers, help="local: processes (default: the machine's cores); ray local: CPUs")
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM while a verb's process pool runs, raised in the main thread as an interrupt so that the pool's
+    workers are ended (:func:`executor_of`) before the process exits with 143 (:func:`experiments.cli.main`)."""
+
+
+def _raise_terminated(signum, frame):
+    raise Terminated()
+
+
+@contextmanager
+def _sigterm_interrupts():
+    """SIGTERM raises :class:`Terminated` inside the block (in the main thread; elsewhere it is left as it
+    is), and is restored after. Only around a pool: Python runs the handler between bytecodes, so a process
+    busy in one long Dr.Jit or GL call would otherwise answer SIGTERM only when that call returns."""
+    try:
+        previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)
+
+
 @contextmanager
 def executor_of(args, default_workers: int | None = None):
-    """The verb's executor (closed on exit); ``default_workers`` replaces the cores when --workers is not given."""
-    from ..executors import make_executor
+    """The verb's executor (closed on exit); ``default_workers`` replaces the cores when --workers is not given.
+    An interrupted or failed verb aborts it, so that no worker outlives the run; with a local pool SIGTERM
+    is such an interrupt (:func:`_sigterm_interrupts`)."""
+    from ..executors import LocalExecutor, make_executor
     with user_errors(ValueError, RuntimeError):
         ex = make_executor(args.executor, args.address, args.workers or default_workers)
-    try:
-        yield ex
-        ex.close()
-    except BaseException:  # interrupted (Ctrl-C, SIGTERM: experiments.cli) or failed: no worker outlives it
-        ex.close(abort=True)
-        raise
+    with _sigterm_interrupts() if isinstance(ex, LocalExecutor) else nullcontext():
+        try:
+            yield ex
+            ex.close()
+        except BaseException:
+            ex.close(abort=True)
+            raise
 
 
 @contextmanager
