@@ -125,19 +125,14 @@ def describe(ms) -> dict:
     return out
 
 
-def _references(storm, width: int, height: int, spp_multiple: int, spp_single: int, integrator: str,
-                sampling: str, render_reference: bool, scene_ref: str) -> dict:
-    """The multiple-scattering reference (``integrator``, ``sampling``) and the equiangular single-scattering
-    one, at this size."""
-    from .references import ReferenceSettings, reference
-    refs = {}
-    for mode, spp, integ, samp in (("multiple", spp_multiple, integrator,
-                                    sampling if integrator == "equiangular" else "product"),
-                                   ("single", spp_single, "equiangular", "product")):
-        st = ReferenceSettings(scattering=mode, spp=spp, passes=min(16, spp), width=width, height=height,
-                               integrator=integ, sampling=samp)
-        refs[mode] = reference(storm, st, scene_ref=scene_ref, allow_render=render_reference)
-    return refs
+def _references(s: scene.Scene, storm, width: int, height: int, spp_multiple: int, spp_single: int,
+                render_reference: bool, scene_ref: str) -> dict:
+    """The multiple-scattering reference (``reference.ms_estimator``) and the equiangular single-scattering
+    one, at this size (:func:`.references.settings_for`)."""
+    from .references import reference, settings_for
+    return {mode: reference(storm, settings_for(mode, s.reference, spp=spp, passes=min(16, spp), width=width,
+                                                height=height), scene_ref=scene_ref, allow_render=render_reference)
+            for mode, spp in (("multiple", spp_multiple), ("single", spp_single))}
 
 
 def _grid_rows(s: scene.Scene, grid: bool, glow_grid: bool) -> tuple[list, list]:
@@ -252,9 +247,9 @@ def time_to_error(rows: list[dict], noise: dict, ref_seconds: float | None, timi
             "reference_over_fast_path_first_frame": t_ref / timing["diffusion_first_frame_s"]}
 
 
-def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, spp_single: int, integrator: str,
+def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, spp_single: int,
         render_reference: bool, scene_ref: str, grid: bool, timing_width: int, repeats: int, force: bool,
-        device: str = "auto", glow_grid: bool = False, sampling: str = "vpl") -> dict:
+        device: str = "auto", glow_grid: bool = False) -> dict:
     """The study (``study.json`` in ``out``; a finished one is returned unless ``force``)."""
     from fastpath.renderer import FastRenderer
     from groundtruth.reference import split_halves
@@ -266,7 +261,7 @@ def run(s: scene.Scene, out: Path, width: int, height: int, spp_multiple: int, s
         print(f"{path} exists (--force redoes it)", file=sys.stderr)
         return done
     storm = scene.build_storm(s)
-    refs = _references(storm, width, height, spp_multiple, spp_single, integrator, sampling, render_reference,
+    refs = _references(s, storm, width, height, spp_multiple, spp_single, render_reference,
                        scene_ref)
     m_ref, m_var = refs["multiple"].mean.astype(np.float64), refs["multiple"].variance.astype(np.float64)
     s_ref, s_var = refs["single"].mean.astype(np.float64), refs["single"].variance.astype(np.float64)

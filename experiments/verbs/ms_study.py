@@ -14,11 +14,9 @@ def run(args) -> int:
     s = resolve_study(args)
     w, h = resolution(args, s)
     out = out_dir(args, results_root() / "ms-study" / s.name)
-    integrator, _, sampling = s.reference.ms_estimator.partition(".")
     with user_errors(ValueError):
-        run(s, out, w, h, args.spp_multiple, args.spp_single, integrator, args.render_reference, args.scene,
-            args.grid, args.timing_width, args.repeats, args.force, device=args.gl_device, glow_grid=args.glow_grid,
-            sampling=sampling or "product")
+        run(s, out, w, h, args.spp_multiple, args.spp_single, args.render_reference, args.scene,
+            args.grid, args.timing_width, args.repeats, args.force, device=args.gl_device, glow_grid=args.glow_grid)
     print(f"wrote {out / 'study.json'}")
     return 0
 

@@ -121,7 +121,8 @@ def test_the_light_draw_is_stratified_in_the_bounds_of_a_numpy_oracle(mitsuba_va
     b = _bounds_oracle(pos, wbar, eye, d, np.minimum(t_end, 1e30))
     p = b / b.sum(axis=1, keepdims=True).clip(1e-300)
     live = slice(0, rays - 1)
-    np.testing.assert_allclose(w[live], 1.0 / (k * np.take_along_axis(p[live], j[live], axis=1)), rtol=2e-3)
+    # measured 1.3e-6: float32 bounds against the oracle's float64
+    np.testing.assert_allclose(w[live], 1.0 / (k * np.take_along_axis(p[live], j[live], axis=1)), rtol=1e-5)
     assert np.all(np.diff(j[live], axis=1) >= 0)
     counts = np.stack([np.bincount(r, minlength=n) for r in j[live]])
     assert np.abs(counts - k * p[live]).max() < 2.0
