@@ -157,6 +157,7 @@ class RayExecutor:
         self.workers = int(res.get("CPU", 1))
         self.gpus = int(res.get("GPU", 0))
         self.address = address
+        self._pending: list = []
 
     def run(self, tasks: list[Task]) -> Iterator[tuple[Task, Any]]:
         ray = self.ray
@@ -166,9 +167,9 @@ class RayExecutor:
             if t.gpu and self.gpus:
                 opts["num_gpus"] = 1
             refs[_remote(ray).options(**opts).remote(t.fn, t.args)] = t
-        pending = list(refs)
-        while pending:
-            ready, pending = ray.wait(pending, num_returns=1)
+        self._pending = list(refs)
+        while self._pending:
+            ready, self._pending = ray.wait(self._pending, num_returns=1)
             for r in ready:
                 yield refs[r], ray.get(r)
 
@@ -176,7 +177,12 @@ class RayExecutor:
         return {"executor": self.name, "address": self.address, "workers": self.workers, "gpus": self.gpus}
 
     def close(self, abort: bool = False) -> None:
-        """Nothing to end here: tasks already on the cluster run to their end even when ``abort``."""
+        """The cluster outlives the run; ``abort``: cancel the run's unfinished tasks (``ray.cancel`` with
+        ``force``, which ends a running task's worker), so none goes on computing for a run that is over."""
+        pending, self._pending = self._pending, []
+        if abort:
+            for ref in pending:
+                self.ray.cancel(ref, force=True)
 
 
 _REMOTE = None

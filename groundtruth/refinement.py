@@ -90,6 +90,16 @@ def load_merged(root: Path, key: str, settings: ReferenceSettings) -> tuple[Merg
     return merged, sidecar
 
 
+def pass_tail(pass_sums: dict[str, float]) -> dict:
+    """``largest_pass_over_median``: the largest pass's image sum (W km⁻² sr⁻¹ summed over pixels and
+    channels) over the median pass's, from the passes that recorded one (at least 3). A heavy-tailed
+    estimator shows it there: its per-pixel variance understates its error (docs/multiple-scattering.md)."""
+    sums = np.array(list(pass_sums.values()), dtype=np.float64)
+    if sums.size < 3 or np.median(sums) <= 0:
+        return {}
+    return {"largest_pass_over_median": float(sums.max() / np.median(sums)), "summed_passes": int(sums.size)}
+
+
 def _write(root: Path, key: str, merged: Merged, sidecar: dict) -> dict:
     """Write the merge under a new image name, then the sidecar that names it, then drop the old image."""
     name = f"mean-{merged.spp:09d}spp.exr"
@@ -97,7 +107,8 @@ def _write(root: Path, key: str, merged: Merged, sidecar: dict) -> dict:
               metadata={"key": key, "spp": merged.spp})
     sidecar = {**sidecar, "key": key, "image": name, "spp": merged.spp, "passes": merged.passes,
                "checksums": {name: file_digest(root / name)},
-               "rel_std_error": rel_std_error(merged.mean, merged.variance)}
+               "rel_std_error": rel_std_error(merged.mean, merged.variance),
+               **pass_tail(sidecar.get("pass_sums", {}))}
     write_json(root / "sidecar.json", sidecar)
     for stale in root.glob("mean-*.exr"):  # the previous image, and any a killed run left unnamed
         if stale.name != name:
@@ -137,6 +148,7 @@ def refine(storm: Storm, settings: ReferenceSettings, root: Path, *, passes: int
         run.update(passes=run["passes"] + 1, seconds=time.perf_counter() - t_run, variant=res["variant"])
         sidecar = _write(root, key, merged, {
             **sidecar, "pass_seeds": sidecar["pass_seeds"] + [res["seed"]],
+            "pass_sums": {**sidecar.get("pass_sums", {}), str(p): float(np.asarray(res["m1"], np.float64).sum())},
             "wall_time_s": sidecar["wall_time_s"] + res["seconds"],
             "runs": [r for r in sidecar["runs"] if r.get("first_pass") != start] + [dict(run)]})
         if progress:

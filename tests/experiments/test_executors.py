@@ -105,6 +105,25 @@ def test_ray_fastpath_points_equal_inline(tiny_scene, ray_executor):
     assert not np.array_equal(here["epsilon=0"]["view"], here["epsilon=1"]["view"])
 
 
+def _touch_later(marker: str, seconds: float) -> str:
+    """A task that writes ``marker`` after ``seconds``: it went on computing if the file appears."""
+    import time
+    time.sleep(seconds)
+    Path(marker).write_text("ran on")
+    return marker
+
+
+def test_ray_abort_cancels_the_runs_unfinished_tasks(tmp_path, ray_executor):
+    """An interrupted run's tasks on the cluster end with it (``close(abort=True)``), as the local pool's do."""
+    import time
+    marker = tmp_path / "marker"
+    run = ray_executor.run([Task("quick", _square, (3,)), Task("slow", _touch_later, (str(marker), 3.0))])
+    assert next(run)[1] == 9
+    ray_executor.close(abort=True)
+    time.sleep(6.0)
+    assert not marker.exists()
+
+
 def _children(pid: int) -> list[int]:
     """The live child processes of ``pid`` (from /proc)."""
     out = []

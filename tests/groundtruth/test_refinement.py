@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from groundtruth.reference import ReferenceSettings, merge_passes
-from groundtruth.refinement import Merged, RefinementError, load_merged, merged_key, merged_reference, refine
+from groundtruth.refinement import (Merged, RefinementError, load_merged, merged_key, merged_reference, pass_tail,
+                                    refine)
 
 
 def _passes(k, shape=(3, 4, 3), seed=1):
@@ -44,6 +45,10 @@ def test_two_runs_are_one(mitsuba_variant, tiny_storm, settings, tmp_path):
     np.testing.assert_allclose(a.variance, b.variance, rtol=1e-4, atol=1e-15)
     assert len(list((tmp_path / "a" / key).glob("mean-*.exr"))) == 1  # the repository holds one image
     assert [r["passes"] for r in a.sidecar["runs"]] == [2, 2]
+    assert a.sidecar["pass_sums"] == pytest.approx(b.sidecar["pass_sums"], rel=1e-6)
+    assert list(a.sidecar["pass_sums"]) == ["0", "1", "2", "3"] and a.sidecar["summed_passes"] == 4
+    sums = np.array(list(a.sidecar["pass_sums"].values()))
+    assert a.sidecar["largest_pass_over_median"] == pytest.approx(sums.max() / np.median(sums))
     got = merged_reference(tiny_storm, settings, tmp_path / "a")
     np.testing.assert_array_equal(got.mean, a.mean)
 
@@ -65,3 +70,9 @@ def test_the_seeds_stay_distinct(tiny_storm, settings, tmp_path):
     with pytest.raises(RefinementError, match="1000"):
         refine(tiny_storm, settings, tmp_path / "x", passes=1001, spp_per_pass=1)
     assert not (tmp_path / "x").exists()  # refused before anything is written
+
+
+def test_pass_tail_needs_three_passes():
+    assert pass_tail({"0": 1.0, "1": 4.0}) == {}
+    assert pass_tail({"0": 1.0, "1": 4.0, "2": 2.0, "3": 2.0}) == {"largest_pass_over_median": 2.0,
+                                                                    "summed_passes": 4}
