@@ -6,7 +6,10 @@ that compiles its kernels. From the passes alone
 
 * the per-pixel relative standard error of the mean of all passes (median and 95th percentile over the lit
   pixels, channel sum), and the time to 3 % median and 10 % 95th percentile projected by the 1/√t law;
-* the image sum of every pass, and the largest pass against the median: how heavy the tail is.
+* the image sum of every pass, and the largest pass against the median: how heavy the tail is;
+* per part of the estimator (the path tracer, and what :meth:`~groundtruth.estimators.path.PathTracer.photon_parts`
+  traces from the lights: the light tracer, the virtual lights' gather), its seconds and its share of
+  the per-pixel error (:func:`summarise_parts`): where the error comes from.
 
 A ``kernel`` row is the image-space kernel estimate (:mod:`groundtruth.kernel_estimate`) made from its
 estimator's passes and a single-scattering render: its error is its noise and its estimated bias, under
@@ -17,7 +20,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
@@ -65,6 +68,10 @@ class Passes:
     moments: np.ndarray
     spp: int
     seconds: list[float]
+    parts: dict = field(default_factory=dict)
+    """Part name → its images per pass, channel sums (passes, H, W); the parts add up to ``images``."""
+    part_seconds: dict = field(default_factory=dict)
+    """Part name → its seconds per pass."""
 
 
 def _scene(storm, vol, est: Estimator, width: int, height: int, spp: int, scattering: str = "multiple"):
@@ -81,26 +88,36 @@ def render_passes(storm, est: Estimator, *, width: int, height: int, spp: int, p
     """``passes`` passes of ``spp`` samples per pixel of ``est`` (``scattering`` "single": equiangular
     single scattering), after one uncounted pass that compiles the kernels. Pass p's seed is
     seed · 1000003 + ``stream`` · 500001 + p + 1: streams apart never share a seed (passes ≤ 1000)."""
+    from groundtruth.estimators.light_tracing import add_batches
     from groundtruth.mitsuba_scene import render_moments
     from groundtruth.volume import converged_cloud
     vol = converged_cloud(storm)[0] if storm.n_metaballs else None
     mscene, keep = _scene(storm, vol, est, width, height, spp, scattering)
-    imgs, moments, secs = [], [], []
+    imgs, moments, secs, parts, part_secs = [], [], [], {}, {}
     for p in range(-1, passes):
         t0 = time.perf_counter()
         pass_seed = seed * 1_000_003 + stream * 500_001 + p + 1
         m1, m2 = render_moments(mscene, spp, pass_seed)
-        m1, m2 = keep[0].add_photons(storm.scene.camera, width, height, spp, pass_seed, m1, m2,
-                                     photons_per_sample=est.photons_per_sample, vpl_photons=est.vpl_photons)
+        mine = {"path tracer": (m1.sum(-1), time.perf_counter() - t0)}
+        t = time.perf_counter()
+        for name, batches in keep[0].photon_parts(storm.scene.camera, width, height, spp, pass_seed,
+                                                  photons_per_sample=est.photons_per_sample,
+                                                  vpl_photons=est.vpl_photons):
+            mine[name] = (np.mean(batches, axis=0).sum(-1), time.perf_counter() - t)
+            m1, m2 = add_batches(m1, m2, spp, batches)  # as the estimator's add_photons adds them
+            t = time.perf_counter()
         if p < 0:
             continue
-        m1 = np.asarray(m1, dtype=np.float64)
-        imgs.append(m1)
+        imgs.append(np.asarray(m1, dtype=np.float64))
         moments.append(np.asarray(m2, dtype=np.float64))
         secs.append(time.perf_counter() - t0)
+        for name, (img, s) in mine.items():
+            parts.setdefault(name, []).append(img.astype(np.float32))
+            part_secs.setdefault(name, []).append(s)
         if progress:
             progress(p + 1, passes)
-    return Passes(np.stack(imgs), np.stack(moments), int(spp), secs)
+    return Passes(np.stack(imgs), np.stack(moments), int(spp), secs,
+                  {k: np.stack(v) for k, v in parts.items()}, part_secs)
 
 
 def summarise(images: np.ndarray, seconds: list[float]) -> dict:
@@ -123,6 +140,27 @@ def summarise(images: np.ndarray, seconds: list[float]) -> dict:
             "image_sum_rel_std_error": float(sums.std(ddof=1) / math.sqrt(n) / sums.mean()),
             "largest_pass_over_median": float(sums.max() / np.median(sums)),
             "pass_sums": sums.tolist(), "lit_pixels": int(lit.sum())}
+
+
+def summarise_parts(passes: Passes) -> dict:
+    """Per part (:attr:`Passes.parts`): its median seconds per pass, its share of the image, the median and
+    95th percentile over the lit pixels of its standard error (from its passes' spread) relative to the
+    whole estimate's mean, and the fraction of lit pixels where its standard error is the largest of the
+    parts'. The parts are independent; their variances add up to the whole's in each pixel."""
+    total = passes.images.sum(-1)
+    mean = total.mean(0)
+    lit = lit_pixels(mean)
+    n = total.shape[0]
+    se = {k: v.astype(np.float64).std(0, ddof=1)[lit] / math.sqrt(n) for k, v in passes.parts.items()}
+    largest = np.argmax(np.stack(list(se.values())), axis=0)
+    out = {}
+    for i, (k, v) in enumerate(passes.parts.items()):
+        rel = se[k] / mean[lit]
+        out[k] = {"seconds_per_pass_median": float(np.median(passes.part_seconds[k])),
+                  "share_of_image": float(v.astype(np.float64).mean(0)[lit].sum() / mean[lit].sum()),
+                  "rel_std_error_median": float(np.median(rel)), "rel_std_error_p95": float(np.percentile(rel, 95)),
+                  "largest_error_in": float(np.mean(largest == i))}
+    return out
 
 
 def _finite(x: float) -> float | None:
@@ -263,7 +301,7 @@ def measure(storm, estimators: list[Estimator], *, width: int, height: int, spp:
         full = passes_of(est)
         summary = (summarise_kernel(full, passes_of(est, "single"), storm.scene.reference.image_kernel,
                                     calibrate_with=calibrate_with) if est.kernel
-                   else summarise(full.images, full.seconds))
+                   else {**summarise(full.images, full.seconds), "parts": summarise_parts(full)})
         rows.append({"estimator": asdict(est), "name": est.name, "width": width, "height": height,
                      "spp_per_pass": spp, **summary})
     return rows

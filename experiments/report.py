@@ -348,6 +348,12 @@ def _calibration(c: dict | None) -> str:
     return "" if not c else f"{c['median_abs_z']:.2f} / {c['blocks']['median_abs_z']:.2f}"
 
 
+def _parts(parts: dict | None) -> str:
+    """A row's parts: each one's seconds per pass and the share of lit pixels where its error is the largest."""
+    return "; ".join(f"{k} {v['seconds_per_pass_median']:.3g} s, {100 * v['largest_error_in']:.0f} %"
+                     for k, v in (parts or {}).items())
+
+
 def _reference_checks(results: Path) -> str:
     """The multiple-scattering reference against exact answers (docs/multiple-scattering.md): the fluence
     around a point source in grey air, the white furnace, and the estimators' convergence."""
@@ -374,14 +380,18 @@ def _reference_checks(results: Path) -> str:
             rows = [[r["name"], f"{r['width']}×{r['height']}", r["passes"] * r["spp_per_pass"], r["seconds"],
                      r["rel_std_error_median"], r["rel_std_error_p95"],
                      None if r["seconds_to_median_target"] is None else r["seconds_to_median_target"] / 3600,
-                     r["largest_pass_over_median"], _calibration(r.get("calibration"))] for r in d["rows"]]
+                     r["largest_pass_over_median"], _calibration(r.get("calibration")), _parts(r.get("parts"))]
+                    for r in d["rows"]]
             parts.append(f"<h3>Convergence of all orders ({html.escape(d['scene'])}), one run</h3>"
                          "<p>A <code>-kernel</code> row is the image-space kernel estimate made from the row above "
                          "its name's estimator (consistent: its error is its noise and its estimated bias). Its "
                          "calibration is the median |z| of its own error against held-out passes, per pixel and "
-                         "on 3×3 blocks (0.67 for an honest Gaussian error).</p>"
+                         "on 3×3 blocks (0.67 for an honest Gaussian error). The parts are the estimator's "
+                         "(the path tracer, the light tracer, the virtual lights' gather): each one's seconds per "
+                         "pass, and the share of lit pixels where its error is the largest.</p>"
                          + _table(["estimator", "size", "spp", "s", "per-pixel rel. error median", "p95",
-                                   "h to 3 % median", "largest / median pass", "kernel calibration |z|"], rows)
+                                   "h to 3 % median", "largest / median pass", "kernel calibration |z|",
+                                   "parts: s per pass, largest error in"], rows)
                          + _cmd(d))
     return "".join(parts)
 

@@ -71,6 +71,10 @@ def run(args) -> int:
         print(f"{r['name']}: {r['seconds']:.0f} s, per-pixel rel. error median {r['rel_std_error_median']:.3f} "
               f"p95 {r['rel_std_error_p95']:.3f}; to 3 % median {_hours(r['seconds_to_median_target'])}; "
               f"largest pass / median {r['largest_pass_over_median']:.2f}", file=sys.stderr)
+        for k, v in r.get("parts", {}).items():
+            print(f"  {k}: {v['seconds_per_pass_median']:.3g} s per pass, rel. error median "
+                  f"{v['rel_std_error_median']:.3f} p95 {v['rel_std_error_p95']:.3f}, the largest in "
+                  f"{100 * v['largest_error_in']:.0f} % of the pixels", file=sys.stderr)
     write_json(out / "convergence.json", {
         "what": "multiple-scattering estimators of all orders, equal passes in one run, errors from the passes' spread",
         "scene": s.name, "scene_hash": storm.hash, "variant": variant, "rows": rows, "provenance": provenance()})

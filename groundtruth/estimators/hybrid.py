@@ -84,11 +84,13 @@ class HybridIntegrator(DirectedIntegrator):
             beta, act = roulette(beta, depth, act, sampler, self.rr_depth, self.rr_max)
         return mi.Spectrum(L), mi.Bool(True), []
 
-    def add_photons(self, camera, width, height, spp, seed, m1, m2, *, photons_per_sample, vpl_photons):
-        """The light tracer's half (:func:`.light_tracing.add_light_traced`, ``photons_per_sample``)."""
-        from .light_tracing import add_light_traced
-        return add_light_traced(self, camera, width, height, spp, seed, m1, m2, max_depth=self.max_depth,
-                                photons_per_sample=photons_per_sample)
+    def photon_parts(self, camera, width, height, spp, seed, *, photons_per_sample, vpl_photons):
+        """The light tracer's half (:func:`.light_tracing.light_traced_batches`, ``photons_per_sample``)."""
+        from .light_tracing import light_traced_batches
+        if self.medium.has_cloud:  # no cloud vertex: the path tracer has every path
+            yield "light tracer", light_traced_batches(self, camera, width, height, spp, seed,
+                                                       max_depth=self.max_depth,
+                                                       photons_per_sample=photons_per_sample)
 
     def _given_away(self, depth, eye, o, d, t, x, ws, surf, t_given, active):
         """The label ``t_given`` of each segment from x = o + t d along a direction of ``ws``: 0, the hybrid

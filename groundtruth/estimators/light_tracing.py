@@ -237,19 +237,15 @@ def near_distance(eye, lo, hi) -> float:
     return 0.5 * float(np.linalg.norm(np.maximum(np.maximum(lo - eye, eye - hi), 0.0)))
 
 
-def add_light_traced(integ, camera: CameraSpec, width: int, height: int, spp: int, seed: int, m1: np.ndarray, m2: np.ndarray,
-                     *, max_depth: int = -1, photons_per_sample: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
-    """A hybrid pass: the path tracer's per-sample moments (m1, m2; (H, W, 3)) plus ``photons_per_sample`` ·
-    ``spp`` · W · H photons in :data:`LT_BATCHES` batches. Returns moments whose mean is the sum and whose m2 gives the pass's
-    variance, m2 = m1² + n (Var_PT / n + Var_LT) with n = spp, as the merge of passes reads it."""
-    if not integ.medium.has_cloud:
-        return m1, m2  # no cloud vertex: the path tracer has every path
+def light_traced_batches(integ, camera: CameraSpec, width: int, height: int, spp: int, seed: int, *,
+                         max_depth: int = -1, photons_per_sample: float = 1.0) -> list[np.ndarray]:
+    """A hybrid pass's light-traced images (H, W, 3; W km⁻² sr⁻¹): ``photons_per_sample`` · ``spp`` · W · H
+    photons in :data:`LT_BATCHES` independent batches, whose spread is their variance
+    (:func:`add_batches` adds them to the path tracer's moments)."""
     splat = PinholeSplat(camera, width, height)
     n = max(1, int(round(photons_per_sample * spp * width * height)) // LT_BATCHES)
-    near = integ.near
-    imgs = [trace_photons(integ, splat, n, seed * LT_BATCHES + b + 1, max_depth=max_depth, partition=True,
-                          near=near) for b in range(LT_BATCHES)]
-    return add_batches(m1, m2, spp, imgs)
+    return [trace_photons(integ, splat, n, seed * LT_BATCHES + b + 1, max_depth=max_depth, partition=True,
+                          near=integ.near) for b in range(LT_BATCHES)]
 
 
 def add_batches(m1: np.ndarray, m2: np.ndarray, spp: int, imgs: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:

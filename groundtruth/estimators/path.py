@@ -61,8 +61,19 @@ class PathTracer(mi.SamplingIntegrator):
     def add_photons(self, camera: CameraSpec, width: int, height: int, spp: int, seed: int, m1, m2, *,
                     photons_per_sample: float, vpl_photons: int):
         """A pass's moments (m1, m2 of ``spp`` samples per pixel of ``camera`` at width × height, (H, W, 3))
-        plus those of the paths this estimator traces from the lights (:mod:`.hybrid`, :mod:`.vpl`): none here."""
+        plus those of the parts this estimator traces from the lights (:meth:`photon_parts`), each part's
+        variance its batches' spread (:func:`.light_tracing.add_batches`)."""
+        from .light_tracing import add_batches
+        for _, batches in self.photon_parts(camera, width, height, spp, seed, photons_per_sample=photons_per_sample,
+                                            vpl_photons=vpl_photons):
+            m1, m2 = add_batches(m1, m2, spp, batches)
         return m1, m2
+
+    def photon_parts(self, camera: CameraSpec, width: int, height: int, spp: int, seed: int, *,
+                     photons_per_sample: float, vpl_photons: int):
+        """(name, independent batch images (H, W, 3), W km⁻² sr⁻¹) of each part of a pass traced from the
+        lights, each computed when the iteration reaches it (:mod:`.hybrid`, :mod:`.vpl`): none here."""
+        return iter(())
 
     def _estimate(self, o, d, sampler, active, tg, te):
         """Single scattering along o + t d up to the ground (tg) or the air box (te), W km⁻² sr⁻¹."""

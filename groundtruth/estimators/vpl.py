@@ -48,7 +48,7 @@ import numpy as np
 from scene.camera import CameraSpec
 
 from .hybrid import HybridIntegrator
-from .light_tracing import LT_BATCHES, PinholeSplat, _collide, _emit, add_batches
+from .light_tracing import LT_BATCHES, PinholeSplat, _collide, _emit
 from .shared import INV_PI, roulette
 
 
@@ -58,13 +58,12 @@ class VplIntegrator(HybridIntegrator):
     sampling = "vpl"
     gathers = True
 
-    def add_photons(self, camera, width, height, spp, seed, m1, m2, *, photons_per_sample, vpl_photons):
-        """The light tracer's half (``photons_per_sample``), then the virtual lights' (``vpl_photons``
-        photons, :func:`add_gathered`)."""
-        m1, m2 = super().add_photons(camera, width, height, spp, seed, m1, m2,
-                                     photons_per_sample=photons_per_sample, vpl_photons=vpl_photons)
-        return add_gathered(self, camera, width, height, vpl_photons, seed, m1, m2, spp,
-                            max_depth=self.max_depth)
+    def photon_parts(self, camera, width, height, spp, seed, *, photons_per_sample, vpl_photons):
+        """The light tracer's half (``photons_per_sample``), then the virtual lights' gather (``vpl_photons``
+        photons, :func:`gathered_batches`)."""
+        yield from super().photon_parts(camera, width, height, spp, seed, photons_per_sample=photons_per_sample,
+                                        vpl_photons=vpl_photons)
+        yield "gather", gathered_batches(self, camera, width, height, vpl_photons, seed, max_depth=self.max_depth)
 
     def _given_away(self, depth, eye, o, d, t, x, ws, surf, t_given, active):
         """``t_given`` of each segment from x = o + t d along a direction of ``ws``: at x₁ (depth 0) the
@@ -355,15 +354,6 @@ def _pair(integ, vp, j, o, d, t_hi, xi):
     tr = dr.exp(-mi.Color3f(med.sig_t_air) * (t + r))
     # paper Eq. (2)'s integrand with z for the source, over the equiangular density
     return dr.select(ok, tr * val_y * f_z * dr.gather(mi.Color3f, weight, j) * ((th_b - th_a) / h), 0.0)
-
-
-def add_gathered(integ, camera: CameraSpec, width: int, height: int, photons: int, seed: int, m1: np.ndarray,
-                 m2: np.ndarray, spp: int, *, max_depth: int = -1) -> tuple[np.ndarray, np.ndarray]:
-    """The path tracer's per-sample moments (m1, m2 of ``spp`` samples; (H, W, 3)) plus the virtual lights'
-    image (:func:`gathered_batches`). Returns moments as :func:`~.light_tracing.add_light_traced` does: the
-    mean is the sum, and m2 = m1² + spp (Var_PT / spp + Var_VPL)."""
-    return add_batches(m1, m2, spp, gathered_batches(integ, camera, width, height, photons, seed,
-                                                     max_depth=max_depth))
 
 
 def gathered_batches(integ, camera: CameraSpec, width: int, height: int, photons: int, seed: int, *,

@@ -55,6 +55,22 @@ def test_convergence_reports_the_passes_spread(mitsuba_variant, tiny_storm):
     assert r["seconds_to_median_target"] == pytest.approx(r["seconds"] * (r["rel_std_error_median"] / TARGET_MEDIAN) ** 2)
 
 
+def test_convergence_keeps_the_estimators_parts_apart(mitsuba_variant, tiny_storm):
+    """vpl's passes are the sum of its three parts (path tracer, light tracer, gather), each timed, and the
+    rows say where the error is; with one part (product) that part's error is the row's."""
+    from experiments.convergence import Estimator as ConvEstimator
+    from experiments.convergence import measure as converge, render_passes
+    p = render_passes(tiny_storm, ConvEstimator("vpl", vpl_photons=400), width=16, height=12, spp=2, passes=3)
+    assert list(p.parts) == ["path tracer", "light tracer", "gather"]
+    np.testing.assert_allclose(sum(v.astype(np.float64) for v in p.parts.values()), p.images.sum(-1),
+                               rtol=1e-5, atol=1e-9)
+    assert all(len(v) == 3 for v in p.part_seconds.values())
+    assert sum(map(sum, p.part_seconds.values())) <= sum(p.seconds)
+    (row,) = converge(tiny_storm, [ConvEstimator("product")], width=8, height=6, spp=1, passes=3)
+    assert list(row["parts"]) == ["path tracer"] and row["parts"]["path tracer"]["largest_error_in"] == 1.0
+    assert row["parts"]["path tracer"]["rel_std_error_median"] == pytest.approx(row["rel_std_error_median"], rel=1e-5)
+
+
 def test_a_kernel_row_reuses_its_estimators_passes_and_adds_single_scattering(mitsuba_variant, tiny_storm):
     """The kernel row (groundtruth.kernel_estimate) is made from the hybrid's own passes plus a single-scattering
     render: its time includes both, its error is below the unfiltered one, its calibration is recorded."""

@@ -150,9 +150,10 @@ def test_directed_sampling_matches_the_product_sampler(mitsuba_variant, tiny_sce
 
 def test_hybrid_reference_pass_without_a_cloud_is_the_path_tracer(mitsuba_variant, tiny_scene):
     from groundtruth.backend import use_variant
-    from groundtruth.estimators.light_tracing import add_light_traced
     use_variant(mitsuba_variant)
     storm, vol = _setup(tiny_scene, {"cloud.generator": "none"})
     m1, var, integ = _path_traced(storm, vol, 4, 3, max_depth=-1, sampling="hybrid")
-    a, b = add_light_traced(integ, storm.scene.camera, 16, 12, 4, 0, m1, m1 * m1)
+    kw = {"photons_per_sample": 0.1, "vpl_photons": 0}
+    assert list(integ.photon_parts(storm.scene.camera, 16, 12, 4, 0, **kw)) == []
+    a, b = integ.add_photons(storm.scene.camera, 16, 12, 4, 0, m1, m1 * m1, **kw)
     assert a is m1
