@@ -88,7 +88,6 @@ def render_passes(storm, est: Estimator, *, width: int, height: int, spp: int, p
     """``passes`` passes of ``spp`` samples per pixel of ``est`` (``scattering`` "single": equiangular
     single scattering), after one uncounted pass that compiles the kernels. Pass p's seed is
     seed · 1000003 + ``stream`` · 500001 + p + 1: streams apart never share a seed (passes ≤ 1000)."""
-    from groundtruth.estimators.light_tracing import add_batches
     from groundtruth.mitsuba_scene import render_moments
     from groundtruth.volume import converged_cloud
     vol = converged_cloud(storm)[0] if storm.n_metaballs else None
@@ -98,21 +97,17 @@ def render_passes(storm, est: Estimator, *, width: int, height: int, spp: int, p
         t0 = time.perf_counter()
         pass_seed = seed * 1_000_003 + stream * 500_001 + p + 1
         m1, m2 = render_moments(mscene, spp, pass_seed)
-        mine = {"path tracer": (m1.sum(-1), time.perf_counter() - t0)}
-        t = time.perf_counter()
-        for name, batches in keep[0].photon_parts(storm.scene.camera, width, height, spp, pass_seed,
-                                                  photons_per_sample=est.photons_per_sample,
-                                                  vpl_photons=est.vpl_photons):
-            mine[name] = (np.mean(batches, axis=0).sum(-1), time.perf_counter() - t)
-            m1, m2 = add_batches(m1, m2, spp, batches)  # as the estimator's add_photons adds them
-            t = time.perf_counter()
+        mine = {"path tracer": (m1, time.perf_counter() - t0)}
+        m1, m2 = keep[0].add_photons(storm.scene.camera, width, height, spp, pass_seed, m1, m2,
+                                     photons_per_sample=est.photons_per_sample, vpl_photons=est.vpl_photons,
+                                     parts=mine)
         if p < 0:
             continue
         imgs.append(np.asarray(m1, dtype=np.float64))
         moments.append(np.asarray(m2, dtype=np.float64))
         secs.append(time.perf_counter() - t0)
         for name, (img, s) in mine.items():
-            parts.setdefault(name, []).append(img.astype(np.float32))
+            parts.setdefault(name, []).append(img.sum(-1).astype(np.float32))
             part_secs.setdefault(name, []).append(s)
         if progress:
             progress(p + 1, passes)
@@ -146,7 +141,7 @@ def summarise_parts(passes: Passes) -> dict:
     """Per part (:attr:`Passes.parts`): its median seconds per pass, its share of the image, the median and
     95th percentile over the lit pixels of its standard error (from its passes' spread) relative to the
     whole estimate's mean, and the fraction of lit pixels where its standard error is the largest of the
-    parts'. The parts are independent; their variances add up to the whole's in each pixel."""
+    parts'. The parts draw random numbers of their own, so their variances add up to the whole's."""
     total = passes.images.sum(-1)
     mean = total.mean(0)
     lit = lit_pixels(mean)

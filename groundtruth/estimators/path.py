@@ -13,8 +13,11 @@ every segment ends at the ground or where it leaves the air box, and the camera 
 
 from __future__ import annotations
 
+import time
+
 import drjit as dr
 import mitsuba as mi
+import numpy as np
 
 from scene import Storm
 from scene.camera import CameraSpec
@@ -59,14 +62,19 @@ class PathTracer(mi.SamplingIntegrator):
         return self
 
     def add_photons(self, camera: CameraSpec, width: int, height: int, spp: int, seed: int, m1, m2, *,
-                    photons_per_sample: float, vpl_photons: int):
+                    photons_per_sample: float, vpl_photons: int, parts: dict | None = None):
         """A pass's moments (m1, m2 of ``spp`` samples per pixel of ``camera`` at width × height, (H, W, 3))
         plus those of the parts this estimator traces from the lights (:meth:`photon_parts`), each part's
-        variance its batches' spread (:func:`.light_tracing.add_batches`)."""
+        variance its batches' spread (:func:`.light_tracing.add_batches`). ``parts``, if given, receives
+        name → (the part's image (H, W, 3), its seconds)."""
         from .light_tracing import add_batches
-        for _, batches in self.photon_parts(camera, width, height, spp, seed, photons_per_sample=photons_per_sample,
-                                            vpl_photons=vpl_photons):
+        t = time.perf_counter()
+        for name, batches in self.photon_parts(camera, width, height, spp, seed,
+                                               photons_per_sample=photons_per_sample, vpl_photons=vpl_photons):
+            if parts is not None:
+                parts[name] = (np.mean(batches, axis=0), time.perf_counter() - t)
             m1, m2 = add_batches(m1, m2, spp, batches)
+            t = time.perf_counter()
         return m1, m2
 
     def photon_parts(self, camera: CameraSpec, width: int, height: int, spp: int, seed: int, *,

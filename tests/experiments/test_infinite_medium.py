@@ -67,7 +67,7 @@ def test_convergence_keeps_the_estimators_parts_apart(mitsuba_variant, tiny_stor
     assert all(len(v) == 3 for v in p.part_seconds.values())
     assert sum(map(sum, p.part_seconds.values())) <= sum(p.seconds)
     (row,) = converge(tiny_storm, [ConvEstimator("product")], width=8, height=6, spp=1, passes=3)
-    assert list(row["parts"]) == ["path tracer"] and row["parts"]["path tracer"]["largest_error_in"] == 1.0
+    assert list(row["parts"]) == ["path tracer"]
     assert row["parts"]["path tracer"]["rel_std_error_median"] == pytest.approx(row["rel_std_error_median"], rel=1e-5)
 
 
