@@ -7,6 +7,8 @@ that compiles its kernels. From the passes alone
 * the per-pixel relative standard error of the mean of all passes (median and 95th percentile over the lit
   pixels, channel sum), and the time to 3 % median and 10 % 95th percentile projected by the 1/√t law;
 * the image sum of every pass, and the largest pass against the median: how heavy the tail is;
+* with ``group_passes`` (:func:`held_out`), how honest a short run's error is: the error that groups of
+  that many passes report from their own spread, against the spread of the groups' means;
 * per part of the estimator (the path tracer, and what :meth:`~groundtruth.estimators.path.PathTracer.photon_parts`
   traces from the lights: the light tracer, the virtual lights' gather), its seconds and its share of
   the per-pixel error (:func:`summarise_parts`): where the error comes from.
@@ -135,6 +137,62 @@ def summarise(images: np.ndarray, seconds: list[float]) -> dict:
             "image_sum_rel_std_error": float(sums.std(ddof=1) / math.sqrt(n) / sums.mean()),
             "largest_pass_over_median": float(sums.max() / np.median(sums)),
             "pass_sums": sums.tolist(), "lit_pixels": int(lit.sum())}
+
+
+def held_out(images: np.ndarray, group: int) -> dict:
+    """How far a run of ``group`` passes understates its error: the passes (passes, H, W, 3) split into
+    G = passes // group groups. Per lit pixel (channel sums, relative to the mean of all groups):
+
+    * ``reported``: the standard error the groups report from their own passes' spread (the root mean
+      square over the groups, median and p95 over the pixels), what a run of ``group`` passes gives;
+    * ``actual``: the standard deviation of the G group means, that run's actual error (median and p95);
+    * ``understatement``: actual / reported medians; a projection from a short run's spread is that
+      factor squared too optimistic;
+    * z of each group's mean against the mean of the others, by both errors; Gaussian errors give median
+      |z| 0.67 and 95 % within 2.
+
+    A tail rarer than one event in ``passes`` passes is unseen by both, so ``actual`` is itself a lower
+    bound."""
+    c = images.sum(axis=-1).astype(np.float64)
+    g = int(group)
+    n_groups = c.shape[0] // g
+    if g < 2 or n_groups < 4:
+        raise ValueError(f"held-out check: {c.shape[0]} passes make {n_groups} groups of {g}; it needs at "
+                         "least 4 groups of at least 2 passes")
+    c = c[:n_groups * g].reshape((n_groups, g) + c.shape[1:])
+    means = c.mean(axis=1)
+    mean = means.mean(axis=0)
+    lit = lit_pixels(mean)
+    own = c.std(axis=1, ddof=1)[:, lit] / math.sqrt(g)
+    rms_own = np.sqrt(np.mean(own ** 2, axis=0))  # an unbiased variance, as the spread of the means is
+    actual = means.std(axis=0, ddof=1)[lit]
+    others = (means.sum(axis=0) - means) / (n_groups - 1)
+    var_others = actual ** 2 / (n_groups - 1)
+    dev = (means - others)[:, lit]
+    z_own = dev / np.sqrt(own ** 2 + var_others)
+    reported = float(np.median(rms_own / mean[lit]))
+    med = float(np.median(actual / mean[lit]))
+    return {"group_passes": g, "groups": n_groups, "reported_rel_std_error_median": reported,
+            "reported_rel_std_error_p95": float(np.percentile(rms_own / mean[lit], 95)),
+            "actual_rel_std_error_median": med,
+            "actual_rel_std_error_p95": float(np.percentile(actual / mean[lit], 95)),
+            "understatement": med / reported,
+            "z_by_reported": _z_stats(z_own.ravel()),
+            "z_by_actual": _z_stats((dev / np.sqrt(actual ** 2 * n_groups / (n_groups - 1))).ravel())}
+
+
+def agreement(a: Passes, b: Passes) -> dict:
+    """Whether two estimators' means agree: per lit pixel (channel sums) z = (Ā − B̄) / √(se_A² + se_B²),
+    each standard error from its passes' spread, and the same for the image sums. Equal seeds make the
+    two correlated only through their shared parts, which a positive correlation would make conservative."""
+    def stats(p):
+        c = p.images.sum(-1).astype(np.float64)
+        return c.mean(0), c.var(0, ddof=1) / c.shape[0], c.sum((1, 2))
+    (ma, va, sa), (mb, vb, sb) = stats(a), stats(b)
+    lit = lit_pixels(ma) & lit_pixels(mb)
+    z = (ma - mb)[lit] / np.sqrt(va[lit] + vb[lit])
+    z_sum = (sa.mean() - sb.mean()) / math.sqrt(sa.var(ddof=1) / sa.size + sb.var(ddof=1) / sb.size)
+    return {**_z_stats(z), "image_sum_ratio": float(sa.mean() / sb.mean()), "image_sum_z": float(z_sum)}
 
 
 def summarise_parts(passes: Passes) -> dict:
@@ -275,9 +333,11 @@ def summarise_kernel(full: Passes, single: Passes, settings: ImageKernelSettings
 
 
 def measure(storm, estimators: list[Estimator], *, width: int, height: int, spp: int, passes: int, seed: int = 0,
-            progress=None, calibrate_with: int | None = None) -> list[dict]:
+            progress=None, calibrate_with: int | None = None, group_passes: int | None = None) -> list[dict]:
     """One row per estimator, all rendered in this run (their times compare). A kernel row reuses the
-    passes of its unfiltered estimator when that is in the list (the same seeds render the same images)."""
+    passes of its unfiltered estimator when that is in the list (the same seeds render the same images).
+    With ``group_passes`` every unfiltered row has its :func:`held_out` check, and its ``agreement`` with
+    each unfiltered row before it."""
     from dataclasses import replace
     done: dict = {}
     rows = []
@@ -297,6 +357,10 @@ def measure(storm, estimators: list[Estimator], *, width: int, height: int, spp:
         summary = (summarise_kernel(full, passes_of(est, "single"), storm.scene.reference.image_kernel,
                                     calibrate_with=calibrate_with) if est.kernel
                    else {**summarise(full.images, full.seconds), "parts": summarise_parts(full)})
+        if group_passes and not est.kernel:
+            summary["held_out"] = held_out(full.images, group_passes)
+            summary["agreement"] = {r["name"]: agreement(full, passes_of(Estimator(**r["estimator"])))
+                                    for r in rows if not r["estimator"]["kernel"]}
         rows.append({"estimator": asdict(est), "name": est.name, "width": width, "height": height,
                      "spp_per_pass": spp, **summary})
     return rows

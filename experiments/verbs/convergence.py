@@ -55,6 +55,9 @@ def run(args) -> int:
                         "least 2 samples per pixel (raise --spp, --passes or --calibrate-with)")
     if args.calibrate_with is not None and args.calibrate_with > args.passes - 2:
         raise UserError(f"--calibrate-with {args.calibrate_with}: must be at most --passes − 2 = {args.passes - 2}")
+    if args.group_passes is not None and args.passes // args.group_passes < 4:
+        raise UserError(f"--group-passes {args.group_passes}: --passes {args.passes} must make at least 4 groups "
+                        f"(at least {4 * args.group_passes} passes)")
     s = resolve(args)
     out = out_dir(args, results_root() / "convergence" / s.name)
     w, h = resolution(args, s)
@@ -65,7 +68,8 @@ def run(args) -> int:
     def progress(name, p, n):
         print(f"\r{name}: pass {p}/{n}", end="", file=sys.stderr, flush=True)
     rows = measure(storm, [_estimator(n, s.reference) for n in args.estimator], width=w, height=h, spp=args.spp,
-                   passes=args.passes, seed=args.seed, progress=progress, calibrate_with=args.calibrate_with)
+                   passes=args.passes, seed=args.seed, progress=progress, calibrate_with=args.calibrate_with,
+                   group_passes=args.group_passes)
     print(file=sys.stderr)
     for r in rows:
         print(f"{r['name']}: {r['seconds']:.0f} s, per-pixel rel. error median {r['rel_std_error_median']:.3f} "
@@ -75,6 +79,15 @@ def run(args) -> int:
             print(f"  {k}: {v['seconds_per_pass_median']:.3g} s per pass, rel. error median "
                   f"{v['rel_std_error_median']:.3f} p95 {v['rel_std_error_p95']:.3f}, the largest in "
                   f"{100 * v['largest_error_in']:.0f} % of the pixels", file=sys.stderr)
+        if "held_out" in r:
+            ho = r["held_out"]
+            print(f"  held out: {ho['group_passes']} passes report a median error of "
+                  f"{ho['reported_rel_std_error_median']:.3f}, their means spread by "
+                  f"{ho['actual_rel_std_error_median']:.3f} (x{ho['understatement']:.2f}; {ho['groups']} groups)",
+                  file=sys.stderr)
+        for other, a in r.get("agreement", {}).items():
+            print(f"  against {other}: median |z| {a['median_abs_z']:.2f}, {100 * a['within_2']:.0f} % within 2, "
+                  f"image sum x{a['image_sum_ratio']:.4f} (z {a['image_sum_z']:.1f})", file=sys.stderr)
     write_json(out / "convergence.json", {
         "what": "multiple-scattering estimators of all orders, equal passes in one run, errors from the passes' spread",
         "scene": s.name, "scene_hash": storm.hash, "variant": variant, "rows": rows, "provenance": provenance()})
@@ -92,6 +105,9 @@ def add_options(sp) -> None:
     sp.add_argument("--calibrate-with", type=A.integer(1, 998), default=None,
                     help="passes the kernel rows' calibration estimate is made from (default a quarter; the "
                          "rest are its truth), in [1, 998] and at most --passes − 2")
+    sp.add_argument("--group-passes", type=A.integer(2, 250), default=None,
+                    help="passes per group of the held-out check (how far a run of that many passes understates "
+                         "its error), in [2, 250]; --passes must make at least 4 groups")
     sp.add_argument("--seed", type=A.seed, default=0)
     sp.add_argument("--variant", default="auto", choices=scene.settings.VARIANTS, help="Mitsuba variant")
     sp.add_argument("--out", help="output directory (default results/convergence/NAME)")
