@@ -143,11 +143,15 @@ def held_out(images: np.ndarray, group: int) -> dict:
     """How far a run of ``group`` passes understates its error: the passes (passes, H, W, 3) split into
     G = passes // group groups. Per lit pixel (channel sums, relative to the mean of all groups):
 
-    * ``reported``: the standard error the groups report from their own passes' spread (the root mean
-      square over the groups, median and p95 over the pixels), what a run of ``group`` passes gives;
+    * ``reported``: the median and p95 over the pixels of the standard error a group reports from its
+      own passes' spread, the median over the groups: what a run of ``group`` passes says;
+    * ``rms_reported``: the root mean square over the groups of that error, per pixel (median over the
+      pixels). A sample variance is unbiased, so this matches ``actual`` even where the tail is heavy: a
+      heavy tail shows as ``reported`` below both (the typical run sees none of its rare events);
     * ``actual``: the standard deviation of the G group means, that run's actual error (median and p95);
     * ``understatement``: actual / reported medians; a projection from a short run's spread is that
-      factor squared too optimistic;
+      factor squared too optimistic. A sample standard deviation of 8 Gaussian values reads 3 % low, so
+      light tails give about 1.03;
     * z of each group's mean against the mean of the others, by both errors; Gaussian errors give median
       |z| 0.67 and 95 % within 2.
 
@@ -170,10 +174,12 @@ def held_out(images: np.ndarray, group: int) -> dict:
     var_others = actual ** 2 / (n_groups - 1)
     dev = (means - others)[:, lit]
     z_own = dev / np.sqrt(own ** 2 + var_others)
-    reported = float(np.median(rms_own / mean[lit]))
+    rel_own = own / mean[lit]
+    reported = float(np.median(np.median(rel_own, axis=1)))
     med = float(np.median(actual / mean[lit]))
     return {"group_passes": g, "groups": n_groups, "reported_rel_std_error_median": reported,
-            "reported_rel_std_error_p95": float(np.percentile(rms_own / mean[lit], 95)),
+            "reported_rel_std_error_p95": float(np.median(np.percentile(rel_own, 95, axis=1))),
+            "rms_reported_rel_std_error_median": float(np.median(rms_own / mean[lit])),
             "actual_rel_std_error_median": med,
             "actual_rel_std_error_p95": float(np.percentile(actual / mean[lit], 95)),
             "understatement": med / reported,
