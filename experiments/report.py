@@ -354,6 +354,18 @@ def _parts(parts: dict | None) -> str:
                      for k, v in (parts or {}).items())
 
 
+def _held_out(r: dict) -> str:
+    """A row's held-out check: the error a short run reports against its actual error, and its agreement
+    with the rows before it."""
+    ho = r.get("held_out")
+    if not ho:
+        return ""
+    agree = "; ".join(f"vs {k}: |z| {a['median_abs_z']:.2f}, sum ×{a['image_sum_ratio']:.3f} (z {a['image_sum_z']:.1f})"
+                      for k, a in r.get("agreement", {}).items())
+    return (f"{ho['group_passes']} passes report {ho['reported_rel_std_error_median']:.3f}, are off by "
+            f"{ho['actual_rel_std_error_median']:.3f} (×{ho['understatement']:.2f})" + (f"; {agree}" if agree else ""))
+
+
 def _reference_checks(results: Path) -> str:
     """The multiple-scattering reference against exact answers (docs/multiple-scattering.md): the fluence
     around a point source in grey air, the white furnace, and the estimators' convergence."""
@@ -380,7 +392,8 @@ def _reference_checks(results: Path) -> str:
             rows = [[r["name"], f"{r['width']}×{r['height']}", r["passes"] * r["spp_per_pass"], r["seconds"],
                      r["rel_std_error_median"], r["rel_std_error_p95"],
                      None if r["seconds_to_median_target"] is None else r["seconds_to_median_target"] / 3600,
-                     r["largest_pass_over_median"], _calibration(r.get("calibration")), _parts(r.get("parts"))]
+                     r["largest_pass_over_median"], _calibration(r.get("calibration")), _parts(r.get("parts")),
+                     _held_out(r)]
                     for r in d["rows"]]
             parts.append(f"<h3>Convergence of all orders ({html.escape(d['scene'])}), one run</h3>"
                          "<p>A <code>-kernel</code> row is the image-space kernel estimate made from the row above "
@@ -388,10 +401,13 @@ def _reference_checks(results: Path) -> str:
                          "calibration is the median |z| of its own error against held-out passes, per pixel and "
                          "on 3×3 blocks (0.67 for an honest Gaussian error). The parts are the estimator's "
                          "(the path tracer, the light tracer, the virtual lights' gather): each one's seconds per "
-                         "pass, and the share of lit pixels where its error is the largest.</p>"
+                         "pass, and the share of lit pixels where its error is the largest. The held-out check "
+                         "splits the passes into groups: the median per-pixel error one group reports from its own "
+                         "spread, against the spread of the groups' means (its actual error), and the row's "
+                         "agreement with the rows above it.</p>"
                          + _table(["estimator", "size", "spp", "s", "per-pixel rel. error median", "p95",
                                    "h to 3 % median", "largest / median pass", "kernel calibration |z|",
-                                   "parts: s per pass, largest error in"], rows)
+                                   "parts: s per pass, largest error in", "held out"], rows)
                          + _cmd(d))
     return "".join(parts)
 

@@ -121,6 +121,7 @@ def _hand_cases():
         (["refine-reference", "tiny", "--sampling", "vpl", "--into", "{tmp}/r"], "reference.sampling"),  # volpath's
         (["figures", "nope"], "figure 'nope'"),
         (["convergence", "tiny", "--passes", "4", "--calibrate-with", "3"], "--calibrate-with 3"),
+        (["convergence", "tiny", "--passes", "16", "--group-passes", "8"], "--group-passes 8"),
         (["convergence", "tiny", "--estimator", "hybrid-kernel", "--passes", "2"], "--passes 2"),
         (["convergence", "tiny", "--estimator", "hybrid-kernel", "--spp", "1", "--passes", "4"], "--spp 1"),
         (["figures", "fig5", "--ms-estimator", "nope"], "--ms-estimator"),
