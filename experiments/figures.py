@@ -307,6 +307,16 @@ COLUMNS = {"fastpath": "fast path (the paper's method)", "fastpath_no_lod": "fas
 """The figure's panels by image name, in their order."""
 
 
+def _estimated_by(ref: dict) -> str:
+    """Where a multiple-scattering reference's error estimate comes from, and its caveat: a few passes'
+    estimate reads low where the estimator's tail is heavy (``convergence --group-passes``,
+    docs/multiple-scattering.md)."""
+    n = ref.get("passes")
+    if ref.get("scattering") != "multiple" or not n:
+        return ""
+    return f"; estimated from {n} passes, low where their tail is heavy"
+
+
 def _panel_caption(row: dict, col: str) -> str:
     """The panel's caption line (:func:`experiments.figure_style.caption`) from its row's record."""
     from .figure_style import caption
@@ -321,8 +331,8 @@ def _panel_caption(row: dict, col: str) -> str:
             return caption(name + " + image-space kernel", None, r.get("spp"), res, r.get("wall_time_s"),
                            f"per-pixel rel. error {k['median']:.2g} (median; noise{noise_from} and est. bias), "
                            f"kernel σ {k['radius_median']:g} px (median)")
-        return caption(name, None, r.get("spp"), res, r.get("wall_time_s"),
-                       f"per-pixel rel. std. error {e:.2g} (median)" if e is not None else None)
+        return caption(name, None, r.get("spp"), res, r.get("wall_time_s"), None if e is None else
+                       f"per-pixel rel. std. error {e:.2g} (median{_estimated_by(r)})")
     if col == "fastpath_ms":
         mult = refs.get("multiple") or {}
         m, at = mult.get("metrics_ms_approximation"), mult.get("resolution", res)

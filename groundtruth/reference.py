@@ -162,11 +162,13 @@ class Reference:
     """Passes this process rendered to make it (0: read from the cache or the stored references)."""
 
     def summary(self) -> dict:
-        """What a result records of the reference it was measured against (key, spp, integrator, time, variant)."""
+        """What a result records of the reference it was measured against (key, spp, passes, integrator, time,
+        variant, its own error estimate)."""
         st = self.sidecar.get("settings") or {}
         integ = st.get("integrator")
         sampling = st.get("sampling", "kulla") if integ == "equiangular" else None  # older sidecars: the first one
-        return {"key": self.sidecar.get("key"), "spp": self.sidecar.get("spp"), "integrator": integ,
+        return {"key": self.sidecar.get("key"), "spp": self.sidecar.get("spp"),
+                "passes": self.sidecar.get("passes"), "integrator": integ,
                 "sampling": sampling,
                 "scattering": st.get("scattering"), "wall_time_s": self.sidecar.get("wall_time_s"),
                 "variant": self.sidecar.get("variant"), "rel_std_error": self.sidecar.get("rel_std_error"),

@@ -56,6 +56,18 @@ def test_a_kernel_panels_caption_states_its_error_and_radius():
     assert "image-space kernel" in cap and "0.071" in cap and "3 px" in cap and "0.3" not in cap
 
 
+def test_a_multiple_scattering_panels_caption_says_its_error_is_a_few_passes_estimate():
+    """A heavy tail makes a few passes' error estimate read low (convergence --group-passes): the caption of
+    a multiple-scattering reference says how many passes it is from; a single-scattering one does not."""
+    from experiments.figures import _panel_caption
+    ref = {"integrator": "equiangular", "sampling": "vpl", "scattering": "multiple", "spp": 144, "passes": 9,
+           "wall_time_s": 12.0, "rel_std_error": {"median": 0.058}}
+    row = {"resolution": [180, 120], "references": {"multiple": {"reference": ref},
+                                                    "single": {"reference": {**ref, "scattering": "single"}}}}
+    assert "0.058 (median; estimated from 9 passes, low where their tail is heavy)" in _panel_caption(row, "mitsuba_multiple")
+    assert _panel_caption(row, "mitsuba_single").endswith("0.058 (median)")
+
+
 def test_the_kernel_panel_is_the_estimate_of_the_two_references():
     from types import SimpleNamespace
 
