@@ -329,7 +329,8 @@ def _panel_caption(row: dict, col: str) -> str:
         if k:
             noise_from = " from the passes' spread" if "spread" in k.get("variance_from", "") else ""
             return caption(name + " + image-space kernel", None, r.get("spp"), res, r.get("wall_time_s"),
-                           f"per-pixel rel. error {k['median']:.2g} (median; noise{noise_from} and est. bias), "
+                           f"per-pixel rel. error {k['median']:.2g} (median; noise{noise_from} and est. bias"
+                           f"{_estimated_by(r)}), "
                            f"kernel σ {k['radius_median']:g} px (median)")
         return caption(name, None, r.get("spp"), res, r.get("wall_time_s"), None if e is None else
                        f"per-pixel rel. std. error {e:.2g} (median{_estimated_by(r)})")

@@ -366,8 +366,8 @@ class ReferenceSettings:
     photons_per_sample: float = 0.1
     """The hybrid's photons per camera sample, in (0, 64]: how its time is split between its two unbiased
     halves (the path tracer's and the light tracer's paths), so it changes the variance, not the mean. The
-    default is the fastest to a per-pixel error of the values measured on fig5 and tiny
-    (``convergence``, results/convergence)."""
+    default was chosen from short ``convergence`` runs, which understate the light tracer's error
+    (docs/multiple-scattering.md, "How far a short run's spread understates its error")."""
     vpl_photons: int = 2500
     """The ``vpl`` estimator's photons per pass, in [8, MAX_VPL_PHOTONS = 4194304], whose air vertices are its
     virtual point lights: like ``photons_per_sample``, it moves time between unbiased parts and changes
@@ -375,7 +375,7 @@ class ReferenceSettings:
     ms_estimator: str = "equiangular.vpl"
     """The multiple-scattering reference a comparison (``compare``, ``figures``) renders beside its
     single-scattering one (always 'equiangular.product'): one of :data:`MS_ESTIMATORS`; 'vpl', the fastest to
-    a per-pixel error on fig5 (``convergence``, results/convergence/fig5-90-vpl) and exact in grey air
+    a per-pixel error on fig5 (``convergence``, results/convergence/fig5-90-held-out) and exact in grey air
     (results/infinite-medium/vpl-0.999-seed1)."""
     image_kernel: ImageKernelSettings = field(default_factory=ImageKernelSettings)
     """How a comparison filters its multiple-scattering reference."""
