@@ -150,8 +150,8 @@ def held_out(images: np.ndarray, group: int) -> dict:
       heavy tail shows as ``reported`` below both (the typical run sees none of its rare events);
     * ``actual``: the standard deviation of the G group means, that run's actual error (median and p95);
     * ``understatement``: actual / reported medians; a projection from a short run's spread is that
-      factor squared too optimistic. A sample standard deviation of 8 Gaussian values reads 3 % low, so
-      light tails give about 1.03;
+      factor squared too optimistic. The median sample standard deviation of g Gaussian values is
+      √(median χ²_{g−1} / (g − 1)) of σ, so light tails give 1.05 at g = 8;
     * z of each group's mean against the mean of the others, by both errors; Gaussian errors give median
       |z| 0.67 and 95 % within 2.
 

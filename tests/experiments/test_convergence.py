@@ -84,13 +84,16 @@ def _passes(values: np.ndarray):
 
 
 def test_the_held_out_check_finds_a_short_run_honest_when_its_tail_is_light():
-    """Gaussian passes: a group reports its error within the 3 % a sample deviation reads low, and its z
-    against the other groups is Gaussian."""
+    """Gaussian passes: a group reports its error low only by the median sample deviation of 8 values,
+    √(median χ²₇ / 7) of σ, and its z against the other groups is Gaussian."""
+    from scipy.stats import chi2
+
     from experiments.convergence import held_out
     rng = np.random.default_rng(1)
     ho = held_out(_passes(10.0 + rng.normal(size=(256, 20, 20))).images, 8)
     assert ho["groups"] == 32
-    assert ho["understatement"] == pytest.approx(1.03, abs=0.05)
+    # measured 1.041 against 1.050: the 32 groups' spread estimates σ within about 1/√62
+    assert ho["understatement"] == pytest.approx(1 / np.sqrt(chi2.median(7) / 7), abs=0.03)
     assert ho["actual_rel_std_error_median"] == pytest.approx(1 / 10 / np.sqrt(8), rel=0.05)
     assert ho["z_by_reported"]["median_abs_z"] == pytest.approx(0.67, abs=0.05)
     assert ho["z_by_actual"]["within_2"] == pytest.approx(0.95, abs=0.02)
@@ -103,7 +106,7 @@ def test_the_held_out_check_sees_the_rare_events_a_short_run_misses():
     rng = np.random.default_rng(2)
     v = 1.0 + 0.1 * rng.normal(size=(512, 20, 20)) + 64.0 * (rng.random((512, 20, 20)) < 1 / 64)
     ho = held_out(_passes(v).images, 8)
-    assert ho["understatement"] > 3.0
+    assert ho["understatement"] > 3.0  # measured 73: a group with no event reports the 0.1 noise alone
     assert ho["rms_reported_rel_std_error_median"] == pytest.approx(ho["actual_rel_std_error_median"], rel=0.15)
     assert ho["z_by_reported"]["within_2"] < 0.9
 
