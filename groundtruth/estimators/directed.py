@@ -34,7 +34,7 @@ noise, for an estimate that is finite everywhere."""
 
 
 class DirectedIntegrator(ProductIntegrator):
-    """Property ``p_directed`` (0.5, in [0, 1)): the light-directed density's weight in the air."""
+    """Property ``p_directed`` (0.5, in [0, 1)): the light-directed density's weight, in the air and the cloud."""
 
     sampling = "directed"
 
@@ -59,13 +59,14 @@ class DirectedIntegrator(ProductIntegrator):
         """A direction at x: (ω, cos θ, pdf, clear of every light by :data:`SIN_ALPHA_MIN`), the mixture phase
         mixed with the light-directed density.
 
-        With probability p_l(x) = ``p_directed`` σ̄_s,air / σ̄_s(x) a light k from the point weights at x
+        With probability p_l = ``p_directed`` a light k from the point weights at x
         (:meth:`~.shared.PointLights.prob`), then the angle α between ω and the direction to k uniform in
-        [0, π) and the azimuth uniform, pdf 1 / (2π² sin α); otherwise the phase (reusing its draws). p_l
-        falls to 0 in the cloud, where a segment toward a light is mostly the cloud's own shadow."""
+        [0, π) and the azimuth uniform, pdf 1 / (2π² sin α); otherwise the phase (reusing its draws). The
+        same p_l in the cloud as in the air: a vertex near a source inside the cloud has the same 1/h tail
+        toward it (docs/multiple-scattering.md, Finding 4)."""
         med, lights = self.medium, self.lights
         w, cos, (u, v, phi) = med.draw_phase(d, sig_s, sc, sampler, active)
-        p_l = self.p_directed * dr.mean(sig_s - sc) * dr.select(dr.mean(sig_s) > 0, dr.rcp(dr.mean(sig_s)), 0.0)
+        p_l = self.p_directed
         use_l = active & (sampler.next_1d(active) < p_l)
         total = lights.total(x, d, x, False, active)
         k = lights.pick(x, d, x, False, total, u, use_l)  # u is free again on these lanes

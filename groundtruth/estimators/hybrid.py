@@ -114,21 +114,26 @@ class HybridIntegrator(DirectedIntegrator):
         """A scattering component and a direction from it (a labelled vertex): (ω, cos θ, weight σ_s,comp
         p_comp / pdf per channel, cloud?).
 
-        The cloud's lobe with probability p_c = σ̄_s,c / σ̄_s (weight σ_s,c / p_c: its phase cancels), else the
-        air's: its mixture phase, mixed with the light-directed density when ``directed`` (a next event's
-        vertex; the path's own and the light tracer's are not), weight σ_s,air p_air / ((1 − p_c) pdf), 0 for a
-        direction within :data:`~.directed.SIN_ALPHA_MIN` of a light. Both weights are bounded."""
+        The cloud's lobe with probability p_c = σ̄_s,c / σ̄_s, else the air's mixture phase. A next event's
+        vertex (``directed``) mixes the lobe with the light-directed density (:meth:`_directed_direction`),
+        weight σ_s,comp p_comp / (P(comp) pdf), 0 for a direction within :data:`~.directed.SIN_ALPHA_MIN` of a
+        light; the path's own vertex and the light tracer's draw the lobe alone (the cloud's weight σ_s,c / p_c:
+        its phase cancels). The weights are bounded."""
         med = self.medium
         inv = dr.select(sig_s > 0, dr.rcp(sig_s), 0.0)
         p_c = dr.mean(sc * inv)
         cloud = active & (sampler.next_1d(active) < p_c)
         air = active & ~cloud
         sig_air = sig_s - sc
-        clear = mi.Bool(True)
         if directed:
-            w, cos, pdf, clear = self._directed_direction(x, d, sig_air, mi.Color3f(0.0), sampler, air)
-        else:
-            w, cos, pdf = med.sample_phase(d, sig_air, mi.Color3f(0.0), sampler, air)
+            # one draw for both components: (σ_s,c, σ_s,c) is the cloud's lobe alone, (σ_s,air, 0) the air's
+            comp_s = dr.select(cloud, sc, sig_air)
+            w, cos, pdf, clear = self._directed_direction(x, d, comp_s, dr.select(cloud, sc, 0.0), sampler, active)
+            val_air, val_cloud = med.scattering_parts(x, cos, active)
+            weight = dr.select(cloud, val_cloud / dr.maximum(p_c * pdf, 1e-30),
+                               val_air / dr.maximum((1.0 - p_c) * pdf, 1e-30))
+            return w, cos, dr.select(active & clear, weight, 0.0), cloud
+        w, cos, pdf = med.sample_phase(d, sig_air, mi.Color3f(0.0), sampler, air)
         if med.has_cloud:
             v = sampler.next_1d(cloud)
             phi = 2.0 * math.pi * sampler.next_1d(cloud)
@@ -138,4 +143,4 @@ class HybridIntegrator(DirectedIntegrator):
             cos[cloud] = cos_c
         val_air, _ = med.scattering_parts(x, cos, air)
         weight = dr.select(cloud, sc / dr.maximum(p_c, 1e-30), val_air / dr.maximum((1.0 - p_c) * pdf, 1e-30))
-        return w, cos, dr.select(active & (cloud | clear), weight, 0.0), cloud
+        return w, cos, dr.select(active, weight, 0.0), cloud

@@ -298,9 +298,10 @@ class Medium:
         return sig_t
 
     def _lobe_probabilities(self, sig_s, sc):
-        """(p_c, p_r): the channel means of the cloud's and Rayleigh's shares of σ_s, the lobe probabilities."""
+        """(p_c, p_r): the channel means of the cloud's and Rayleigh's shares of σ_s, the lobe probabilities.
+        σ_s may be one component's (σ_s,c alone: sc = σ_s), so Rayleigh's share is at most the air's, σ_s − sc."""
         inv = dr.select(sig_s > 0, dr.rcp(sig_s), 0.0)
-        return dr.mean(sc * inv), dr.mean(mi.Color3f(self.sig_s_r) * inv)
+        return dr.mean(sc * inv), dr.mean(dr.minimum(mi.Color3f(self.sig_s_r), sig_s - sc) * inv)
 
     def draw_phase(self, d, sig_s, sc, sampler, active):
         """A direction from the channel-mean mixture phase about d: (ω, cos θ, (u, v, φ)).
