@@ -16,7 +16,7 @@ N = 1 << 17
 
 def _next_events(variant, tiny_scene, p_directed: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """N next events from one cloud vertex 36 m from the source with the densest cloud around it, on tiny
-    with κ = 50 km⁻¹ (a mean free path of tens of m): (weight × the segment's estimate, channel means,
+    with κ = 50 km⁻¹ (a mean free path of about 10 m there): (weight × the segment's estimate, channel means,
     W km⁻² sr⁻¹; sin α of each direction to that source)."""
     import drjit as dr
     import mitsuba as mi
