@@ -15,7 +15,8 @@ from .common import out_dir, resolution, resolve, results_root, scene_arg, size_
 
 ESTIMATORS = ("hybrid", "hybrid-lt1", "hybrid-lt0.25", "hybrid-lt0.03", "hybrid-rr0.95", "hybrid-lt1-rr0.95",
               "product", "product-rr0.95", "directed", "hybrid-kernel", "hybrid-lt0.03-kernel", "product-kernel",
-              "directed-kernel", "vpl", "vpl-vpl1000", "vpl-vpl5000", "vpl-vpl10000", "vpl-lt0.3", "vpl-lt0.5", "vpl-kernel")
+              "directed-kernel", "vpl", "vpl-vpl1000", "vpl-vpl5000", "vpl-vpl10000", "vpl-lt0.3", "vpl-lt0.5",
+              "vpl-kernel")
 """The estimators by name: a sampling, ``-rr0.95`` for Mitsuba's survival cap, ``-ltX`` for the hybrid's X
 photons per camera sample (the default is ``reference.photons_per_sample``; ``vpl``: the hybrid with virtual
 point lights, ``reference.vpl_photons`` of them or ``-vplN``), ``-kernel`` for the

@@ -64,7 +64,8 @@ def test_a_multiple_scattering_panels_caption_says_its_error_is_a_few_passes_est
            "wall_time_s": 12.0, "rel_std_error": {"median": 0.058}}
     row = {"resolution": [180, 120], "references": {"multiple": {"reference": ref},
                                                     "single": {"reference": {**ref, "scattering": "single"}}}}
-    assert "0.058 (median; estimated from 9 passes, low where their tail is heavy)" in _panel_caption(row, "mitsuba_multiple")
+    cap = _panel_caption(row, "mitsuba_multiple")
+    assert "0.058 (median; estimated from 9 passes, low where their tail is heavy)" in cap
     assert _panel_caption(row, "mitsuba_single").endswith("0.058 (median)")
     row["references"]["multiple"]["kernel"] = {"median": 0.083, "p95": 0.2, "radius_median": 12.0}
     assert "bias; estimated from 9 passes, low where" in _panel_caption(row, "mitsuba_multiple")

@@ -71,7 +71,8 @@ def test_the_light_directed_density_keeps_the_same_mean_in_the_cloud(next_events
 
 def test_cloud_vertices_draw_directions_toward_a_near_source(next_events):
     """Within α < 0.01 of the source, the mixture draws ∝ α (p_directed P(k) α / π of the draws), phase
-    sampling alone ∝ α² (measured: 237 draws of N against 7)."""
+    sampling alone ∝ α²."""
     near = {p: int(np.sum(sin_a < 0.01)) for p, (_, sin_a) in next_events.items()}
+    # measured 237 against 7; the bound takes P(k) ≥ 0.5 for the source 36 m away (the next is 0.2 km)
     assert near[0.5] > 0.5 * 0.5 * 0.01 / np.pi * N, near
     assert near[0.5] > 10 * max(near[0.0], 1), near
