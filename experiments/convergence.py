@@ -42,7 +42,8 @@ error in mind, such as the fast path's, reads off."""
 class Estimator:
     """An equiangular estimator of all orders: ``sampling`` (product, directed, hybrid, vpl), ``rr_max`` (the
     roulette's survival cap; None: :data:`groundtruth.estimators.shared.RR_MAX_SURVIVAL`), the photons
-    ``photons_per_sample`` and ``vpl_photons`` (:class:`scene.ReferenceSettings`), and ``kernel``: the
+    ``photons_per_sample`` and ``vpl_photons`` and the light tracer's ``weight_windows``
+    (:class:`scene.ReferenceSettings`), and ``kernel``: the
     image-space kernel estimate (:mod:`groundtruth.kernel_estimate`) from it and a single-scattering render
     of equal spp."""
 
@@ -50,6 +51,7 @@ class Estimator:
     rr_max: float | None = None
     photons_per_sample: float = _DEFAULT.photons_per_sample
     vpl_photons: int = _DEFAULT.vpl_photons
+    weight_windows: bool = False
     kernel: bool = False
 
     @property
@@ -58,7 +60,8 @@ class Estimator:
                 + ("" if self.photons_per_sample == _DEFAULT.photons_per_sample
                    else f"-lt{self.photons_per_sample:g}")
                 + ("" if self.sampling != "vpl" or self.vpl_photons == _DEFAULT.vpl_photons
-                   else f"-vpl{self.vpl_photons}") + ("-kernel" if self.kernel else ""))
+                   else f"-vpl{self.vpl_photons}") + ("-ww" if self.weight_windows else "")
+                + ("-kernel" if self.kernel else ""))
 
 
 @dataclass(frozen=True)
@@ -74,6 +77,8 @@ class Passes:
     """Part name → its images per pass, channel sums (passes, H, W); the parts add up to ``images``."""
     part_seconds: dict = field(default_factory=dict)
     """Part name → its seconds per pass."""
+    setup_seconds: float = 0.0
+    """What the estimator learned before its first pass took (its pilot), s: paid once, whatever the passes."""
 
 
 def _scene(storm, vol, est: Estimator, width: int, height: int, spp: int, scattering: str = "multiple"):
@@ -81,6 +86,8 @@ def _scene(storm, vol, est: Estimator, width: int, height: int, spp: int, scatte
     opts = {} if est.rr_max is None else {"rr_max": float(est.rr_max)}
     sampling = est.sampling if scattering == "multiple" else "product"
     opts.update(scene_options(storm, vol, sampling))
+    if est.weight_windows and scattering == "multiple":
+        opts["weight_windows"] = True
     return equiangular_scene(storm, vol, scattering=scattering, width=width, height=height, spp=spp,
                              sampling=sampling, options=opts)
 
@@ -93,7 +100,9 @@ def render_passes(storm, est: Estimator, *, width: int, height: int, spp: int, p
     from groundtruth.mitsuba_scene import render_moments
     from groundtruth.volume import converged_cloud
     vol = converged_cloud(storm)[0] if storm.n_metaballs else None
+    t_setup = time.perf_counter()
     mscene, keep = _scene(storm, vol, est, width, height, spp, scattering)
+    setup = time.perf_counter() - t_setup if keep[0].pilot_spp() else 0.0
     imgs, moments, secs, parts, part_secs = [], [], [], {}, {}
     for p in range(-1, passes):
         t0 = time.perf_counter()
@@ -114,12 +123,13 @@ def render_passes(storm, est: Estimator, *, width: int, height: int, spp: int, p
         if progress:
             progress(p + 1, passes)
     return Passes(np.stack(imgs), np.stack(moments), int(spp), secs,
-                  {k: np.stack(v) for k, v in parts.items()}, part_secs)
+                  {k: np.stack(v) for k, v in parts.items()}, part_secs, setup)
 
 
-def summarise(images: np.ndarray, seconds: list[float]) -> dict:
+def summarise(images: np.ndarray, seconds: list[float], setup: float = 0.0) -> dict:
     """The passes' convergence: per-pixel relative standard error of their mean (median, p95), the projected
-    seconds to :data:`TARGET_MEDIAN` and :data:`TARGET_P95`, and the tail of the passes' image sums."""
+    seconds to :data:`TARGET_MEDIAN` and :data:`TARGET_P95` (the passes' time by the 1/√t law, plus the
+    ``setup`` seconds paid once), and the tail of the passes' image sums."""
     n = images.shape[0]
     c = images.sum(axis=-1)  # (passes, H, W)
     mean = c.mean(axis=0)
@@ -129,11 +139,12 @@ def summarise(images: np.ndarray, seconds: list[float]) -> dict:
     med, p95 = float(np.median(rel)), float(np.percentile(rel, 95))
     total = float(sum(seconds))
     sums = c.sum(axis=(1, 2))
-    return {"passes": n, "seconds": total, "seconds_per_pass_median": float(np.median(seconds)),
+    return {"passes": n, "seconds": total + setup, "setup_seconds": setup,
+            "seconds_per_pass_median": float(np.median(seconds)),
             "rel_std_error_median": med, "rel_std_error_p95": p95,
-            "seconds_to_median_target": total * (med / TARGET_MEDIAN) ** 2,
-            "seconds_to_p95_target": total * (p95 / TARGET_P95) ** 2,
-            "seconds_to_median": {str(e): total * (med / e) ** 2 for e in LADDER},
+            "seconds_to_median_target": setup + total * (med / TARGET_MEDIAN) ** 2,
+            "seconds_to_p95_target": setup + total * (p95 / TARGET_P95) ** 2,
+            "seconds_to_median": {str(e): setup + total * (med / e) ** 2 for e in LADDER},
             "image_sum_rel_std_error": float(sums.std(ddof=1) / math.sqrt(n) / sums.mean()),
             "largest_pass_over_median": float(sums.max() / np.median(sums)),
             "pass_sums": sums.tolist(), "lit_pixels": int(lit.sum())}
@@ -362,7 +373,7 @@ def measure(storm, estimators: list[Estimator], *, width: int, height: int, spp:
         full = passes_of(est)
         summary = (summarise_kernel(full, passes_of(est, "single"), storm.scene.reference.image_kernel,
                                     calibrate_with=calibrate_with) if est.kernel
-                   else {**summarise(full.images, full.seconds), "parts": summarise_parts(full)})
+                   else {**summarise(full.images, full.seconds, full.setup_seconds), "parts": summarise_parts(full)})
         if group_passes and not est.kernel:
             summary["held_out"] = held_out(full.images, group_passes)
             summary["agreement"] = {r["name"]: agreement(full, passes_of(Estimator(**r["estimator"])))

@@ -65,7 +65,8 @@ def equiangular_scene(storm: Storm, volume: CloudVolume | None, *, scattering: s
     ``options``: its properties) wrapped in :class:`~groundtruth.moments.ChannelMoments`.
 
     Returns (scene, keep-alive): the second item holds the Python integrator objects, which must outlive
-    every render of the scene.
+    every render of the scene. An estimator that learns from a pilot (:meth:`~.estimators.path.PathTracer.prepare`)
+    has learned.
     """
     from .mitsuba_scene import SCATTERING, scene_dict
     from .moments import ChannelMoments
@@ -84,7 +85,12 @@ def equiangular_scene(storm: Storm, volume: CloudVolume | None, *, scattering: s
     d["integrator"] = ChannelMoments(wrapper_props)
     d.pop("air")
     d["sensor"].pop("medium")
-    return mi.load_dict(d), (integ, d["integrator"])
+    scene = mi.load_dict(d)
+    if integ.pilot_spp():
+        from .mitsuba_scene import render_moments
+        pilot_seed = (int(seed) * 0x27D4EB2F + 0x165667B1) & 0x7FFFFFFF  # apart from every pass's seed
+        integ.prepare(render_moments(scene, integ.pilot_spp(), pilot_seed)[0], cam, width, height, seed)
+    return scene, (integ, d["integrator"])
 
 
 class _NoLights:

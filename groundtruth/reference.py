@@ -76,9 +76,9 @@ class ReferenceSettings(SceneReferenceSettings):
 
     def estimator(self) -> str:
         """The key's integrator part: 'volpath', 'equiangular.product', or 'equiangular' (the first estimator,
-        whose references were keyed before the product sampler existed)."""
+        whose references were keyed before the product sampler existed); '-ww' with weight windows."""
         if self.integrator == "equiangular" and self.sampling != "kulla":
-            return f"equiangular.{self.sampling}"
+            return f"equiangular.{self.sampling}" + ("-ww" if self.weight_windows else "")
         return self.integrator
 
     def key(self, scene_hash: str) -> str:
@@ -356,6 +356,8 @@ def render_pass(scene: Scene, st: ReferenceSettings, p: int, threads: int | None
         if st.integrator == "equiangular":
             from .equiangular import equiangular_scene, scene_options
             options = scene_options(storm, vol, st.sampling)
+            if st.weight_windows:
+                options["weight_windows"] = True
             mscene, keep = equiangular_scene(storm, vol, scattering=st.scattering, width=st.width, height=st.height,
                                              spp=per_pass, seed=st.seed, sampling=st.sampling, options=options)
         else:

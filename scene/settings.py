@@ -372,6 +372,10 @@ class ReferenceSettings:
     """The ``vpl`` estimator's photons per pass, in [8, MAX_VPL_PHOTONS = 4194304], whose air vertices are its
     virtual point lights: like ``photons_per_sample``, it moves time between unbiased parts and changes
     the variance, not the mean. Its gather costs lights × pixels."""
+    weight_windows: bool = False
+    """Whether the ``hybrid`` and ``vpl`` light tracers split and roulette their photons by an importance
+    learned from a pilot before the first pass (:mod:`groundtruth.estimators.weight_window`): it changes the
+    variance, not the mean."""
     ms_estimator: str = "equiangular.vpl"
     """The multiple-scattering reference a comparison (``compare``, ``figures``) renders beside its
     single-scattering one (always 'equiangular.product'): one of :data:`MS_ESTIMATORS`; 'vpl', the fastest to
@@ -396,6 +400,9 @@ class ReferenceSettings:
         V.in_range("grid_tolerance", self.grid_tolerance, 0.0, 1.0, lo_open=True, hi_open=True)
         V.in_range("photons_per_sample", self.photons_per_sample, 0.0, 64.0, lo_open=True)
         V.positive_int("vpl_photons", self.vpl_photons, 8, MAX_VPL_PHOTONS)
+        _bool("weight_windows", self.weight_windows)
+        if self.weight_windows and self.sampling not in ("hybrid", "vpl"):
+            raise SceneError("weight_windows", self.weight_windows, "applies to sampling = 'hybrid' or 'vpl' only")
         V.one_of("ms_estimator", self.ms_estimator, MS_ESTIMATORS)
 
 

@@ -187,6 +187,9 @@ def reference_aliases(sp) -> None:
     A.alias(sp, "--vpl-photons", "reference.vpl_photons",
             f"groundtruth vpl: photons per pass of the virtual point lights, in [8, {MAX_VPL_PHOTONS}]",
             type=A.integer(8, MAX_VPL_PHOTONS))
+    A.alias(sp, "--weight-windows", "reference.weight_windows",
+            "groundtruth hybrid, vpl: split and roulette the light tracer's photons by a learned importance",
+            choices=("on", "off"))
 
 
 def fastpath_aliases(sp, multiple_scattering: bool = True) -> None:

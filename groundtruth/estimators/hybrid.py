@@ -24,7 +24,9 @@ from .shared import roulette, sample_hg
 
 
 class HybridIntegrator(DirectedIntegrator):
-    """Property ``near``: the split distance D, km (0 by default; :func:`.light_tracing.near_distance`)."""
+    """Properties ``near``: the split distance D, km (0 by default; :func:`.light_tracing.near_distance`);
+    ``weight_windows`` (false): whether the light tracer splits and roulettes by the importance that
+    :meth:`prepare` learns (:mod:`.weight_window`)."""
 
     sampling = "hybrid"
     gathers = False
@@ -35,6 +37,20 @@ class HybridIntegrator(DirectedIntegrator):
         props = props if props is not None else mi.Properties()
         super().__init__(props)
         self.near = float(props.get("near", 0.0))
+        self.weight_windows = bool(props.get("weight_windows", False))
+        self.windows = None
+        """The light tracer's :class:`~.weight_window.WeightWindows`, or None: Russian roulette alone."""
+
+    def pilot_spp(self) -> int:
+        """:data:`.weight_window.PILOT_SPP` where the windows are learned (``weight_windows`` and a cloud)."""
+        from .weight_window import PILOT_SPP
+        return PILOT_SPP if self.weight_windows and self.medium.has_cloud else 0
+
+    def prepare(self, path_traced, camera, width, height, seed):
+        """Learn the windows (:func:`.weight_window.pilot`) where :meth:`pilot_spp` asks for a pilot."""
+        if self.pilot_spp():
+            from .weight_window import pilot
+            self.windows = pilot(self, path_traced, camera, width, height, seed)
 
     @dr.syntax
     def sample(self, scene, sampler, ray, medium=None, active=True):
@@ -90,7 +106,8 @@ class HybridIntegrator(DirectedIntegrator):
         if self.medium.has_cloud:  # no cloud vertex: the path tracer has every path
             yield "light tracer", light_traced_batches(self, camera, width, height, spp, seed,
                                                        max_depth=self.max_depth,
-                                                       photons_per_sample=photons_per_sample)
+                                                       photons_per_sample=photons_per_sample,
+                                                       windows=self.windows)
 
     def _given_away(self, depth, eye, o, d, t, x, ws, surf, t_given, active):
         """The label ``t_given`` of each segment from x = o + t d along a direction of ``ws``: 0, the hybrid

@@ -46,6 +46,7 @@ import numpy as np
 
 from scene.camera import CameraSpec, camera_frame
 
+from .records import Records
 from .shared import INV_PI, roulette
 
 
@@ -93,28 +94,90 @@ class _Image:
 
 
 def trace_photons(integ, splat: PinholeSplat, n_photons: int, seed: int, *, max_depth: int = -1,
-                  partition: bool = True, near: float = 0.0) -> np.ndarray:
+                  partition: bool = True, near: float = 0.0, windows=None, record=None) -> np.ndarray:
     """One batch of ``n_photons`` photons from the point lights: the (H, W, 3) image (W km⁻² sr⁻¹) of the
     paths they carry, every path (``partition`` False: a check against the path tracer) or the hybrid's
     share (a cloud vertex, and the vertex seen by the eye at ``near`` km or farther). ``integ`` is a
     configured equiangular integrator (:mod:`groundtruth.estimators`), a
-    :class:`~.hybrid.HybridIntegrator` where ``partition``."""
-    return _trace(integ, splat, int(n_photons), int(seed), int(max_depth), bool(partition), float(near))
+    :class:`~.hybrid.HybridIntegrator` where ``partition``.
+
+    ``windows`` (:class:`~.weight_window.WeightWindows`) splits and rouletts the photons by their importance
+    in place of the throughput's Russian roulette; the copies walk on in later generations of lanes.
+    ``record`` (a :class:`~.records.Records` of :data:`~.weight_window.PILOT_FIELDS`) receives every vertex
+    of a walk without windows, for learning them."""
+    sampler = _sampler(seed, n_photons)
+    o, d, power = _emit(integ.lights, sampler)
+    state = (o, d, power, mi.Color3f(1.0), mi.Bool(False), mi.UInt32(0))
+    img = _Image(splat.width * splat.height * 3)
+    args = (integ, splat, img, int(max_depth), bool(partition), float(near))
+    if windows is None:
+        _walk(*args, state, sampler, None, None, record)
+    generation = 0
+    while windows is not None:
+        queue = _split_generation(*args, state, _seed_of(seed, generation), windows)
+        if len(queue) == 0:
+            break
+        generation += 1
+        state = _state_of(queue)
+    out = np.asarray(img.data, dtype=np.float64).reshape(splat.height, splat.width, 3)
+    return out / n_photons
+
+
+def _sampler(seed: int, lanes: int):
+    sampler = mi.load_dict({"type": "independent"})
+    sampler.seed(int(seed), int(lanes))
+    return sampler
+
+
+QUEUE_FIELDS = 16
+"""A split photon's record: origin, direction, power, throughput, cloud vertex so far, depth, lane, copies."""
+QUEUE_ROOM = 2
+"""A generation's queue first has room for this many records per lane (and 64 more); beyond, it is walked again."""
+
+
+def _split_generation(integ, splat, img, max_depth, partition, near, state, seed, windows):
+    """One generation of walks under ``windows`` (:func:`_walk`, its own sampler of ``seed``): the records
+    (N, :data:`QUEUE_FIELDS`) of the copies that splitting made, in a fixed order (lane, then depth; each
+    repeated as often as its copies). Where the queue overflows, the generation is walked again with the
+    same numbers and room for all: keeping a first try's outcome only where it fits would bias it."""
+    lanes = dr.width(state[0])
+    cap = QUEUE_ROOM * lanes + 64
+    while True:
+        queue = Records(QUEUE_FIELDS, cap)
+        trial = _Image(dr.width(img.data))
+        _walk(integ, splat, trial, max_depth, partition, near, state, _sampler(seed, lanes), windows, queue, None)
+        if not queue.overflowed():
+            break
+        cap = queue.needed() + queue.needed() // 4
+    img.data += trial.data
+    rec = queue.read(13, 14)
+    return np.repeat(rec, rec[:, 15].astype(np.int64), axis=0)
+
+
+def _state_of(queue: np.ndarray):
+    """A generation's lanes from the split copies' records (:data:`QUEUE_FIELDS`)."""
+    def v3(i, cls):
+        return cls(*(np.ascontiguousarray(queue[:, i + k], dtype=np.float32) for k in range(3)))
+    return (v3(0, mi.Point3f), v3(3, mi.Vector3f), v3(6, mi.Color3f), v3(9, mi.Color3f),
+            mi.Bool(queue[:, 12] > 0.5), mi.UInt32(np.ascontiguousarray(queue[:, 13], dtype=np.uint32)))
+
+
+def _seed_of(seed: int, generation: int) -> int:
+    """A distinct 32-bit seed per (batch seed, generation of split copies)."""
+    return (int(seed) * 0x9E3779B1 + generation * 0x85EBCA77 + 1) & 0x7FFFFFFF
 
 
 @dr.syntax
-def _trace(integ, splat, n_photons, seed, max_depth, partition, near):
-    """The photons' walks (one per lane): at every real collision or ground hit a connection to the eye
-    (:func:`_connect`), then the next direction (:func:`_walk_on`) and Russian roulette."""
+def _walk(integ, splat, img, max_depth, partition, near, state, sampler, windows, queue, record):
+    """The photons' walks (one per lane) from ``state``: at every real collision or ground hit a connection to
+    the eye (:func:`_connect`), then the next direction (:func:`_walk_on`), then the weight window
+    (``windows``: the copies beyond the first into ``queue``) or else Russian roulette."""
     med = integ.medium
-    sampler = mi.load_dict({"type": "independent"})
-    sampler.seed(seed, n_photons)
-    img = _Image(splat.width * splat.height * 3)
+    # copies: the loop assigns into its variables in place, and a retried generation starts from ``state`` again
+    o, d, power, beta, seen_cloud, depth = (type(v)(v) for v in state)
+    # depth: vertex n is order n, allowed while n + 1 ≤ max_depth
     limit = mi.UInt32(2**31 if max_depth < 0 else max_depth)
-    o, d, power = _emit(integ.lights, sampler)
-    beta = mi.Color3f(1.0)  # the walk's throughput (Russian roulette on it, as the path tracer's)
-    seen_cloud = mi.Bool(False)
-    depth = mi.UInt32(0)  # real vertices so far; vertex n is order n, allowed while n + 1 ≤ max_depth
+    lane = dr.arange(mi.UInt32, dr.width(o))
     act = mi.Bool(True)
     while act:
         act &= depth + 2 <= limit
@@ -122,15 +185,23 @@ def _trace(integ, splat, n_photons, seed, max_depth, partition, near):
         seen = _seen(splat, med, x, act, near)
         if dr.hint(partition and integ.gathers, mode="scalar"):
             seen &= ~_gathered(med, splat, x, d, t, depth, surf, near, seen)
-        _connect(img, splat, med, x, d, power * beta * w_null, sig_t, seen, surf, seen_cloud, partition, sampler)
+        pix, value = _connect(img, splat, med, x, d, power * beta * w_null, sig_t, seen, surf, seen_cloud,
+                              partition, sampler)
         wn, beta, seen_cloud = _walk_on(integ, x, d, sig_t, w_null, beta, seen_cloud, vol, surf, partition,
                                         sampler)
         o[act] = x
         d[act] = wn
         depth[act] += 1
-        beta, act = roulette(beta, depth, act, sampler, integ.rr_depth, integ.rr_max)
-    out = np.asarray(img.data, dtype=np.float64).reshape(splat.height, splat.width, 3)
-    return out / n_photons
+        if dr.hint(record is not None, mode="scalar"):
+            record.add((lane, depth, x.x, x.y, x.z, dr.mean(power * beta), value, pix), act)
+        if dr.hint(windows is not None, mode="scalar"):
+            copies, scale = windows.copies(x, dr.mean(power * beta), sampler, act)
+            beta *= scale
+            queue.add((o.x, o.y, o.z, d.x, d.y, d.z, power.x, power.y, power.z, beta.x, beta.y, beta.z,
+                       dr.select(seen_cloud, 1.0, 0.0), depth, lane, copies - 1), act & (copies > 1))
+            act &= copies > 0
+        else:
+            beta, act = roulette(beta, depth, act, sampler, integ.rr_depth, integ.rr_max)
 
 
 def _emit(lights, sampler):
@@ -175,7 +246,8 @@ def _gathered(med, splat, x, d, t, depth, surf, near, active):
 
 def _connect(img, splat, med, x, d, weight, sig_t, seen, surf, seen_cloud, partition, sampler):
     """Splat the vertex x (reached along d, photon weight β w_null in W) into ``img`` where ``seen``: the
-    intensity it sends toward the eye (:func:`_toward_eye`) times T(x, eye) and the pinhole's importance."""
+    intensity it sends toward the eye (:func:`_toward_eye`) times T(x, eye) and the pinhole's importance.
+    Returns (the pixel, the splat's channel mean: 0 where nothing was splatted)."""
     vol = seen & ~surf
     idx, to_eye, r, imp, _ = splat.project(x, seen)
     f_vol, f_g = _toward_eye(med, x, d, to_eye, vol, seen_cloud, partition)
@@ -187,6 +259,7 @@ def _connect(img, splat, med, x, d, weight, sig_t, seen, surf, seen_cloud, parti
     dr.scatter_reduce(dr.ReduceOp.Add, img.data, value.x, idx * 3 + 0, seen)
     dr.scatter_reduce(dr.ReduceOp.Add, img.data, value.y, idx * 3 + 1, seen)
     dr.scatter_reduce(dr.ReduceOp.Add, img.data, value.z, idx * 3 + 2, seen)
+    return idx, dr.select(seen, dr.mean(value), 0.0)
 
 
 def _toward_eye(med, x, d, to_eye, active, seen_cloud, partition):
@@ -238,14 +311,14 @@ def near_distance(eye, lo, hi) -> float:
 
 
 def light_traced_batches(integ, camera: CameraSpec, width: int, height: int, spp: int, seed: int, *,
-                         max_depth: int = -1, photons_per_sample: float = 1.0) -> list[np.ndarray]:
+                         max_depth: int = -1, photons_per_sample: float = 1.0, windows=None) -> list[np.ndarray]:
     """A hybrid pass's light-traced images (H, W, 3; W km⁻² sr⁻¹): ``photons_per_sample`` · ``spp`` · W · H
-    photons in :data:`LT_BATCHES` independent batches, whose spread is their variance
-    (:func:`add_batches` adds them to the path tracer's moments)."""
+    photons (under ``windows``, :func:`trace_photons`) in :data:`LT_BATCHES` independent batches, whose
+    spread is their variance (:func:`add_batches` adds them to the path tracer's moments)."""
     splat = PinholeSplat(camera, width, height)
     n = max(1, int(round(photons_per_sample * spp * width * height)) // LT_BATCHES)
     return [trace_photons(integ, splat, n, seed * LT_BATCHES + b + 1, max_depth=max_depth, partition=True,
-                          near=integ.near) for b in range(LT_BATCHES)]
+                          near=integ.near, windows=windows) for b in range(LT_BATCHES)]
 
 
 def add_batches(m1: np.ndarray, m2: np.ndarray, spp: int, imgs: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:

@@ -77,6 +77,14 @@ class PathTracer(mi.SamplingIntegrator):
             t = time.perf_counter()
         return m1, m2
 
+    def pilot_spp(self) -> int:
+        """Samples per pixel of the pilot image :meth:`prepare` needs; 0: none (here)."""
+        return 0
+
+    def prepare(self, path_traced: np.ndarray, camera: CameraSpec, width: int, height: int, seed: int) -> None:
+        """Learn what this estimator needs before its first pass from its pilot image ``path_traced`` (H, W, 3,
+        W km⁻² sr⁻¹; :meth:`pilot_spp`) of ``camera`` at width × height, seeded by ``seed``: nothing here."""
+
     def photon_parts(self, camera: CameraSpec, width: int, height: int, spp: int, seed: int, *,
                      photons_per_sample: float, vpl_photons: int):
         """(name, independent batch images (H, W, 3), W km⁻² sr⁻¹) of each part of a pass traced from the

@@ -49,6 +49,7 @@ from scene.camera import CameraSpec
 
 from .hybrid import HybridIntegrator
 from .light_tracing import LT_BATCHES, PinholeSplat, _collide, _emit
+from .records import Records
 from .shared import INV_PI, roulette
 
 
@@ -95,41 +96,21 @@ def trace_lights(integ, n_photons: int, seed: int, max_depth: int = -1) -> Virtu
     makes paths of order m + 1, kept while m + 2 ≤ max_depth."""
     cap = 4 * n_photons + 64
     while True:
-        store = _LightStore(cap)
+        store = Records(LIGHT_FIELDS, cap)
         _walk(integ, store, int(n_photons), int(seed), int(max_depth))
-        count = int(store.count[0])
-        if count <= cap:
+        if not store.overflowed():
             break
-        cap = count + count // 4  # the same seed walks the same way: again, with room for all
-    rec = np.asarray(store.data, dtype=np.float64).reshape(cap, _LightStore.FIELDS)[:count]
-    rec = rec[np.lexsort((rec[:, 11], rec[:, 10]))]
+        cap = store.needed() + store.needed() // 4  # the same seed walks the same way: again, with room for all
+    rec = store.read(11, 10)
     return VirtualLights(rec[:, 0:3], rec[:, 3:6], rec[:, 6:9], rec[:, 9] > 0.5)
 
 
-class _LightStore:
-    """The walks' lights as flat records (position, direction of arrival, weight, on the ground, photon,
-    vertex), appended through an atomic counter; held by an object so that a symbolic loop scatters into
-    it instead of carrying it."""
-
-    FIELDS = 12
-
-    def __init__(self, cap: int):
-        self.cap = cap
-        self.count = dr.zeros(mi.UInt32, 1)
-        self.data = dr.zeros(mi.Float, cap * self.FIELDS)
-
-    def add(self, x, d_in, weight, ground, photon, vertex, active):
-        slot = dr.scatter_inc(self.count, mi.UInt32(0), active)
-        ok = active & (slot < self.cap)
-        base = slot * self.FIELDS
-        values = (x.x, x.y, x.z, d_in.x, d_in.y, d_in.z, weight.x, weight.y, weight.z,
-                  dr.select(ground, 1.0, 0.0), mi.Float(photon), mi.Float(vertex))
-        for i, v in enumerate(values):
-            dr.scatter(self.data, v, base + i, ok)
+LIGHT_FIELDS = 12
+"""A light's record: position, direction of arrival, weight, on the ground, photon, vertex."""
 
 
 @dr.syntax
-def _walk(integ, store: _LightStore, n_photons: int, seed: int, max_depth: int):
+def _walk(integ, store: Records, n_photons: int, seed: int, max_depth: int):
     """The photons' walks (one per lane), labelled as the light tracer's (:func:`.light_tracing._walk_on`):
     every real collision or ground hit outside the occupied cells is a light (the module's docstring)."""
     med = integ.medium
@@ -145,7 +126,8 @@ def _walk(integ, store: _LightStore, n_photons: int, seed: int, max_depth: int):
         act &= m + 2 <= limit
         t, w_null, surf, act, x, vol, sig_t = _collide(med, o, d, sampler, act)
         weight = power * beta * w_null * dr.select(surf, 1.0, dr.rcp(dr.mean(sig_t)))
-        store.add(x, d, weight, surf, photon, m, act & (med.first_occupied(x, d, act) > 0.0))
+        store.add((x.x, x.y, x.z, d.x, d.y, d.z, weight.x, weight.y, weight.z, dr.select(surf, 1.0, 0.0),
+                   photon, m), act & (med.first_occupied(x, d, act) > 0.0))
         _, sig_s, sc = med.scattering(x, 0.0, vol)
         wn, _, wgt, _ = integ.sample_component(x, d, sig_s, sc, sampler, vol, directed=False)
         beta[vol] *= w_null * wgt / dr.mean(sig_t)
