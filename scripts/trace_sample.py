@@ -125,7 +125,8 @@ def main(argv: list[str] | None = None) -> int:
     if a.out:
         from scene.atomic import write_json
         from experiments.provenance import provenance
-        write_json(a.out, {**rec, "provenance": provenance()})
+        command = [".venv/bin/python", "scripts/trace_sample.py", *sys.argv[1:]]
+        write_json(a.out, {**rec, "provenance": provenance(command)})
     return 0
 
 

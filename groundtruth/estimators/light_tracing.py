@@ -38,6 +38,7 @@ enough for the path tracer to converge.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import drjit as dr
@@ -101,7 +102,7 @@ def trace_photons(integ, splat: PinholeSplat, n_photons: int, seed: int, *, max_
     configured equiangular integrator (:mod:`groundtruth.estimators`), a
     :class:`~.hybrid.HybridIntegrator` where ``partition``.
 
-    ``windows`` (:class:`~.weight_window.WeightWindows`) splits and rouletts the photons by their importance
+    ``windows`` (:class:`~.weight_window.WeightWindows`) splits and roulettes the photons by their importance
     in place of the throughput's Russian roulette; the copies walk on in later generations of lanes.
     ``record`` (a :class:`~.records.Records` of :data:`~.weight_window.PILOT_FIELDS`) receives every vertex
     of a walk without windows, for learning them."""
@@ -112,13 +113,12 @@ def trace_photons(integ, splat: PinholeSplat, n_photons: int, seed: int, *, max_
     args = (integ, splat, img, int(max_depth), bool(partition), float(near))
     if windows is None:
         _walk(*args, state, sampler, None, None, record)
-    generation = 0
-    while windows is not None:
-        queue = _split_generation(*args, state, _seed_of(seed, generation), windows)
-        if len(queue) == 0:
-            break
-        generation += 1
-        state = _state_of(queue)
+    else:
+        for generation in itertools.count():
+            queue = _split_generation(*args, state, _seed_of(seed, generation), windows)
+            if len(queue) == 0:
+                break
+            state = _state_of(queue)
     out = np.asarray(img.data, dtype=np.float64).reshape(splat.height, splat.width, 3)
     return out / n_photons
 

@@ -14,6 +14,7 @@ drawn, a photon of weight W at x has r = W I(x) / E*, E* the pilot's relative co
 lies outside [:data:`LOW`, :data:`HIGH`] it becomes n copies, n = ⌊r⌋ + [u < r − ⌊r⌋] (n = 0 ends it), each
 of weight W / r, and at most :data:`MAX_COPIES` copies of weight W / MAX_COPIES. E[n W / r] = W for any
 I > 0, which a floor keeps, so the light tracer stays unbiased; the windows only move its variance.
+Not the default: docs/multiple-scattering.md, "Weight windows for the light tracer", says what they bought.
 """
 
 from __future__ import annotations
@@ -36,9 +37,6 @@ FLOOR = 1e-2
 r a photon can have there, so that every region keeps a chance of a walk."""
 PIXEL_BLUR = 1.5
 """Gaussian (pixels) the pilot's image is smoothed by before it divides the contributions."""
-REL_QUANTILE = 1.0
-"""Relative contributions above this quantile of the pilot's nonzero ones are clipped to it before they are
-summed: a handful of rare contributions would otherwise decide the importance of the cells they came from."""
 PIXEL_FLOOR = 0.05
 """The pixels' values are at least this fraction of the median lit pixel's."""
 PILOT_PHOTONS = 20000
@@ -87,9 +85,17 @@ class WeightWindows:
 
 def pilot(integ, path_traced: np.ndarray, camera, width: int, height: int, seed: int) -> WeightWindows:
     """The windows of the hybrid ``integ`` (configured, with a cloud) for its light tracer's share of the image
-    of ``camera`` at width × height: learned from :data:`PILOT_PHOTONS` recorded photons (seeded by ``seed``,
-    apart from every pass's) and the pilot image, ``path_traced`` (the path tracer's share, (H, W, 3),
-    W km⁻² sr⁻¹) plus the light tracer's and, where ``integ.gathers``, the virtual lights'."""
+    of ``camera`` at width × height, learned (:func:`learn`) from :func:`pilot_walks`."""
+    med = integ.medium
+    records, image = pilot_walks(integ, path_traced, camera, width, height, seed)
+    return learn(records, image, PILOT_PHOTONS, list(med.lo), list(med.hi))
+
+
+def pilot_walks(integ, path_traced: np.ndarray, camera, width: int, height: int, seed: int):
+    """The pilot: the vertex records (N, :data:`PILOT_FIELDS`, by lane then depth) of :data:`PILOT_PHOTONS`
+    photons walked without windows (seeded by ``seed``, apart from every pass's), and the pilot image
+    (H, W, 3), W km⁻² sr⁻¹: ``path_traced`` (the path tracer's share) plus the light tracer's and, where
+    ``integ.gathers``, the virtual lights'."""
     from .light_tracing import PinholeSplat, trace_photons
     splat = PinholeSplat(camera, width, height)
     pilot_seed = (int(seed) * 0x2545F491 + 0x5F3759DF) & 0x7FFFFFFF
@@ -106,8 +112,7 @@ def pilot(integ, path_traced: np.ndarray, camera, width: int, height: int, seed:
         if not record.overflowed():
             break
         cap = record.needed() + record.needed() // 4
-    med = integ.medium
-    return learn(record.read(1, 0), image + lt, PILOT_PHOTONS, list(med.lo), list(med.hi))
+    return record.read(1, 0), image + lt
 
 
 def cell_index(x: np.ndarray, lo, hi, shape) -> np.ndarray:
@@ -139,12 +144,8 @@ def learn(records: np.ndarray, image: np.ndarray, n_photons: int, lo, hi) -> Wei
     """The windows from a pilot's vertex records (N, :data:`PILOT_FIELDS`, sorted by lane then depth) and its
     image (H, W, 3) of ``n_photons`` photons: I per cell is Σ F / Σ W over the cell's vertices, both sums
     smoothed by a Gaussian of one cell, F a vertex's later relative contributions and W its weight out."""
-    lane, depth, x, w, value, pix = (records[:, 0], records[:, 1], records[:, 2:5], records[:, 5],
-                                     records[:, 6], records[:, 7].astype(np.int64))
-    pv = pixel_values(image).reshape(-1)
-    rel = np.where(value > 0, value / pv[np.clip(pix, 0, pv.size - 1)], 0.0)
-    if REL_QUANTILE < 1.0 and (rel > 0).any():
-        rel = np.minimum(rel, np.quantile(rel[rel > 0], REL_QUANTILE))
+    lane, depth, x, w = records[:, 0], records[:, 1], records[:, 2:5], records[:, 5]
+    rel = relative_contributions(records, image)
     later = _later_sums(lane, rel)
     shape = grid_shape(lo, hi, CELLS)
     cell = cell_index(x, lo, hi, shape)
@@ -161,6 +162,14 @@ def learn(records: np.ndarray, image: np.ndarray, n_photons: int, lo, hi) -> Wei
     w0 = float(w[first].mean()) if first.any() else float(w.mean())
     importance = np.maximum(importance, FLOOR * e_star / max(w0, 1e-300))
     return WeightWindows(lo, hi, shape, importance / e_star)
+
+
+def relative_contributions(records: np.ndarray, image: np.ndarray) -> np.ndarray:
+    """Each recorded vertex's splat relative to its pixel's value (:func:`pixel_values` of ``image``); 0 where
+    it splatted nothing."""
+    value, pix = records[:, 6], records[:, 7].astype(np.int64)
+    pv = pixel_values(image).reshape(-1)
+    return np.where(value > 0, value / pv[np.clip(pix, 0, pv.size - 1)], 0.0)
 
 
 def _later_sums(lane: np.ndarray, value: np.ndarray) -> np.ndarray:

@@ -69,6 +69,8 @@ def _hand_cases():
         (["render", "tiny", "--renderer", "fastpath", "--sidecar-only"], "--sidecar-only"),
         (["render", "tiny", "--renderer", "groundtruth", "--out", "/proc/nowhere/x.exr"], "--out"),
         (["render", "tiny", "--renderer", "fastpath", "--epsilon", "-1"], "--epsilon"),
+        (["render", "tiny", "--renderer", "groundtruth", "--weight-windows", "on"], "reference.weight_windows"),
+        (["render", "tiny", "--renderer", "groundtruth", "--weight-windows", "yes"], "--weight-windows"),
         (["render", "tiny", "--renderer", "nope"], "--renderer"),
         (["render", "tiny"], "--renderer"),
         (["scene", "tiny", "--out", "{file}"], "is a file"),
