@@ -87,9 +87,9 @@ def equiangular_scene(storm: Storm, volume: CloudVolume | None, *, scattering: s
     d["sensor"].pop("medium")
     scene = mi.load_dict(d)
     if integ.pilot_spp():
+        from .estimators.weight_window import seed_of_pilot
         from .mitsuba_scene import render_moments
-        pilot_seed = (int(seed) * 0x27D4EB2F + 0x165667B1) & 0x7FFFFFFF  # apart from every pass's seed
-        integ.prepare(render_moments(scene, integ.pilot_spp(), pilot_seed)[0], cam, width, height, seed)
+        integ.prepare(render_moments(scene, integ.pilot_spp(), seed_of_pilot(seed, 0))[0], cam, width, height, seed)
     return scene, (integ, d["integrator"])
 
 

@@ -54,17 +54,21 @@ def main(argv=None) -> int:
     from experiments.presets import load_scene
     from experiments.provenance import provenance
     from groundtruth.equiangular import equiangular_scene, scene_options
-    from groundtruth.estimators.weight_window import PILOT_PHOTONS, PILOT_SPP, pilot_walks
+    from groundtruth.estimators.weight_window import PILOT_PHOTONS, PILOT_SPP, pilot_walks, seed_of_pilot
     from groundtruth.mitsuba_scene import render_moments
     from groundtruth.volume import converged_cloud
     s = load_scene(args.scene)
     cam = s.camera
     w, h = args.width, max(1, round(args.width * cam.height / cam.width))
     storm = scene.build_storm(s)
+    if not storm.n_metaballs:
+        ap.error(f"scene {args.scene} has no cloud: the light tracer's windows have nothing to learn")
     vol = converged_cloud(storm)[0]
     mscene, keep = equiangular_scene(storm, vol, scattering="multiple", width=w, height=h, spp=PILOT_SPP,
                                      sampling="vpl", options=scene_options(storm, vol, "vpl"))
-    records, image = pilot_walks(keep[0], render_moments(mscene, PILOT_SPP, 1)[0], storm.scene.camera, w, h, 0)
+    # the pilot of a reference with seed 0, as groundtruth.equiangular.equiangular_scene walks it
+    path_traced = render_moments(mscene, PILOT_SPP, seed_of_pilot(0, 0))[0]
+    records, image = pilot_walks(keep[0], path_traced, storm.scene.camera, w, h, 0)
     out = {"scene": s.name, "scene_hash": storm.hash, "width": w, "height": h,
            **summary(records, image, PILOT_PHOTONS),
            "provenance": provenance([".venv/bin/python", "scripts/pilot_splats.py", *sys.argv[1:]])}

@@ -141,6 +141,8 @@ def _split_generation(integ, splat, img, max_depth, partition, near, state, seed
     repeated as often as its copies). Where the queue overflows, the generation is walked again with the
     same numbers and room for all: keeping a first try's outcome only where it fits would bias it."""
     lanes = dr.width(state[0])
+    if lanes >= 2**24:
+        raise ValueError(f"{lanes} photons in one generation: at most 2^24 - 1 (its records hold lanes as float32)")
     cap = QUEUE_ROOM * lanes + 64
     while True:
         queue = Records(QUEUE_FIELDS, cap)

@@ -13,7 +13,7 @@ import numpy as np
 
 
 class Records:
-    """Up to ``cap`` records of ``fields`` float32 values each."""
+    """Up to ``cap`` records of ``fields`` float32 values each (an integer field is exact below 2²⁴)."""
 
     def __init__(self, fields: int, cap: int):
         self.fields, self.cap = int(fields), int(cap)
@@ -34,6 +34,7 @@ class Records:
         return int(self.count[0])
 
     def overflowed(self) -> bool:
+        """Whether some record found no room (append them again into a larger buffer)."""
         return self.needed() > self.cap
 
     def read(self, *keys: int) -> np.ndarray:

@@ -1,10 +1,9 @@
 """Adjoint-driven splitting and Russian roulette of the light tracer's photons (Vorba & Křivánek 2016,
 "Adjoint-driven Russian roulette and splitting in light transport simulation", ACM TOG 35(4)).
 
-Why: on a storm the light tracer's contributions to the dim parts of the cloud are rare (few photons diffuse
-that far), so its per-pixel error is the largest of the hybrid's parts there, while near the sources the
-photons crowd where the image is bright. A weight window moves photon walks from where they add little
-relative to the pixels they reach to where they add much.
+Why: photons crowd near the sources, where the image is bright, and few diffuse to the cloud's dim parts.
+A weight window moves photon walks from where they add little relative to the pixels they reach to where
+they add much (docs/multiple-scattering.md, "Weight windows for the light tracer").
 
 The importance I(x), per W of a photon's weight, is the expected sum of its later vertices' contributions to
 the image, each relative to its pixel's value (every lit pixel weighs alike: a reference is judged by its
@@ -43,6 +42,10 @@ PILOT_PHOTONS = 20000
 """Photons the pilot walks without windows, recording their vertices."""
 PILOT_SPP = 2
 """Samples per pixel of the path tracer's pilot image."""
+TABLE_STEPS = 8
+"""The learned table is rounded to steps of 2^(1/TABLE_STEPS) (log scale): the pilot image sums splats with
+atomic float adds, whose order varies between processes, and rounding keeps those last bits out of almost
+every window."""
 PILOT_FIELDS = 8
 """A pilot vertex's record: lane, depth, position (3), weight out (W, channel mean), splat (W km⁻² sr⁻¹,
 channel mean; 0 where none), pixel."""
@@ -63,6 +66,7 @@ class WeightWindows:
         return cell_index(x, self.lo, self.hi, self.shape)
 
     def _cell(self, x):
+        """The flat cells of positions x (Dr.Jit Point3f), as :meth:`cells`."""
         n = mi.ScalarVector3i(*self.shape)
         u = (x - mi.ScalarPoint3f(*[float(v) for v in self.lo])) / mi.ScalarVector3f(
             *[float(v) for v in self.hi - self.lo])
@@ -98,7 +102,7 @@ def pilot_walks(integ, path_traced: np.ndarray, camera, width: int, height: int,
     ``integ.gathers``, the virtual lights'."""
     from .light_tracing import PinholeSplat, trace_photons
     splat = PinholeSplat(camera, width, height)
-    pilot_seed = (int(seed) * 0x2545F491 + 0x5F3759DF) & 0x7FFFFFFF
+    pilot_seed = seed_of_pilot(seed, 1)
     image = np.asarray(path_traced, dtype=np.float64)
     if integ.gathers:
         from .vpl import gathered_batches
@@ -113,6 +117,12 @@ def pilot_walks(integ, path_traced: np.ndarray, camera, width: int, height: int,
             break
         cap = record.needed() + record.needed() // 4
     return record.read(1, 0), image + lt
+
+
+def seed_of_pilot(seed: int, part: int) -> int:
+    """The pilot's seed for its ``part`` (0: the path tracer's image, 1: the photons and the virtual lights)
+    of a render seeded by ``seed``: a 31-bit hash, so that it is no pass's seed but by chance."""
+    return (int(seed) * 0x2545F491 + (part + 1) * 0x5F3759DF) & 0x7FFFFFFF
 
 
 def cell_index(x: np.ndarray, lo, hi, shape) -> np.ndarray:
@@ -144,6 +154,8 @@ def learn(records: np.ndarray, image: np.ndarray, n_photons: int, lo, hi) -> Wei
     """The windows from a pilot's vertex records (N, :data:`PILOT_FIELDS`, sorted by lane then depth) and its
     image (H, W, 3) of ``n_photons`` photons: I per cell is Σ F / Σ W over the cell's vertices, both sums
     smoothed by a Gaussian of one cell, F a vertex's later relative contributions and W its weight out."""
+    if len(records) == 0:
+        raise ValueError("the pilot recorded no photon vertex: no windows can be learned")
     lane, depth, x, w = records[:, 0], records[:, 1], records[:, 2:5], records[:, 5]
     rel = relative_contributions(records, image)
     later = _later_sums(lane, rel)
@@ -161,7 +173,8 @@ def learn(records: np.ndarray, image: np.ndarray, n_photons: int, lo, hi) -> Wei
     first = depth == 1
     w0 = float(w[first].mean()) if first.any() else float(w.mean())
     importance = np.maximum(importance, FLOOR * e_star / max(w0, 1e-300))
-    return WeightWindows(lo, hi, shape, importance / e_star)
+    ratio = np.exp2(np.round(np.log2(importance / e_star) * TABLE_STEPS) / TABLE_STEPS)
+    return WeightWindows(lo, hi, shape, ratio)
 
 
 def relative_contributions(records: np.ndarray, image: np.ndarray) -> np.ndarray:
@@ -174,8 +187,9 @@ def relative_contributions(records: np.ndarray, image: np.ndarray) -> np.ndarray
 
 def _later_sums(lane: np.ndarray, value: np.ndarray) -> np.ndarray:
     """Per record, the sum of ``value`` over the later records of its lane (records sorted by lane, then
-    depth): suffix(i) − value(i) − suffix(e + 1), e the lane's last record."""
+    depth): suffix(i) − value(i) − suffix(e + 1), e the lane's last record, at least 0 (the differences of
+    the suffix sums round)."""
     suffix = np.append(np.cumsum(value[::-1])[::-1], 0.0)
     ends = np.flatnonzero(np.r_[lane[1:] != lane[:-1], True])
     end = ends[np.searchsorted(ends, np.arange(len(lane)))]
-    return suffix[:-1] - value - suffix[end + 1]
+    return np.maximum(suffix[:-1] - value - suffix[end + 1], 0.0)
