@@ -100,9 +100,7 @@ def render_passes(storm, est: Estimator, *, width: int, height: int, spp: int, p
     from groundtruth.mitsuba_scene import render_moments
     from groundtruth.volume import converged_cloud
     vol = converged_cloud(storm)[0] if storm.n_metaballs else None
-    t_setup = time.perf_counter()
     mscene, keep = _scene(storm, vol, est, width, height, spp, scattering)
-    setup = time.perf_counter() - t_setup if keep[0].pilot_spp() else 0.0
     imgs, moments, secs, parts, part_secs = [], [], [], {}, {}
     for p in range(-1, passes):
         t0 = time.perf_counter()
@@ -123,7 +121,7 @@ def render_passes(storm, est: Estimator, *, width: int, height: int, spp: int, p
         if progress:
             progress(p + 1, passes)
     return Passes(np.stack(imgs), np.stack(moments), int(spp), secs,
-                  {k: np.stack(v) for k, v in parts.items()}, part_secs, setup)
+                  {k: np.stack(v) for k, v in parts.items()}, part_secs, keep[0].pilot_seconds)
 
 
 def summarise(images: np.ndarray, seconds: list[float], setup: float = 0.0) -> dict:

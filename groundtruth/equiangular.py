@@ -15,6 +15,8 @@ and the vpl estimator against the product path tracer.
 
 from __future__ import annotations
 
+import time
+
 import mitsuba as mi
 import numpy as np
 
@@ -89,7 +91,9 @@ def equiangular_scene(storm: Storm, volume: CloudVolume | None, *, scattering: s
     if integ.pilot_spp():
         from .estimators.weight_window import seed_of_pilot
         from .mitsuba_scene import render_moments
+        t0 = time.perf_counter()
         integ.prepare(render_moments(scene, integ.pilot_spp(), seed_of_pilot(seed, 0))[0], cam, width, height, seed)
+        integ.pilot_seconds = time.perf_counter() - t0
     return scene, (integ, d["integrator"])
 
 

@@ -124,6 +124,7 @@ def trace_photons(integ, splat: PinholeSplat, n_photons: int, seed: int, *, max_
 
 
 def _sampler(seed: int, lanes: int):
+    """An independent sampler of ``lanes`` lanes seeded by ``seed``."""
     sampler = mi.load_dict({"type": "independent"})
     sampler.seed(int(seed), int(lanes))
     return sampler
@@ -165,7 +166,7 @@ def _state_of(queue: np.ndarray):
 
 
 def _seed_of(seed: int, generation: int) -> int:
-    """A distinct 32-bit seed per (batch seed, generation of split copies)."""
+    """A distinct 31-bit seed per (batch seed, generation of split copies)."""
     return (int(seed) * 0x9E3779B1 + generation * 0x85EBCA77 + 1) & 0x7FFFFFFF
 
 

@@ -77,6 +77,9 @@ class PathTracer(mi.SamplingIntegrator):
             t = time.perf_counter()
         return m1, m2
 
+    pilot_seconds = 0.0
+    """What the pilot before the first pass took, s (:meth:`prepare`; set by whoever runs it)."""
+
     def pilot_spp(self) -> int:
         """Samples per pixel of the pilot image :meth:`prepare` needs; 0: none (here)."""
         return 0

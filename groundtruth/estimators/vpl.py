@@ -48,7 +48,7 @@ import numpy as np
 from scene.camera import CameraSpec
 
 from .hybrid import HybridIntegrator
-from .light_tracing import LT_BATCHES, PinholeSplat, _collide, _emit
+from .light_tracing import LT_BATCHES, PinholeSplat, _collide, _emit, _sampler
 from .records import Records
 from .shared import INV_PI, roulette
 
@@ -114,8 +114,7 @@ def _walk(integ, store: Records, n_photons: int, seed: int, max_depth: int):
     """The photons' walks (one per lane), labelled as the light tracer's (:func:`.light_tracing._walk_on`):
     every real collision or ground hit outside the occupied cells is a light (the module's docstring)."""
     med = integ.medium
-    sampler = mi.load_dict({"type": "independent"})
-    sampler.seed(seed, n_photons)
+    sampler = _sampler(seed, n_photons)
     o, d, power = _emit(integ.lights, sampler)
     beta = mi.Color3f(1.0)
     photon = dr.arange(mi.UInt32, n_photons)

@@ -87,12 +87,13 @@ class WeightWindows:
         return dr.select(active, n, 0), scale
 
 
-def pilot(integ, path_traced: np.ndarray, camera, width: int, height: int, seed: int) -> WeightWindows:
+def pilot(integ, path_traced: np.ndarray, camera, width: int, height: int, seed: int) -> WeightWindows | None:
     """The windows of the hybrid ``integ`` (configured, with a cloud) for its light tracer's share of the image
-    of ``camera`` at width × height, learned (:func:`learn`) from :func:`pilot_walks`."""
+    of ``camera`` at width × height, learned (:func:`learn`) from :func:`pilot_walks`; None where no pilot
+    photon met anything (the light tracer then has no vertex to window: Russian roulette stays)."""
     med = integ.medium
     records, image = pilot_walks(integ, path_traced, camera, width, height, seed)
-    return learn(records, image, PILOT_PHOTONS, list(med.lo), list(med.hi))
+    return learn(records, image, PILOT_PHOTONS, list(med.lo), list(med.hi)) if len(records) else None
 
 
 def pilot_walks(integ, path_traced: np.ndarray, camera, width: int, height: int, seed: int):
