@@ -113,11 +113,13 @@ def pass_means(ref: "Reference") -> tuple[list[int], list[np.ndarray]] | None:
 
 def split_halves(ref: "Reference") -> tuple[np.ndarray, np.ndarray] | None:
     """The means of the even and of the odd passes of a reference, two independent estimates of half its spp
-    each (None without its passes, :func:`pass_means`): how much of a measured error is the reference's own
-    noise (:func:`experiments.metrics.mean_rel_error_noise_floor`)."""
+    each (None without its passes, :func:`pass_means`, or a merged reference's halves,
+    :func:`~.refinement.merged_halves`): how much of a measured error is the reference's own noise
+    (:func:`experiments.metrics.mean_rel_error_noise_floor`)."""
     got = pass_means(ref)
     if got is None:
-        return None
+        from .refinement import merged_halves
+        return merged_halves(ref)
     counts, means = got
     halves = []
     for parity in (0, 1):

@@ -10,7 +10,10 @@ the pass index) and merges each into it by sample counts,
     var' = (M2' − mean'²) / (N + n − 1),
 
 which is exactly the merge of all its passes (:func:`groundtruth.reference.merge_passes`); the passes
-themselves are not kept. Writes are ordered so that a kill at any point leaves the previous merge
+themselves are not kept. The mean of its even-numbered passes is kept beside it (``even``, with its sample
+count), so the merge also holds two independent halves, even and odd passes: the reference's own noise
+floor (:func:`groundtruth.reference.split_halves`) and a held-out check of its per-pixel variance
+(:func:`halves_check`), which a heavy-tailed estimator understates. Writes are ordered so that a kill at any point leaves the previous merge
 readable: the new image is written under a new name, then the sidecar (atomic) names it and its checksum,
 then the old image is removed. Units: radiance W km⁻² sr⁻¹ (R, G, B at 675/520/460 nm).
 """
@@ -42,12 +45,16 @@ class RefinementError(ValueError):
 
 @dataclass(frozen=True)
 class Merged:
-    """A merged reference's state: mean (H, W, 3), the variance of the mean, samples per pixel N, passes."""
+    """A merged reference's state: mean (H, W, 3), the variance of the mean, samples per pixel N, passes, and
+    the mean of the even-numbered passes with its samples per pixel (None for a merge begun before halves
+    were kept: they cannot be recovered from it)."""
 
     mean: np.ndarray
     variance: np.ndarray
     spp: int
     passes: int
+    even: np.ndarray | None = None
+    even_spp: int = 0
 
     def second_moment(self) -> np.ndarray:
         """M2 = var · (N − 1) + mean²: the per-sample second moment the variance was made from."""
@@ -60,7 +67,41 @@ class Merged:
         mean = (self.spp * self.mean + n * m1) / total
         M2 = (self.spp * self.second_moment() + n * m2) / total
         var = np.maximum(M2 - mean * mean, 0.0) / max(total - 1, 1)
-        return Merged(mean, var, total, self.passes + 1)
+        even, even_spp = self.even, self.even_spp
+        if even is not None and self.passes % 2 == 0:
+            even_spp = self.even_spp + n
+            even = (self.even_spp * self.even + n * m1) / even_spp
+        return Merged(mean, var, total, self.passes + 1, even, even_spp)
+
+    def halves(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The means of the even and of the odd passes (None without both): the odd one is recovered as
+        (N mean − N_even even) / (N − N_even)."""
+        odd_spp = self.spp - self.even_spp
+        if self.even is None or self.even_spp == 0 or odd_spp <= 0:
+            return None
+        return self.even, (self.spp * self.mean - self.even_spp * self.even) / odd_spp
+
+
+def halves_check(merged: Merged) -> dict:
+    """How well the merge's per-pixel variance predicts the difference of its halves, over the lit pixels
+    (:func:`~.reference.lit_pixels`) and channels: z = (even − odd) / √(var · N² / (N_even N_odd)), since
+    var(even − odd) = σ² (1/N_even + 1/N_odd) and var = σ² / N. ``halves_z_rms`` is √(mean z²) and
+    ``halves_z_mad`` the median |z| over the normal's 0.6745; both are 1 where the variance is right. A
+    heavy tail shows as a typical pixel (the MAD) near 1 and its rare pixels far out. Empty without halves."""
+    from .reference import lit_pixels
+    got = merged.halves()
+    if got is None:
+        return {}
+    even, odd = got
+    n_e, n_o = merged.even_spp, merged.spp - merged.even_spp
+    lit = lit_pixels(merged.mean.sum(axis=-1))
+    scale = np.sqrt(merged.variance * merged.spp ** 2 / (n_e * n_o))[lit]
+    ok = scale > 0
+    if not ok.any():
+        return {}
+    z = ((even - odd)[lit])[ok] / scale[ok]
+    return {"halves_spp": [int(n_e), int(n_o)], "halves_z_rms": float(np.sqrt(np.mean(z * z))),
+            "halves_z_mad": float(np.median(np.abs(z)) / 0.6745)}
 
 
 def merged_key(settings: ReferenceSettings, physical_hash: str) -> str:
@@ -85,8 +126,13 @@ def load_merged(root: Path, key: str, settings: ReferenceSettings) -> tuple[Merg
     problem = _image_problem(mean, layers.get("variance"), settings, image.name)
     if problem:
         raise RefinementError(f"{image}: {problem}")
+    even = None
+    if "even_spp" in sidecar:
+        if layers.get("even") is None or layers["even"].shape != mean.shape:
+            raise RefinementError(f"{image}: no 'even' layer of its shape, which {side} names (even_spp)")
+        even = layers["even"].astype(np.float64)
     merged = Merged(mean.astype(np.float64), layers["variance"].astype(np.float64), int(sidecar["spp"]),
-                    int(sidecar["passes"]))
+                    int(sidecar["passes"]), even, int(sidecar.get("even_spp", 0)))
     return merged, sidecar
 
 
@@ -103,12 +149,16 @@ def pass_tail(pass_sums: dict[str, float]) -> dict:
 def _write(root: Path, key: str, merged: Merged, sidecar: dict) -> dict:
     """Write the merge under a new image name, then the sidecar that names it, then drop the old image."""
     name = f"mean-{merged.spp:09d}spp.exr"
-    write_exr(root / name, merged.mean.astype(np.float32), {"variance": merged.variance.astype(np.float32)},
-              metadata={"key": key, "spp": merged.spp})
+    layers = {"variance": merged.variance.astype(np.float32)}
+    halves = {}
+    if merged.even is not None:
+        layers["even"] = merged.even.astype(np.float32)
+        halves = {"even_spp": merged.even_spp, **halves_check(merged)}
+    write_exr(root / name, merged.mean.astype(np.float32), layers, metadata={"key": key, "spp": merged.spp})
     sidecar = {**sidecar, "key": key, "image": name, "spp": merged.spp, "passes": merged.passes,
                "checksums": {name: file_digest(root / name)},
                "rel_std_error": rel_std_error(merged.mean, merged.variance),
-               **pass_tail(sidecar.get("pass_sums", {}))}
+               **pass_tail(sidecar.get("pass_sums", {})), **halves}
     write_json(root / "sidecar.json", sidecar)
     for stale in root.glob("mean-*.exr"):  # the previous image, and any a killed run left unnamed
         if stale.name != name:
@@ -127,7 +177,7 @@ def refine(storm: Storm, settings: ReferenceSettings, root: Path, *, passes: int
     found = load_merged(root, key, settings)
     if found is None:
         shape = (settings.height, settings.width, 3)
-        found = (Merged(np.zeros(shape), np.zeros(shape), 0, 0), {
+        found = (Merged(np.zeros(shape), np.zeros(shape), 0, 0, np.zeros(shape), 0), {
             "scene": storm.scene.name, "scene_hash": storm.hash, "physical_hash": storm.physical_hash,
             "settings": {**asdict(settings), "spp": None, "passes": None}, "pass_seeds": [], "wall_time_s": 0.0,
             "units": "radiance W km^-2 sr^-1 at 675/520/460 nm (R/G/B)", "runs": []})
@@ -167,3 +217,14 @@ def merged_reference(storm: Storm, settings: ReferenceSettings, folder: Path) ->
         return None
     merged, sidecar = found
     return Reference(merged.mean.astype(np.float32), merged.variance.astype(np.float32), sidecar, folder / key)
+
+
+def merged_halves(ref: Reference) -> tuple[np.ndarray, np.ndarray] | None:
+    """The even and odd passes' means of a merged reference (:meth:`Merged.halves`; None for another kind of
+    reference or a merge without halves)."""
+    if "even_spp" not in ref.sidecar or "image" not in ref.sidecar or ref.path is None:
+        return None
+    _, layers = read_exr(ref.path / ref.sidecar["image"])
+    merged = Merged(ref.mean.astype(np.float64), ref.variance.astype(np.float64), int(ref.sidecar["spp"]),
+                    int(ref.sidecar["passes"]), layers["even"].astype(np.float64), int(ref.sidecar["even_spp"]))
+    return merged.halves()
