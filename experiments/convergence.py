@@ -41,7 +41,7 @@ error in mind, such as the fast path's, reads off."""
 @dataclass(frozen=True)
 class Estimator:
     """An equiangular estimator of all orders: ``sampling`` (product, directed, hybrid, vpl), ``rr_max`` (the
-    roulette's survival cap; None: :data:`groundtruth.estimators.shared.RR_MAX_SURVIVAL`), the photons
+    roulette's survival cap; None: :data:`groundtruth.estimators.shared.RR_MAX_SURVIVAL`), ``tr_roulette``, the photons
     ``photons_per_sample`` and ``vpl_photons`` and the light tracer's ``weight_windows``
     (:class:`scene.ReferenceSettings`), and ``kernel``: the
     image-space kernel estimate (:mod:`groundtruth.kernel_estimate`) from it and a single-scattering render
@@ -52,6 +52,8 @@ class Estimator:
     photons_per_sample: float = _DEFAULT.photons_per_sample
     vpl_photons: int = _DEFAULT.vpl_photons
     weight_windows: bool = False
+    tr_roulette: float | None = None
+    """The ratio tracker's roulette threshold (None: :data:`groundtruth.estimators.shared.TR_ROULETTE`)."""
     kernel: bool = False
 
     @property
@@ -61,6 +63,7 @@ class Estimator:
                    else f"-lt{self.photons_per_sample:g}")
                 + ("" if self.sampling != "vpl" or self.vpl_photons == _DEFAULT.vpl_photons
                    else f"-vpl{self.vpl_photons}") + ("-ww" if self.weight_windows else "")
+                + ("" if self.tr_roulette is None else f"-tr{self.tr_roulette:g}")
                 + ("-kernel" if self.kernel else ""))
 
 
@@ -84,6 +87,8 @@ class Passes:
 def _scene(storm, vol, est: Estimator, width: int, height: int, spp: int, scattering: str = "multiple"):
     from groundtruth.equiangular import equiangular_scene, scene_options
     opts = {} if est.rr_max is None else {"rr_max": float(est.rr_max)}
+    if est.tr_roulette is not None:
+        opts["tr_roulette"] = float(est.tr_roulette)
     sampling = est.sampling if scattering == "multiple" else "product"
     opts.update(scene_options(storm, vol, sampling))
     if est.weight_windows and scattering == "multiple":

@@ -16,11 +16,13 @@ from .common import out_dir, resolution, resolve, results_root, scene_arg, size_
 ESTIMATORS = ("hybrid", "hybrid-lt1", "hybrid-lt0.25", "hybrid-lt0.03", "hybrid-rr0.95", "hybrid-lt1-rr0.95",
               "product", "product-rr0.95", "directed", "hybrid-kernel", "hybrid-lt0.03-kernel", "product-kernel",
               "directed-kernel", "vpl", "vpl-vpl1000", "vpl-vpl5000", "vpl-vpl10000", "vpl-lt0.3", "vpl-lt0.5",
-              "vpl-kernel", "vpl-ww", "vpl-lt0.03-ww", "vpl-lt0.01-ww", "hybrid-ww")
+              "vpl-kernel", "vpl-ww", "vpl-lt0.03-ww", "vpl-lt0.01-ww", "hybrid-ww", "vpl-tr0", "hybrid-tr0",
+              "product-tr0")
 """The estimators by name: a sampling, ``-rr0.95`` for Mitsuba's survival cap, ``-ltX`` for the hybrid's X
 photons per camera sample (the default is ``reference.photons_per_sample``; ``vpl``: the hybrid with virtual
 point lights, ``reference.vpl_photons`` of them or ``-vplN``), ``-ww`` for the light tracer's weight
-windows (``reference.weight_windows``), ``-kernel`` for the
+windows (``reference.weight_windows``), ``-tr0`` for ratio tracking without its Russian roulette
+(:data:`groundtruth.estimators.shared.TR_ROULETTE`), ``-kernel`` for the
 image-space kernel estimate made from it (:mod:`groundtruth.kernel_estimate`)."""
 
 
@@ -35,6 +37,8 @@ def _estimator(name: str, base: scene.ReferenceSettings):
             kw["kernel" if part == "kernel" else "weight_windows"] = True
         elif part.startswith("vpl"):
             kw["vpl_photons"] = int(part[3:])
+        elif part.startswith("tr"):
+            kw["tr_roulette"] = float(part[2:])
         else:
             kw["rr_max" if part.startswith("rr") else "photons_per_sample"] = float(part[2:])
     return Estimator(sampling=sampling, **kw)

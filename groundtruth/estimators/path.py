@@ -23,7 +23,7 @@ from scene import Storm
 from scene.camera import CameraSpec
 
 from ..volume import CloudVolume
-from .shared import RR_MAX_SURVIVAL, Medium, PointLights, roulette
+from .shared import RR_MAX_SURVIVAL, TR_ROULETTE, Medium, PointLights, roulette
 
 
 class PathTracer(mi.SamplingIntegrator):
@@ -32,7 +32,8 @@ class PathTracer(mi.SamplingIntegrator):
     Properties: ``max_depth`` (2), ``rr_depth`` (5), ``rr_max`` (the survival cap,
     :data:`~.shared.RR_MAX_SURVIVAL`); the lights' selection ``light_defensive`` (0.5),
     ``light_table`` (0), ``n_theta`` (16), ``theta_floor`` (0.01) (:class:`~.shared.PointLights`); the
-    tabulated free flight's ``bin_cells`` (1) (:class:`~.shared.Medium`). Call :meth:`configure` before
+    tabulated free flight's ``bin_cells`` (1) and the ratio tracker's roulette ``tr_roulette``
+    (:data:`~.shared.TR_ROULETTE`) (:class:`~.shared.Medium`). Call :meth:`configure` before
     rendering."""
 
     sampling = ""
@@ -47,6 +48,7 @@ class PathTracer(mi.SamplingIntegrator):
         if not 0.0 < self.rr_max < 1.0:
             raise ValueError(f"rr_max = {self.rr_max}: must be in (0, 1)")
         self.bin_cells = float(props.get("bin_cells", 1.0))
+        self.tr_roulette = float(props.get("tr_roulette", TR_ROULETTE))
         self.light_defensive = float(props.get("light_defensive", 0.5))
         self.n_theta = int(props.get("n_theta", 16))
         self.light_table = int(props.get("light_table", 0))
@@ -54,7 +56,7 @@ class PathTracer(mi.SamplingIntegrator):
 
     def configure(self, storm: Storm, volume: CloudVolume | None, lights_pos=None, lights_power=None):
         """Bind the storm's medium (``volume`` None: no cloud) and its point sources, or the lights given."""
-        self.medium = Medium(storm, volume, self.bin_cells)
+        self.medium = Medium(storm, volume, self.bin_cells, self.tr_roulette)
         self.lights = PointLights(storm.sources.position if lights_pos is None else lights_pos,
                                   storm.sources.intensity if lights_power is None else lights_power, self.medium,
                                   defensive=self.light_defensive, n_theta=self.n_theta, table=self.light_table,
