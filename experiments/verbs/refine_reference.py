@@ -27,8 +27,10 @@ def run(args) -> int:
 
     def progress(merged, sidecar):
         e = sidecar["rel_std_error"]
+        halves = (f"; halves' z rms {sidecar['halves_z_rms']:.2f}, mad {sidecar['halves_z_mad']:.2f}"
+                  if "halves_z_rms" in sidecar else "")
         print(f"\r{merged.passes} passes, {merged.spp} spp: per-pixel rel. std error median {e['median']:.4f}, "
-              f"p95 {e['p95']:.4f}", end="", file=sys.stderr, flush=True)
+              f"p95 {e['p95']:.4f}{halves}", end="", file=sys.stderr, flush=True)
     with user_errors(RefinementError):
         ref = refine(storm, settings, folder, passes=args.passes_per_run, spp_per_pass=args.spp_per_pass,
                      seconds=args.seconds, progress=progress, command=command_line())

@@ -48,7 +48,7 @@ import numpy as np
 from scene.camera import CameraSpec, camera_frame
 
 from .records import Records
-from .shared import INV_PI, roulette
+from .shared import INV_PI, hg, roulette, sample_hg
 
 
 class PinholeSplat:
@@ -108,7 +108,7 @@ def trace_photons(integ, splat: PinholeSplat, n_photons: int, seed: int, *, max_
     of a walk without windows, for learning them."""
     sampler = _sampler(seed, n_photons)
     o, d, power = _emit(integ.lights, sampler)
-    state = (o, d, power, mi.Color3f(1.0), mi.Bool(False), mi.UInt32(0))
+    state = (o, d, power, mi.Color3f(1.0), mi.Bool(False), mi.UInt32(0), mi.Bool(False))
     img = _Image(splat.width * splat.height * 3)
     args = (integ, splat, img, int(max_depth), bool(partition), float(near))
     if windows is None:
@@ -130,8 +130,9 @@ def _sampler(seed: int, lanes: int):
     return sampler
 
 
-QUEUE_FIELDS = 16
-"""A split photon's record: origin, direction, power, throughput, cloud vertex so far, depth, lane, copies."""
+QUEUE_FIELDS = 17
+"""A split photon's record: origin, direction, power, throughput, cloud vertex so far, depth, lane, copies,
+whether the origin is a volume vertex."""
 QUEUE_ROOM = 2
 """A generation's queue first has room for this many records per lane (and 64 more); beyond, it is walked again."""
 
@@ -162,7 +163,8 @@ def _state_of(queue: np.ndarray):
     def v3(i, cls):
         return cls(*(np.ascontiguousarray(queue[:, i + k], dtype=np.float32) for k in range(3)))
     return (v3(0, mi.Point3f), v3(3, mi.Vector3f), v3(6, mi.Color3f), v3(9, mi.Color3f),
-            mi.Bool(queue[:, 12] > 0.5), mi.UInt32(np.ascontiguousarray(queue[:, 13], dtype=np.uint32)))
+            mi.Bool(queue[:, 12] > 0.5), mi.UInt32(np.ascontiguousarray(queue[:, 13], dtype=np.uint32)),
+            mi.Bool(queue[:, 16] > 0.5))
 
 
 def _seed_of(seed: int, generation: int) -> int:
@@ -173,11 +175,14 @@ def _seed_of(seed: int, generation: int) -> int:
 @dr.syntax
 def _walk(integ, splat, img, max_depth, partition, near, state, sampler, windows, queue, record):
     """The photons' walks (one per lane) from ``state``: at every real collision or ground hit a connection to
-    the eye (:func:`_connect`), then the next direction (:func:`_walk_on`), then the weight window
-    (``windows``: the copies beyond the first into ``queue``) or else Russian roulette."""
+    the eye (:func:`_connect`; where ``integ.eye_lobe``, only at a vertex whose predecessor is the light or
+    the ground, and from every volume vertex one through a vertex of its own, :func:`_connect_via_lobe`),
+    then the next direction (:func:`_walk_on`), then the weight window (``windows``: the copies beyond the
+    first into ``queue``) or else Russian roulette."""
     med = integ.medium
+    lobe = bool(getattr(integ, "eye_lobe", False))
     # copies: the loop assigns into its variables in place, and a retried generation starts from ``state`` again
-    o, d, power, beta, seen_cloud, depth = (type(v)(v) for v in state)
+    o, d, power, beta, seen_cloud, depth, from_vol = (type(v)(v) for v in state)
     # depth: vertex n is order n, allowed while n + 1 ≤ max_depth
     limit = mi.UInt32(2**31 if max_depth < 0 else max_depth)
     lane = dr.arange(mi.UInt32, dr.width(o))
@@ -186,22 +191,33 @@ def _walk(integ, splat, img, max_depth, partition, near, state, sampler, windows
         act &= depth + 2 <= limit
         t, w_null, surf, act, x, vol, sig_t = _collide(med, o, d, sampler, act)
         seen = _seen(splat, med, x, act, near)
+        if dr.hint(lobe, mode="scalar"):
+            seen &= ~from_vol  # the path through x is the lobe connection's of the vertex before
         if dr.hint(partition and integ.gathers, mode="scalar"):
             seen &= ~_gathered(med, splat, x, d, t, depth, surf, near, seen)
         pix, value = _connect(img, splat, med, x, d, power * beta * w_null, sig_t, seen, surf, seen_cloud,
                               partition, sampler)
+        if dr.hint(lobe, mode="scalar"):
+            pix_l, value_l = _connect_via_lobe(integ, splat, img, x, d, power * beta * w_null, sig_t,
+                                               vol & (depth + 3 <= limit), depth, seen_cloud, partition, near,
+                                               sampler)
+            larger = value_l > value  # the pilot's record keeps a vertex's larger splat
+            pix = dr.select(larger, pix_l, pix)
+            value = dr.select(larger, value_l, value)
         wn, beta, seen_cloud = _walk_on(integ, x, d, sig_t, w_null, beta, seen_cloud, vol, surf, partition,
                                         sampler)
         o[act] = x
         d[act] = wn
         depth[act] += 1
+        from_vol[act] = vol
         if dr.hint(record is not None, mode="scalar"):
             record.add((lane, depth, x.x, x.y, x.z, dr.mean(power * beta), value, pix), act)
         if dr.hint(windows is not None, mode="scalar"):
             copies, scale = windows.copies(x, dr.mean(power * beta), sampler, act)
             beta *= scale
             queue.add((o.x, o.y, o.z, d.x, d.y, d.z, power.x, power.y, power.z, beta.x, beta.y, beta.z,
-                       dr.select(seen_cloud, 1.0, 0.0), depth, lane, copies - 1), act & (copies > 1))
+                       dr.select(seen_cloud, 1.0, 0.0), depth, lane, copies - 1, dr.select(from_vol, 1.0, 0.0)),
+                      act & (copies > 1))
             act &= copies > 0
         else:
             beta, act = roulette(beta, depth, act, sampler, integ.rr_depth, integ.rr_max)
@@ -259,6 +275,55 @@ def _connect(img, splat, med, x, d, weight, sig_t, seen, surf, seen_cloud, parti
         intensity[surf] = weight * f_g
     seen &= dr.any(intensity > 0.0)
     value = intensity * imp * med.transmittance(x, to_eye, r, sampler, seen)
+    dr.scatter_reduce(dr.ReduceOp.Add, img.data, value.x, idx * 3 + 0, seen)
+    dr.scatter_reduce(dr.ReduceOp.Add, img.data, value.y, idx * 3 + 1, seen)
+    dr.scatter_reduce(dr.ReduceOp.Add, img.data, value.z, idx * 3 + 2, seen)
+    return idx, dr.select(seen, dr.mean(value), 0.0)
+
+
+def _connect_via_lobe(integ, splat, img, x, d, weight, sig_t, active, depth, seen_cloud, partition, near,
+                      sampler):
+    """From the volume vertex x (reached along d, photon weight β w_null in W), the paths eye ← y ← x: a
+    direction ω' from q = ½ p_x(d · ω') + ½ p_HG(g; ω' · ω_eye), a vertex y by delta tracking along it, and
+    y's connection to the eye. Splats into ``img`` and returns (the pixel, the splat's channel mean).
+
+    Why: the vertex connection (:func:`_connect`) weighs p(d · ω_eye), which a cloud's forward lobe (g ≈
+    0.85) makes vary over orders of magnitude with the photon's last direction. Here the two phase functions
+    at x and y are sampled together, so the splat varies as their convolution, a broader lobe. The intensity
+    at y is W / σ̄_t(x) · σ_s p(x; d · ω') / q(ω') · w_null · σ_s p(y; ω' · ω_eye) / σ̄_t(y) (the ground at y:
+    ρ_g/π cos θ_o, no σ̄_t), with the partition's share summed over the labels of x and y: the whole once
+    the photon has a cloud vertex, else less the product of their air parts (x and y air)."""
+    med = integ.medium
+    _, sig_s, sc = med.scattering(x, 0.0, active)
+    eye_dir = dr.normalize(splat.eye - x)
+    g = med.g_c if med.has_cloud else med.g_m
+    to_eye_lobe = active & (sampler.next_1d(active) < 0.5)
+    w, _, _ = med.draw_phase(d, sig_s, sc, sampler, active & ~to_eye_lobe)
+    cos_e = sample_hg(g, sampler.next_1d(to_eye_lobe))
+    phi = 2.0 * math.pi * sampler.next_1d(to_eye_lobe)
+    sin_e = dr.safe_sqrt(1.0 - cos_e * cos_e)
+    w[to_eye_lobe] = mi.Frame3f(eye_dir).to_world(mi.Vector3f(sin_e * dr.cos(phi), sin_e * dr.sin(phi), cos_e))
+    cos_x = dr.dot(d, w)
+    q = 0.5 * med.phase_pdf(cos_x, sig_s, sc) + 0.5 * hg(g, dr.dot(w, eye_dir))
+    air_x, cloud_x = med.scattering_parts(x, cos_x, active)
+    t, w_null, surf, ok, y, vol, sig_t_y = _collide(med, x, w, sampler, active)
+    seen = _seen(splat, med, y, ok, near)
+    if partition and integ.gathers:
+        seen &= ~_gathered(med, splat, y, w, t, depth + 1, surf, near, seen)
+    vol &= seen
+    idx, to_eye, r, imp, _ = splat.project(y, seen)
+    air_y, cloud_y = med.scattering_parts(y, dr.dot(to_eye, w), vol)
+    whole_x, whole_y = air_x + cloud_x, air_y + cloud_y
+    share = whole_x * whole_y
+    if partition:
+        share = dr.select(seen_cloud, share, share - air_x * air_y)
+    f_y = share / dr.mean(sig_t_y)
+    if med.has_ground:
+        f_g = mi.Color3f(med.g_albedo) * (INV_PI * dr.maximum(to_eye.z, 0.0))
+        f_y[surf] = dr.select(seen_cloud, whole_x, cloud_x) * f_g if partition else whole_x * f_g
+    intensity = dr.select(seen, weight / (dr.mean(sig_t) * dr.maximum(q, 1e-30)) * w_null * f_y, 0.0)
+    seen &= dr.any(intensity > 0.0)
+    value = intensity * imp * med.transmittance(y, to_eye, r, sampler, seen)
     dr.scatter_reduce(dr.ReduceOp.Add, img.data, value.x, idx * 3 + 0, seen)
     dr.scatter_reduce(dr.ReduceOp.Add, img.data, value.y, idx * 3 + 1, seen)
     dr.scatter_reduce(dr.ReduceOp.Add, img.data, value.z, idx * 3 + 2, seen)
