@@ -13,9 +13,11 @@ which is exactly the merge of all its passes (:func:`groundtruth.reference.merge
 themselves are not kept. The mean of its even-numbered passes is kept beside it (``even``, with its sample
 count), so the merge also holds two independent halves, even and odd passes: the reference's own noise
 floor (:func:`groundtruth.reference.split_halves`) and a held-out check of its per-pixel variance
-(:func:`halves_check`), which a heavy-tailed estimator understates. Writes are ordered so that a kill at any point leaves the previous merge
-readable: the new image is written under a new name, then the sidecar (atomic) names it and its checksum,
-then the old image is removed. Units: radiance W km⁻² sr⁻¹ (R, G, B at 675/520/460 nm).
+(:func:`halves_check`), which a heavy-tailed estimator understates.
+
+Writes are ordered so that a kill at any point leaves the previous merge readable: the new image is
+written under a new name, then the sidecar (atomic) names it and its checksum, then the old image is
+removed. Units: radiance W km⁻² sr⁻¹ (R, G, B at 675/520/460 nm).
 """
 
 from __future__ import annotations

@@ -180,7 +180,7 @@ def _walk(integ, splat, img, max_depth, partition, near, state, sampler, windows
     then the next direction (:func:`_walk_on`), then the weight window (``windows``: the copies beyond the
     first into ``queue``) or else Russian roulette."""
     med = integ.medium
-    lobe = bool(getattr(integ, "eye_lobe", False))
+    lobe = bool(integ.eye_lobe)
     # copies: the loop assigns into its variables in place, and a retried generation starts from ``state`` again
     o, d, power, beta, seen_cloud, depth, from_vol = (type(v)(v) for v in state)
     # depth: vertex n is order n, allowed while n + 1 ≤ max_depth
