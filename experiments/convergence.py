@@ -54,9 +54,9 @@ class Estimator:
     weight_windows: bool = False
     tr_roulette: float | None = None
     """The ratio tracker's roulette threshold (None: :data:`groundtruth.estimators.shared.TR_ROULETTE`)."""
-    eye_lobe: bool = True
+    eye_lobe: bool = False
     """Whether the light tracer connects through a lobe vertex (:func:`groundtruth.estimators.light_tracing.
-    _connect_via_lobe`) or at the photon's own vertex."""
+    _connect_via_lobe`) instead of at the photon's own vertex."""
     kernel: bool = False
 
     @property
@@ -67,7 +67,7 @@ class Estimator:
                 + ("" if self.sampling != "vpl" or self.vpl_photons == _DEFAULT.vpl_photons
                    else f"-vpl{self.vpl_photons}") + ("-ww" if self.weight_windows else "")
                 + ("" if self.tr_roulette is None else f"-tr{self.tr_roulette:g}")
-                + ("" if self.eye_lobe else "-vertex")
+                + ("-lobe" if self.eye_lobe else "")
                 + ("-kernel" if self.kernel else ""))
 
 
@@ -93,8 +93,8 @@ def _scene(storm, vol, est: Estimator, width: int, height: int, spp: int, scatte
     opts = {} if est.rr_max is None else {"rr_max": float(est.rr_max)}
     if est.tr_roulette is not None:
         opts["tr_roulette"] = float(est.tr_roulette)
-    if not est.eye_lobe:
-        opts["eye_lobe"] = False
+    if est.eye_lobe:
+        opts["eye_lobe"] = True
     sampling = est.sampling if scattering == "multiple" else "product"
     opts.update(scene_options(storm, vol, sampling))
     if est.weight_windows and scattering == "multiple":

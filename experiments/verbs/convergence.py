@@ -17,13 +17,13 @@ ESTIMATORS = ("hybrid", "hybrid-lt1", "hybrid-lt0.25", "hybrid-lt0.03", "hybrid-
               "product", "product-rr0.95", "directed", "hybrid-kernel", "hybrid-lt0.03-kernel", "product-kernel",
               "directed-kernel", "vpl", "vpl-vpl1000", "vpl-vpl5000", "vpl-vpl10000", "vpl-lt0.3", "vpl-lt0.5",
               "vpl-kernel", "vpl-ww", "vpl-lt0.03-ww", "vpl-lt0.01-ww", "hybrid-ww", "vpl-tr0", "hybrid-tr0",
-              "product-tr0", "vpl-vertex", "hybrid-vertex", "vpl-tr0-vertex", "hybrid-tr0-vertex")
+              "product-tr0", "vpl-lobe", "hybrid-lobe")
 """The estimators by name: a sampling, ``-rr0.95`` for Mitsuba's survival cap, ``-ltX`` for the hybrid's X
 photons per camera sample (the default is ``reference.photons_per_sample``; ``vpl``: the hybrid with virtual
 point lights, ``reference.vpl_photons`` of them or ``-vplN``), ``-ww`` for the light tracer's weight
 windows (``reference.weight_windows``), ``-tr0`` for ratio tracking without its Russian roulette
-(:data:`groundtruth.estimators.shared.TR_ROULETTE`), ``-vertex`` for the light tracer's connection at
-the photon's own vertex instead of through a lobe vertex, ``-kernel`` for the
+(:data:`groundtruth.estimators.shared.TR_ROULETTE`), ``-lobe`` for the light tracer's connection through
+a lobe vertex instead of at the photon's own vertex (``eye_lobe``), ``-kernel`` for the
 image-space kernel estimate made from it (:mod:`groundtruth.kernel_estimate`)."""
 
 
@@ -36,8 +36,8 @@ def _estimator(name: str, base: scene.ReferenceSettings):
     for part in parts:
         if part in ("kernel", "ww"):
             kw["kernel" if part == "kernel" else "weight_windows"] = True
-        elif part == "vertex":
-            kw["eye_lobe"] = False
+        elif part == "lobe":
+            kw["eye_lobe"] = True
         elif part.startswith("vpl"):
             kw["vpl_photons"] = int(part[3:])
         elif part.startswith("tr"):

@@ -33,8 +33,8 @@ class PathTracer(mi.SamplingIntegrator):
     :data:`~.shared.RR_MAX_SURVIVAL`); the lights' selection ``light_defensive`` (0.5),
     ``light_table`` (0), ``n_theta`` (16), ``theta_floor`` (0.01) (:class:`~.shared.PointLights`); the
     tabulated free flight's ``bin_cells`` (1) and the ratio tracker's roulette ``tr_roulette``
-    (:data:`~.shared.TR_ROULETTE`) (:class:`~.shared.Medium`); the light tracer's ``eye_lobe`` (true:
-    :func:`.light_tracing._connect_via_lobe`). Call :meth:`configure` before
+    (:data:`~.shared.TR_ROULETTE`) (:class:`~.shared.Medium`); the light tracer's ``eye_lobe`` (false; true:
+    :func:`.light_tracing._connect_via_lobe`, measured and not adopted: docs/multiple-scattering.md). Call :meth:`configure` before
     rendering."""
 
     sampling = ""
@@ -50,7 +50,7 @@ class PathTracer(mi.SamplingIntegrator):
             raise ValueError(f"rr_max = {self.rr_max}: must be in (0, 1)")
         self.bin_cells = float(props.get("bin_cells", 1.0))
         self.tr_roulette = float(props.get("tr_roulette", TR_ROULETTE))
-        self.eye_lobe = bool(props.get("eye_lobe", True))
+        self.eye_lobe = bool(props.get("eye_lobe", False))
         self.light_defensive = float(props.get("light_defensive", 0.5))
         self.n_theta = int(props.get("n_theta", 16))
         self.light_table = int(props.get("light_table", 0))

@@ -73,8 +73,9 @@ def test_an_estimators_name_sets_its_photons_and_the_scene_the_rest():
     e = _estimator("vpl", base)
     assert (e.vpl_photons, e.photons_per_sample, e.name) == (600, 0.5, "vpl-lt0.5-vpl600")
     assert _estimator("hybrid-lt1", base).photons_per_sample == 1.0
-    e = _estimator("vpl-tr0-vertex", scene.ReferenceSettings())
-    assert (e.eye_lobe, e.tr_roulette, e.name) == (False, 0.0, "vpl-tr0-vertex")
+    e = _estimator("vpl-tr0-lobe", scene.ReferenceSettings())
+    assert (e.eye_lobe, e.tr_roulette, e.name) == (True, 0.0, "vpl-tr0-lobe")
+    assert not _estimator("vpl-tr0", scene.ReferenceSettings()).eye_lobe
 
 
 def _passes(values: np.ndarray):

@@ -93,9 +93,9 @@ def _spy(monkeypatch, owner, name):
     return seen
 
 
-@pytest.mark.parametrize("depth", [4, 5, -1])
+@pytest.mark.parametrize("depth", [3, 4, -1])
 def test_windows_keep_the_light_tracers_mean(mitsuba_variant, tiny_scene, depth, monkeypatch):
-    """On tiny's cloud, orders ≤ 3, ≤ 4 and all: the windowed light tracer's image against the plain one's,
+    """On tiny's cloud, orders ≤ 2, ≤ 3 and all: the windowed light tracer's image against the plain one's,
     per pixel and image sum, with the windows its own pilot learned."""
     from groundtruth.estimators import light_tracing
     storm, integ = _windowed(tiny_scene, mitsuba_variant, depth)
