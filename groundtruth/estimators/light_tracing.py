@@ -273,8 +273,14 @@ def _connect(img, splat, med, x, d, weight, sig_t, seen, surf, seen_cloud, parti
     intensity = dr.select(vol, weight * f_vol / dr.mean(sig_t), 0.0)
     if med.has_ground:
         intensity[surf] = weight * f_g
-    seen &= dr.any(intensity > 0.0)
-    value = intensity * imp * med.transmittance(x, to_eye, r, sampler, seen)
+    return _splat(img, med, x, to_eye, r, idx, intensity * imp, seen, sampler)
+
+
+def _splat(img, med, x, to_eye, r, idx, value, seen, sampler):
+    """Add ``value`` (intensity × the pinhole's importance) times T(x, eye) into pixel ``idx`` of ``img`` where
+    ``seen`` and it is above 0: (the pixel, the splat's channel mean, 0 where nothing was splatted)."""
+    seen &= dr.any(value > 0.0)
+    value = value * med.transmittance(x, to_eye, r, sampler, seen)
     dr.scatter_reduce(dr.ReduceOp.Add, img.data, value.x, idx * 3 + 0, seen)
     dr.scatter_reduce(dr.ReduceOp.Add, img.data, value.y, idx * 3 + 1, seen)
     dr.scatter_reduce(dr.ReduceOp.Add, img.data, value.z, idx * 3 + 2, seen)
@@ -322,12 +328,7 @@ def _connect_via_lobe(integ, splat, img, x, d, weight, sig_t, active, depth, see
         f_g = mi.Color3f(med.g_albedo) * (INV_PI * dr.maximum(to_eye.z, 0.0))
         f_y[surf] = dr.select(seen_cloud, whole_x, cloud_x) * f_g if partition else whole_x * f_g
     intensity = dr.select(seen, weight / (dr.mean(sig_t) * dr.maximum(q, 1e-30)) * w_null * f_y, 0.0)
-    seen &= dr.any(intensity > 0.0)
-    value = intensity * imp * med.transmittance(y, to_eye, r, sampler, seen)
-    dr.scatter_reduce(dr.ReduceOp.Add, img.data, value.x, idx * 3 + 0, seen)
-    dr.scatter_reduce(dr.ReduceOp.Add, img.data, value.y, idx * 3 + 1, seen)
-    dr.scatter_reduce(dr.ReduceOp.Add, img.data, value.z, idx * 3 + 2, seen)
-    return idx, dr.select(seen, dr.mean(value), 0.0)
+    return _splat(img, med, y, to_eye, r, idx, intensity * imp, seen, sampler)
 
 
 def _toward_eye(med, x, d, to_eye, active, seen_cloud, partition):
