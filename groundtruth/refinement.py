@@ -34,7 +34,7 @@ from scene.atomic import write_json
 from scene.exr import read_exr, write_exr
 from scene.hashing import file_digest
 
-from .reference import Reference, ReferenceSettings, _git_commit, _image_problem, rel_std_error
+from .reference import Reference, ReferenceSettings, _git_commit, _image_problem, lit_pixels, rel_std_error
 
 MAX_PASSES = 1000
 """Passes a merged reference may hold: its seeds are ``seed · 1000 + p``, unique while p < 1000."""
@@ -90,7 +90,6 @@ def halves_check(merged: Merged) -> dict:
     var(even − odd) = σ² (1/N_even + 1/N_odd) and var = σ² / N. ``halves_z_rms`` is √(mean z²) and
     ``halves_z_mad`` the median |z| over the normal's 0.6745; both are 1 where the variance is right. A
     heavy tail shows as a typical pixel (the MAD) near 1 and its rare pixels far out. Empty without halves."""
-    from .reference import lit_pixels
     got = merged.halves()
     if got is None:
         return {}

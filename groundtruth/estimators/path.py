@@ -34,8 +34,8 @@ class PathTracer(mi.SamplingIntegrator):
     ``light_table`` (0), ``n_theta`` (16), ``theta_floor`` (0.01) (:class:`~.shared.PointLights`); the
     tabulated free flight's ``bin_cells`` (1) and the ratio tracker's roulette ``tr_roulette``
     (:data:`~.shared.TR_ROULETTE`) (:class:`~.shared.Medium`); the light tracer's ``eye_lobe`` (false; true:
-    :func:`.light_tracing._connect_via_lobe`, measured and not adopted: docs/multiple-scattering.md). Call :meth:`configure` before
-    rendering."""
+    :func:`.light_tracing._connect_via_lobe`, measured and not adopted: docs/multiple-scattering.md). Call
+    :meth:`configure` before rendering."""
 
     sampling = ""
     """The ``sampling`` name the integrator is chosen by (:data:`groundtruth.equiangular.ESTIMATORS`)."""

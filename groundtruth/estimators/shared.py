@@ -72,6 +72,13 @@ def _scalar_color(v) -> mi.ScalarColor3f:
     return mi.ScalarColor3f(*[float(x) for x in v])
 
 
+TR_ROULETTE = 0.05
+"""q₀ of the ratio tracker's Russian roulette (:meth:`Medium.cloud_tr`). Once it has acted, the estimate
+stays at most q₀, so its second moment there is at most q₀ T (T the transmittance): a small q₀ costs
+little variance where T matters. Without it, ratio tracking through an optically thick cloud takes steps
+in proportion to the whole optical depth of the ray."""
+
+
 class Medium:
     """The air, the cloud, the ground and the atmosphere of one storm, as Dr.Jit functions of a ray or a point.
 
@@ -79,8 +86,8 @@ class Medium:
     the ratio tracker's Russian roulette threshold (:data:`TR_ROULETTE`; 0: none)."""
 
     def __init__(self, storm: Storm, volume: CloudVolume | None, bin_cells: float = 1.0,
-                 tr_roulette: float | None = None):
-        self.tr_roulette = TR_ROULETTE if tr_roulette is None else float(tr_roulette)
+                 tr_roulette: float = TR_ROULETTE):
+        self.tr_roulette = float(tr_roulette)
         if not 0.0 <= self.tr_roulette < 1.0:
             raise ValueError(f"tr_roulette = {self.tr_roulette}: must be in [0, 1)")
         self._air(storm.air)
@@ -239,8 +246,8 @@ class Medium:
         """Ratio-tracking estimate of the cloud's transmittance on [0, tmax] of o + t d, against the majorant
         κ_c max ρ_c: unbiased (Novák et al. 2014). Once the estimate falls below ``tr_roulette`` (q₀) it
         survives with probability T / q₀ and becomes q₀, else it is 0 and tracking stops: E is unchanged
-        (Russian roulette on the tracker; Novák et al. 2014, §5), and a ray deep in the cloud stops within a
-        few mean free paths instead of tracking to the box's far side.
+        (Russian roulette, Arvo & Kirk 1990, on the tracker's weight), and a ray deep in the cloud stops
+        within a few mean free paths instead of tracking to the box's far side.
 
         Tracking runs in a parameter s from the box entry, not in t from o: for an origin far from the box (the
         equiangular tangent reaches distances far beyond the scene) the float32 t + step would round back to t
@@ -711,13 +718,6 @@ def _ground_sun_sky(med: Medium, o, d, tg, xg, sampler, seen):
         w = mi.warp.square_to_cosine_hemisphere(sampler.next_2d(seen))
         lg += mi.Color3f(med.sky) * med.transmittance(xg, w, mi.Float(dr.inf), sampler, seen)
     return dr.select(seen, med.transmittance(o, d, tg, sampler, seen) * mi.Color3f(med.g_albedo) * lg, 0.0)
-
-
-TR_ROULETTE = 0.05
-"""q₀ of the ratio tracker's Russian roulette (:meth:`Medium.cloud_tr`). Once it has acted, the estimate
-stays at most q₀, so its second moment there is at most q₀ T (T the transmittance): a small q₀ costs
-little variance where T matters. Without it, ratio tracking through an optically thick cloud takes steps
-in proportion to the whole optical depth of the ray."""
 
 
 RR_MAX_SURVIVAL = 0.999

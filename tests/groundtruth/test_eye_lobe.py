@@ -17,10 +17,11 @@ def _integrator(storm, vol, sampling, depth, near):
     return keep[0]
 
 
-@pytest.mark.parametrize("sampling,depth,over,photons", [
-    ("hybrid", 3, {}, 40_000), ("hybrid", -1, {}, 120_000), ("vpl", -1, {}, 40_000), ("vpl", -1, GROUND, 40_000)],
-    ids=["hybrid-3", "hybrid", "vpl", "vpl-ground"])
-def test_the_lobe_connection_is_the_vertex_connection(mitsuba_variant, tiny_scene, sampling, depth, over, photons):
+@pytest.mark.parametrize("sampling,depth,over,photons,quieter", [
+    ("hybrid", 3, {}, 40_000, False), ("hybrid", -1, {}, 120_000, True), ("vpl", -1, {}, 40_000, False),
+    ("vpl", -1, GROUND, 40_000, False)], ids=["hybrid-3", "hybrid", "vpl", "vpl-ground"])
+def test_the_lobe_connection_is_the_vertex_connection(mitsuba_variant, tiny_scene, sampling, depth, over, photons,
+                                                      quieter):
     """Per pixel and on the image sum: a 10 % error in the lobe connection's weight fails it (image-sum z 7
     to 9, checked by mutation)."""
     from groundtruth.backend import use_variant
@@ -37,6 +38,9 @@ def test_the_lobe_connection_is_the_vertex_connection(mitsuba_variant, tiny_scen
     (a, var_a, sum_a), (b, var_b, sum_b) = runs[False], runs[True]
     assert b.sum() > 0
     assert_same_mean(a, b, var_b, var_a, var_sum=sum_a + sum_b)
+    if quieter:  # the point of it, on the hybrid's cloud: less per-pixel noise
+        ratio = float(np.median(var_b[b > 0] / np.maximum(var_a[b > 0], 1e-30)))
+        assert ratio < 0.8, ratio  # measured 0.51 (a probe with other seeds, 40 000 photons)
 
 
 def test_every_path_through_the_lobe_is_the_vertex_connection(mitsuba_variant, tiny_scene):
@@ -52,4 +56,3 @@ def test_every_path_through_the_lobe_is_the_vertex_connection(mitsuba_variant, t
         runs[lobe] = _light_traced(integ, storm, 40_000, 8, 7 if lobe else 107, max_depth=-1, partition=False)
     (a, var_a, sum_a), (b, var_b, sum_b) = runs[False], runs[True]
     assert_same_mean(a, b, var_b, var_a, var_sum=sum_a + sum_b)
-    assert np.median(var_b[b > 0] / np.maximum(var_a[b > 0], 1e-30)) < 1.0  # the point of it: less noise

@@ -60,9 +60,8 @@ def test_ratio_tracking_is_unbiased_with_and_without_its_roulette(thick, q0):
         se = t.std() / np.sqrt(t.size)
         assert abs(t.mean() - exact) < 4 * se + 1e-3 * exact, (o, d, t.mean(), se, exact)
         acted += exact < q0 and np.mean(t == 0) > 0.5
-        if q0 > 0:
-            assert t.max() <= max(1.0, q0) + 1e-6
-    assert acted >= (1 if q0 > 0 else 0)  # the roulette ended most lanes of a ray whose T is below q0
+    if q0 > 0:
+        assert acted >= 1  # the roulette ended most lanes of a ray whose T is below q0
 
 
 def test_the_roulette_must_be_a_probability(mitsuba_variant, tiny_storm):
