@@ -42,7 +42,7 @@ error in mind, such as the fast path's, reads off."""
 class Estimator:
     """An equiangular estimator of all orders: ``sampling`` (product, directed, hybrid, vpl), ``rr_max`` (the
     roulette's survival cap; None: :data:`groundtruth.estimators.shared.RR_MAX_SURVIVAL`), ``tr_roulette``,
-    ``eye_lobe``, the photons ``photons_per_sample`` and ``vpl_photons`` and the light tracer's ``weight_windows``
+    ``eye_lobe``, ``track_samples``, the photons ``photons_per_sample`` and ``vpl_photons`` and the light tracer's ``weight_windows``
     (:class:`scene.ReferenceSettings`), and ``kernel``: the
     image-space kernel estimate (:mod:`groundtruth.kernel_estimate`) from it and a single-scattering render
     of equal spp."""
@@ -57,6 +57,9 @@ class Estimator:
     eye_lobe: bool = False
     """Whether the light tracer connects through a lobe vertex (:func:`groundtruth.estimators.light_tracing.
     _connect_via_lobe`) instead of at the photon's own vertex."""
+    track_samples: int | None = None
+    """The light tracer's track-length connections per photon flight (None: :data:`groundtruth.estimators.
+    light_tracing.TRACK_SAMPLES`; 0: at its collisions alone)."""
     kernel: bool = False
 
     @property
@@ -68,6 +71,7 @@ class Estimator:
                    else f"-vpl{self.vpl_photons}") + ("-ww" if self.weight_windows else "")
                 + ("" if self.tr_roulette is None else f"-tr{self.tr_roulette:g}")
                 + ("-lobe" if self.eye_lobe else "")
+                + ("" if self.track_samples is None else f"-tl{self.track_samples}")
                 + ("-kernel" if self.kernel else ""))
 
 
@@ -95,6 +99,8 @@ def _scene(storm, vol, est: Estimator, width: int, height: int, spp: int, scatte
         opts["tr_roulette"] = float(est.tr_roulette)
     if est.eye_lobe:
         opts["eye_lobe"] = True
+    if est.track_samples is not None:
+        opts["track_samples"] = int(est.track_samples)
     sampling = est.sampling if scattering == "multiple" else "product"
     opts.update(scene_options(storm, vol, sampling))
     if est.weight_windows and scattering == "multiple":

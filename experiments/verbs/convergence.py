@@ -17,13 +17,15 @@ ESTIMATORS = ("hybrid", "hybrid-lt1", "hybrid-lt0.25", "hybrid-lt0.03", "hybrid-
               "product", "product-rr0.95", "directed", "hybrid-kernel", "hybrid-lt0.03-kernel", "product-kernel",
               "directed-kernel", "vpl", "vpl-vpl1000", "vpl-vpl5000", "vpl-vpl10000", "vpl-lt0.3", "vpl-lt0.5",
               "vpl-kernel", "vpl-ww", "vpl-lt0.03-ww", "vpl-lt0.01-ww", "hybrid-ww", "vpl-tr0", "hybrid-tr0",
-              "product-tr0", "vpl-lobe", "hybrid-lobe")
+              "product-tr0", "vpl-lobe", "hybrid-lobe", "vpl-tl0", "vpl-tl4", "vpl-tl8", "vpl-tl32", "hybrid-tl0",
+              "vpl-lt0.3-tl32")
 """The estimators by name: a sampling, ``-rr0.95`` for Mitsuba's survival cap, ``-ltX`` for the hybrid's X
 photons per camera sample (the default is ``reference.photons_per_sample``; ``vpl``: the hybrid with virtual
 point lights, ``reference.vpl_photons`` of them or ``-vplN``), ``-ww`` for the light tracer's weight
 windows (``reference.weight_windows``), ``-tr0`` for ratio tracking without its Russian roulette
 (:data:`groundtruth.estimators.shared.TR_ROULETTE`), ``-lobe`` for the light tracer's connection through
-a lobe vertex instead of at the photon's own vertex (``eye_lobe``), ``-kernel`` for the
+a lobe vertex instead of at the photon's own vertex (``eye_lobe``), ``-tlK`` for K track-length connections
+per photon flight (``track_samples``; 0: at the collisions alone, as before them), ``-kernel`` for the
 image-space kernel estimate made from it (:mod:`groundtruth.kernel_estimate`)."""
 
 
@@ -38,6 +40,8 @@ def _estimator(name: str, base: scene.ReferenceSettings):
             kw["kernel" if part == "kernel" else "weight_windows"] = True
         elif part == "lobe":
             kw["eye_lobe"] = True
+        elif part.startswith("tl"):
+            kw["track_samples"] = int(part[2:])
         elif part.startswith("vpl"):
             kw["vpl_photons"] = int(part[3:])
         elif part.startswith("tr"):

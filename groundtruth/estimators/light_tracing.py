@@ -86,6 +86,21 @@ class PinholeSplat:
         to_eye = -v / dr.maximum(r, 1e-12)
         return idx, to_eye, r, imp, inside
 
+    def clip_line(self, o, d, t_max):
+        """The part [s_lo, s_hi] of the segment o + s d, s ∈ [0, t_max], inside the view frustum (empty:
+        s_lo > s_hi): the four half-spaces v · (t f ∓ a) ≥ 0 (v from the eye; t, a the half-extent and
+        axis of each side) are each linear in s."""
+        s_lo, s_hi = mi.Float(0.0), mi.Float(t_max)
+        v0 = o - self.eye
+        for t, a in ((self.tx, self.r), (self.ty, self.u)):
+            for n in (t * self.f - a, t * self.f + a):
+                c0, c1 = dr.dot(v0, n), dr.dot(d, n)
+                bound = -c0 / dr.select(c1 == 0.0, 1.0, c1)
+                s_lo = dr.select(c1 > 0.0, dr.maximum(s_lo, bound), s_lo)
+                s_hi = dr.select(c1 < 0.0, dr.minimum(s_hi, bound), s_hi)
+                s_hi = dr.select((c1 == 0.0) & (c0 < 0.0), -1.0, s_hi)
+        return s_lo, s_hi
+
 
 class _Image:
     """The splat target, held by an object so that a symbolic loop scatters into it instead of carrying it."""
@@ -181,6 +196,7 @@ def _walk(integ, splat, img, max_depth, partition, near, state, sampler, windows
     first into ``queue``) or else Russian roulette."""
     med = integ.medium
     lobe = bool(integ.eye_lobe)
+    track = int(integ.track_samples)
     # copies: the loop assigns into its variables in place, and a retried generation starts from ``state`` again
     o, d, power, beta, seen_cloud, depth, from_vol = (type(v)(v) for v in state)
     # depth: vertex n is order n, allowed while n + 1 ≤ max_depth
@@ -189,10 +205,17 @@ def _walk(integ, splat, img, max_depth, partition, near, state, sampler, windows
     act = mi.Bool(True)
     while act:
         act &= depth + 2 <= limit
+        flying = mi.Bool(act)
         t, w_null, surf, act, x, vol, sig_t = _collide(med, o, d, sampler, act)
         seen = _seen(splat, med, x, act, near)
         if dr.hint(lobe, mode="scalar"):
             seen &= ~from_vol  # the path through x is the lobe connection's of the vertex before
+            flying &= ~from_vol
+        if dr.hint(track > 0, mode="scalar"):
+            # x₁ outside the occupied cells is the flight's track-length connection's, inside them x's own
+            _connect_along(integ, splat, img, o, d, t, power * beta, seen_cloud, depth, flying, partition, near,
+                           sampler)
+            seen &= surf | med.occupied(x, seen)
         if dr.hint(partition and integ.gathers, mode="scalar"):
             seen &= ~_gathered(med, splat, x, d, t, depth, surf, near, seen)
         pix, value = _connect(img, splat, med, x, d, power * beta * w_null, sig_t, seen, surf, seen_cloud,
@@ -285,6 +308,60 @@ def _splat(img, med, x, to_eye, r, idx, value, seen, sampler):
     dr.scatter_reduce(dr.ReduceOp.Add, img.data, value.y, idx * 3 + 1, seen)
     dr.scatter_reduce(dr.ReduceOp.Add, img.data, value.z, idx * 3 + 2, seen)
     return idx, dr.select(seen, dr.mean(value), 0.0)
+
+
+TRACK_SAMPLES = 16
+"""Track-length connections per photon flight (the integrators' ``track_samples``; 0: none, every volume
+vertex connects at the photon's collisions alone): :func:`_connect_along`."""
+
+
+def _connect_along(integ, splat, img, o, d, t_flight, weight, seen_cloud, depth, active, partition, near, sampler):
+    """The paths eye ← x₁ ← o with x₁ on the photon's flight o → o + t_flight d outside the cloud's occupied
+    cells, splatted into ``img`` from ``integ.track_samples`` (K) points of the flight (``weight``: the
+    photon's β in W per channel; its labels and ``depth`` as at the flight's collision).
+
+    Why: in clear air a photon leaving the cloud collides seldom (σ_t ≈ 0.1 km⁻¹), so a pixel of the sky
+    receives the cloud's glow scattered once toward the eye from few collisions, each landing in one pixel.
+    The flight itself estimates the same integral: the photon passed the point y = o + s d with probability
+    T̄(s) (the tracker follows the channel mean σ̄_t), so W T_c(s) / T̄(s) σ_s p(y) per km of flight has the
+    collision estimator's mean (the track-length estimator; Spanier & Gelbard 1969). T_c / T̄ =
+    exp(−(σ_t,air,c − σ̄_t,air) s) because the cloud's σ_t is grey, and outside the occupied cells σ_s is the
+    air's alone. The points are equiangular from the eye (Kulla & Fajardo 2012): θ ~ U over the angles of the
+    flight's part inside the view frustum at distance D (``near``) or more from the eye, in K strata; pdf(s) = h / (Θ r²) cancels
+    the pinhole's 1/r², so a point weighs W T_c/T̄ σ_s p T(y, eye) Θ / (K h A_pix cos³ θ), at most π / D
+    over h for a flight passing within D. The partition is the collision connection's, point by point:
+    :func:`_gathered`, and the air's share only once the photon has a cloud vertex."""
+    med = integ.medium
+    k_n = int(integ.track_samples)
+    rel = splat.eye - o
+    t0 = dr.dot(rel, d)
+    h = dr.maximum(dr.norm(rel - t0 * d), 1e-7)
+    s_lo, s_hi = splat.clip_line(o, d, t_flight)  # the points outside the image splat nothing
+    th_a = dr.atan2(s_lo - t0, h)
+    th_b = dr.atan2(s_hi - t0, h)
+    th_d = dr.acos(dr.minimum(h / near, 1.0)) if near > 0.0 else mi.Float(0.0)
+    c1 = dr.clip(-th_d, th_a, th_b)  # the angles within D of the eye, [c1, c2), are the path tracer's
+    c2 = dr.clip(th_d, th_a, th_b)
+    l1 = c1 - th_a
+    big = l1 + (th_b - c2)
+    ok = active & (s_hi > s_lo) & (big > 1e-6) & dr.isfinite(t_flight)
+    if partition:
+        ok &= seen_cloud  # before the photon's first cloud vertex the air's share is the path tracer's
+    sig_air = mi.Color3f(med.sig_t_air)
+    shift = sig_air - dr.mean(sig_air)
+    for k in range(k_n):
+        a = (k + sampler.next_1d(ok)) / k_n * big
+        th = dr.select(a < l1, th_a + a, c2 + (a - l1))
+        s = dr.clip(t0 + h * dr.tan(th), s_lo, s_hi)
+        y = o + s * d
+        idx, to_eye, r, imp, inside = splat.project(y, ok)
+        seen = inside & (r >= near)
+        seen &= ~med.occupied(y, seen)
+        if partition and integ.gathers:
+            seen &= ~_gathered(med, splat, y, d, s, depth, mi.Bool(False), near, seen)
+        val_air, _ = med.scattering_parts(y, dr.dot(to_eye, d), seen)
+        value = weight * dr.exp(-shift * s) * val_air * (big * r * r / (h * k_n)) * imp
+        _splat(img, med, y, to_eye, r, idx, value, seen, sampler)
 
 
 def _connect_via_lobe(integ, splat, img, x, d, weight, sig_t, active, depth, seen_cloud, partition, near,

@@ -23,6 +23,7 @@ from scene import Storm
 from scene.camera import CameraSpec
 
 from ..volume import CloudVolume
+from .light_tracing import TRACK_SAMPLES
 from .shared import RR_MAX_SURVIVAL, TR_ROULETTE, Medium, PointLights, roulette
 
 
@@ -34,7 +35,8 @@ class PathTracer(mi.SamplingIntegrator):
     ``light_table`` (0), ``n_theta`` (16), ``theta_floor`` (0.01) (:class:`~.shared.PointLights`); the
     tabulated free flight's ``bin_cells`` (1) and the ratio tracker's roulette ``tr_roulette``
     (:data:`~.shared.TR_ROULETTE`) (:class:`~.shared.Medium`); the light tracer's ``eye_lobe`` (false; true:
-    :func:`.light_tracing._connect_via_lobe`, measured and not adopted: docs/multiple-scattering.md). Call
+    :func:`.light_tracing._connect_via_lobe`, measured and not adopted: docs/multiple-scattering.md) and its
+    ``track_samples`` (:data:`.light_tracing.TRACK_SAMPLES`; :func:`.light_tracing._connect_along`). Call
     :meth:`configure` before rendering."""
 
     sampling = ""
@@ -51,6 +53,9 @@ class PathTracer(mi.SamplingIntegrator):
         self.bin_cells = float(props.get("bin_cells", 1.0))
         self.tr_roulette = float(props.get("tr_roulette", TR_ROULETTE))
         self.eye_lobe = bool(props.get("eye_lobe", False))
+        self.track_samples = int(props.get("track_samples", TRACK_SAMPLES))
+        if self.track_samples < 0:
+            raise ValueError(f"track_samples = {self.track_samples}: must be 0 or more")
         self.light_defensive = float(props.get("light_defensive", 0.5))
         self.n_theta = int(props.get("n_theta", 16))
         self.light_table = int(props.get("light_table", 0))

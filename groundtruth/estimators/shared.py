@@ -185,6 +185,19 @@ class Medium:
             return mi.Float(dr.inf)
         return self._traverse(o, d, active)
 
+    def occupied(self, p, active=True):
+        """Whether p lies in a cell of the cloud's occupancy grid that may hold cloud (:func:`occupancy`; False
+        without a cloud): outside those cells ρ_c is 0 and the medium is the air alone."""
+        if not self.has_cloud:
+            return mi.Bool(False)
+        nx, ny, nz = self.occ_dims
+        rel = (p - mi.Vector3f(self.lo)) / mi.Vector3f(self.occ_cell)
+        ix, iy, iz = (mi.Int32(dr.floor(c)) for c in (rel.x, rel.y, rel.z))
+        inside = (mi.Bool(active) & dr.all((p >= self.lo) & (p <= self.hi)) & (ix >= 0) & (ix < nx) & (iy >= 0)
+                  & (iy < ny) & (iz >= 0) & (iz < nz))
+        idx = mi.UInt32((iz * ny + iy) * nx + ix)
+        return inside & dr.gather(mi.Bool, self.occ, idx, inside)
+
     def clear_segment(self, y, w, r, active=True):
         """Whether the segment y → y + r w (|w| = 1, r km) meets neither a cell that may hold cloud
         (:meth:`first_occupied`) nor the ground square before its end: it crosses air alone."""
@@ -254,8 +267,9 @@ class Medium:
         and the loop would never end.
         """
         tn, tf = self.box(o, d)
-        t0 = dr.maximum(tn, 0.0)
-        ob = o + t0 * d
+        # before the first occupied cell ρ_c is 0: tracking starts there (none: T = 1)
+        t0 = dr.maximum(dr.maximum(tn, 0.0), self.first_occupied(o, d, active & (dr.minimum(tf, tmax) > tn)))
+        ob = o + dr.select(dr.isfinite(t0), t0, 0.0) * d
         s1 = dr.minimum(tf, tmax) - t0
         s = mi.Float(0.0)
         tr = mi.Float(1.0)

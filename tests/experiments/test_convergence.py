@@ -76,6 +76,9 @@ def test_an_estimators_name_sets_its_photons_and_the_scene_the_rest():
     e = _estimator("vpl-tr0-lobe", scene.ReferenceSettings())
     assert (e.eye_lobe, e.tr_roulette, e.name) == (True, 0.0, "vpl-tr0-lobe")
     assert not _estimator("vpl-tr0", scene.ReferenceSettings()).eye_lobe
+    e = _estimator("vpl-lt0.3-tl32", scene.ReferenceSettings())
+    assert (e.track_samples, e.photons_per_sample, e.name) == (32, 0.3, "vpl-lt0.3-tl32")
+    assert _estimator("hybrid", scene.ReferenceSettings()).track_samples is None
 
 
 def _passes(values: np.ndarray):
