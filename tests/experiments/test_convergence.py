@@ -36,13 +36,14 @@ def test_a_kernel_row_reuses_its_estimators_passes_and_adds_single_scattering(mi
     render: its time includes both, its error is below the unfiltered one, its calibration is recorded."""
     from experiments.convergence import Estimator as ConvEstimator
     from experiments.convergence import measure as converge
+    # 6 passes: at 4 the kernel's gain is within the noise of the passes (either order, by seed)
     rows = converge(tiny_storm, [ConvEstimator("hybrid"), ConvEstimator("hybrid", kernel=True)], width=16,
-                    height=12, spp=2, passes=4)
+                    height=12, spp=2, passes=6)
     plain, kern = rows
     assert kern["name"] == "hybrid-kernel" and kern["seconds_single"] > 0
     assert kern["seconds"] == pytest.approx(plain["seconds"] + kern["seconds_single"])
     assert kern["rel_std_error_median"] < plain["rel_std_error_median"]
-    # 4 passes of 2 spp: the bias bound keeps 3 % out of reach at these radii, 30 % is not
+    # 6 passes of 2 spp: the bias bound keeps 3 % out of reach at these radii, 30 % is not
     assert kern["seconds_to_median"]["0.3"] < plain["seconds_to_median"]["0.3"]
     assert {"median_abs_z", "within_2", "mean_z"} <= set(kern["calibration"])
 

@@ -1,6 +1,7 @@
 """The light tracer's connection through a lobe vertex (groundtruth.estimators.light_tracing._connect_via_lobe)
 against its connection at the photon's own vertex: the same paths, so the same image, on a cloud dense
-enough (tiny's κ) for most of the photons' paths to end in it."""
+enough (tiny's κ) for most of the photons' paths to end in it; both at the collisions alone
+(``track_samples`` 0: tests/groundtruth/test_track_length.py checks the flights)."""
 
 import numpy as np
 import pytest
@@ -13,7 +14,7 @@ from .test_vpl import GROUND
 def _integrator(storm, vol, sampling, depth, near):
     from groundtruth.equiangular import equiangular_scene
     _, keep = equiangular_scene(storm, vol, scattering="multiple", width=16, height=12, spp=1, max_depth=depth,
-                                sampling=sampling, options={"near": near})
+                                sampling=sampling, options={"near": near, "track_samples": 0})
     return keep[0]
 
 
