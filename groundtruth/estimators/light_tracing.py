@@ -15,7 +15,9 @@ containing x's projection with the box filter's density: the pixel's value is th
 area on the image plane at focal distance 1, so an intensity I at distance r seen at angle θ from the
 optical axis adds I T / (r² A_pix cos³ θ) (W km⁻² sr⁻¹, A_pix the pixel's area on that plane). The
 Lambertian ground adds β (ρ/π) cos θ_o at its hits. A ground hit or a real collision continues the walk as
-the path tracer's does (cosine or phase sampling, the same Russian roulette).
+the path tracer's does (cosine or phase sampling, the same Russian roulette). Outside the cloud's occupied
+cells the eye vertex is taken from the photon's whole flight instead of its collision (the track-length
+estimator, :func:`_connect_along`): in clear air a photon seldom collides in a given pixel's view.
 
 The partition (what makes the hybrid unbiased; :mod:`.hybrid`). Every vertex of a path is labelled *air*
 or *cloud* by the component of σ_s it scatters by. The path tracer (``sampling = "hybrid"``,
@@ -189,9 +191,11 @@ def _seed_of(seed: int, generation: int) -> int:
 
 @dr.syntax
 def _walk(integ, splat, img, max_depth, partition, near, state, sampler, windows, queue, record):
-    """The photons' walks (one per lane) from ``state``: at every real collision or ground hit a connection to
-    the eye (:func:`_connect`; where ``integ.eye_lobe``, only at a vertex whose predecessor is the light or
-    the ground, and from every volume vertex one through a vertex of its own, :func:`_connect_via_lobe`),
+    """The photons' walks (one per lane) from ``state``: along every flight the track-length connections of its
+    points outside the occupied cells (:func:`_connect_along`, where ``integ.track_samples``), at every real
+    collision inside them or ground hit a connection to the eye (:func:`_connect`; where ``integ.eye_lobe``,
+    only at a vertex whose predecessor is the light or the ground, and from every volume vertex one through
+    a vertex of its own, :func:`_connect_via_lobe`),
     then the next direction (:func:`_walk_on`), then the weight window (``windows``: the copies beyond the
     first into ``queue``) or else Russian roulette."""
     med = integ.medium
