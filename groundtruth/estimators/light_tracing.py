@@ -319,6 +319,7 @@ TRACK_SAMPLES = 16
 vertex connects at the photon's collisions alone): :func:`_connect_along`."""
 
 
+@dr.syntax
 def _connect_along(integ, splat, img, o, d, t_flight, weight, seen_cloud, depth, active, partition, near, sampler):
     """The paths eye ← x₁ ← o with x₁ on the photon's flight o → o + t_flight d outside the cloud's occupied
     cells, splatted into ``img`` from ``integ.track_samples`` (K) points of the flight (``weight``: the
@@ -331,7 +332,8 @@ def _connect_along(integ, splat, img, o, d, t_flight, weight, seen_cloud, depth,
     collision estimator's mean (the track-length estimator; Spanier & Gelbard 1969). T_c / T̄ =
     exp(−(σ_t,air,c − σ̄_t,air) s) because the cloud's σ_t is grey, and outside the occupied cells σ_s is the
     air's alone. The points are equiangular from the eye (Kulla & Fajardo 2012): θ ~ U over the angles of the
-    flight's part inside the view frustum at distance D (``near``) or more from the eye, in K strata; pdf(s) = h / (Θ r²) cancels
+    flight's part inside the view frustum, past its first point outside the occupied cells
+    (:meth:`~.shared.Medium.first_free`) and at distance D (``near``) or more from the eye, in K strata; pdf(s) = h / (Θ r²) cancels
     the pinhole's 1/r², so a point weighs W T_c/T̄ σ_s p T(y, eye) Θ / (K h A_pix cos³ θ), at most π / D
     over h for a flight passing within D. The partition is the collision connection's, point by point:
     :func:`_gathered`, and the air's share only once the photon has a cloud vertex."""
@@ -341,6 +343,7 @@ def _connect_along(integ, splat, img, o, d, t_flight, weight, seen_cloud, depth,
     t0 = dr.dot(rel, d)
     h = dr.maximum(dr.norm(rel - t0 * d), 1e-7)
     s_lo, s_hi = splat.clip_line(o, d, t_flight)  # the points outside the image splat nothing
+    s_lo = dr.maximum(s_lo, med.first_free(o, d, s_hi, active & (s_hi > s_lo)))  # nor those in occupied cells
     th_a = dr.atan2(s_lo - t0, h)
     th_b = dr.atan2(s_hi - t0, h)
     th_d = dr.acos(dr.minimum(h / near, 1.0)) if near > 0.0 else mi.Float(0.0)
@@ -349,23 +352,25 @@ def _connect_along(integ, splat, img, o, d, t_flight, weight, seen_cloud, depth,
     l1 = c1 - th_a
     big = l1 + (th_b - c2)
     ok = active & (s_hi > s_lo) & (big > 1e-6) & dr.isfinite(t_flight)
-    if partition:
+    if dr.hint(partition, mode="scalar"):
         ok &= seen_cloud  # before the photon's first cloud vertex the air's share is the path tracer's
     sig_air = mi.Color3f(med.sig_t_air)
     shift = sig_air - dr.mean(sig_air)
-    for k in range(k_n):
-        a = (k + sampler.next_1d(ok)) / k_n * big
+    k = mi.UInt32(0)
+    while ok & (k < k_n):  # a symbolic loop: the lanes with nothing to connect (most, in the cloud) skip it
+        a = (mi.Float(k) + sampler.next_1d(ok)) / k_n * big
         th = dr.select(a < l1, th_a + a, c2 + (a - l1))
         s = dr.clip(t0 + h * dr.tan(th), s_lo, s_hi)
         y = o + s * d
         idx, to_eye, r, imp, inside = splat.project(y, ok)
         seen = inside & (r >= near)
         seen &= ~med.occupied(y, seen)
-        if partition and integ.gathers:
+        if dr.hint(partition and integ.gathers, mode="scalar"):
             seen &= ~_gathered(med, splat, y, d, s, depth, mi.Bool(False), near, seen)
         val_air, _ = med.scattering_parts(y, dr.dot(to_eye, d), seen)
         value = weight * dr.exp(-shift * s) * val_air * (big * r * r / (h * k_n)) * imp
         _splat(img, med, y, to_eye, r, idx, value, seen, sampler)
+        k += 1
 
 
 def _connect_via_lobe(integ, splat, img, x, d, weight, sig_t, active, depth, seen_cloud, partition, near,

@@ -198,6 +198,15 @@ class Medium:
         idx = mi.UInt32((iz * ny + iy) * nx + ix)
         return inside & dr.gather(mi.Bool, self.occ, idx, inside)
 
+    def first_free(self, o, d, tmax, active=True):
+        """t ≥ 0 where o + t d (|d| = 1) first lies outside every occupied cell (:func:`occupancy`): 0 if o
+        does (or there is no cloud), else the entry of the first cell along the ray that holds no cloud or the
+        box's exit; a value ≥ tmax where the ray stays in occupied cells up to tmax. The counterpart of
+        :meth:`first_occupied`, by the same traversal."""
+        if not self.has_cloud:
+            return mi.Float(0.0)
+        return self._traverse_free(o, d, tmax, active)
+
     def clear_segment(self, y, w, r, active=True):
         """Whether the segment y → y + r w (|w| = 1, r km) meets neither a cell that may hold cloud
         (:meth:`first_occupied`) nor the ground square before its end: it crosses air alone."""
@@ -230,6 +239,32 @@ class Medium:
             tz[mz] += dz
             t[act] = t_next
             act &= (t < tf) & (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny) & (iz >= 0) & (iz < nz)
+        return out
+
+    @dr.syntax
+    def _traverse_free(self, o, d, tmax, active):
+        """:meth:`first_free`'s walk through the occupancy grid."""
+        nx, ny, nz = self.occ_dims
+        t, act, (ix, iy, iz), (sx, sy, sz), (tx, ty, tz), (dx, dy, dz), tf = self._dda_start(o, d, active)
+        tn, _ = self.box(o, d)
+        act &= tn <= 0.0  # o outside the box is free at once
+        out = dr.select(act, tf, 0.0)  # every cell on the way occupied: free at the box's exit
+        while act:
+            idx = mi.UInt32((iz * ny + iy) * nx + ix)
+            free = act & ~dr.gather(mi.Bool, self.occ, idx, act)
+            out[free] = t
+            act &= ~free
+            t_next = dr.minimum(dr.minimum(tx, ty), tz)
+            mx, my = act & (tx == t_next), act & (ty == t_next) & (tx != t_next)
+            mz = act & ~mx & ~my
+            ix[mx] += sx
+            tx[mx] += dx
+            iy[my] += sy
+            ty[my] += dy
+            iz[mz] += sz
+            tz[mz] += dz
+            t[act] = t_next
+            act &= (t < tf) & (t < tmax) & (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny) & (iz >= 0) & (iz < nz)
         return out
 
     def _dda_start(self, o, d, active):

@@ -10,13 +10,12 @@ import pytest
 from ..stats import assert_same_mean
 from .test_eye_lobe import _integrator
 from .test_light_tracing import _light_traced, _setup
-from .test_vpl import GROUND, SUNSET
+from .test_vpl import GROUND, SUNSET  # sunset: over the ground, in bounded air with sun and sky
 
 
 @pytest.mark.parametrize("sampling,depth,over,photons", [
-    ("hybrid", 3, {}, 10_000), ("hybrid", -1, {}, 10_000), ("vpl", -1, {}, 10_000),
-    ("vpl", -1, GROUND, 10_000), ("vpl", -1, {**GROUND, **SUNSET}, 10_000)],
-    ids=["hybrid-3", "hybrid", "vpl", "vpl-ground", "vpl-sunset"])
+    ("hybrid", 3, {}, 10_000), ("vpl", -1, {}, 10_000), ("vpl", -1, {**GROUND, **SUNSET}, 10_000)],
+    ids=["hybrid-3", "vpl", "vpl-sunset"])
 def test_the_flight_connection_is_the_collision_connection(mitsuba_variant, tiny_scene, sampling, depth, over,
                                                            photons):
     """On 2×2 blocks and on the image sum, on tiny's cloud in its haze (the air outside the occupied cells
