@@ -356,6 +356,8 @@ def _connect_along(integ, splat, img, o, d, t_flight, weight, seen_cloud, depth,
         ok &= seen_cloud  # before the photon's first cloud vertex the air's share is the path tracer's
     sig_air = mi.Color3f(med.sig_t_air)
     shift = sig_air - dr.mean(sig_air)
+    # a flight from inside an occupied cell (out of the cloud) is never the gather's: x₁–o meets that cell
+    gatherable = ok & ~med.occupied(o, ok)
     k = mi.UInt32(0)
     while ok & (k < k_n):  # a symbolic loop: the lanes with nothing to connect (most, in the cloud) skip it
         a = (mi.Float(k) + sampler.next_1d(ok)) / k_n * big
@@ -366,7 +368,7 @@ def _connect_along(integ, splat, img, o, d, t_flight, weight, seen_cloud, depth,
         seen = inside & (r >= near)
         seen &= ~med.occupied(y, seen)
         if dr.hint(partition and integ.gathers, mode="scalar"):
-            seen &= ~_gathered(med, splat, y, d, s, depth, mi.Bool(False), near, seen)
+            seen &= ~_gathered(med, splat, y, d, s, depth, mi.Bool(False), near, seen & gatherable)
         val_air, _ = med.scattering_parts(y, dr.dot(to_eye, d), seen)
         value = weight * dr.exp(-shift * s) * val_air * (big * r * r / (h * k_n)) * imp
         _splat(img, med, y, to_eye, r, idx, value, seen, sampler)

@@ -69,7 +69,8 @@ def _windowed(tiny_scene, variant, depth, overrides=None):
     from groundtruth.equiangular import equiangular_scene, scene_options
     use_variant(variant)
     storm, vol = _setup(tiny_scene, overrides or {})
-    opts = {**scene_options(storm, vol, "vpl"), "weight_windows": True}
+    # the windows as measured: at the collisions alone (test_track_length checks the flights' connections)
+    opts = {**scene_options(storm, vol, "vpl"), "weight_windows": True, "track_samples": 0}
     _, keep = equiangular_scene(storm, vol, scattering="multiple", width=16, height=12, spp=4, seed=0,
                                 max_depth=depth, sampling="vpl", options=opts)
     return storm, keep[0]
