@@ -183,7 +183,7 @@ class Medium:
         "A Fast Voxel Traversal Algorithm for Ray Tracing", 1987)."""
         if not self.has_cloud:
             return mi.Float(dr.inf)
-        return self._traverse(o, d, active)
+        return self._walk_cells(o, d, active, True, dr.inf)[0]
 
     def occupied(self, p, active=True):
         """Whether p lies in a cell of the cloud's occupancy grid that may hold cloud (:func:`occupancy`; False
@@ -202,10 +202,13 @@ class Medium:
         """t ≥ 0 where o + t d (|d| = 1) first lies outside every occupied cell (:func:`occupancy`): 0 if o
         does (or there is no cloud), else the entry of the first cell along the ray that holds no cloud or the
         box's exit; a value ≥ tmax where the ray stays in occupied cells up to tmax. The counterpart of
-        :meth:`first_occupied`, by the same traversal."""
+        :meth:`first_occupied`, by the same walk."""
         if not self.has_cloud:
             return mi.Float(0.0)
-        return self._traverse_free(o, d, tmax, active)
+        tn, tf = self.box(o, d)
+        inside = (tn <= 0.0) & (tf > 0.0)  # o outside the box is free at once
+        out, tf = self._walk_cells(o, d, mi.Bool(active) & inside, False, tmax)
+        return dr.select(inside, dr.minimum(out, tf), 0.0)
 
     def clear_segment(self, y, w, r, active=True):
         """Whether the segment y → y + r w (|w| = 1, r km) meets neither a cell that may hold cloud
@@ -218,14 +221,15 @@ class Medium:
         return ok
 
     @dr.syntax
-    def _traverse(self, o, d, active):
-        """:meth:`first_occupied`'s walk through the occupancy grid."""
+    def _walk_cells(self, o, d, active, want: bool, tmax):
+        """The walk through the occupancy grid from the box's entry: the entry t of the first cell that is
+        occupied (``want``) or not, ∞ where it meets none before the box's exit or tmax; and t at that exit."""
         nx, ny, nz = self.occ_dims
         t, act, (ix, iy, iz), (sx, sy, sz), (tx, ty, tz), (dx, dy, dz), tf = self._dda_start(o, d, active)
         out = mi.Float(dr.inf)
         while act:
             idx = mi.UInt32((iz * ny + iy) * nx + ix)
-            hit = act & dr.gather(mi.Bool, self.occ, idx, act)
+            hit = act & (dr.gather(mi.Bool, self.occ, idx, act) == want)
             out[hit] = t
             act &= ~hit
             t_next = dr.minimum(dr.minimum(tx, ty), tz)
@@ -238,34 +242,8 @@ class Medium:
             iz[mz] += sz
             tz[mz] += dz
             t[act] = t_next
-            act &= (t < tf) & (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny) & (iz >= 0) & (iz < nz)
-        return out
-
-    @dr.syntax
-    def _traverse_free(self, o, d, tmax, active):
-        """:meth:`first_free`'s walk through the occupancy grid."""
-        nx, ny, nz = self.occ_dims
-        t, act, (ix, iy, iz), (sx, sy, sz), (tx, ty, tz), (dx, dy, dz), tf = self._dda_start(o, d, active)
-        tn, _ = self.box(o, d)
-        act &= tn <= 0.0  # o outside the box is free at once
-        out = dr.select(act, tf, 0.0)  # every cell on the way occupied: free at the box's exit
-        while act:
-            idx = mi.UInt32((iz * ny + iy) * nx + ix)
-            free = act & ~dr.gather(mi.Bool, self.occ, idx, act)
-            out[free] = t
-            act &= ~free
-            t_next = dr.minimum(dr.minimum(tx, ty), tz)
-            mx, my = act & (tx == t_next), act & (ty == t_next) & (tx != t_next)
-            mz = act & ~mx & ~my
-            ix[mx] += sx
-            tx[mx] += dx
-            iy[my] += sy
-            ty[my] += dy
-            iz[mz] += sz
-            tz[mz] += dz
-            t[act] = t_next
             act &= (t < tf) & (t < tmax) & (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny) & (iz >= 0) & (iz < nz)
-        return out
+        return out, tf
 
     def _dda_start(self, o, d, active):
         """The traversal's start: (t at the box's entry, active, the cell, its steps, the t of each axis's next

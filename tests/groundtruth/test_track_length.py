@@ -98,3 +98,33 @@ def test_clip_line_keeps_the_points_that_project_into_the_image(mitsuba_variant,
         inside = np.asarray(splat.project(Y, mi.Bool(True))[4])
         assert keep.sum() > 200
         assert np.all(inside[keep] == want), np.mean(inside[keep] == want)
+
+
+def test_first_free_is_where_a_ray_leaves_the_occupied_cells(mitsuba_variant, tiny_scene):
+    """Medium.first_free against a fine march of Medium.occupied along random rays from inside and outside the
+    cloud's box: every point before it is occupied, the point just past it is not (or it lies at tmax)."""
+    import mitsuba as mi
+
+    from groundtruth.backend import use_variant
+    use_variant(mitsuba_variant)
+    storm, vol = _setup(tiny_scene, {})
+    med = _integrator(storm, vol, "hybrid", -1, 1.0).medium
+    rng = np.random.default_rng(5)
+    n = 3000
+    o = rng.uniform(np.asarray(vol.lo) - 0.5, np.asarray(vol.hi) + 0.5, (n, 3))
+    d = rng.normal(size=(n, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    tmax = rng.uniform(0.2, 6.0, n)
+
+    def vec(a, cls):
+        return cls(*(np.ascontiguousarray(a[:, i], dtype=np.float32) for i in range(3)))
+
+    t = np.asarray(med.first_free(vec(o, mi.Point3f), vec(d, mi.Vector3f), mi.Float(tmax.astype(np.float32))))
+    assert ((t > 0) & (t < tmax)).sum() > 300 and (t == 0).sum() > 300
+    for f in np.linspace(0.0, 0.995, 40):  # before it: occupied
+        s = np.minimum(t, tmax) * f
+        occ = np.asarray(med.occupied(vec(o + s[:, None] * d, mi.Point3f), mi.Bool(True)))
+        assert occ[(t > 0) & (s < t - 1e-3)].all()
+    past = t < tmax - 2e-3  # just past it: free
+    occ = np.asarray(med.occupied(vec(o + (t + 1e-3)[:, None] * d, mi.Point3f), mi.Bool(True)))
+    assert not occ[past].any()
