@@ -42,8 +42,8 @@ error in mind, such as the fast path's, reads off."""
 class Estimator:
     """An equiangular estimator of all orders: ``sampling`` (product, directed, hybrid, vpl), ``rr_max`` (the
     roulette's survival cap; None: :data:`groundtruth.estimators.shared.RR_MAX_SURVIVAL`), ``tr_roulette``,
-    ``eye_lobe``, ``track_samples``, the photons ``photons_per_sample`` and ``vpl_photons`` and the light tracer's ``weight_windows``
-    (:class:`scene.ReferenceSettings`), and ``kernel``: the
+    ``eye_lobe``, ``track_samples``, the photons ``photons_per_sample`` and ``vpl_photons`` and the light
+    tracer's ``weight_windows`` (:class:`scene.ReferenceSettings`), and ``kernel``: the
     image-space kernel estimate (:mod:`groundtruth.kernel_estimate`) from it and a single-scattering render
     of equal spp."""
 

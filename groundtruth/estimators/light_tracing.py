@@ -333,9 +333,9 @@ def _connect_along(integ, splat, img, o, d, t_flight, weight, seen_cloud, depth,
     exp(−(σ_t,air,c − σ̄_t,air) s) because the cloud's σ_t is grey, and outside the occupied cells σ_s is the
     air's alone. The points are equiangular from the eye (Kulla & Fajardo 2012): θ ~ U over the angles of the
     flight's part inside the view frustum, past its first point outside the occupied cells
-    (:meth:`~.shared.Medium.first_free`) and at distance D (``near``) or more from the eye, in K strata; pdf(s) = h / (Θ r²) cancels
-    the pinhole's 1/r², so a point weighs W T_c/T̄ σ_s p T(y, eye) Θ / (K h A_pix cos³ θ), at most π / D
-    over h for a flight passing within D. The partition is the collision connection's, point by point:
+    (:meth:`~.shared.Medium.first_free`) and at distance D (``near``) or more from the eye, in K strata;
+    pdf(s) = h / (Θ r²) cancels the pinhole's 1/r², so a point weighs W T_c/T̄ σ_s p T(y, eye) Θ /
+    (K h A_pix cos³ θ), at most π / D over h for a flight passing within D. The partition is the collision connection's, point by point:
     :func:`_gathered`, and the air's share only once the photon has a cloud vertex."""
     med = integ.medium
     k_n = int(integ.track_samples)
