@@ -50,7 +50,7 @@ import numpy as np
 from scene.camera import CameraSpec, camera_frame
 
 from .records import Records
-from .shared import INV_PI, hg, roulette, sample_hg
+from .shared import INV_PI, hg, roulette, sample_hg, theta_end
 
 
 class PinholeSplat:
@@ -319,6 +319,25 @@ TRACK_SAMPLES = 16
 vertex connects at the photon's collisions alone): :func:`_connect_along`."""
 
 
+def _flight_angles(splat, med, o, d, t_flight, near, active):
+    """Where :func:`_connect_along` draws its points on the flight o + s d, s ∈ [0, t_flight]: (t₀ and h, the
+    closest approach to the eye and its distance; [s_lo, s_hi], the part inside the view frustum and past the
+    first point outside the occupied cells; θ_a; l₁ and c₂, the angle range [θ_a, θ_a + l₁) before and
+    [c₂, θ_b) after the angles within D of the eye; Θ = l₁ + θ_b − c₂, the range's measure)."""
+    rel = splat.eye - o
+    t0 = dr.dot(rel, d)
+    h = dr.maximum(dr.norm(rel - t0 * d), 1e-7)
+    s_lo, s_hi = splat.clip_line(o, d, t_flight)  # the points outside the image splat nothing
+    s_lo = dr.maximum(s_lo, med.first_free(o, d, s_hi, active & (s_hi > s_lo)))  # nor those in occupied cells
+    th_a = dr.atan2(s_lo - t0, h)
+    th_b = theta_end(t0, h, s_hi)
+    th_d = dr.acos(dr.minimum(h / near, 1.0)) if near > 0.0 else mi.Float(0.0)
+    c1 = dr.clip(-th_d, th_a, th_b)  # the angles within D of the eye, [c1, c2), are the path tracer's
+    c2 = dr.clip(th_d, th_a, th_b)
+    l1 = c1 - th_a
+    return t0, h, s_lo, s_hi, th_a, l1, c2, l1 + (th_b - c2)
+
+
 @dr.syntax
 def _connect_along(integ, splat, img, o, d, t_flight, weight, seen_cloud, depth, active, partition, near, sampler):
     """The paths eye ← x₁ ← o with x₁ on the photon's flight o → o + t_flight d outside the cloud's occupied
@@ -335,22 +354,12 @@ def _connect_along(integ, splat, img, o, d, t_flight, weight, seen_cloud, depth,
     flight's part inside the view frustum, past its first point outside the occupied cells
     (:meth:`~.shared.Medium.first_free`) and at distance D (``near``) or more from the eye, in K strata;
     pdf(s) = h / (Θ r²) cancels the pinhole's 1/r², so a point weighs W T_c/T̄ σ_s p T(y, eye) Θ /
-    (K h A_pix cos³ θ), at most π / D over h for a flight passing within D. The partition is the collision connection's, point by point:
-    :func:`_gathered`, and the air's share only once the photon has a cloud vertex."""
+    (K h A_pix cos³ θ), at most π / D over h for a flight passing within D. The partition is the collision
+    connection's, point by point: :func:`_gathered`, and the air's share only once the photon has a cloud
+    vertex."""
     med = integ.medium
     k_n = int(integ.track_samples)
-    rel = splat.eye - o
-    t0 = dr.dot(rel, d)
-    h = dr.maximum(dr.norm(rel - t0 * d), 1e-7)
-    s_lo, s_hi = splat.clip_line(o, d, t_flight)  # the points outside the image splat nothing
-    s_lo = dr.maximum(s_lo, med.first_free(o, d, s_hi, active & (s_hi > s_lo)))  # nor those in occupied cells
-    th_a = dr.atan2(s_lo - t0, h)
-    th_b = dr.atan2(s_hi - t0, h)
-    th_d = dr.acos(dr.minimum(h / near, 1.0)) if near > 0.0 else mi.Float(0.0)
-    c1 = dr.clip(-th_d, th_a, th_b)  # the angles within D of the eye, [c1, c2), are the path tracer's
-    c2 = dr.clip(th_d, th_a, th_b)
-    l1 = c1 - th_a
-    big = l1 + (th_b - c2)
+    t0, h, s_lo, s_hi, th_a, l1, c2, big = _flight_angles(splat, med, o, d, t_flight, near, active)
     ok = active & (s_hi > s_lo) & (big > 1e-6) & dr.isfinite(t_flight)
     if dr.hint(partition, mode="scalar"):
         ok &= seen_cloud  # before the photon's first cloud vertex the air's share is the path tracer's
